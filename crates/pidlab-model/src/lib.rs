@@ -1,0 +1,36 @@
+//! The equivalent linear model of the particle-inertial damper (PID) of Xie et al.,
+//! *Buildings* 2023, 13, 2264, rebuilt as in `shared/spec/MODEL.md` (its Decisions are
+//! followed; equation numbers are the paper's).
+//!
+//! - [`device`]: flywheel, screw, rolling friction and contact coefficients (Eqs. 3–8, 14–27),
+//!   with the paper's λ and the consistent λ side by side, and the exact linear-particle impedance.
+//! - [`transfer`]: transfer functions as complex functions of the frequency ratio α
+//!   (Eqs. 12–13, 31–38) and the TMD's.
+//! - [`rms`]: stationary RMS responses and the ratios γ_U, γ_Fd (Eqs. 36–40), exactly by a
+//!   Lyapunov equation and independently by adaptive quadrature.
+//! - [`design`]: fixed point (Eq. 45), performance–cost (Eqs. 46–47) and Den Hartog TMD designs.
+//! - [`table2`]: the paper's Table 2 recomputed beside the printed values.
+//! - [`map`]: the γ_U parameter maps of Figs. 6–7.
+//! - [`history`]: exact (first-order-hold) linear time histories of the SDOF, SDOF-PID, SDOF-TMD.
+//!
+//! Everything is SI; non-dimensional ratios follow MODEL.md §0 (ξ2 is referred to m and ω).
+#![warn(missing_docs)]
+
+mod check;
+pub mod design;
+pub mod device;
+mod error;
+//pub mod history;
+mod linalg;
+//pub mod map;
+mod params;
+mod quadrature;
+pub mod rms;
+mod spectrum;
+pub mod table2;
+pub mod transfer;
+
+pub use error::{Error, Result};
+pub use params::{PidParams, TmdParams};
+pub use quadrature::{GaussKronrod, integrate_adaptive};
+pub use spectrum::Spectrum;
