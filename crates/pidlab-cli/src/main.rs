@@ -1,1 +1,68 @@
-fn main() {}
+//! `pidlab`: the command line of the pidlab toolkit (CLI.md). Every `--json` prints one JSON
+//! object on stdout; errors exit non-zero with a one-line message naming the flag, the value
+//! and what is allowed.
+
+mod args;
+mod model_cmd;
+mod optimize_cmd;
+mod output;
+mod table2_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Particle-inertial damper (PID) simulation and design, after Xie et al., Buildings 2023.
+///
+/// SI units throughout; non-dimensional ratios are referred to the structure's mass m and
+/// frequency ω (μ = m_in/m, ξ2 = c_d/(2mω), δ1 = k_s/k, δ2 = k_d/k).
+#[derive(Debug, Parser)]
+#[command(name = "pidlab", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The equivalent linear model: device coefficients, RMS responses, transfer functions, maps.
+    #[command(subcommand)]
+    Model(model_cmd::ModelCommand),
+    /// Design a damper: fixed point (M2), performance–cost (M1) or a Den Hartog TMD.
+    #[command(subcommand)]
+    Optimize(optimize_cmd::OptimizeCommand),
+    /// Recompute the paper's Table 2 (twelve designs) beside the printed values.
+    Table2(table2_cmd::Table2Args),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+                || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            {
+                let _ = e.print();
+                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    ExitCode::from(2)
+                } else {
+                    ExitCode::SUCCESS
+                };
+            }
+            eprintln!("{}", output::one_line_clap_error(&e));
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Command::Model(c) => model_cmd::run(c),
+        Command::Optimize(c) => optimize_cmd::run(c),
+        Command::Table2(a) => table2_cmd::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", output::one_line(&e));
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -191,40 +191,70 @@ pub fn fixed_point(t: &DesignTarget) -> Result<Design> {
     t.validate()?;
     let lo = t.delta2 + 1e-9_f64.max(t.delta2 * 1e-9);
     let hi = 1.0 - 1e-6;
+    // Near μ → 1 the fixed-point ξ2*, δ1* leave the admissible parameter range; such μ do not
+    // count as reaching the target.
     let gamma = |mu: f64| -> Result<f64> {
         let (d1, x2) = fixed_point_parameters(mu, t.delta2)?;
-        Ok(rms::pid_rms(&pid(t, mu, x2, d1), &t.spectrum, Method::Lyapunov)?.gamma_u)
+        match rms::pid_rms(&pid(t, mu, x2, d1), &t.spectrum, Method::Lyapunov) {
+            Ok(r) => Ok(r.gamma_u),
+            Err(Error::OutOfRange { .. }) => Ok(f64::INFINITY),
+            Err(e) => Err(e),
+        }
     };
-    let mu = first_crossing(lo, hi, 200, |mu| Ok(gamma(mu)? - t.target_gamma_u), "gamma_u(mu)")?
-        .ok_or_else(|| Error::Unreachable {
-            method: "fixed-point",
-            name: "target_gamma_u",
-            target: t.target_gamma_u,
-            detail: format!(
-                "gamma_u stays above the target for delta2 < mu < 1 (at mu = 0.999: {:.4})",
-                gamma(0.999).unwrap_or(f64::NAN)
-            ),
-        })?;
+    let mu = first_crossing(
+        lo,
+        hi,
+        200,
+        |mu| Ok(gamma(mu)? - t.target_gamma_u),
+        "gamma_u(mu)",
+    )?
+    .ok_or_else(|| Error::Unreachable {
+        method: "fixed-point",
+        name: "target_gamma_u",
+        target: t.target_gamma_u,
+        detail: format!(
+            "the lowest gamma_u for delta2 < mu < 1 is {:.4}",
+            lowest(lo, hi, |mu| gamma(mu).unwrap_or(f64::INFINITY))
+        ),
+    })?;
     let (d1, x2) = fixed_point_parameters(mu, t.delta2)?;
     finish(t, DesignMethod::M2, pid(t, mu, x2, d1))
+}
+
+/// The lowest value of f on a log grid of (lo, hi), for error messages.
+fn lowest(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    (0..200)
+        .map(|i| f(lo * (hi / lo).powf(f64::from(i) / 199.0)))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Den Hartog TMD (MODEL.md Decision 5) with μ solved so that γ_U equals the target.
 pub fn tmd(t: &DesignTarget) -> Result<Design> {
     t.validate()?;
     let gamma = |mu: f64| -> Result<f64> {
-        Ok(rms::tmd_rms(&TmdParams::den_hartog(mu, t.xi1), &t.spectrum, Method::Lyapunov)?.gamma_u)
+        Ok(rms::tmd_rms(
+            &TmdParams::den_hartog(mu, t.xi1),
+            &t.spectrum,
+            Method::Lyapunov,
+        )?
+        .gamma_u)
     };
-    let mu = first_crossing(1e-5, 1.0, 200, |mu| Ok(gamma(mu)? - t.target_gamma_u), "gamma_u(mu)")?
-        .ok_or_else(|| Error::Unreachable {
-            method: "tmd",
-            name: "target_gamma_u",
-            target: t.target_gamma_u,
-            detail: format!(
-                "a Den Hartog TMD with mu <= 1 reaches gamma_u = {:.4} at best",
-                gamma(1.0).unwrap_or(f64::NAN)
-            ),
-        })?;
+    let mu = first_crossing(
+        1e-5,
+        1.0,
+        200,
+        |mu| Ok(gamma(mu)? - t.target_gamma_u),
+        "gamma_u(mu)",
+    )?
+    .ok_or_else(|| Error::Unreachable {
+        method: "tmd",
+        name: "target_gamma_u",
+        target: t.target_gamma_u,
+        detail: format!(
+            "a Den Hartog TMD with mu <= 1 reaches gamma_u = {:.4} at best",
+            lowest(1e-5, 1.0, |mu| gamma(mu).unwrap_or(f64::INFINITY))
+        ),
+    })?;
     let p = TmdParams::den_hartog(mu, t.xi1);
     let r = rms::tmd_rms(&p, &t.spectrum, Method::Lyapunov)?;
     Ok(Design {
@@ -315,8 +345,10 @@ fn performance_cost_reduced(t: &DesignTarget) -> Result<Option<Design>> {
     let best_at = |mu: f64| -> Result<Option<(f64, f64)>> {
         let n = 80;
         let g = |d1: f64| -> Result<f64> {
-            Ok(rms::pid_rms(&pid(t, mu, xi2, d1), &t.spectrum, Method::Lyapunov)?.gamma_u
-                - t.target_gamma_u)
+            Ok(
+                rms::pid_rms(&pid(t, mu, xi2, d1), &t.spectrum, Method::Lyapunov)?.gamma_u
+                    - t.target_gamma_u,
+            )
         };
         let xs: Vec<f64> = (0..n)
             .map(|i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
@@ -358,10 +390,7 @@ fn performance_cost_reduced(t: &DesignTarget) -> Result<Option<Design>> {
             _ => f64::INFINITY,
         }
     };
-    let (mut a, mut b) = (
-        mus[i.saturating_sub(1)].ln(),
-        mus[(i + 1).min(n - 1)].ln(),
-    );
+    let (mut a, mut b) = (mus[i.saturating_sub(1)].ln(), mus[(i + 1).min(n - 1)].ln());
     let phi = 0.5 * (5.0_f64.sqrt() - 1.0);
     let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
     let (mut fc, mut fd) = (cost(c), cost(d));

@@ -9,7 +9,11 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// J_s = ½ (r0² + r²) m0, annular disc (Eq. 3). kg m².
-pub fn flywheel_inertia_kg_m2(flywheel_mass_kg: f64, screw_radius_m: f64, flywheel_radius_m: f64) -> f64 {
+pub fn flywheel_inertia_kg_m2(
+    flywheel_mass_kg: f64,
+    screw_radius_m: f64,
+    flywheel_radius_m: f64,
+) -> f64 {
     0.5 * (screw_radius_m.powi(2) + flywheel_radius_m.powi(2)) * flywheel_mass_kg
 }
 
@@ -90,7 +94,13 @@ fn lambda_prefactor(lever_arm_m: f64, flywheel_radius_m: f64, lead_m: f64) -> f6
 }
 
 /// Consistent λ (MODEL.md §4 (C), Decision 6): (4π² R_i r/P²)(1 ± |T|), "+" for stage 1.
-pub fn lambda_consistent(lever_arm_m: f64, flywheel_radius_m: f64, lead_m: f64, t_abs: f64, stage: Stage) -> f64 {
+pub fn lambda_consistent(
+    lever_arm_m: f64,
+    flywheel_radius_m: f64,
+    lead_m: f64,
+    t_abs: f64,
+    stage: Stage,
+) -> f64 {
     let phi1 = match stage {
         Stage::One => 1.0 + t_abs,
         Stage::Other => 1.0 - t_abs,
@@ -106,12 +116,15 @@ pub fn lambda_paper_a5(lever_arm_m: f64, flywheel_radius_m: f64, lead_m: f64, st
         Stage::Other => -1.0,
     };
     lambda_prefactor(lever_arm_m, flywheel_radius_m, lead_m)
-        * (2.0 * PI * flywheel_radius_m / lead_m + sign).max(0.0).sqrt()
+        * (2.0 * PI * flywheel_radius_m / lead_m + sign)
+            .max(0.0)
+            .sqrt()
 }
 
 /// The paper's λ of Eqs. 26/27/A13: 4π² R_i r √(2πr P)/P³.
 pub fn lambda_paper_eq27(lever_arm_m: f64, flywheel_radius_m: f64, lead_m: f64) -> f64 {
-    lambda_prefactor(lever_arm_m, flywheel_radius_m, lead_m) * (2.0 * PI * flywheel_radius_m / lead_m).sqrt()
+    lambda_prefactor(lever_arm_m, flywheel_radius_m, lead_m)
+        * (2.0 * PI * flywheel_radius_m / lead_m).sqrt()
 }
 
 /// The paper's Φ1 read as √Q at a finite frequency, Q of A5 (with "+"):
@@ -122,7 +135,14 @@ pub fn q_a5(flywheel_radius_m: f64, lead_m: f64, t_abs: f64) -> f64 {
 
 /// Q of Eq. 25 (the sign lost in the print is "−"):
 /// Q_25 = 1 + (2πr/P)(k_n² − c_n²ω0²)/|k_n − m_iω0² + i c_nω0|².
-pub fn q_eq25(flywheel_radius_m: f64, lead_m: f64, mass_kg: f64, k_n: f64, c_n: f64, omega0: f64) -> f64 {
+pub fn q_eq25(
+    flywheel_radius_m: f64,
+    lead_m: f64,
+    mass_kg: f64,
+    k_n: f64,
+    c_n: f64,
+    omega0: f64,
+) -> f64 {
     let den = Complex::new(k_n - mass_kg * omega0 * omega0, c_n * omega0).norm_sqr();
     1.0 + 2.0 * PI * flywheel_radius_m / lead_m * (k_n * k_n - c_n * c_n * omega0 * omega0) / den
 }
@@ -181,7 +201,12 @@ impl DeviceInput {
     pub fn validate(&self) -> Result<()> {
         check::positive("flywheel_mass_kg", self.flywheel_mass_kg)?;
         check::positive("screw_radius_m", self.screw_radius_m)?;
-        check::open_closed("flywheel_radius_m", self.flywheel_radius_m, self.screw_radius_m, 100.0)?;
+        check::open_closed(
+            "flywheel_radius_m",
+            self.flywheel_radius_m,
+            self.screw_radius_m,
+            100.0,
+        )?;
         check::positive("screw_lead_m", self.screw_lead_m)?;
         if let Some(j) = self.flywheel_inertia_kg_m2 {
             check::positive("flywheel_inertia_kg_m2", j)?;
@@ -191,13 +216,29 @@ impl DeviceInput {
         check::positive("particle_radius_m", self.particle_radius_m)?;
         check::positive("lever_arm_m", self.lever_arm_m)?;
         check::non_negative("rolling_friction_length_m", self.rolling_friction_length_m)?;
-        check::positive("particle_youngs_modulus_pa", self.particle_youngs_modulus_pa)?;
-        check::open("particle_poisson_ratio", self.particle_poisson_ratio, -1.0, 0.5)?;
+        check::positive(
+            "particle_youngs_modulus_pa",
+            self.particle_youngs_modulus_pa,
+        )?;
+        check::open(
+            "particle_poisson_ratio",
+            self.particle_poisson_ratio,
+            -1.0,
+            0.5,
+        )?;
         check::positive("wall_youngs_modulus_pa", self.wall_youngs_modulus_pa)?;
         check::open("wall_poisson_ratio", self.wall_poisson_ratio, -1.0, 0.5)?;
-        check::closed("contact_damping_ratio", self.contact_damping_ratio, 0.0, 10.0)?;
+        check::closed(
+            "contact_damping_ratio",
+            self.contact_damping_ratio,
+            0.0,
+            10.0,
+        )?;
         check::positive("linearisation_overlap_m", self.linearisation_overlap_m)?;
-        check::positive("excitation_frequency_rad_per_s", self.excitation_frequency_rad_per_s)?;
+        check::positive(
+            "excitation_frequency_rad_per_s",
+            self.excitation_frequency_rad_per_s,
+        )?;
         check::non_negative("gravity_m_per_s2", self.gravity_m_per_s2)?;
         Ok(())
     }

@@ -83,7 +83,7 @@ pub(crate) fn routh_hurwitz(poly: &[f64]) -> std::result::Result<(), String> {
             let b = r1.get(j + 1).copied().unwrap_or(0.0);
             *nj = (r1[0] * a - r0[0] * b) / r1[0];
         }
-        if !(next[0] > 0.0) || !next[0].is_finite() {
+        if next[0].is_nan() || next[0] <= 0.0 || !next[0].is_finite() {
             return Err(format!("Routh array row {row} starts with {}", next[0]));
         }
         r0 = r1;

@@ -131,9 +131,14 @@ mod tests {
 
     #[test]
     fn integrates_known_integrals() {
-        let (v, _) =
-            integrate_adaptive(|x| x.sin(), 0.0, std::f64::consts::PI, &[], Default::default())
-                .unwrap();
+        let (v, _) = integrate_adaptive(
+            |x| x.sin(),
+            0.0,
+            std::f64::consts::PI,
+            &[],
+            Default::default(),
+        )
+        .unwrap();
         assert!((v - 2.0).abs() < 1e-13);
         // Sharp resonance peak: ∫_0^∞ dx/((1−x²)² + 4ζ²x²) = π/(4ζ); here up to 50 with the tail
         // added in closed form to leading order.

@@ -189,7 +189,10 @@ pub fn sigmas(sys: &System, spectrum: &Spectrum, method: Method) -> Result<(f64,
             } else {
                 let q = &b * b.transpose() * PI;
                 let s = lyapunov(&a, &q)?;
-                ((cu.transpose() * &s * &cu)[0], (cf.transpose() * &s * &cf)[0])
+                (
+                    (cu.transpose() * &s * &cu)[0],
+                    (cf.transpose() * &s * &cf)[0],
+                )
             }
         }
         Method::Quadrature => quadrature_sigmas(sys, spectrum, &a)?,
@@ -331,9 +334,12 @@ mod tests {
             let s = lyapunov(&a, &(&b * b.transpose() * PI)).unwrap();
             let v = (cu.transpose() * &s * &cu)[0];
             assert!((v / (PI / (4.0 * xi)) - 1.0).abs() < 1e-12);
-            let (su, sf) =
-                sigmas(&System::Sdof { xi1: xi }, &Spectrum::WhiteNoise, Method::Quadrature)
-                    .unwrap();
+            let (su, sf) = sigmas(
+                &System::Sdof { xi1: xi },
+                &Spectrum::WhiteNoise,
+                Method::Quadrature,
+            )
+            .unwrap();
             assert!((su * su / (PI / (4.0 * xi)) - 1.0).abs() < 1e-9);
             assert!((sf * sf / (PI * xi) - 1.0).abs() < 1e-9);
         }

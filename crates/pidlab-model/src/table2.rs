@@ -89,23 +89,94 @@ const fn printed(mu: f64, mu0: f64, xi2: f64, delta1: f64, gamma_u: f64, gamma_f
 
 /// The rows of Table 2 as printed: (method, condition, seismic?, target γ_U, printed values).
 pub const PRINTED: [(DesignMethod, &str, bool, f64, Printed); 12] = [
-    (DesignMethod::M1, "IWN-1", false, 0.6, printed(0.048, 0.00002, 0.015, 0.062, 0.60, 1.17)),
-    (DesignMethod::M1, "IWN-2", false, 0.5, printed(0.076, 0.00003, 0.020, 0.093, 0.50, 1.75)),
-    (DesignMethod::M1, "ISS-1", true, 0.6, printed(0.046, 0.00002, 0.014, 0.060, 0.60, 1.07)),
-    (DesignMethod::M1, "ISS-2", true, 0.5, printed(0.069, 0.00003, 0.019, 0.086, 0.50, 1.54)),
-    (DesignMethod::M2, "IWN-1", false, 0.6, printed(0.041, 0.00002, 0.004, 0.032, 0.60, 1.45)),
-    (DesignMethod::M2, "IWN-2", false, 0.5, printed(0.076, 0.00003, 0.012, 0.071, 0.50, 2.02)),
-    (DesignMethod::M2, "ISS-1", true, 0.6, printed(0.038, 0.00002, 0.003, 0.029, 0.60, 1.48)),
-    (DesignMethod::M2, "ISS-2", true, 0.5, printed(0.065, 0.00003, 0.009, 0.059, 0.50, 1.84)),
-    (DesignMethod::Tmd, "TWN-1", false, 0.6, printed(0.026, 0.026, 0.003, 0.025, 0.60, 1.43)),
-    (DesignMethod::Tmd, "TWN-2", false, 0.5, printed(0.068, 0.068, 0.010, 0.060, 0.50, 1.94)),
-    (DesignMethod::Tmd, "TSS-1", true, 0.6, printed(0.023, 0.023, 0.002, 0.022, 0.60, 1.39)),
-    (DesignMethod::Tmd, "TSS-2", true, 0.5, printed(0.057, 0.057, 0.008, 0.051, 0.50, 1.84)),
+    (
+        DesignMethod::M1,
+        "IWN-1",
+        false,
+        0.6,
+        printed(0.048, 0.00002, 0.015, 0.062, 0.60, 1.17),
+    ),
+    (
+        DesignMethod::M1,
+        "IWN-2",
+        false,
+        0.5,
+        printed(0.076, 0.00003, 0.020, 0.093, 0.50, 1.75),
+    ),
+    (
+        DesignMethod::M1,
+        "ISS-1",
+        true,
+        0.6,
+        printed(0.046, 0.00002, 0.014, 0.060, 0.60, 1.07),
+    ),
+    (
+        DesignMethod::M1,
+        "ISS-2",
+        true,
+        0.5,
+        printed(0.069, 0.00003, 0.019, 0.086, 0.50, 1.54),
+    ),
+    (
+        DesignMethod::M2,
+        "IWN-1",
+        false,
+        0.6,
+        printed(0.041, 0.00002, 0.004, 0.032, 0.60, 1.45),
+    ),
+    (
+        DesignMethod::M2,
+        "IWN-2",
+        false,
+        0.5,
+        printed(0.076, 0.00003, 0.012, 0.071, 0.50, 2.02),
+    ),
+    (
+        DesignMethod::M2,
+        "ISS-1",
+        true,
+        0.6,
+        printed(0.038, 0.00002, 0.003, 0.029, 0.60, 1.48),
+    ),
+    (
+        DesignMethod::M2,
+        "ISS-2",
+        true,
+        0.5,
+        printed(0.065, 0.00003, 0.009, 0.059, 0.50, 1.84),
+    ),
+    (
+        DesignMethod::Tmd,
+        "TWN-1",
+        false,
+        0.6,
+        printed(0.026, 0.026, 0.003, 0.025, 0.60, 1.43),
+    ),
+    (
+        DesignMethod::Tmd,
+        "TWN-2",
+        false,
+        0.5,
+        printed(0.068, 0.068, 0.010, 0.060, 0.50, 1.94),
+    ),
+    (
+        DesignMethod::Tmd,
+        "TSS-1",
+        true,
+        0.6,
+        printed(0.023, 0.023, 0.002, 0.022, 0.60, 1.39),
+    ),
+    (
+        DesignMethod::Tmd,
+        "TSS-2",
+        true,
+        0.5,
+        printed(0.057, 0.057, 0.008, 0.051, 0.50, 1.84),
+    ),
 ];
 
 /// The known misprint (MODEL.md, "Known result"): no ξ_g reproduces the printed 1.48.
-const MISPRINT_NOTE: &str =
-    "printed gamma_fd 1.48 is reproduced by no ground damping; most likely a misprint of about 1.39";
+const MISPRINT_NOTE: &str = "printed gamma_fd 1.48 is reproduced by no ground damping; most likely a misprint of about 1.39";
 
 /// Recomputes all twelve rows (in parallel; each row is independent).
 pub fn recompute(opts: &Options) -> Result<Vec<Row>> {

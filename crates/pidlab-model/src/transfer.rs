@@ -157,8 +157,14 @@ mod tests {
             let s = s_of(a, 1.0);
             let hu = h_u(&p(), s, 1.0).norm_sqr();
             let hf = h_fd(&p(), s, 1.0).norm_sqr();
-            assert!((h_u_sq_closed(&p(), a) / hu - 1.0).abs() < 1e-12, "alpha {a}");
-            assert!((h_fd_sq_closed(&p(), a) / hf - 1.0).abs() < 1e-12, "alpha {a}");
+            assert!(
+                (h_u_sq_closed(&p(), a) / hu - 1.0).abs() < 1e-12,
+                "alpha {a}"
+            );
+            assert!(
+                (h_fd_sq_closed(&p(), a) / hf - 1.0).abs() < 1e-12,
+                "alpha {a}"
+            );
             let w = 3.0;
             let s = s_of(a, w);
             let h1 = h_u1(&p(), s, w).norm();

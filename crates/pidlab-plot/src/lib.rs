@@ -1,1 +1,373 @@
-//! SVG plots.
+//! SVG plots of pidlab results, drawn with plotters' SVG backend (no fonts or system
+//! libraries needed): heat-map panels for parameter maps and line plots for curves.
+#![warn(missing_docs)]
+
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Plotting or writing failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The plotting backend reported an error.
+    #[error("plotting {path}: {message}")]
+    Draw {
+        /// The file being drawn.
+        path: String,
+        /// The backend's message.
+        message: String,
+    },
+    /// The data cannot be plotted (empty, non-finite, mismatched sizes).
+    #[error("plotting {path}: {message}")]
+    Data {
+        /// The file being drawn.
+        path: String,
+        /// What is wrong with the data.
+        message: String,
+    },
+    /// Writing the file failed.
+    #[error("writing {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+}
+
+/// One heat-map panel: `values[j * xs.len() + i]` is the value at (xs[i], ys[j]).
+#[derive(Debug, Clone)]
+pub struct Panel {
+    /// Panel title.
+    pub title: String,
+    /// Cell centres along x (increasing, positive for log axes).
+    pub xs: Vec<f64>,
+    /// Cell centres along y.
+    pub ys: Vec<f64>,
+    /// Values, row by row (y outer, x inner).
+    pub values: Vec<f64>,
+}
+
+/// A curve of a line plot.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// (x, y) points.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Axis labels and scaling shared by the plot functions.
+#[derive(Debug, Clone)]
+pub struct Axes {
+    /// Figure title.
+    pub title: String,
+    /// x-axis label (with unit).
+    pub x_label: String,
+    /// y-axis label (with unit).
+    pub y_label: String,
+    /// Logarithmic x axis.
+    pub log_x: bool,
+    /// Logarithmic y axis.
+    pub log_y: bool,
+}
+
+fn draw_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Draw {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+fn data_err(path: &Path, m: &str) -> Error {
+    Error::Data {
+        path: path.display().to_string(),
+        message: m.to_string(),
+    }
+}
+
+fn write(path: &Path, svg: String) -> Result<(), Error> {
+    std::fs::write(path, svg).map_err(|source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Cell edges around centres: geometric midpoints on a log axis, arithmetic otherwise.
+fn edges(c: &[f64], log: bool) -> Vec<f64> {
+    let mid = |a: f64, b: f64| if log { (a * b).sqrt() } else { 0.5 * (a + b) };
+    let n = c.len();
+    if n == 1 {
+        return if log {
+            vec![c[0] / 1.2, c[0] * 1.2]
+        } else {
+            vec![c[0] - 0.5, c[0] + 0.5]
+        };
+    }
+    let mut e = Vec::with_capacity(n + 1);
+    e.push(if log {
+        c[0] * c[0] / mid(c[0], c[1])
+    } else {
+        2.0 * c[0] - mid(c[0], c[1])
+    });
+    for w in c.windows(2) {
+        e.push(mid(w[0], w[1]));
+    }
+    e.push(if log {
+        c[n - 1] * c[n - 1] / mid(c[n - 2], c[n - 1])
+    } else {
+        2.0 * c[n - 1] - mid(c[n - 2], c[n - 1])
+    });
+    e
+}
+
+/// Heat-map panels side by side on one colour scale (shared range of all panels), written as
+/// SVG. `axes.log_x/log_y` apply to every panel.
+pub fn heatmaps(
+    path: &Path,
+    axes: &Axes,
+    colour_label: &str,
+    panels: &[Panel],
+) -> Result<(), Error> {
+    if panels.is_empty() {
+        return Err(data_err(path, "no panels"));
+    }
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for p in panels {
+        if p.values.len() != p.xs.len() * p.ys.len() || p.xs.is_empty() || p.ys.is_empty() {
+            return Err(data_err(path, "panel values do not match its axes"));
+        }
+        for v in &p.values {
+            if !v.is_finite() {
+                return Err(data_err(path, "non-finite value"));
+            }
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+    }
+    if hi <= lo {
+        hi = lo + 1.0;
+    }
+    let cols = panels.len().min(5);
+    let rows = panels.len().div_ceil(cols);
+    let (pw, ph) = (300u32, 300u32);
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (pw * cols as u32 + 120, ph * rows as u32 + 40))
+                .into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+        let (title_area, body) = root.split_vertically(40);
+        title_area
+            .titled(&axes.title, ("sans-serif", 18))
+            .map_err(|e| draw_err(path, e))?;
+        let (grid, bar) = body.split_horizontally(pw * cols as u32);
+        let cells = grid.split_evenly((rows, cols));
+        for (area, p) in cells.iter().zip(panels) {
+            let ex = edges(&p.xs, axes.log_x);
+            let ey = edges(&p.ys, axes.log_y);
+            let mut b = ChartBuilder::on(area);
+            b.caption(&p.title, ("sans-serif", 13))
+                .margin(6)
+                .x_label_area_size(32)
+                .y_label_area_size(44);
+            let (x0, x1) = (ex[0], ex[ex.len() - 1]);
+            let (y0, y1) = (ey[0], ey[ey.len() - 1]);
+            let rects = p.ys.iter().enumerate().flat_map(|(j, _)| {
+                let (ex, ey) = (&ex, &ey);
+                p.xs.iter().enumerate().map(move |(i, _)| {
+                    let v = p.values[j * p.xs.len() + i];
+                    let c = ViridisRGB.get_color_normalized(v as f32, lo as f32, hi as f32);
+                    Rectangle::new([(ex[i], ey[j]), (ex[i + 1], ey[j + 1])], c.filled())
+                })
+            });
+            macro_rules! draw {
+                ($xr:expr, $yr:expr) => {{
+                    let mut ch = b
+                        .build_cartesian_2d($xr, $yr)
+                        .map_err(|e| draw_err(path, e))?;
+                    ch.configure_mesh()
+                        .disable_mesh()
+                        .x_desc(&axes.x_label)
+                        .y_desc(&axes.y_label)
+                        .x_labels(4)
+                        .y_labels(4)
+                        .draw()
+                        .map_err(|e| draw_err(path, e))?;
+                    ch.draw_series(rects).map_err(|e| draw_err(path, e))?;
+                }};
+            }
+            match (axes.log_x, axes.log_y) {
+                (true, true) => draw!((x0..x1).log_scale(), (y0..y1).log_scale()),
+                (true, false) => draw!((x0..x1).log_scale(), y0..y1),
+                (false, true) => draw!(x0..x1, (y0..y1).log_scale()),
+                (false, false) => draw!(x0..x1, y0..y1),
+            }
+        }
+        // Colour bar.
+        let mut cb = ChartBuilder::on(&bar);
+        cb.margin(10)
+            .y_label_area_size(60)
+            .caption(colour_label, ("sans-serif", 12));
+        let mut ch = cb
+            .build_cartesian_2d(0.0..1.0, lo..hi)
+            .map_err(|e| draw_err(path, e))?;
+        ch.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_labels(6)
+            .y_label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| draw_err(path, e))?;
+        let steps = 64;
+        ch.draw_series((0..steps).map(|k| {
+            let a = lo + (hi - lo) * k as f64 / steps as f64;
+            let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
+            let c = ViridisRGB.get_color_normalized(a as f32, lo as f32, hi as f32);
+            Rectangle::new([(0.0, a), (1.0, b)], c.filled())
+        }))
+        .map_err(|e| draw_err(path, e))?;
+        root.present().map_err(|e| draw_err(path, e))?;
+    }
+    write(path, svg)
+}
+
+/// A line plot of one or more series, written as SVG.
+pub fn lines(path: &Path, axes: &Axes, series: &[Series]) -> Result<(), Error> {
+    let pts = series.iter().flat_map(|s| s.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for &(x, y) in pts {
+        if !(x.is_finite() && y.is_finite()) || (axes.log_x && x <= 0.0) || (axes.log_y && y <= 0.0)
+        {
+            continue;
+        }
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !(x0.is_finite() && y0.is_finite()) {
+        return Err(data_err(path, "no finite points to plot"));
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if y1 <= y0 {
+        y1 = y0 + 1.0;
+    }
+    if !axes.log_y {
+        let pad = 0.05 * (y1 - y0);
+        y0 -= pad;
+        y1 += pad;
+    }
+    let palette = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(255, 127, 14),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+    ];
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (800, 500)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+        let mut b = ChartBuilder::on(&root);
+        b.caption(&axes.title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70);
+        macro_rules! draw {
+            ($xr:expr, $yr:expr) => {{
+                let mut ch = b
+                    .build_cartesian_2d($xr, $yr)
+                    .map_err(|e| draw_err(path, e))?;
+                ch.configure_mesh()
+                    .x_desc(&axes.x_label)
+                    .y_desc(&axes.y_label)
+                    .draw()
+                    .map_err(|e| draw_err(path, e))?;
+                for (k, s) in series.iter().enumerate() {
+                    let c = palette[k % palette.len()];
+                    let keep = |&&(x, y): &&(f64, f64)| {
+                        x.is_finite()
+                            && y.is_finite()
+                            && !(axes.log_x && x <= 0.0)
+                            && !(axes.log_y && y <= 0.0)
+                    };
+                    ch.draw_series(LineSeries::new(
+                        s.points.iter().filter(keep).copied(),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(|e| draw_err(path, e))?
+                    .label(s.label.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                    });
+                }
+                ch.configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(|e| draw_err(path, e))?;
+            }};
+        }
+        match (axes.log_x, axes.log_y) {
+            (true, true) => draw!((x0..x1).log_scale(), (y0..y1).log_scale()),
+            (true, false) => draw!((x0..x1).log_scale(), y0..y1),
+            (false, true) => draw!(x0..x1, (y0..y1).log_scale()),
+            (false, false) => draw!(x0..x1, y0..y1),
+        }
+        root.present().map_err(|e| draw_err(path, e))?;
+    }
+    write(path, svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn writes_svg_files() {
+        let dir = std::env::temp_dir().join(format!("pidlab-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let axes = Axes {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            log_x: true,
+            log_y: true,
+        };
+        let xs = vec![0.01, 0.1, 1.0];
+        let panel = Panel {
+            title: "p".into(),
+            xs: xs.clone(),
+            ys: xs.clone(),
+            values: (0..9).map(f64::from).collect(),
+        };
+        heatmaps(&dir.join("h.svg"), &axes, "v", &[panel.clone(), panel]).unwrap();
+        let s = std::fs::read_to_string(dir.join("h.svg")).unwrap();
+        assert!(s.starts_with("<svg") && s.contains("<rect"));
+        lines(
+            &dir.join("l.svg"),
+            &axes,
+            &[Series {
+                label: "a".into(),
+                points: xs.iter().map(|x| (*x, x * x)).collect(),
+            }],
+        )
+        .unwrap();
+        assert!(
+            std::fs::read_to_string(dir.join("l.svg"))
+                .unwrap()
+                .contains("<polyline")
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,110 @@
+//! Arguments shared by several commands, with units in their help and strict number parsing.
+
+use clap::{Args, ValueEnum};
+use pidlab_model::Spectrum;
+
+/// Parses a finite f64 (NaN and infinities are refused here so that no NaN reaches a result).
+pub fn finite(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("'{s}' is not a finite number"))
+    }
+}
+
+/// Ground-motion spectrum kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ExcitationKind {
+    /// Ideal white noise (S = S0).
+    WhiteNoise,
+    /// Kanai–Tajimi filtered white noise ("most severe" with ratio 1).
+    KanaiTajimi,
+}
+
+/// Excitation flags (white noise, or Kanai–Tajimi with ξ_g and ω_g/ω).
+#[derive(Debug, Clone, Args)]
+pub struct ExcitationArgs {
+    /// Ground-acceleration spectrum.
+    #[arg(long, value_enum, default_value = "white-noise")]
+    pub excitation: ExcitationKind,
+    /// Kanai–Tajimi ground damping ratio ξ_g (dimensionless; 0.45 reproduces Table 2, 0.6 is
+    /// the textbook value).
+    #[arg(long, value_name = "XI_G", default_value_t = Spectrum::DEFAULT_GROUND_DAMPING, value_parser = finite)]
+    pub ground_damping: f64,
+    /// Kanai–Tajimi ground frequency over the structure's frequency ω_g/ω (dimensionless;
+    /// 1 = "most severe").
+    #[arg(long, value_name = "R", default_value_t = 1.0, value_parser = finite)]
+    pub ground_frequency_ratio: f64,
+}
+
+impl ExcitationArgs {
+    /// The spectrum these flags select.
+    pub fn spectrum(&self) -> Spectrum {
+        match self.excitation {
+            ExcitationKind::WhiteNoise => Spectrum::WhiteNoise,
+            ExcitationKind::KanaiTajimi => Spectrum::KanaiTajimi {
+                ground_damping: self.ground_damping,
+                frequency_ratio: self.ground_frequency_ratio,
+            },
+        }
+    }
+}
+
+/// Which damper the non-dimensional parameters describe.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SystemKind {
+    /// SDOF-PID (Eq. 30).
+    Pid,
+    /// SDOF-TMD (δ2 ignored).
+    Tmd,
+}
+
+/// Non-dimensional parameters of the controlled SDOF.
+#[derive(Debug, Clone, Args)]
+pub struct ParamArgs {
+    /// Inertance ratio μ = m_in/m (TMD: mass ratio m_t/m); dimensionless, (0, 100].
+    #[arg(long, value_parser = finite)]
+    pub mu: f64,
+    /// Inherent damping ratio of the structure ξ1 = c/(2mω); dimensionless, (0, 100].
+    #[arg(long, value_parser = finite)]
+    pub xi1: f64,
+    /// Nominal damping ratio of the PID ξ2 = c_d/(2mω) (referred to m and ω); dimensionless.
+    #[arg(long, value_parser = finite)]
+    pub xi2: f64,
+    /// Series stiffness ratio δ1 = k_s/k (TMD: k_t/k); dimensionless, (0, 100].
+    #[arg(long, value_parser = finite)]
+    pub delta1: f64,
+    /// Nominal stiffness ratio of the PID δ2 = k_d/k; dimensionless, [0, 100].
+    #[arg(long, value_parser = finite, default_value_t = 0.0)]
+    pub delta2: f64,
+    /// Damper type.
+    #[arg(long, value_enum, default_value = "pid")]
+    pub system: SystemKind,
+}
+
+impl ParamArgs {
+    /// As PID parameters.
+    pub fn pid(&self) -> pidlab_model::PidParams {
+        pidlab_model::PidParams {
+            mu: self.mu,
+            xi1: self.xi1,
+            xi2: self.xi2,
+            delta1: self.delta1,
+            delta2: self.delta2,
+        }
+    }
+
+    /// As TMD parameters.
+    pub fn tmd(&self) -> pidlab_model::TmdParams {
+        pidlab_model::TmdParams {
+            mu: self.mu,
+            xi1: self.xi1,
+            xi2: self.xi2,
+            delta1: self.delta1,
+        }
+    }
+}

@@ -1,0 +1,762 @@
+//! `pidlab model coefficients|rms|transfer|map`.
+
+use crate::args::{ExcitationArgs, ParamArgs, SystemKind, finite};
+use crate::output::{flag_error, print_json, sig, table};
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand, ValueEnum};
+use pidlab_model::device::{self, DeviceInput};
+use pidlab_model::map::{self, MapSpec, ThirdAxis};
+use pidlab_model::rms::{self, Method, PsiReading};
+use pidlab_model::transfer;
+use serde::Serialize;
+use std::path::PathBuf;
+
+#[derive(Debug, Subcommand)]
+pub enum ModelCommand {
+    /// Device coefficients: inertance, rolling friction, Hertz contact, λ (paper and consistent
+    /// forms), c_d, k_d and the exact linear-particle impedance (Eqs. 3–8, 14–27).
+    Coefficients(CoefficientsArgs),
+    /// Stationary RMS responses and the ratios γ_U, γ_Fd (Eqs. 36–40), S0 = 1, ω = 1.
+    Rms(RmsArgs),
+    /// |H_U|, |H_Fd| and the references over a range of the frequency ratio α (Eqs. 13, 37–38).
+    Transfer(TransferArgs),
+    /// γ_U parameter maps of Figs. 6–7 over μ, ξ2 and δ2 (Fig. 6) or δ1 (Fig. 7), as CSV and SVG.
+    Map(MapArgs),
+}
+
+pub fn run(c: ModelCommand) -> Result<()> {
+    match c {
+        ModelCommand::Coefficients(a) => coefficients(a),
+        ModelCommand::Rms(a) => rms_cmd(a),
+        ModelCommand::Transfer(a) => transfer_cmd(a),
+        ModelCommand::Map(a) => map_cmd(a),
+    }
+}
+
+// ---------------------------------------------------------------- coefficients
+
+/// Device geometry, particles and contact. Defaults are the SCENE.md example device (steel-like
+/// particles with the scene's softened E = 1e8 Pa).
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct CoefficientsArgs {
+    /// Flywheel mass m0, kg.
+    #[arg(long, default_value_t = 4.8, value_parser = finite)]
+    flywheel_mass_kg: f64,
+    /// Ball-screw radius r0 (inner radius of the flywheel), m.
+    #[arg(long, default_value_t = 0.016, value_parser = finite)]
+    screw_radius_m: f64,
+    /// Flywheel (outer) radius r, m.
+    #[arg(long, default_value_t = 0.109, value_parser = finite)]
+    flywheel_radius_m: f64,
+    /// Ball-screw lead P, m.
+    #[arg(long, default_value_t = 0.010, value_parser = finite)]
+    screw_lead_m: f64,
+    /// Flywheel inertia J_s, kg m² (default: ½ m0 (r0² + r²), Eq. 3).
+    #[arg(long, value_parser = finite)]
+    flywheel_inertia_kg_m2: Option<f64>,
+    /// Number of particles N.
+    #[arg(long, default_value_t = 200)]
+    particle_count: u32,
+    /// Particle radius r_i, m.
+    #[arg(long, default_value_t = 0.004, value_parser = finite)]
+    particle_radius_m: f64,
+    /// Particle density, kg/m³ (mass m_i = ρ·4/3·π·r_i³).
+    #[arg(long, default_value_t = 7800.0, value_parser = finite)]
+    particle_density_kg_per_m3: f64,
+    /// Distance R_i from the particles to the flywheel axis (their lever arm), m.
+    #[arg(long, default_value_t = 0.055, value_parser = finite)]
+    lever_arm_m: f64,
+    /// Dimensionless rolling-friction coefficient μ_r (the paper's μ_f = μ_r·r_i is a length).
+    #[arg(long, default_value_t = 0.01, value_parser = finite, conflicts_with = "rolling_friction_length_m")]
+    rolling_friction: f64,
+    /// Rolling-friction lever arm μ_f, m (overrides --rolling-friction).
+    #[arg(long, value_parser = finite)]
+    rolling_friction_length_m: Option<f64>,
+    /// Particle Young's modulus, Pa.
+    #[arg(long, default_value_t = 1.0e8, value_parser = finite)]
+    particle_youngs_modulus_pa: f64,
+    /// Particle Poisson ratio (dimensionless).
+    #[arg(long, default_value_t = 0.3, value_parser = finite)]
+    particle_poisson_ratio: f64,
+    /// Cavity-wall Young's modulus, Pa (default: the particles').
+    #[arg(long, value_parser = finite)]
+    wall_youngs_modulus_pa: Option<f64>,
+    /// Cavity-wall Poisson ratio (default: the particles').
+    #[arg(long, value_parser = finite)]
+    wall_poisson_ratio: Option<f64>,
+    /// Coefficient of restitution e of the contact, used for ζ = −ln e/√(π² + ln² e).
+    #[arg(long, default_value_t = 0.5, value_parser = finite, conflicts_with = "contact_damping_ratio")]
+    restitution: f64,
+    /// Contact damping ratio ζ of c_n = 2ζ√(m_i k_n) (overrides --restitution).
+    #[arg(long, value_parser = finite)]
+    contact_damping_ratio: Option<f64>,
+    /// Overlap δ0 at which Hertz is linearised to k_n = 1.5·k_H·√δ0, m.
+    #[arg(long, default_value_t = 1e-6, value_parser = finite)]
+    linearisation_overlap_m: f64,
+    /// Excitation frequency f0 used by |T|, Q and the impedance, Hz.
+    #[arg(long, default_value_t = 2.0, value_parser = finite)]
+    frequency_hz: f64,
+    /// Gravity g, m/s².
+    #[arg(long, default_value_t = 9.81, value_parser = finite)]
+    gravity_m_per_s2: f64,
+    /// Print one JSON object (CLI.md keys) instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn coefficients(a: CoefficientsArgs) -> Result<()> {
+    if !(a.restitution > 0.0 && a.restitution <= 1.0) {
+        anyhow::bail!(
+            "--restitution = {} is out of range: allowed (0, 1]",
+            a.restitution
+        );
+    }
+    if a.particle_density_kg_per_m3.is_nan() || a.particle_density_kg_per_m3 <= 0.0 {
+        anyhow::bail!(
+            "--particle-density-kg-per-m3 = {} is out of range: allowed a finite number > 0",
+            a.particle_density_kg_per_m3
+        );
+    }
+    let mass = a.particle_density_kg_per_m3 * 4.0 / 3.0
+        * std::f64::consts::PI
+        * a.particle_radius_m.powi(3);
+    let input = DeviceInput {
+        flywheel_mass_kg: a.flywheel_mass_kg,
+        screw_radius_m: a.screw_radius_m,
+        flywheel_radius_m: a.flywheel_radius_m,
+        screw_lead_m: a.screw_lead_m,
+        flywheel_inertia_kg_m2: a.flywheel_inertia_kg_m2,
+        particle_count: a.particle_count,
+        particle_mass_kg: mass,
+        particle_radius_m: a.particle_radius_m,
+        lever_arm_m: a.lever_arm_m,
+        rolling_friction_length_m: a
+            .rolling_friction_length_m
+            .unwrap_or(a.rolling_friction * a.particle_radius_m),
+        particle_youngs_modulus_pa: a.particle_youngs_modulus_pa,
+        particle_poisson_ratio: a.particle_poisson_ratio,
+        wall_youngs_modulus_pa: a
+            .wall_youngs_modulus_pa
+            .unwrap_or(a.particle_youngs_modulus_pa),
+        wall_poisson_ratio: a.wall_poisson_ratio.unwrap_or(a.particle_poisson_ratio),
+        contact_damping_ratio: a
+            .contact_damping_ratio
+            .unwrap_or_else(|| device::damping_ratio_from_restitution(a.restitution)),
+        linearisation_overlap_m: a.linearisation_overlap_m,
+        excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * a.frequency_hz,
+        gravity_m_per_s2: a.gravity_m_per_s2,
+    };
+    let c = device::coefficients(&input).map_err(|e| {
+        // The API's excitation frequency is in rad/s; the flag is in Hz.
+        match e {
+            pidlab_model::Error::OutOfRange {
+                name: "excitation_frequency_rad_per_s",
+                ..
+            } => {
+                anyhow::anyhow!(
+                    "--frequency-hz = {} is out of range: allowed a finite number > 0",
+                    a.frequency_hz
+                )
+            }
+            other => flag_error(other),
+        }
+    })?;
+    if a.json {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            #[serde(flatten)]
+            c: &'a device::Coefficients,
+            particle_mass_kg: f64,
+            contact_damping_ratio: f64,
+            contact_stiffness_basis: String,
+        }
+        return print_json(&Out {
+            c: &c,
+            particle_mass_kg: mass,
+            contact_damping_ratio: input.contact_damping_ratio,
+            contact_stiffness_basis: format!(
+                "Hertz tangent 1.5*k_H*sqrt(delta0) at delta0 = {} m",
+                input.linearisation_overlap_m
+            ),
+        });
+    }
+    let mut t = table(&["quantity", "value", "unit", "source"]);
+    let rows: Vec<(&str, f64, &str, &str)> = vec![
+        (
+            "flywheel inertia J_s",
+            c.flywheel_inertia_kg_m2,
+            "kg m^2",
+            "Eq. 3",
+        ),
+        ("inertance m_in", c.inertance_kg, "kg", "Eq. 7"),
+        (
+            "inertance ratio mu1 = m_in/m0",
+            c.inertance_ratio_mu1,
+            "-",
+            "Eq. 8",
+        ),
+        ("particle mass m_i (one)", mass, "kg", "rho 4/3 pi r^3"),
+        (
+            "friction inertance m_i0 (all N)",
+            c.particle_inertance_kg,
+            "kg",
+            "Eq. 7",
+        ),
+        ("mu2 = m_i0/m0", c.mu2, "-", "Eq. 8"),
+        ("friction force m_i0 g", c.friction_force_n, "N", "Eq. 7"),
+        (
+            "effective modulus E*",
+            c.effective_modulus_pa,
+            "Pa",
+            "Eq. 17",
+        ),
+        (
+            "Hertz coefficient k_H",
+            c.hertz_coefficient_n_per_m1_5,
+            "N/m^1.5",
+            "Eq. 17 (not N/m)",
+        ),
+        (
+            "linear contact stiffness k_n",
+            c.contact_stiffness_n_per_m,
+            "N/m",
+            "1.5 k_H sqrt(d0)",
+        ),
+        (
+            "contact damping c_n",
+            c.contact_damping_n_s_per_m,
+            "N s/m",
+            "Eq. 16",
+        ),
+        (
+            "particle frequency w_i",
+            c.particle_frequency_rad_per_s,
+            "rad/s",
+            "Eq. 20",
+        ),
+        ("transmissibility |T|", c.transmissibility, "-", "Eq. 21"),
+        ("kappa = (2 pi r/P)|T|", c.kappa, "-", "Eq. 21"),
+        ("lambda, paper (Eq. 27)", c.lambda_paper, "-", "Eq. 27"),
+        (
+            "lambda, paper A5 stage 1",
+            c.lambda_paper_a5_stage1,
+            "-",
+            "A5",
+        ),
+        (
+            "lambda, paper A7-A11 stages 2-4",
+            c.lambda_paper_a5_stages234,
+            "-",
+            "A7-A11",
+        ),
+        (
+            "lambda, paper sqrt(Q_A5) at f0",
+            c.lambda_paper_sqrt_q_a5,
+            "-",
+            "A4/A5",
+        ),
+        (
+            "lambda, paper sqrt(Q_25) at f0",
+            c.lambda_paper_sqrt_q_eq25,
+            "-",
+            "Eq. 25",
+        ),
+        (
+            "lambda, consistent (1 + |T|)",
+            c.lambda_consistent,
+            "-",
+            "MODEL.md D6",
+        ),
+        (
+            "c_d = lambda_paper c_n",
+            c.damping_n_s_per_m,
+            "N s/m",
+            "Eq. 25",
+        ),
+        (
+            "k_d = lambda_paper k_n",
+            c.stiffness_n_per_m,
+            "N/m",
+            "Eq. 25",
+        ),
+        (
+            "c_d, consistent",
+            c.damping_consistent_n_s_per_m,
+            "N s/m",
+            "MODEL.md D6",
+        ),
+        (
+            "k_d, consistent",
+            c.stiffness_consistent_n_per_m,
+            "N/m",
+            "MODEL.md D6",
+        ),
+        (
+            "linear particles: added inertance",
+            c.linear_particle_added_inertance_kg,
+            "kg",
+            "exact impedance",
+        ),
+        (
+            "linear particles: damping",
+            c.linear_particle_damping_n_s_per_m,
+            "N s/m",
+            "exact impedance",
+        ),
+        (
+            "rigid-lock inertance N m_i R_i^2 (2pi/P)^2",
+            c.rigid_lock_inertance_kg,
+            "kg",
+            "particles locked",
+        ),
+    ];
+    for (q, v, u, s) in rows {
+        t.add_row(vec![q.to_string(), sig(v, 5), u.to_string(), s.to_string()]);
+    }
+    println!("{t}");
+    println!(
+        "k_n is the Hertz tangent at an overlap of {} m; the paper's lambda is its Eq. 27 form.",
+        input.linearisation_overlap_m
+    );
+    Ok(())
+}
+
+// ---------------------------------------------------------------- rms
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// Continuous Lyapunov equation (exact).
+    Lyapunov,
+    /// Adaptive Gauss–Kronrod quadrature of the closed forms (cross-check).
+    Quadrature,
+}
+
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct RmsArgs {
+    #[command(flatten)]
+    params: ParamArgs,
+    #[command(flatten)]
+    excitation: ExcitationArgs,
+    /// How σ is evaluated.
+    #[arg(long, value_enum, default_value = "lyapunov")]
+    method: MethodArg,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn rms_cmd(a: RmsArgs) -> Result<()> {
+    let spectrum = a.excitation.spectrum();
+    let method = match a.method {
+        MethodArg::Lyapunov => Method::Lyapunov,
+        MethodArg::Quadrature => Method::Quadrature,
+    };
+    let r = match a.params.system {
+        SystemKind::Pid => rms::pid_rms(&a.params.pid(), &spectrum, method),
+        SystemKind::Tmd => rms::tmd_rms(&a.params.tmd(), &spectrum, method),
+    }
+    .map_err(flag_error)?;
+    let psi = rms::psi(
+        r.gamma_u,
+        a.params.xi1,
+        a.params.xi2,
+        &spectrum,
+        PsiReading::MeanSquare,
+    )
+    .ok();
+    if a.json {
+        #[derive(Serialize)]
+        struct Out {
+            #[serde(flatten)]
+            r: rms::RmsResponse,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            psi: Option<f64>,
+        }
+        return print_json(&Out { r, psi });
+    }
+    let mut t = table(&["quantity", "value"]);
+    for (k, v) in [
+        ("gamma_u = sigma_u/sigma_u0", r.gamma_u),
+        ("gamma_fd = sigma_fd/sigma_fd0", r.gamma_fd),
+        ("sigma_u", r.sigma_u),
+        ("sigma_fd (F_d/m)", r.sigma_fd),
+        ("sigma_u0", r.sigma_u0),
+        ("sigma_fd0 (c u0'/m)", r.sigma_fd0),
+    ] {
+        t.add_row(vec![k.to_string(), sig(v, 8)]);
+    }
+    if let Some(p) = psi {
+        t.add_row(vec!["psi (Eq. 47, mean square)".to_string(), sig(p, 6)]);
+    }
+    println!("{t}");
+    println!("S0 = 1, omega = 1, excitation {}", spectrum.label());
+    Ok(())
+}
+
+// ---------------------------------------------------------------- transfer
+
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct TransferArgs {
+    #[command(flatten)]
+    params: ParamArgs,
+    /// Smallest frequency ratio α = ω0/ω (dimensionless, > 0).
+    #[arg(long, default_value_t = 0.1, value_parser = finite)]
+    alpha_min: f64,
+    /// Largest frequency ratio α (dimensionless).
+    #[arg(long, default_value_t = 3.0, value_parser = finite)]
+    alpha_max: f64,
+    /// Number of points (log-spaced), 2..=100000.
+    #[arg(long, default_value_t = 31)]
+    points: usize,
+    /// Write the curves as CSV to this file.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Write |H_U| (controlled and uncontrolled) as an SVG plot to this file.
+    #[arg(long)]
+    svg: Option<PathBuf>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Curves {
+    alpha: Vec<f64>,
+    /// |H_U|·ω² (controlled).
+    h_u: Vec<f64>,
+    /// |H_Fd| (controlled, per unit m a_g).
+    h_fd: Vec<f64>,
+    /// |H_U0|·ω².
+    h_u0: Vec<f64>,
+    /// |H_Fd0| = |2ξ1 s H_U0|.
+    h_fd0: Vec<f64>,
+    /// |H_U1|·ω², the PID without collision (Eq. 13); absent for the TMD.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    h_u1: Option<Vec<f64>>,
+}
+
+fn transfer_cmd(a: TransferArgs) -> Result<()> {
+    if !(a.alpha_min > 0.0 && a.alpha_max > a.alpha_min) {
+        anyhow::bail!(
+            "--alpha-min = {}, --alpha-max = {}: allowed 0 < alpha-min < alpha-max",
+            a.alpha_min,
+            a.alpha_max
+        );
+    }
+    if !(2..=100_000).contains(&a.points) {
+        anyhow::bail!(
+            "--points = {} is out of range: allowed 2..=100000",
+            a.points
+        );
+    }
+    match a.params.system {
+        SystemKind::Pid => a.params.pid().validate(),
+        SystemKind::Tmd => a.params.tmd().validate(),
+    }
+    .map_err(flag_error)?;
+    let xi1 = a.params.xi1;
+    let alpha: Vec<f64> = (0..a.points)
+        .map(|i| a.alpha_min * (a.alpha_max / a.alpha_min).powf(i as f64 / (a.points - 1) as f64))
+        .collect();
+    let s = |al: f64| transfer::s_of(al, 1.0);
+    let (h_u, h_fd, h_u1): (Vec<f64>, Vec<f64>, Option<Vec<f64>>) = match a.params.system {
+        SystemKind::Pid => {
+            let p = a.params.pid();
+            (
+                alpha
+                    .iter()
+                    .map(|&al| transfer::h_u(&p, s(al), 1.0).norm())
+                    .collect(),
+                alpha
+                    .iter()
+                    .map(|&al| transfer::h_fd(&p, s(al), 1.0).norm())
+                    .collect(),
+                Some(
+                    alpha
+                        .iter()
+                        .map(|&al| transfer::h_u1(&p, s(al), 1.0).norm())
+                        .collect(),
+                ),
+            )
+        }
+        SystemKind::Tmd => {
+            let p = a.params.tmd();
+            let v: Vec<_> = alpha
+                .iter()
+                .map(|&al| transfer::tmd(&p, s(al), 1.0))
+                .collect();
+            (
+                v.iter().map(|x| x.0.norm()).collect(),
+                v.iter().map(|x| x.1.norm()).collect(),
+                None,
+            )
+        }
+    };
+    let c = Curves {
+        h_u0: alpha
+            .iter()
+            .map(|&al| transfer::h_u0(xi1, s(al), 1.0).norm())
+            .collect(),
+        h_fd0: alpha
+            .iter()
+            .map(|&al| transfer::h_fd0(xi1, s(al), 1.0).norm())
+            .collect(),
+        alpha,
+        h_u,
+        h_fd,
+        h_u1,
+    };
+    if let Some(path) = &a.csv {
+        let mut out = String::from("alpha,h_u,h_fd,h_u0,h_fd0");
+        if c.h_u1.is_some() {
+            out.push_str(",h_u1");
+        }
+        out.push('\n');
+        for i in 0..c.alpha.len() {
+            out.push_str(&format!(
+                "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+                c.alpha[i], c.h_u[i], c.h_fd[i], c.h_u0[i], c.h_fd0[i]
+            ));
+            if let Some(h1) = &c.h_u1 {
+                out.push_str(&format!(",{:.9e}", h1[i]));
+            }
+            out.push('\n');
+        }
+        std::fs::write(path, out).with_context(|| format!("writing --csv {}", path.display()))?;
+    }
+    if let Some(path) = &a.svg {
+        let series = |label: &str, y: &[f64]| pidlab_plot::Series {
+            label: label.to_string(),
+            points: c.alpha.iter().copied().zip(y.iter().copied()).collect(),
+        };
+        let mut ss = vec![
+            series("|H_U| controlled", &c.h_u),
+            series("|H_U0| uncontrolled", &c.h_u0),
+        ];
+        if let Some(h1) = &c.h_u1 {
+            ss.push(series("|H_U1| no collision", h1));
+        }
+        pidlab_plot::lines(
+            path,
+            &pidlab_plot::Axes {
+                title: "Displacement transfer function".into(),
+                x_label: "alpha = w0/w".into(),
+                y_label: "|H_U| w^2".into(),
+                log_x: true,
+                log_y: true,
+            },
+            &ss,
+        )?;
+    }
+    if a.json {
+        return print_json(&c);
+    }
+    let mut header = vec!["alpha", "|H_U|w^2", "|H_Fd|", "|H_U0|w^2", "|H_Fd0|"];
+    if c.h_u1.is_some() {
+        header.push("|H_U1|w^2");
+    }
+    let mut t = table(&header);
+    for i in 0..c.alpha.len() {
+        let mut row = vec![
+            sig(c.alpha[i], 5),
+            sig(c.h_u[i], 6),
+            sig(c.h_fd[i], 6),
+            sig(c.h_u0[i], 6),
+            sig(c.h_fd0[i], 6),
+        ];
+        if let Some(h1) = &c.h_u1 {
+            row.push(sig(h1[i], 6));
+        }
+        t.add_row(row);
+    }
+    println!("{t}");
+    Ok(())
+}
+
+// ---------------------------------------------------------------- map
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Figure {
+    /// Fig. 6: μ–ξ2–δ2 at fixed δ1.
+    #[value(name = "6")]
+    Six,
+    /// Fig. 7: μ–ξ2–δ1 at fixed δ2.
+    #[value(name = "7")]
+    Seven,
+}
+
+#[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct MapArgs {
+    /// Which figure's map: 6 (third axis δ2) or 7 (third axis δ1).
+    #[arg(long, value_enum)]
+    figure: Figure,
+    /// The parameter held fixed: δ1 for Fig. 6 (paper 0.1), δ2 for Fig. 7 (paper 0.01).
+    #[arg(long, value_parser = finite)]
+    fixed: Option<f64>,
+    /// Inherent damping ratio ξ1 (dimensionless; the paper uses 0.02, and 0.05 in Fig. 7).
+    #[arg(long, default_value_t = 0.02, value_parser = finite)]
+    xi1: f64,
+    /// Grid points per axis, log-spaced over [0.01, 1] (the map has points³ entries; 100 = 10⁶).
+    #[arg(long, default_value_t = 41)]
+    points: usize,
+    /// Directory for the CSV and the SVG plots (created if missing).
+    #[arg(long, default_value = "out/maps")]
+    out_dir: PathBuf,
+    /// Print a JSON summary instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+fn map_cmd(a: MapArgs) -> Result<()> {
+    let axis = match a.figure {
+        Figure::Six => ThirdAxis::Delta2 {
+            delta1: a.fixed.unwrap_or(0.1),
+        },
+        Figure::Seven => ThirdAxis::Delta1 {
+            delta2: a.fixed.unwrap_or(0.01),
+        },
+    };
+    if !(2..=400).contains(&a.points) {
+        anyhow::bail!("--points = {} is out of range: allowed 2..=400", a.points);
+    }
+    let spec = MapSpec::paper(axis, a.xi1, a.points);
+    let t0 = std::time::Instant::now();
+    let pts = map::gamma_u_map(&spec).map_err(|e| match e {
+        pidlab_model::Error::OutOfRange {
+            name: "delta1" | "delta2",
+            value,
+            allowed,
+        } => {
+            anyhow::anyhow!("--fixed = {value} is out of range: allowed {allowed}")
+        }
+        other => flag_error(other),
+    })?;
+    let elapsed = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&a.out_dir)
+        .with_context(|| format!("creating --out-dir {}", a.out_dir.display()))?;
+    let fig = match a.figure {
+        Figure::Six => "fig6",
+        Figure::Seven => "fig7",
+    };
+    let csv = a.out_dir.join(format!("{fig}_gamma_u.csv"));
+    std::fs::write(&csv, map::to_csv(&spec, &pts))
+        .with_context(|| format!("writing {}", csv.display()))?;
+    // Slices as in the paper: five values of each axis, a heat map of the other two.
+    let v = spec.axis_values();
+    let n = v.len();
+    let picks: Vec<usize> = [0.01_f64, 0.03, 0.1, 0.3, 1.0]
+        .iter()
+        .map(|target| {
+            (0..n)
+                .min_by(|&i, &j| {
+                    (v[i].ln() - target.ln())
+                        .abs()
+                        .total_cmp(&(v[j].ln() - target.ln()).abs())
+                })
+                .unwrap_or(0)
+        })
+        .collect();
+    let third = spec.axis.name();
+    let at = |imu: usize, ixi: usize, id: usize| pts[id * n * n + ixi * n + imu].gamma_u;
+    let mut svgs = Vec::new();
+    for (slice, (xl, yl)) in [
+        ("mu", ("xi2", third)),
+        ("xi2", ("mu", third)),
+        (third, ("mu", "xi2")),
+    ] {
+        let panels: Vec<pidlab_plot::Panel> = picks
+            .iter()
+            .map(|&k| {
+                let mut values = Vec::with_capacity(n * n);
+                for j in 0..n {
+                    for i in 0..n {
+                        values.push(match slice {
+                            "mu" => at(k, i, j),
+                            "xi2" => at(i, k, j),
+                            _ => at(i, j, k),
+                        });
+                    }
+                }
+                pidlab_plot::Panel {
+                    title: format!("{slice} = {:.3}", v[k]),
+                    xs: v.clone(),
+                    ys: v.clone(),
+                    values,
+                }
+            })
+            .collect();
+        let path = a.out_dir.join(format!("{fig}_gamma_u_by_{}.svg", slice));
+        pidlab_plot::heatmaps(
+            &path,
+            &pidlab_plot::Axes {
+                title: format!(
+                    "gamma_u, {} (xi1 = {}, {} = {})",
+                    match a.figure {
+                        Figure::Six => "Fig. 6",
+                        Figure::Seven => "Fig. 7",
+                    },
+                    a.xi1,
+                    match axis {
+                        ThirdAxis::Delta2 { .. } => "delta1",
+                        ThirdAxis::Delta1 { .. } => "delta2",
+                    },
+                    match axis {
+                        ThirdAxis::Delta2 { delta1 } => delta1,
+                        ThirdAxis::Delta1 { delta2 } => delta2,
+                    }
+                ),
+                x_label: xl.to_string(),
+                y_label: yl.to_string(),
+                log_x: true,
+                log_y: true,
+            },
+            "gamma_u",
+            &panels,
+        )?;
+        svgs.push(path);
+    }
+    let best = pts
+        .iter()
+        .min_by(|x, y| x.gamma_u.total_cmp(&y.gamma_u))
+        .copied()
+        .context("empty map")?;
+    if a.json {
+        #[derive(Serialize)]
+        struct Out {
+            points: usize,
+            csv: PathBuf,
+            svg: Vec<PathBuf>,
+            min_gamma_u: f64,
+            at: map::MapPoint,
+            seconds: f64,
+        }
+        return print_json(&Out {
+            points: pts.len(),
+            csv,
+            svg: svgs,
+            min_gamma_u: best.gamma_u,
+            at: best,
+            seconds: elapsed,
+        });
+    }
+    println!(
+        "{} grid points in {:.2} s ({:.2} µs each); lowest gamma_u = {:.4} at mu = {:.4}, xi2 = {:.4}, {} = {:.4}",
+        pts.len(),
+        elapsed,
+        elapsed * 1e6 / pts.len() as f64,
+        best.gamma_u,
+        best.mu,
+        best.xi2,
+        third,
+        best.delta
+    );
+    println!("wrote {}", csv.display());
+    for s in svgs {
+        println!("wrote {}", s.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,390 @@
+//! Linear time histories of the SDOF, SDOF-PID and SDOF-TMD in physical units, exact for a
+//! piecewise-linear ground acceleration (first-order hold, MODEL.md §11): the state is advanced
+//! by the exponential of an augmented matrix, so the only error is round-off.
+//!
+//! Equations (n identical PIDs in parallel, DEM.md §2 with the equivalent linear device):
+//! m ü + c u̇ + k u + n k_s (u − x_d) = −m a_g,   m_in ẍ_d + c_d ẋ_d + k_d x_d = k_s (u − x_d).
+
+use crate::linalg::{is_hurwitz, lyapunov};
+use crate::{Error, PidParams, Result, TmdParams, check};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// The controlled structure (SDOF).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Structure {
+    /// Mass m. kg.
+    pub mass_kg: f64,
+    /// Stiffness k. N/m.
+    pub stiffness_n_per_m: f64,
+    /// Inherent damping ratio ξ1 = c/(2mω).
+    pub damping_ratio: f64,
+}
+
+impl Structure {
+    /// The paper's Section 3.3 structure: 1200 t, 180,000 kN/m, ξ1 = 0.02.
+    pub const PAPER_SEC33: Self = Self {
+        mass_kg: 1.2e6,
+        stiffness_n_per_m: 1.8e8,
+        damping_ratio: 0.02,
+    };
+
+    /// ω = √(k/m). rad/s.
+    pub fn omega_rad_per_s(&self) -> f64 {
+        (self.stiffness_n_per_m / self.mass_kg).sqrt()
+    }
+
+    /// c = 2ξ1 m ω. N s/m.
+    pub fn damping_n_s_per_m(&self) -> f64 {
+        2.0 * self.damping_ratio * self.mass_kg * self.omega_rad_per_s()
+    }
+
+    fn validate(&self) -> Result<()> {
+        check::positive("mass_kg", self.mass_kg)?;
+        check::positive("stiffness_n_per_m", self.stiffness_n_per_m)?;
+        check::closed("damping_ratio", self.damping_ratio, 0.0, 10.0)?;
+        Ok(())
+    }
+}
+
+/// One equivalent linear PID (all values per device).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PidDevice {
+    /// Number n of identical PIDs in parallel.
+    pub count: u32,
+    /// Inertance m_in. kg.
+    pub inertance_kg: f64,
+    /// Equivalent damping c_d. N s/m.
+    pub damping_n_s_per_m: f64,
+    /// Equivalent stiffness k_d. N/m.
+    pub stiffness_n_per_m: f64,
+    /// Series (screw/connection) stiffness k_s. N/m.
+    pub series_stiffness_n_per_m: f64,
+}
+
+impl PidDevice {
+    /// Splits a non-dimensional design (totals, referred to m and ω) over `count` devices:
+    /// m_in = μm/n, c_d = 2ξ2mω/n, k_d = δ2k/n, k_s = δ1k/n.
+    pub fn from_ratios(s: &Structure, p: &PidParams, count: u32) -> Self {
+        let n = f64::from(count.max(1));
+        Self {
+            count: count.max(1),
+            inertance_kg: p.mu * s.mass_kg / n,
+            damping_n_s_per_m: 2.0 * p.xi2 * s.mass_kg * s.omega_rad_per_s() / n,
+            stiffness_n_per_m: p.delta2 * s.stiffness_n_per_m / n,
+            series_stiffness_n_per_m: p.delta1 * s.stiffness_n_per_m / n,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        check::open_closed("count", f64::from(self.count), 0.0, 1e6)?;
+        check::positive("inertance_kg", self.inertance_kg)?;
+        check::non_negative("damping_n_s_per_m", self.damping_n_s_per_m)?;
+        check::non_negative("stiffness_n_per_m", self.stiffness_n_per_m)?;
+        check::positive("series_stiffness_n_per_m", self.series_stiffness_n_per_m)?;
+        Ok(())
+    }
+}
+
+/// A tuned mass damper.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TmdDevice {
+    /// Mass m_t. kg.
+    pub mass_kg: f64,
+    /// Damping c_t. N s/m.
+    pub damping_n_s_per_m: f64,
+    /// Stiffness k_t. N/m.
+    pub stiffness_n_per_m: f64,
+}
+
+impl TmdDevice {
+    /// From non-dimensional ratios: m_t = μm, c_t = 2ξ2mω, k_t = δ1k.
+    pub fn from_ratios(s: &Structure, p: &TmdParams) -> Self {
+        Self {
+            mass_kg: p.mu * s.mass_kg,
+            damping_n_s_per_m: 2.0 * p.xi2 * s.mass_kg * s.omega_rad_per_s(),
+            stiffness_n_per_m: p.delta1 * s.stiffness_n_per_m,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        check::positive("mass_kg", self.mass_kg)?;
+        check::non_negative("damping_n_s_per_m", self.damping_n_s_per_m)?;
+        check::positive("stiffness_n_per_m", self.stiffness_n_per_m)?;
+        Ok(())
+    }
+}
+
+/// What is attached to the structure.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Control {
+    /// Nothing: the uncontrolled SDOF.
+    None,
+    /// n equivalent linear PIDs.
+    Pid(PidDevice),
+    /// A TMD.
+    Tmd(TmdDevice),
+}
+
+/// A continuous linear model ẋ = A x + B a_g, y = C x + D a_g with named outputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearModel {
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+    outputs: Vec<(&'static str, DVector<f64>, f64)>,
+}
+
+impl LinearModel {
+    /// Builds the model of a structure with its control. States: [u, u̇] then [x_d, ẋ_d] (PID)
+    /// or [z, ż] (TMD, absolute-to-ground displacement of the TMD mass relative to ground).
+    ///
+    /// Outputs: `u`, `v`, `a_abs` (ü + a_g) for every model; `force_damping` (c u̇) for the SDOF;
+    /// `xd`, `vd`, `force_is` (one PID, k_s (u − x_d)), `force_total` (n of them) for the PID;
+    /// `z`, `force_tmd` for the TMD.
+    pub fn new(s: &Structure, control: &Control) -> Result<Self> {
+        s.validate()?;
+        let (m, k, c) = (s.mass_kg, s.stiffness_n_per_m, s.damping_n_s_per_m());
+        let unit = |n: usize, i: usize| {
+            let mut v = DVector::zeros(n);
+            v[i] = 1.0;
+            v
+        };
+        match *control {
+            Control::None => {
+                let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -k / m, -c / m]);
+                let b = DVector::from_row_slice(&[0.0, -1.0]);
+                Ok(Self {
+                    outputs: vec![
+                        ("u", unit(2, 0), 0.0),
+                        ("v", unit(2, 1), 0.0),
+                        ("a_abs", DVector::from_row_slice(&[-k / m, -c / m]), 0.0),
+                        ("force_damping", DVector::from_row_slice(&[0.0, c]), 0.0),
+                    ],
+                    a,
+                    b,
+                })
+            }
+            Control::Pid(d) => {
+                d.validate()?;
+                let n = f64::from(d.count);
+                let (mi, cd, kd, ks) = (
+                    d.inertance_kg,
+                    d.damping_n_s_per_m,
+                    d.stiffness_n_per_m,
+                    d.series_stiffness_n_per_m,
+                );
+                #[rustfmt::skip]
+                let a = DMatrix::from_row_slice(4, 4, &[
+                    0.0, 1.0, 0.0, 0.0,
+                    -(k + n * ks) / m, -c / m, n * ks / m, 0.0,
+                    0.0, 0.0, 0.0, 1.0,
+                    ks / mi, 0.0, -(ks + kd) / mi, -cd / mi,
+                ]);
+                let b = DVector::from_row_slice(&[0.0, -1.0, 0.0, 0.0]);
+                Ok(Self {
+                    outputs: vec![
+                        ("u", unit(4, 0), 0.0),
+                        ("v", unit(4, 1), 0.0),
+                        (
+                            "a_abs",
+                            DVector::from_row_slice(&[-(k + n * ks) / m, -c / m, n * ks / m, 0.0]),
+                            0.0,
+                        ),
+                        ("xd", unit(4, 2), 0.0),
+                        ("vd", unit(4, 3), 0.0),
+                        (
+                            "force_is",
+                            DVector::from_row_slice(&[ks, 0.0, -ks, 0.0]),
+                            0.0,
+                        ),
+                        (
+                            "force_total",
+                            DVector::from_row_slice(&[n * ks, 0.0, -n * ks, 0.0]),
+                            0.0,
+                        ),
+                    ],
+                    a,
+                    b,
+                })
+            }
+            Control::Tmd(t) => {
+                t.validate()?;
+                let (mt, ct, kt) = (t.mass_kg, t.damping_n_s_per_m, t.stiffness_n_per_m);
+                // The TMD mass is driven through its link only (a_g on the main mass alone,
+                // MODEL.md §9), so z is measured like u and the link force is kt(z−u)+ct(ż−u̇).
+                #[rustfmt::skip]
+                let a = DMatrix::from_row_slice(4, 4, &[
+                    0.0, 1.0, 0.0, 0.0,
+                    -(k + kt) / m, -(c + ct) / m, kt / m, ct / m,
+                    0.0, 0.0, 0.0, 1.0,
+                    kt / mt, ct / mt, -kt / mt, -ct / mt,
+                ]);
+                let b = DVector::from_row_slice(&[0.0, -1.0, 0.0, 0.0]);
+                Ok(Self {
+                    outputs: vec![
+                        ("u", unit(4, 0), 0.0),
+                        ("v", unit(4, 1), 0.0),
+                        (
+                            "a_abs",
+                            DVector::from_row_slice(&[
+                                -(k + kt) / m,
+                                -(c + ct) / m,
+                                kt / m,
+                                ct / m,
+                            ]),
+                            0.0,
+                        ),
+                        ("z", unit(4, 2), 0.0),
+                        (
+                            "force_tmd",
+                            DVector::from_row_slice(&[-kt, -ct, kt, ct]),
+                            0.0,
+                        ),
+                    ],
+                    a,
+                    b,
+                })
+            }
+        }
+    }
+
+    /// Names of the outputs, in column order of [`TimeHistory`].
+    pub fn output_names(&self) -> Vec<&'static str> {
+        self.outputs.iter().map(|o| o.0).collect()
+    }
+
+    /// Number of states.
+    pub fn states(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// Exact stationary RMS of every output under white-noise ground acceleration with
+    /// one-sided density S0 in the convention of Eq. 36 (σ² = ∫₀^∞ |H(iω)|² S0 dω, ω in rad/s;
+    /// a discrete white sequence of variance σ_a² at spacing Δ has S0 = σ_a² Δ/π).
+    pub fn stationary_rms(&self, s0: f64) -> Result<Vec<f64>> {
+        check::positive("s0", s0)?;
+        is_hurwitz(&self.a).map_err(|detail| Error::Unstable {
+            system: "linear model",
+            detail,
+        })?;
+        let sigma = lyapunov(&self.a, &(&self.b * self.b.transpose() * (PI * s0)))?;
+        Ok(self
+            .outputs
+            .iter()
+            .map(|(_, c, d)| {
+                // A direct feed-through of white noise has infinite variance; all outputs here
+                // have d = 0.
+                debug_assert!(*d == 0.0);
+                (c.transpose() * &sigma * c)[0].max(0.0).sqrt()
+            })
+            .collect())
+    }
+
+    /// First-order-hold discretisation at step `dt_s`: x_{k+1} = Φ x_k + Γ1 a_k + Γ2 (a_{k+1} − a_k)/dt,
+    /// from the exponential of [[A, B, 0], [0, 0, 1], [0, 0, 0]]·dt.
+    pub fn discretise(&self, dt_s: f64) -> Result<Discrete> {
+        check::positive("dt_s", dt_s)?;
+        let n = self.states();
+        let mut m = DMatrix::<f64>::zeros(n + 2, n + 2);
+        m.view_mut((0, 0), (n, n)).copy_from(&(&self.a * dt_s));
+        for i in 0..n {
+            m[(i, n)] = self.b[i] * dt_s;
+        }
+        m[(n, n + 1)] = dt_s;
+        let e = m.exp();
+        let phi = e.view((0, 0), (n, n)).into_owned();
+        let g1 = e.view((0, n), (n, 1)).column(0).into_owned();
+        let g2 = e.view((0, n + 1), (n, 1)).column(0).into_owned();
+        if phi
+            .iter()
+            .chain(g1.iter())
+            .chain(g2.iter())
+            .any(|v| !v.is_finite())
+        {
+            return Err(Error::Numerical(
+                "matrix exponential of the discretisation".into(),
+            ));
+        }
+        Ok(Discrete { dt_s, phi, g1, g2 })
+    }
+
+    /// Response from rest to the ground acceleration sampled every `dt_s` (linear between
+    /// samples), exact up to round-off. Column k of the result is output k at every sample.
+    pub fn simulate(&self, dt_s: f64, ground_acceleration_m_per_s2: &[f64]) -> Result<TimeHistory> {
+        let ag = ground_acceleration_m_per_s2;
+        if let Some((i, v)) = ag.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::OutOfRange {
+                name: "ground_acceleration_m_per_s2",
+                value: *v,
+                allowed: format!("finite numbers (sample {i})"),
+            });
+        }
+        let d = self.discretise(dt_s)?;
+        let mut x = DVector::<f64>::zeros(self.states());
+        let mut columns = vec![Vec::with_capacity(ag.len()); self.outputs.len()];
+        for k in 0..ag.len() {
+            for (col, (_, c, dd)) in columns.iter_mut().zip(&self.outputs) {
+                col.push(c.dot(&x) + dd * ag[k]);
+            }
+            if k + 1 < ag.len() {
+                x = &d.phi * &x + &d.g1 * ag[k] + &d.g2 * ((ag[k + 1] - ag[k]) / dt_s);
+            }
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Numerical("time history became non-finite".into()));
+        }
+        Ok(TimeHistory {
+            dt_s,
+            names: self.output_names(),
+            columns,
+        })
+    }
+}
+
+/// The discrete (first-order-hold) form of a [`LinearModel`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Discrete {
+    /// Step. s.
+    pub dt_s: f64,
+    /// Φ = e^{A dt}.
+    pub phi: DMatrix<f64>,
+    /// Γ1 = ∫₀^dt e^{Aτ} dτ B.
+    pub g1: DVector<f64>,
+    /// Γ2 = ∫₀^dt e^{Aτ}(dt − τ) dτ B (coefficient of the input slope).
+    pub g2: DVector<f64>,
+}
+
+/// Sampled outputs of a simulation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TimeHistory {
+    /// Sample spacing. s.
+    pub dt_s: f64,
+    /// Output names, one per column.
+    pub names: Vec<&'static str>,
+    /// Output samples, one column per name.
+    pub columns: Vec<Vec<f64>>,
+}
+
+impl TimeHistory {
+    /// Samples of the named output.
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.names
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| self.columns[i].as_slice())
+    }
+
+    /// RMS of the named output over samples `from..`.
+    pub fn rms(&self, name: &str, from: usize) -> Option<f64> {
+        let c = self.column(name)?.get(from..)?;
+        (!c.is_empty()).then(|| (c.iter().map(|v| v * v).sum::<f64>() / c.len() as f64).sqrt())
+    }
+
+    /// Peak absolute value of the named output.
+    pub fn peak(&self, name: &str) -> Option<f64> {
+        self.column(name)
+            .map(|c| c.iter().fold(0.0_f64, |m, v| m.max(v.abs())))
+    }
+}
