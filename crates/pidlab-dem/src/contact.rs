@@ -1,0 +1,379 @@
+//! Contact laws as swappable sub-models (DEM.md §3): normal (Hertz, linear), damping
+//! (restitution-based as LIGGGHTS `model hertz`, optionally clipped at zero force; the paper's
+//! linear dashpot), tangential (Mindlin history with the Coulomb cap) and rolling resistance
+//! (CDT, EPSD). A contact is a pure function of the overlap, the relative motion and its history.
+
+use rapier3d_f64::glamx::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Normal elastic law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum NormalLaw {
+    /// F = (4/3) E* √R* δ^{3/2}.
+    Hertz,
+    /// F = k δ (the paper's equivalent-model assumption).
+    Linear {
+        /// k. N/m.
+        stiffness_n_per_m: f64,
+    },
+}
+
+/// How the restitution-based damping treats the end of a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestitutionVariant {
+    /// As LIGGGHTS `model hertz`: the total normal force may turn slightly attractive at the
+    /// end of a contact; with the closed-form β the effective restitution equals e.
+    #[default]
+    Liggghts,
+    /// The total normal force is clipped at zero (as Yade); β is recalibrated numerically so
+    /// that the effective restitution still equals e.
+    Clipped,
+}
+
+/// Normal damping law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum DampingLaw {
+    /// F_d = −2√(5/6) β √(S_n m*) v_n, β = ln e/√(ln² e + π²) (Hertz); for the linear law
+    /// F_d = −2β√(k m*) v_n (exact restitution for a linear spring–dashpot).
+    Restitution {
+        /// Attractive end of contact allowed (LIGGGHTS) or clipped.
+        variant: RestitutionVariant,
+    },
+    /// The paper's linear dashpot c_n = 2ζ√(m* k_n,lin), with k_n,lin the linear stiffness or
+    /// the Hertz tangent S_n at the current overlap.
+    Paper {
+        /// ζ.
+        damping_ratio: f64,
+    },
+}
+
+/// Rolling resistance law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RollingLaw {
+    /// No rolling resistance.
+    None,
+    /// Constant directional torque M_r = −μ_r R* |F_n| ω̂_rel (LIGGGHTS `rolling_friction cdt`),
+    /// limited so that it cannot reverse ω_rel within one step.
+    Cdt,
+    /// Elastic–plastic spring–dashpot without the dashpot (EPSD2): k_r = 2.25 S_n μ_r² R*²,
+    /// |M_r| ≤ μ_r R* |F_n|.
+    Epsd,
+}
+
+/// The complete contact model for one material pair.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactLaw {
+    /// Normal elastic law.
+    pub normal: NormalLaw,
+    /// Normal (and tangential) damping.
+    pub damping: DampingLaw,
+    /// Rolling resistance law.
+    pub rolling: RollingLaw,
+    /// Coefficient of restitution e in (0, 1] (used by [`DampingLaw::Restitution`]).
+    pub restitution: f64,
+    /// Sliding friction μ_s ≥ 0 (0 disables the tangential force).
+    pub sliding_friction: f64,
+    /// Dimensionless rolling friction μ_r (the paper's μ_f = μ_r·R is a length).
+    pub rolling_friction: f64,
+}
+
+/// Properties of one interacting pair (particle–particle or particle–wall), fixed per pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairProps {
+    /// E*. Pa.
+    pub e_star: f64,
+    /// G*. Pa.
+    pub g_star: f64,
+    /// R*. m.
+    pub r_star: f64,
+    /// m*. kg.
+    pub m_star: f64,
+    /// Effective rolling inertia I* (I_i I_j/(I_i + I_j), wall: I_i). kg m².
+    pub i_star: f64,
+    /// β of the restitution damping (≤ 0), already recalibrated for the clipped variant.
+    pub beta: f64,
+}
+
+impl PairProps {
+    /// 1/E* = (1−ν_i²)/E_i + (1−ν_j²)/E_j ; 1/G* = 2(2−ν_i)(1+ν_i)/E_i + 2(2−ν_j)(1+ν_j)/E_j.
+    pub fn moduli(e_i: f64, nu_i: f64, e_j: f64, nu_j: f64) -> (f64, f64) {
+        let e_star = 1.0 / ((1.0 - nu_i * nu_i) / e_i + (1.0 - nu_j * nu_j) / e_j);
+        let g_star = 1.0
+            / (2.0 * (2.0 - nu_i) * (1.0 + nu_i) / e_i + 2.0 * (2.0 - nu_j) * (1.0 + nu_j) / e_j);
+        (e_star, g_star)
+    }
+}
+
+/// β = ln e/√(ln² e + π²), the closed form of the restitution-based damping (0 for e = 1).
+pub fn beta_of_restitution(e: f64) -> f64 {
+    let l = e.ln();
+    l / (l * l + std::f64::consts::PI.powi(2)).sqrt()
+}
+
+/// History of one contact: the tangential spring ξ_t and the EPSD rolling moment.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct History {
+    /// Accumulated tangential displacement. m.
+    pub xi_t: DVec3,
+    /// EPSD rolling spring moment. N m.
+    pub m_roll: DVec3,
+    /// Tangential elastic energy stored at the end of the last step. J.
+    pub u_t: f64,
+    /// Rolling elastic energy stored at the end of the last step. J.
+    pub u_r: f64,
+}
+
+/// Kinematics of one contact at the current positions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics {
+    /// Overlap δ > 0. m.
+    pub overlap_m: f64,
+    /// Unit normal from body i towards body j (or the wall).
+    pub normal: DVec3,
+    /// Velocity of i minus velocity of j at the contact point. m/s.
+    pub v_rel: DVec3,
+    /// Angular velocity of i minus that of j. rad/s.
+    pub w_rel: DVec3,
+}
+
+/// Forces of one contact and its energy terms over the step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactForce {
+    /// The unit normal used (from i towards j or the wall).
+    pub normal: DVec3,
+    /// Force on body i (body j gets the opposite). N.
+    pub force_on_i: DVec3,
+    /// Tangential part of `force_on_i`, which acts at the contact point. N.
+    pub tangential_on_i: DVec3,
+    /// Rolling-resistance couple on i (j gets the opposite). N m.
+    pub couple_on_i: DVec3,
+    /// |F_n|, the total normal force (may be negative for the LIGGGHTS variant). N.
+    pub normal_force_n: f64,
+    /// Normal elastic energy stored now. J.
+    pub u_normal_j: f64,
+    /// Normal damping force actually applied (after clipping), along the normal: the damping
+    /// part of `normal_force_n`. N.
+    pub damping_normal_n: f64,
+    /// Change of the tangential spring energy over this evaluation. J.
+    pub du_tangential_j: f64,
+    /// Change of the rolling spring energy over this evaluation. J.
+    pub du_rolling_j: f64,
+    /// Energy dissipated this step by normal damping, with the velocities given. J.
+    pub diss_normal_j: f64,
+    /// Energy dissipated this step by tangential friction and tangential damping. J.
+    pub diss_tangential_j: f64,
+    /// Energy dissipated this step by rolling resistance. J.
+    pub diss_rolling_j: f64,
+    /// Tangential elastic energy now (also stored in the history). J.
+    pub u_tangential_j: f64,
+    /// Rolling elastic energy now (EPSD). J.
+    pub u_rolling_j: f64,
+}
+
+/// Evaluates one contact. `h` is updated in place (rotate, accumulate, truncate).
+pub fn evaluate(
+    law: &ContactLaw,
+    p: &PairProps,
+    k: &Kinematics,
+    dt: f64,
+    h: &mut History,
+) -> ContactForce {
+    let d = k.overlap_m.max(0.0);
+    let n = k.normal;
+    let vn = k.v_rel.dot(n); // δ̇ > 0 approaching
+    // Normal elastic force, its tangent stiffness and stored energy.
+    let (f_el, s_n, u_n) = match law.normal {
+        NormalLaw::Hertz => {
+            let kh = 4.0 / 3.0 * p.e_star * p.r_star.sqrt();
+            let sq = d.sqrt();
+            (
+                kh * d * sq,
+                2.0 * p.e_star * (p.r_star * d).sqrt(),
+                0.4 * kh * d * d * sq,
+            )
+        }
+        NormalLaw::Linear {
+            stiffness_n_per_m: kl,
+        } => (kl * d, kl, 0.5 * kl * d * d),
+    };
+    let is_linear = matches!(law.normal, NormalLaw::Linear { .. });
+    // Damping coefficient (N s/m) of the normal and tangential directions.
+    let (c_n, damp_factor_t) = match law.damping {
+        DampingLaw::Restitution { .. } => {
+            let f = if is_linear {
+                2.0
+            } else {
+                2.0 * (5.0f64 / 6.0).sqrt()
+            };
+            (-f * p.beta * (s_n * p.m_star).sqrt(), -f * p.beta)
+        }
+        DampingLaw::Paper { damping_ratio } => (
+            2.0 * damping_ratio * (p.m_star * s_n).sqrt(),
+            2.0 * damping_ratio,
+        ),
+    };
+    let f_d = c_n * vn;
+    let mut f_n = f_el + f_d;
+    let clipped = matches!(
+        law.damping,
+        DampingLaw::Restitution {
+            variant: RestitutionVariant::Clipped
+        }
+    ) || matches!(law.damping, DampingLaw::Paper { .. });
+    let mut f_damp = f_d;
+    if clipped && f_n < 0.0 {
+        // The damping force is reduced to cancel the spring.
+        f_damp = -f_el;
+        f_n = 0.0;
+    }
+    let mut out = ContactForce {
+        normal: n,
+        normal_force_n: f_n,
+        damping_normal_n: f_damp,
+        diss_normal_j: f_damp * vn * dt,
+        u_normal_j: u_n,
+        ..Default::default()
+    };
+    let mut force = -f_n * n;
+
+    // Tangential: Mindlin spring with history, Coulomb cap.
+    if law.sliding_friction > 0.0 {
+        let v_t = k.v_rel - vn * n;
+        // Rotate the stored spring into the current tangent plane, keeping its length.
+        let old = h.xi_t;
+        let mut xi = old - old.dot(n) * n;
+        let l_old = old.length();
+        let l_new = xi.length();
+        if l_new > 0.0 {
+            xi *= l_old / l_new;
+        }
+        xi += v_t * dt;
+        let s_t = if is_linear {
+            s_n * 4.0 * p.g_star / p.e_star
+        } else {
+            8.0 * p.g_star * (p.r_star * d).sqrt()
+        };
+        let gamma_t = damp_factor_t * (s_t * p.m_star).sqrt();
+        let mut f_t = -s_t * xi - gamma_t * v_t;
+        let cap = law.sliding_friction * f_n.abs();
+        let mag = f_t.length();
+        if mag > cap {
+            f_t *= if mag > 0.0 { cap / mag } else { 0.0 };
+            xi = if s_t > 0.0 { -f_t / s_t } else { DVec3::ZERO };
+        }
+        let u_t = if s_t > 0.0 {
+            0.5 * s_t * xi.length_squared()
+        } else {
+            0.0
+        };
+        // Energy taken from the bodies by the tangential force over the step, less what the
+        // spring now stores more than before: friction and tangential damping.
+        out.diss_tangential_j = -f_t.dot(v_t) * dt - (u_t - h.u_t);
+        out.du_tangential_j = u_t - h.u_t;
+        out.u_tangential_j = u_t;
+        h.xi_t = xi;
+        h.u_t = u_t;
+        out.tangential_on_i = f_t;
+        force += f_t;
+    }
+
+    // Rolling resistance on the tangential part of the relative angular velocity.
+    if law.rolling_friction > 0.0 {
+        let w_t = k.w_rel - k.w_rel.dot(n) * n;
+        let m_max = law.rolling_friction * p.r_star * f_n.abs();
+        match law.rolling {
+            RollingLaw::None => {}
+            RollingLaw::Cdt => {
+                let w = w_t.length();
+                if w > 0.0 {
+                    // Cap at the couple that would just stop the relative rotation this step.
+                    let m = m_max.min(p.i_star * w / dt);
+                    let c = -m * w_t / w;
+                    out.couple_on_i = c;
+                    out.diss_rolling_j = -c.dot(w_t) * dt;
+                }
+            }
+            RollingLaw::Epsd => {
+                let k_r = 2.25 * s_n * law.rolling_friction.powi(2) * p.r_star.powi(2);
+                let old = h.m_roll;
+                let mut m = old - old.dot(n) * n;
+                let (lo, ln) = (old.length(), m.length());
+                if ln > 0.0 {
+                    m *= lo / ln;
+                }
+                m -= k_r * w_t * dt;
+                let mag = m.length();
+                if mag > m_max {
+                    m *= m_max / mag;
+                }
+                let u_r = if k_r > 0.0 {
+                    0.5 * m.length_squared() / k_r
+                } else {
+                    0.0
+                };
+                out.diss_rolling_j = -m.dot(w_t) * dt - (u_r - h.u_r);
+                out.du_rolling_j = u_r - h.u_r;
+                out.u_rolling_j = u_r;
+                h.m_roll = m;
+                h.u_r = u_r;
+                out.couple_on_i = m;
+            }
+        }
+    }
+    out.force_on_i = force;
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn beta_closed_form() {
+        assert_eq!(beta_of_restitution(1.0), 0.0);
+        let b = beta_of_restitution(0.5);
+        assert!((b + 0.2154537).abs() < 1e-6);
+    }
+
+    #[test]
+    fn coulomb_cap_holds_and_friction_dissipates() {
+        let law = ContactLaw {
+            normal: NormalLaw::Hertz,
+            damping: DampingLaw::Restitution {
+                variant: RestitutionVariant::Liggghts,
+            },
+            rolling: RollingLaw::None,
+            restitution: 0.9,
+            sliding_friction: 0.3,
+            rolling_friction: 0.0,
+        };
+        let (e, g) = PairProps::moduli(1e8, 0.3, 1e8, 0.3);
+        let p = PairProps {
+            e_star: e,
+            g_star: g,
+            r_star: 0.004,
+            m_star: 2e-3,
+            i_star: 1e-8,
+            beta: beta_of_restitution(0.9),
+        };
+        let v = DVec3::new(0.5, 0.0, 0.0);
+        let k = Kinematics {
+            overlap_m: 1e-5,
+            normal: DVec3::Z,
+            v_rel: v,
+            w_rel: DVec3::ZERO,
+        };
+        let mut h = History::default();
+        let mut diss = 0.0;
+        for _ in 0..1000 {
+            let f = evaluate(&law, &p, &k, 1e-5, &mut h);
+            assert!(f.tangential_on_i.length() <= 0.3 * f.normal_force_n.abs() * (1.0 + 1e-12));
+            diss += f.diss_tangential_j;
+        }
+        assert!(diss > 0.0);
+    }
+}

@@ -1,0 +1,25 @@
+//! Discrete-element simulation of the particle-inertial damper (`shared/spec/DEM.md`).
+//!
+//! rapier3d-f64 hosts the bodies, the integration (symplectic Euler) and the broad phase; this
+//! crate owns the contact law and its history ([`contact`]), the analytic cavity walls
+//! ([`cavity`]), the torque on the flywheel and the structure/screw equations ([`Simulation`]).
+//! SI units throughout; world frame z up, the flywheel turns about z.
+#![warn(missing_docs)]
+
+pub mod calibrate;
+pub mod cavity;
+pub mod config;
+pub mod contact;
+pub mod energy;
+mod error;
+mod packing;
+mod sim;
+pub mod timestep;
+
+pub use config::{
+    CavityConfig, Drive, GroundAcceleration, InitialParticle, Material, Placement, SimConfig,
+    SolverConfig, Species, TimeStep,
+};
+pub use energy::EnergyTerms;
+pub use error::{Error, Result};
+pub use sim::{Derived, ParticleState, Sample, Simulation};

@@ -1,0 +1,114 @@
+//! Seeded placement of the particles in the cavity: random without overlap, or a lattice.
+
+use crate::cavity::Cavity;
+use crate::{Error, Result};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d_f64::glamx::DVec3;
+use std::collections::HashMap;
+
+/// A uniform grid of placed spheres for overlap queries during placement only.
+struct Grid {
+    cell: f64,
+    map: HashMap<(i64, i64, i64), Vec<usize>>,
+}
+
+impl Grid {
+    fn key(&self, p: DVec3) -> (i64, i64, i64) {
+        (
+            (p.x / self.cell).floor() as i64,
+            (p.y / self.cell).floor() as i64,
+            (p.z / self.cell).floor() as i64,
+        )
+    }
+
+    fn clear_of(&self, p: DVec3, r: f64, placed: &[(DVec3, f64)]) -> bool {
+        let (i, j, k) = self.key(p);
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                for dk in -1..=1 {
+                    if let Some(v) = self.map.get(&(i + di, j + dj, k + dk)) {
+                        for &q in v {
+                            let (c, rq) = placed[q];
+                            if (c - p).length() < r + rq {
+                                return false;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
+/// Random positions without overlap for spheres of the given radii (in order), seeded.
+pub fn random(cavity: &Cavity, radii: &[f64], seed: u64) -> Result<Vec<DVec3>> {
+    let c = *cavity.config();
+    let r_max = radii.iter().fold(0.0_f64, |m, r| m.max(*r));
+    let mut grid = Grid {
+        cell: 2.0 * r_max,
+        map: HashMap::new(),
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut placed: Vec<(DVec3, f64)> = Vec::with_capacity(radii.len());
+    for (i, &r) in radii.iter().enumerate() {
+        let (lo, hi) = (
+            (c.inner_radius_m + r).powi(2),
+            (c.outer_radius_m - r).powi(2),
+        );
+        let mut ok = false;
+        for _ in 0..20_000 {
+            let rho = rng.random_range(lo..hi).sqrt();
+            let phi = rng.random_range(0.0..2.0 * std::f64::consts::PI);
+            let z = rng.random_range(r..(c.height_m - r).max(r + 1e-12));
+            let p = DVec3::new(rho * phi.cos(), rho * phi.sin(), z);
+            if cavity.fits(p, r) && grid.clear_of(p, r, &placed) {
+                let key = grid.key(p);
+                grid.map.entry(key).or_default().push(placed.len());
+                placed.push((p, r));
+                ok = true;
+                break;
+            }
+        }
+        if !ok {
+            return Err(Error::Packing(format!(
+                "no room for particle {} of {} after 20000 random tries; use placement = \"lattice\", \
+                 fewer particles or a taller cavity",
+                i + 1,
+                radii.len()
+            )));
+        }
+    }
+    Ok(placed.into_iter().map(|(p, _)| p).collect())
+}
+
+/// A cubic lattice (spacing 2·R_max·1.001) filling the free volume from the floor up.
+pub fn lattice(cavity: &Cavity, radii: &[f64]) -> Result<Vec<DVec3>> {
+    let c = *cavity.config();
+    let r = radii.iter().fold(0.0_f64, |m, r| m.max(*r));
+    let s = 2.0 * r * 1.001;
+    let n_xy = (2.0 * c.outer_radius_m / s).ceil() as i64;
+    let n_z = ((c.height_m - 2.0 * r) / s).floor() as i64 + 1;
+    let mut pts = Vec::new();
+    for k in 0..n_z {
+        let z = r * 1.0005 + k as f64 * s;
+        for j in -n_xy..=n_xy {
+            for i in -n_xy..=n_xy {
+                let p = DVec3::new(i as f64 * s + 0.5 * s, j as f64 * s + 0.5 * s, z);
+                if cavity.fits(p, r) {
+                    pts.push(p);
+                }
+            }
+        }
+    }
+    if pts.len() < radii.len() {
+        return Err(Error::Packing(format!(
+            "the lattice holds {} particles of radius {r} m, {} requested",
+            pts.len(),
+            radii.len()
+        )));
+    }
+    pts.truncate(radii.len());
+    Ok(pts)
+}
