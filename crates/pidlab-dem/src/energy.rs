@@ -67,22 +67,20 @@ impl EnergyTerms {
         ]
     }
 
-    /// |E_in − ΔE_stored − E_diss| since `start`, relative to the largest change of any single
-    /// term (so that an elastic bed, with no input and no dissipation, is measured against the
-    /// energy it turns over between kinetic and potential form).
-    pub fn closure_error(&self, start: &EnergyTerms) -> f64 {
+    /// E_in − ΔE_stored − E_diss since `start`: what the books fail to account for. J.
+    pub fn residual_j(&self, start: &EnergyTerms) -> f64 {
         let d_stored = self.stored_j() - start.stored_j();
         let e_in = self.input_j - start.input_j;
         let diss = self.dissipated_j() - start.dissipated_j();
-        let scale = self
-            .terms()
+        e_in - d_stored - diss
+    }
+
+    /// The largest change of any single term since `start`: the energy turned over (an elastic
+    /// bed with no input and no dissipation still turns potential into kinetic energy). J.
+    pub fn turnover_j(&self, start: &EnergyTerms) -> f64 {
+        self.terms()
             .iter()
             .zip(start.terms())
-            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
-        if scale > 0.0 {
-            (e_in - d_stored - diss).abs() / scale
-        } else {
-            0.0
-        }
+            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()))
     }
 }

@@ -82,7 +82,8 @@ pub struct Sample {
     pub max_overlap_ratio: f64,
     /// Energy terms.
     pub energy: EnergyTerms,
-    /// Energy closure error of the run so far (see [`EnergyTerms::closure_error`]).
+    /// Energy closure error of the run so far: |E_in − ΔE_stored − E_diss| over the largest
+    /// energy turnover seen so far in the run (see [`EnergyTerms::residual_j`]).
     pub energy_closure_error: f64,
 }
 
@@ -150,6 +151,8 @@ pub struct Simulation {
     v: f64,
     energy: EnergyTerms,
     energy_start: EnergyTerms,
+    /// Largest energy turnover seen since the start of the run. J.
+    turnover_j: f64,
     last: Sample,
 }
 
@@ -362,6 +365,7 @@ impl Simulation {
             v: 0.0,
             energy: EnergyTerms::default(),
             energy_start: EnergyTerms::default(),
+            turnover_j: 0.0,
             last: Sample::default(),
             cfg,
         };
@@ -390,7 +394,8 @@ impl Simulation {
         self.steps
     }
 
-    /// The scalars at the current time.
+    /// The scalars at `sample().t_s`: the state at the start of the last step and the forces
+    /// computed from it (so that every field refers to one instant).
     pub fn sample(&self) -> &Sample {
         &self.last
     }
@@ -400,7 +405,7 @@ impl Simulation {
         self.radius.len()
     }
 
-    /// Particle states at the current time, in id order.
+    /// Particle states at `sample().t_s` (the start of the last step), in id order.
     pub fn particles(&self) -> Vec<ParticleState> {
         (0..self.radius.len())
             .map(|i| ParticleState {
@@ -431,6 +436,7 @@ impl Simulation {
         self.energy = EnergyTerms::default();
         self.refresh_sample()?;
         self.energy_start = self.last.energy;
+        self.turnover_j = 0.0;
         Ok(())
     }
 
@@ -748,7 +754,12 @@ impl Simulation {
         e.diss_normal_j += nn * dn;
         e.diss_tangential_j += nn * dtg;
         e.diss_rolling_j += nn * dr;
-        s.energy_closure_error = s.energy.closure_error(&self.energy_start);
+        self.turnover_j = self.turnover_j.max(s.energy.turnover_j(&self.energy_start));
+        s.energy_closure_error = if self.turnover_j > 0.0 {
+            s.energy.residual_j(&self.energy_start).abs() / self.turnover_j
+        } else {
+            0.0
+        };
         self.last = s;
         self.energy = e;
 
@@ -996,6 +1007,7 @@ fn derive(
     let rayleigh = cfg
         .species
         .iter()
+        .filter(|s| s.count > 0 || matches!(cfg.placement, Placement::Explicit { .. }))
         .map(|s| {
             timestep::rayleigh_time_s(
                 s.radius_m,
@@ -1034,11 +1046,27 @@ fn derive(
         .solver
         .impact_speed_m_per_s
         .unwrap_or(drive_speed.max(fall).max(0.1));
-    let hertz = pw
-        .iter()
-        .map(|p| timestep::hertz_time_s(p.m_star, p.r_star, p.e_star, v))
-        .fold(f64::INFINITY, f64::min);
-    let critical = rayleigh.min(hertz);
+    let hertz = if mass.is_empty() {
+        f64::INFINITY
+    } else {
+        pw.iter()
+            .map(|p| timestep::hertz_time_s(p.m_star, p.r_star, p.e_star, v))
+            .fold(f64::INFINITY, f64::min)
+    };
+    // Without particles the step only has to resolve the drive or the structure: the automatic
+    // step is then 1/2000 of the shortest period.
+    let period = match &cfg.drive {
+        Drive::Fixed => 1.0,
+        Drive::Rotation { frequency_hz, .. } | Drive::ScrewDisplacement { frequency_hz, .. } => {
+            1.0 / frequency_hz
+        }
+        Drive::Coupled { structure, .. } => 2.0 * PI / structure.omega_rad_per_s(),
+    };
+    let critical = if mass.is_empty() {
+        period / 2000.0 / 0.15
+    } else {
+        rayleigh.min(hertz)
+    };
     let dt = match cfg.solver.time_step {
         TimeStep::Auto { safety } => safety * critical,
         TimeStep::Fixed { dt_s } => {
@@ -1078,4 +1106,88 @@ fn derive(
         particle_mass_kg: mass.iter().sum(),
         particles: mass.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{CavityConfig, Material, SolverConfig, Species};
+    use crate::contact::RollingLaw;
+
+    #[test]
+    fn broad_phase_candidates_contain_every_touching_pair() {
+        // rapier's intersection graph is one step old; the sensor skin must make it a superset
+        // of the pairs that overlap now. Checked against brute force over a violent run.
+        let mat = Material {
+            youngs_modulus_pa: 1e8,
+            poisson_ratio: 0.3,
+        };
+        let cfg = SimConfig {
+            seed: 3,
+            gravity_m_per_s2: [0.0, 0.0, -9.81],
+            screw_lead_m: 0.01,
+            flywheel_inertia_kg_m2: 0.03,
+            cavity: CavityConfig {
+                inner_radius_m: 0.03,
+                outer_radius_m: 0.08,
+                height_m: 0.02,
+                baffles: 8,
+                baffle_thickness_m: 0.002,
+            },
+            species: vec![
+                Species {
+                    count: 150,
+                    radius_m: 0.004,
+                    density_kg_per_m3: 7800.0,
+                    material: mat,
+                },
+                Species {
+                    count: 50,
+                    radius_m: 0.003,
+                    density_kg_per_m3: 7800.0,
+                    material: mat,
+                },
+            ],
+            wall: mat,
+            contact: ContactLaw {
+                normal: NormalLaw::Hertz,
+                damping: DampingLaw::Restitution {
+                    variant: RestitutionVariant::Liggghts,
+                },
+                rolling: RollingLaw::Cdt,
+                restitution: 0.5,
+                sliding_friction: 0.3,
+                rolling_friction: 0.01,
+            },
+            placement: Placement::Random,
+            drive: Drive::Rotation {
+                amplitude_rad: 0.5,
+                frequency_hz: 2.5,
+                ramp_cycles: 0.0,
+            },
+            solver: SolverConfig::default(),
+        };
+        let mut sim = Simulation::new(cfg).unwrap();
+        let n = sim.particle_count();
+        let mut checked = 0;
+        for k in 0..3000 {
+            sim.step().unwrap();
+            if k % 25 == 0 {
+                sim.read_state();
+                sim.collect_pairs();
+                for i in 0..n {
+                    for j in i + 1..n {
+                        if (sim.pos[j] - sim.pos[i]).length() < sim.radius[i] + sim.radius[j] {
+                            assert!(
+                                sim.pairs.binary_search(&(i as u32, j as u32)).is_ok(),
+                                "pair ({i}, {j}) missed at step {k}"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 1000, "only {checked} touching pairs seen");
+    }
 }
