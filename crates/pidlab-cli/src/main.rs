@@ -3,6 +3,7 @@
 //! and what is allowed.
 
 mod args;
+mod bench_cmd;
 mod model_cmd;
 mod optimize_cmd;
 mod output;
@@ -32,6 +33,9 @@ enum Command {
     Optimize(optimize_cmd::OptimizeCommand),
     /// Recompute the paper's Table 2 (twelve designs) beside the printed values.
     Table2(table2_cmd::Table2Args),
+    /// Speed measurements (particle-steps per second of the DEM).
+    #[command(subcommand)]
+    Bench(bench_cmd::BenchCommand),
 }
 
 fn main() -> ExitCode {
@@ -57,6 +61,7 @@ fn main() -> ExitCode {
         Command::Model(c) => model_cmd::run(c),
         Command::Optimize(c) => optimize_cmd::run(c),
         Command::Table2(a) => table2_cmd::run(a),
+        Command::Bench(c) => bench_cmd::run(c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -69,38 +69,21 @@ impl Cavity {
         push(1, c.outer_radius_m - rho, radial);
         push(2, p.z, -DVec3::Z);
         push(3, c.height_m - p.z, DVec3::Z);
-        let nb = self.dirs.len();
-        if nb == 0 {
-            return;
-        }
-        let two_pi = 2.0 * std::f64::consts::PI;
-        let ang = p.y.atan2(p.x).rem_euclid(two_pi);
-        let k_lo = ((ang / two_pi * nb as f64).floor() as usize).min(nb - 1);
-        let k_hi = (k_lo + 1) % nb;
-        for (k, side_pos) in [(k_lo, true), (k_hi, false)] {
-            let (cs, sn) = self.dirs[k];
-            // Along the baffle and across it.
+        // Every baffle: a sphere near the plate of baffle k lies within the plate's radial span
+        // and closer to its mid-plane than r + t_b/2 (two dot products a baffle, no atan2).
+        for (k, &(cs, sn)) in self.dirs.iter().enumerate() {
             let along = p.x * cs + p.y * sn;
             if along < c.inner_radius_m - r || along > c.outer_radius_m + r {
                 continue;
             }
             let across = -p.x * sn + p.y * cs; // > 0 on the increasing-angle side
             let e_n = DVec3::new(-sn, cs, 0.0);
-            // The sphere is on the + side of its lower baffle and on the − side of its upper one.
-            let (dist, normal, face) = if side_pos {
-                (
-                    across - 0.5 * c.baffle_thickness_m,
-                    -e_n,
-                    4 + 2 * k as FeatureId,
-                )
+            let dist = across.abs() - 0.5 * c.baffle_thickness_m;
+            if across >= 0.0 {
+                push(4 + 2 * k as FeatureId, dist, -e_n);
             } else {
-                (
-                    -across - 0.5 * c.baffle_thickness_m,
-                    e_n,
-                    5 + 2 * k as FeatureId,
-                )
-            };
-            push(face, dist, normal);
+                push(5 + 2 * k as FeatureId, dist, e_n);
+            }
         }
     }
 

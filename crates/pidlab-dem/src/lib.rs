@@ -6,6 +6,7 @@
 //! SI units throughout; world frame z up, the flywheel turns about z.
 #![warn(missing_docs)]
 
+pub mod bench_scene;
 pub mod calibrate;
 pub mod cavity;
 pub mod config;

@@ -1,8 +1,14 @@
 //! The stepping loop. rapier owns the bodies, the integration (`PhysicsPipeline::step` with one
-//! solver iteration = symplectic Euler) and the broad phase (inflated sensor balls, whose
-//! intersection graph is the candidate list); this module owns the overlaps (recomputed from
-//! current positions), the contact law and its history, the analytic walls, the torque on the
-//! flywheel and the structure/screw equations, integrated with the same scheme (DEM.md §5).
+//! solver iteration = symplectic Euler) and the broad phase (its BVH of the particle balls,
+//! queried for a Verlet candidate list); this module owns the overlaps (recomputed from current
+//! positions), the contact law and its history, the analytic walls, the torque on the flywheel
+//! and the structure/screw equations, integrated with the same scheme (DEM.md §5).
+//!
+//! Candidate pairs: DEM.md §5 used rapier's sensor intersection graph, refreshed by the narrow
+//! phase every step. On the dense 1000-particle bed that narrow phase was 60 % of rapier's step
+//! (0.26 of 0.41 ms), so the balls take part in no rapier pair (empty collision types) and the
+//! candidates come from rapier's BVH instead, rebuilt only when a particle has moved by half the
+//! skin since the last rebuild (the Verlet-list criterion: no pair outside the list can touch).
 
 use crate::calibrate;
 use crate::cavity::{Cavity, FeatureId, WallHit};
@@ -21,9 +27,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Broad-phase skin: sensor balls are this fraction larger than the particles, so that the
-/// candidate list (one step old) contains every pair that can touch in the next step.
-const SKIN: f64 = 0.1;
+/// Verlet skin as a fraction of the largest radius: pairs closer than R_i + R_j + skin at a
+/// rebuild are candidates until some particle has moved by skin/2.
+const SKIN: f64 = 0.25;
 
 /// Derived quantities of a run, computed once (DEM.md §4, §7).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -133,8 +139,16 @@ pub struct Simulation {
     force: Vec<DVec3>,
     torque: Vec<DVec3>,
     pairs: Vec<(u32, u32)>,
+    /// Positions at the last candidate-list rebuild (empty: rebuild now).
+    verlet_ref: Vec<DVec3>,
+    /// Skin of the candidate list. m.
+    skin_m: f64,
+    /// Rebuilds so far.
+    rebuilds: u64,
     records: Vec<Record>,
     pp_hist: Vec<Vec<(u32, History)>>,
+    /// Spare buffers for the next step's particle–particle histories.
+    pp_hist_spare: Vec<Vec<(u32, History)>>,
     pw_hist: Vec<Vec<(FeatureId, History)>>,
     gravity: DVec3,
     // Time and the flywheel / structure state.
@@ -318,16 +332,17 @@ impl Simulation {
                     DVec3::splat(inertia[i]),
                 ))
                 .build();
-            let collider = ColliderBuilder::ball(radius[i] * (1.0 + SKIN))
+            let collider = ColliderBuilder::ball(radius[i])
                 .sensor(true)
                 .density(0.0)
-                .active_collision_types(ActiveCollisionTypes::DYNAMIC_DYNAMIC)
+                .active_collision_types(ActiveCollisionTypes::empty())
                 .user_data(i as u128)
                 .build();
             let (h, _) = world.insert(body, collider);
             handles.push(h);
         }
         world.detect_collisions(&(), &());
+        let radius_max = radius.iter().fold(0.0_f64, |m, r| m.max(*r));
 
         let g = DVec3::from_array(cfg.gravity_m_per_s2);
         let mut sim = Self {
@@ -349,8 +364,12 @@ impl Simulation {
             force: vec![DVec3::ZERO; n],
             torque: vec![DVec3::ZERO; n],
             pairs: Vec::new(),
+            verlet_ref: Vec::new(),
+            skin_m: SKIN * radius_max,
+            rebuilds: 0,
             records: Vec::new(),
             pp_hist: vec![Vec::new(); n],
+            pp_hist_spare: vec![Vec::new(); n],
             pw_hist: vec![Vec::new(); n],
             gravity: g,
             phase: Phase::Running,
@@ -501,19 +520,46 @@ impl Simulation {
         }
     }
 
-    /// Candidate pairs from rapier's intersection graph, sorted (deterministic order).
+    /// Candidate pairs (i < j, sorted): rebuilt from rapier's BVH when some particle has moved
+    /// by more than skin/2 since the last rebuild, otherwise kept.
     fn collect_pairs(&mut self) {
+        let n = self.radius.len();
+        let half = 0.5 * self.skin_m;
+        let stale = self.verlet_ref.len() != n
+            || self
+                .pos
+                .iter()
+                .zip(&self.verlet_ref)
+                .any(|(p, q)| (*p - *q).length_squared() > half * half);
+        if !stale {
+            return;
+        }
         self.pairs.clear();
-        let colliders = &self.world.colliders;
-        for (c1, c2, _) in self.world.narrow_phase.intersection_pairs() {
-            let (Some(a), Some(b)) = (colliders.get(c1), colliders.get(c2)) else {
-                continue;
-            };
-            let (i, j) = (a.user_data as u32, b.user_data as u32);
-            self.pairs.push((i.min(j), i.max(j)));
+        let r_max = self.radius.iter().fold(0.0_f64, |m, r| m.max(*r));
+        let qp = self.world.query_pipeline();
+        for i in 0..n {
+            // The BVH holds the balls at the start of the last rapier step; the query box is
+            // wide enough for that lag (one step ≪ skin) and the exact test below decides.
+            let e = self.radius[i] + r_max + 2.0 * self.skin_m;
+            let aabb = Aabb::new(self.pos[i] - DVec3::splat(e), self.pos[i] + DVec3::splat(e));
+            for (_, co) in qp.intersect_aabb_conservative(aabb) {
+                let j = co.user_data as usize;
+                if j > i
+                    && (self.pos[j] - self.pos[i]).length()
+                        < self.radius[i] + self.radius[j] + self.skin_m
+                {
+                    self.pairs.push((i as u32, j as u32));
+                }
+            }
         }
         self.pairs.sort_unstable();
-        self.pairs.dedup();
+        self.verlet_ref.clone_from(&self.pos);
+        self.rebuilds += 1;
+    }
+
+    /// Candidate-list rebuilds so far.
+    pub fn candidate_rebuilds(&self) -> u64 {
+        self.rebuilds
     }
 
     /// Computes every contact force at the current state. Returns the torque T_p of the
@@ -565,8 +611,14 @@ impl Simulation {
         } else {
             self.pairs.iter().map(eval_pp).collect()
         };
-        let mut new_pp: Vec<Vec<(u32, History)>> = vec![Vec::new(); n];
-        let mut worst: Option<(f64, String)> = None;
+        // New histories go to the spare buffers (capacity kept), then the buffers swap.
+        let mut new_pp = std::mem::take(&mut self.pp_hist_spare);
+        new_pp.resize_with(n, Vec::new);
+        for v in new_pp.iter_mut() {
+            v.clear();
+        }
+        // The largest overlap ratio and where it occurred: (ratio, i, j or feature, is_wall).
+        let mut worst: (f64, u32, u32, bool) = (0.0, 0, 0, false);
         for (i, j, f, h, c, ratio) in pp.into_iter().flatten() {
             let (iu, ju) = (i as usize, j as usize);
             self.force[iu] += f.force_on_i;
@@ -575,77 +627,108 @@ impl Simulation {
             self.torque[ju] -= (c - self.pos[ju]).cross(f.tangential_on_i) + f.couple_on_i;
             out.add(&f, ratio);
             self.records.push(Record::new(iu, Some(ju), c, &f));
-            if worst.as_ref().is_none_or(|w| ratio > w.0) {
-                worst = Some((ratio, format!("particles {i} and {j}")));
+            if ratio > worst.0 {
+                worst = (ratio, i, j, false);
             }
             new_pp[iu].push((j, h));
         }
-        self.pp_hist = new_pp;
+        self.pp_hist_spare = std::mem::replace(&mut self.pp_hist, new_pp);
 
         // Particle–wall, analytic in the flywheel frame.
         let (rot, rot_inv) = (quat_z(theta), quat_z(-theta));
         let w_wall = DVec3::new(0.0, 0.0, theta_dot);
-        let eval_pw = |i: usize| -> Vec<(FeatureId, ContactForce, History, DVec3, f64)> {
-            let mut hits: Vec<WallHit> = Vec::new();
-            self.cavity
-                .hits(rot_inv * self.pos[i], self.radius[i], &mut hits);
-            let props = &self.pw_props[self.species[i] as usize];
-            hits.iter()
-                .map(|hit| {
-                    let nrm = rot * hit.normal;
-                    let c = self.pos[i] + nrm * (self.radius[i] - hit.overlap_m);
-                    let v_wall = w_wall.cross(c);
-                    let v_rel = self.vel[i] + self.omg[i].cross(c - self.pos[i]) - v_wall;
-                    let mut h = self.pw_hist[i]
-                        .iter()
-                        .find(|e| e.0 == hit.feature)
-                        .map(|e| e.1)
-                        .unwrap_or_default();
-                    let k = Kinematics {
-                        overlap_m: hit.overlap_m,
-                        normal: nrm,
-                        v_rel,
-                        w_rel: self.omg[i] - w_wall,
-                    };
-                    let f = contact::evaluate(&law, props, &k, dt, &mut h);
-                    (hit.feature, f, h, c, hit.overlap_m / self.radius[i])
-                })
-                .collect()
-        };
-        let pw: Vec<_> = if self.cfg.solver.parallel {
-            (0..n).into_par_iter().map(eval_pw).collect()
-        } else {
-            (0..n).map(eval_pw).collect()
+        let frame = WallFrame {
+            rot,
+            rot_inv,
+            w_wall,
+            dt,
+            law,
         };
         let mut t_p = 0.0;
-        for (i, list) in pw.into_iter().enumerate() {
-            let mut hist = Vec::with_capacity(list.len());
-            for (feature, f, h, c, ratio) in list {
-                self.force[i] += f.force_on_i;
-                self.torque[i] += (c - self.pos[i]).cross(f.tangential_on_i) + f.couple_on_i;
+        let mut apply = |sim: &mut Self, i: usize, list: &[WallContact], out: &mut StepContacts| {
+            sim.pw_hist[i].clear();
+            for &(feature, f, h, c, ratio) in list {
+                sim.force[i] += f.force_on_i;
+                sim.torque[i] += (c - sim.pos[i]).cross(f.tangential_on_i) + f.couple_on_i;
                 // The wall feels −F at c and −couple.
                 t_p += c.cross(-f.force_on_i).z - f.couple_on_i.z;
                 out.add(&f, ratio);
-                self.records.push(Record::new(i, None, c, &f));
-                if worst.as_ref().is_none_or(|w| ratio > w.0) {
-                    worst = Some((ratio, format!("particle {i} and wall feature {feature}")));
+                sim.records.push(Record::new(i, None, c, &f));
+                if ratio > worst.0 {
+                    worst = (ratio, i as u32, u32::from(feature), true);
                 }
-                hist.push((feature, h));
+                sim.pw_hist[i].push((feature, h));
             }
-            self.pw_hist[i] = hist;
+        };
+        if self.cfg.solver.parallel {
+            let lists: Vec<Vec<WallContact>> = (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let (mut hits, mut list) = (Vec::new(), Vec::new());
+                    self.wall_contacts(i, &frame, &mut hits, &mut list);
+                    list
+                })
+                .collect();
+            for (i, list) in lists.iter().enumerate() {
+                apply(self, i, list, &mut out);
+            }
+        } else {
+            let (mut hits, mut list) = (Vec::with_capacity(8), Vec::with_capacity(8));
+            for i in 0..n {
+                list.clear();
+                self.wall_contacts(i, &frame, &mut hits, &mut list);
+                apply(self, i, &list, &mut out);
+            }
         }
-        out.torque = t_p;
-        if let Some((ratio, what)) = worst
-            && ratio > self.cfg.solver.max_overlap_ratio
-        {
+        if worst.0 > self.cfg.solver.max_overlap_ratio {
+            let what = if worst.3 {
+                format!("particle {} and wall feature {}", worst.1, worst.2)
+            } else {
+                format!("particles {} and {}", worst.1, worst.2)
+            };
             return Err(Error::Overlap {
                 time_s: self.time_s,
-                ratio,
+                ratio: worst.0,
                 limit: self.cfg.solver.max_overlap_ratio,
                 what,
             });
         }
+        out.torque = t_p;
         Ok(out)
+    }
+
+    /// The contacts of particle i with the cavity walls (pure: reads the state and the old
+    /// history), appended to `list`; `hits` is scratch space.
+    fn wall_contacts(
+        &self,
+        i: usize,
+        fr: &WallFrame,
+        hits: &mut Vec<WallHit>,
+        list: &mut Vec<WallContact>,
+    ) {
+        hits.clear();
+        self.cavity
+            .hits(fr.rot_inv * self.pos[i], self.radius[i], hits);
+        let props = &self.pw_props[self.species[i] as usize];
+        for hit in hits.iter() {
+            let nrm = fr.rot * hit.normal;
+            let c = self.pos[i] + nrm * (self.radius[i] - hit.overlap_m);
+            let v_wall = fr.w_wall.cross(c);
+            let v_rel = self.vel[i] + self.omg[i].cross(c - self.pos[i]) - v_wall;
+            let mut h = self.pw_hist[i]
+                .iter()
+                .find(|e| e.0 == hit.feature)
+                .map(|e| e.1)
+                .unwrap_or_default();
+            let k = Kinematics {
+                overlap_m: hit.overlap_m,
+                normal: nrm,
+                v_rel,
+                w_rel: self.omg[i] - fr.w_wall,
+            };
+            let f = contact::evaluate(&fr.law, props, &k, fr.dt, &mut h);
+            list.push((hit.feature, f, h, c, hit.overlap_m / self.radius[i]));
+        }
     }
 
     /// Advances one step.
@@ -942,6 +1025,18 @@ impl Simulation {
         h
     }
 }
+
+/// The flywheel frame of one step, for the wall contacts.
+struct WallFrame {
+    rot: DQuat,
+    rot_inv: DQuat,
+    w_wall: DVec3,
+    dt: f64,
+    law: ContactLaw,
+}
+
+/// One wall contact: feature, force, new history, contact point, overlap ratio.
+type WallContact = (FeatureId, ContactForce, History, DVec3, f64);
 
 /// What the energy audit needs of one active contact after the forces are known.
 #[derive(Debug, Clone, Copy)]
