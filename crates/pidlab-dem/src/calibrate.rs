@@ -90,10 +90,11 @@ mod tests {
 
     #[test]
     fn closed_form_beta_gives_requested_restitution_unclipped() {
-        // DEM.md: LIGGGHTS' law (attractive end allowed) gives e exactly (0.7000 for 0.7).
+        // DEM.md: LIGGGHTS' law (attractive end allowed) gives e exactly (0.7000 for 0.7); the
+        // ODE agrees to 1e-6 (RK4 at 1e-4 of the contact time).
         for e in [0.3, 0.5, 0.7, 0.9] {
             let got = hertz_restitution(beta_of_restitution(e), false);
-            assert!((got / e - 1.0).abs() < 5e-3, "Hertz e {e}: {got}");
+            assert!((got / e - 1.0).abs() < 1e-5, "Hertz e {e}: {got}");
             let lin = linear_restitution(beta_of_restitution(e), false);
             assert!((lin / e - 1.0).abs() < 1e-6, "linear e {e}: {lin}");
         }
