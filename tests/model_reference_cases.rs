@@ -368,3 +368,28 @@ fn performance_cost_psi_readings_match_the_spec() {
     assert!((a.gamma_fd / b.gamma_fd - 1.0).abs() < 1e-5);
     assert!((a.mu / b.mu - 1.0).abs() < 1e-3);
 }
+
+#[test]
+fn white_noise_record_drives_the_exact_stationary_variance() {
+    // The spectral-representation record's one-sided density G0 = rms²/ω_max (Eq. 36
+    // convention) must give the linear model's stationary RMS: a heavily damped SDOF
+    // (ξ = 0.2, 2 Hz, correlation time 0.4 s) over 5 seeded records of 200 s, averaged: the
+    // sampling error of the mean RMS is ≈ 1.5 %, so 6 % is a 4σ bound.
+    use pidlab_model::ground;
+    let s = Structure {
+        mass_kg: 1.0,
+        stiffness_n_per_m: (2.0 * std::f64::consts::PI * 2.0).powi(2),
+        damping_ratio: 0.2,
+    };
+    let model = LinearModel::new(&s, &Control::None).unwrap();
+    let (rms, cutoff) = (1.0, 10.0);
+    let g0 = rms * rms / (2.0 * std::f64::consts::PI * cutoff);
+    let exact = model.stationary_rms(g0).unwrap()[0];
+    let mut mean = 0.0;
+    for seed in 0..5 {
+        let r = ground::white_noise(rms, cutoff, 0.01, 200.0, seed).unwrap();
+        let h = model.simulate(r.dt_s, &r.values_m_per_s2).unwrap();
+        mean += h.rms("u", 500).unwrap() / 5.0;
+    }
+    assert!((mean / exact - 1.0).abs() < 0.06, "{mean} vs {exact}");
+}

@@ -41,4 +41,14 @@ pub enum Error {
     /// A numerical method failed (singular system, no convergence).
     #[error("numerical failure in {0}")]
     Numerical(String),
+    /// A ground-motion record could not be read.
+    #[error("{path}:{line}: {message}")]
+    Record {
+        /// The file.
+        path: String,
+        /// 1-based line (0 when the file as a whole is at fault).
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
 }

@@ -12,6 +12,8 @@
 //! - [`table2`]: the paper's Table 2 recomputed beside the printed values.
 //! - [`map`]: the γ_U parameter maps of Figs. 6–7.
 //! - [`history`]: exact (first-order-hold) linear time histories of the SDOF, SDOF-PID, SDOF-TMD.
+//! - [`ground`]: ground motions shared with the DEM: harmonic, band-limited white noise,
+//!   Kanai–Tajimi (with an optional envelope), recorded motions from CSV and PEER `.AT2`.
 //!
 //! Everything is SI; non-dimensional ratios follow MODEL.md §0 (ξ2 is referred to m and ω).
 #![warn(missing_docs)]
@@ -20,6 +22,7 @@ mod check;
 pub mod design;
 pub mod device;
 mod error;
+pub mod ground;
 pub mod history;
 mod linalg;
 pub mod map;
