@@ -1,0 +1,488 @@
+//! MCAP logs that Foxglove replays with no setup (`shared/spec/LOGGING.md`): one writer on its
+//! own foxglove context, simulation-time stamps on every message, `/tf` frames
+//! `world → structure → flywheel`, the particles as `SceneUpdate` spheres or a `PointCloud`, the
+//! cavity and flywheel geometry, flat JSON time series, run metadata and the scene attached.
+//!
+//! The file is written as `NAME.partial` and renamed to `NAME` by [`RunLog::finish`]; whatever
+//! ends the run, the writer is closed so the file is indexed and readable.
+#![warn(missing_docs)]
+
+use foxglove::messages::{
+    Color, CylinderPrimitive, Duration, FrameTransform, FrameTransforms, PackedElementField,
+    PointCloud, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3,
+    packed_element_field::NumericType,
+};
+use foxglove::{
+    Channel, ChannelBuilder, Context, McapAttachment, McapWriter, McapWriterHandle,
+    PartialMetadata, RawChannel, Schema,
+};
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Logging failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The MCAP writer reported an error.
+    #[error("MCAP {path}: {message}")]
+    Mcap {
+        /// The file.
+        path: String,
+        /// The writer's message.
+        message: String,
+    },
+    /// A file operation failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+}
+
+/// Result with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// How particles are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParticlesAs {
+    /// One `SceneUpdate` sphere per particle (true size and colour).
+    Spheres,
+    /// One `PointCloud` (x, y, z, radius as f32): ~3× smaller and faster for large counts.
+    Points,
+}
+
+/// Geometry of the damper for the 3D panel (flywheel frame). m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Geometry {
+    /// Cavity inner radius.
+    pub inner_radius_m: f64,
+    /// Cavity outer radius.
+    pub outer_radius_m: f64,
+    /// Cavity height.
+    pub height_m: f64,
+    /// Number of baffles.
+    pub baffles: u32,
+    /// Baffle thickness.
+    pub baffle_thickness_m: f64,
+    /// Flywheel outer radius (drawn as a translucent disc under the cavity).
+    pub flywheel_radius_m: f64,
+}
+
+/// The channels of a run log.
+pub struct RunLog {
+    _ctx: Arc<Context>,
+    writer: Option<McapWriterHandle<BufWriter<File>>>,
+    path: PathBuf,
+    partial: PathBuf,
+    tf: Channel<FrameTransforms>,
+    scene: Channel<SceneUpdate>,
+    points: Channel<PointCloud>,
+    geometry: Channel<SceneUpdate>,
+    json: BTreeMap<&'static str, Arc<RawChannel>>,
+    particles_as: ParticlesAs,
+    messages: u64,
+}
+
+fn mcap_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Mcap {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+fn stamp(t_s: f64) -> (u64, Timestamp) {
+    let ns = (t_s.max(0.0) * 1e9).round() as u64;
+    (
+        ns,
+        Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32),
+    )
+}
+
+fn identity() -> Quaternion {
+    Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    }
+}
+
+fn pose(x: f64, y: f64, z: f64, q: Quaternion) -> Option<Pose> {
+    Some(Pose {
+        position: Some(Vector3 { x, y, z }),
+        orientation: Some(q),
+    })
+}
+
+/// Topics of the flat JSON time series, each with its schema built from the field names.
+pub const JSON_TOPICS: [&str; 4] = ["/sdof/state", "/damper/state", "/energy", "/run/info"];
+
+impl RunLog {
+    /// Creates `path.partial` and the channels. `json_fields` lists, for each topic of
+    /// [`JSON_TOPICS`] except `/run/info`, the numeric fields its messages carry (they form
+    /// its JSON schema).
+    pub fn create(
+        path: &Path,
+        particles_as: ParticlesAs,
+        json_fields: &[(&'static str, Vec<String>)],
+    ) -> Result<Self> {
+        let partial = path.with_extension(match path.extension().and_then(|e| e.to_str()) {
+            Some(e) => format!("{e}.partial"),
+            None => "partial".to_string(),
+        });
+        let ctx = Context::new();
+        let options =
+            foxglove::McapWriteOptions::new().compression(Some(foxglove::McapCompression::Zstd));
+        let writer = McapWriter::with_options(options)
+            .context(&ctx)
+            .create_new_buffered_file(&partial)
+            .map_err(|e| mcap_err(&partial, e))?;
+        let tf = ChannelBuilder::new("/tf")
+            .context(&ctx)
+            .build::<FrameTransforms>();
+        let scene = ChannelBuilder::new("/particles")
+            .context(&ctx)
+            .build::<SceneUpdate>();
+        let points = ChannelBuilder::new("/particles/points")
+            .context(&ctx)
+            .build::<PointCloud>();
+        let geometry = ChannelBuilder::new("/damper/geometry")
+            .context(&ctx)
+            .build::<SceneUpdate>();
+        let mut json = BTreeMap::new();
+        for (topic, fields) in json_fields {
+            let props: serde_json::Map<String, serde_json::Value> = fields
+                .iter()
+                .map(|f| (f.clone(), serde_json::json!({"type": "number"})))
+                .collect();
+            let schema = serde_json::json!({"type": "object", "properties": props});
+            json.insert(*topic, Self::json_channel(&ctx, topic, &schema, &partial)?);
+        }
+        let info_schema = serde_json::json!({"type": "object"});
+        json.insert(
+            "/run/info",
+            Self::json_channel(&ctx, "/run/info", &info_schema, &partial)?,
+        );
+        Ok(Self {
+            _ctx: ctx,
+            writer: Some(writer),
+            path: path.to_path_buf(),
+            partial,
+            tf,
+            scene,
+            points,
+            geometry,
+            json,
+            particles_as,
+            messages: 0,
+        })
+    }
+
+    fn json_channel(
+        ctx: &Arc<Context>,
+        topic: &str,
+        schema: &serde_json::Value,
+        path: &Path,
+    ) -> Result<Arc<RawChannel>> {
+        let name = topic.trim_start_matches('/').replace('/', ".");
+        let bytes = serde_json::to_vec(schema).map_err(|e| mcap_err(path, e))?;
+        ChannelBuilder::new(topic)
+            .context(ctx)
+            .message_encoding("json")
+            .schema(Schema::new(name, "jsonschema", bytes))
+            .build_raw()
+            .map_err(|e| mcap_err(path, e))
+    }
+
+    /// Messages logged so far.
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    /// The final path of the log.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes an MCAP metadata record.
+    pub fn metadata(&self, name: &str, fields: BTreeMap<String, String>) -> Result<()> {
+        if let Some(w) = &self.writer {
+            w.write_metadata(name, fields)
+                .map_err(|e| mcap_err(&self.partial, e))?;
+        }
+        Ok(())
+    }
+
+    /// Attaches a file (the scene) to the log.
+    pub fn attach(&self, name: &str, media_type: &str, data: &[u8]) -> Result<()> {
+        if let Some(w) = &self.writer {
+            w.attach(&McapAttachment {
+                log_time: 0,
+                create_time: 0,
+                name: name.to_string(),
+                media_type: media_type.to_string(),
+                data: Cow::Borrowed(data),
+            })
+            .map_err(|e| mcap_err(&self.partial, e))?;
+        }
+        Ok(())
+    }
+
+    /// Logs a flat JSON object of numbers (or, on `/run/info`, any object) at simulation time t.
+    pub fn json(&mut self, topic: &str, t_s: f64, value: &serde_json::Value) -> Result<()> {
+        let Some(ch) = self.json.get(topic) else {
+            return Err(mcap_err(&self.partial, format!("no channel {topic}")));
+        };
+        let bytes = serde_json::to_vec(value).map_err(|e| mcap_err(&self.partial, e))?;
+        ch.log_with_meta(
+            &bytes,
+            PartialMetadata {
+                log_time: Some(stamp(t_s).0),
+            },
+        );
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// `/tf`: world → structure (translation u along x), structure → flywheel (rotation θ about z).
+    pub fn transforms(&mut self, t_s: f64, u_m: f64, theta_rad: f64) {
+        let (ns, ts) = stamp(t_s);
+        let (s, c) = (0.5 * theta_rad).sin_cos();
+        let msg = FrameTransforms {
+            transforms: vec![
+                FrameTransform {
+                    timestamp: Some(ts),
+                    parent_frame_id: "world".into(),
+                    child_frame_id: "structure".into(),
+                    translation: Some(Vector3 {
+                        x: u_m,
+                        y: 0.0,
+                        z: 0.0,
+                    }),
+                    rotation: Some(identity()),
+                },
+                FrameTransform {
+                    timestamp: Some(ts),
+                    parent_frame_id: "structure".into(),
+                    child_frame_id: "flywheel".into(),
+                    translation: Some(Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 0.0,
+                    }),
+                    rotation: Some(Quaternion {
+                        x: 0.0,
+                        y: 0.0,
+                        z: s,
+                        w: c,
+                    }),
+                },
+            ],
+        };
+        self.tf.log_with_time(&msg, ns);
+        self.messages += 1;
+    }
+
+    /// The cavity (inner and outer walls, baffles) and the flywheel disc, in the flywheel frame,
+    /// with lifetime 0 (kept until replaced). Log once at t = 0.
+    pub fn geometry(&mut self, t_s: f64, g: &Geometry) {
+        let (ns, ts) = stamp(t_s);
+        let grey = Color {
+            r: 0.6,
+            g: 0.65,
+            b: 0.7,
+            a: 0.25,
+        };
+        let steel = Color {
+            r: 0.35,
+            g: 0.4,
+            b: 0.45,
+            a: 0.6,
+        };
+        let h = g.height_m;
+        let cyl = |r: f64, color: Color| CylinderPrimitive {
+            pose: pose(0.0, 0.0, 0.5 * h, identity()),
+            size: Some(Vector3 {
+                x: 2.0 * r,
+                y: 2.0 * r,
+                z: h,
+            }),
+            bottom_scale: 1.0,
+            top_scale: 1.0,
+            color: Some(color),
+        };
+        let mut cubes = Vec::new();
+        for k in 0..g.baffles {
+            let a = 2.0 * std::f64::consts::PI * f64::from(k) / f64::from(g.baffles);
+            let rm = 0.5 * (g.inner_radius_m + g.outer_radius_m);
+            let (s, c) = (0.5 * a).sin_cos();
+            cubes.push(foxglove::messages::CubePrimitive {
+                pose: pose(
+                    rm * a.cos(),
+                    rm * a.sin(),
+                    0.5 * h,
+                    Quaternion {
+                        x: 0.0,
+                        y: 0.0,
+                        z: s,
+                        w: c,
+                    },
+                ),
+                size: Some(Vector3 {
+                    x: g.outer_radius_m - g.inner_radius_m,
+                    y: g.baffle_thickness_m,
+                    z: h,
+                }),
+                color: Some(steel),
+            });
+        }
+        let cavity = SceneEntity {
+            timestamp: Some(ts),
+            frame_id: "flywheel".into(),
+            id: "cavity".into(),
+            lifetime: Some(Duration::new(0, 0)),
+            cylinders: vec![cyl(g.outer_radius_m, grey), cyl(g.inner_radius_m, steel)],
+            cubes,
+            ..Default::default()
+        };
+        let flywheel = SceneEntity {
+            timestamp: Some(ts),
+            frame_id: "flywheel".into(),
+            id: "flywheel".into(),
+            lifetime: Some(Duration::new(0, 0)),
+            cylinders: vec![CylinderPrimitive {
+                pose: pose(0.0, 0.0, -0.0025, identity()),
+                size: Some(Vector3 {
+                    x: 2.0 * g.flywheel_radius_m,
+                    y: 2.0 * g.flywheel_radius_m,
+                    z: 0.005,
+                }),
+                bottom_scale: 1.0,
+                top_scale: 1.0,
+                color: Some(Color {
+                    r: 0.8,
+                    g: 0.5,
+                    b: 0.2,
+                    a: 0.5,
+                }),
+            }],
+            ..Default::default()
+        };
+        self.geometry.log_with_time(
+            &SceneUpdate {
+                deletions: vec![],
+                entities: vec![cavity, flywheel],
+            },
+            ns,
+        );
+        self.messages += 1;
+    }
+
+    /// The particles at time t: positions in the world frame (m) and radii (m), coloured by
+    /// speed when `speeds` is given (blue slow → red at `speed_scale`).
+    pub fn particles(
+        &mut self,
+        t_s: f64,
+        positions: &[[f64; 3]],
+        radii: &[f64],
+        speeds: Option<(&[f64], f64)>,
+    ) {
+        let (ns, ts) = stamp(t_s);
+        let colour = |i: usize| {
+            let s = speeds.map_or(0.0, |(v, scale)| (v[i] / scale).clamp(0.0, 1.0));
+            Color {
+                r: 0.2 + 0.8 * s,
+                g: 0.4 * (1.0 - s) + 0.2,
+                b: 1.0 - 0.8 * s,
+                a: 1.0,
+            }
+        };
+        match self.particles_as {
+            ParticlesAs::Spheres => {
+                let spheres = positions
+                    .iter()
+                    .zip(radii)
+                    .enumerate()
+                    .map(|(i, (p, r))| SpherePrimitive {
+                        pose: pose(p[0], p[1], p[2], identity()),
+                        size: Some(Vector3 {
+                            x: 2.0 * r,
+                            y: 2.0 * r,
+                            z: 2.0 * r,
+                        }),
+                        color: Some(colour(i)),
+                    })
+                    .collect();
+                let e = SceneEntity {
+                    timestamp: Some(ts),
+                    frame_id: "world".into(),
+                    id: "particles".into(),
+                    lifetime: Some(Duration::new(0, 0)),
+                    spheres,
+                    ..Default::default()
+                };
+                self.scene.log_with_time(
+                    &SceneUpdate {
+                        deletions: vec![],
+                        entities: vec![e],
+                    },
+                    ns,
+                );
+            }
+            ParticlesAs::Points => {
+                let mut data = Vec::with_capacity(positions.len() * 16);
+                for (p, r) in positions.iter().zip(radii) {
+                    for v in [p[0], p[1], p[2], *r] {
+                        data.extend_from_slice(&(v as f32).to_le_bytes());
+                    }
+                }
+                let f = |name: &str, offset: u32| PackedElementField {
+                    name: name.into(),
+                    offset,
+                    r#type: NumericType::Float32 as i32,
+                };
+                let msg = PointCloud {
+                    timestamp: Some(ts),
+                    frame_id: "world".into(),
+                    pose: pose(0.0, 0.0, 0.0, identity()),
+                    point_stride: 16,
+                    fields: vec![f("x", 0), f("y", 4), f("z", 8), f("radius", 12)],
+                    data: data.into(),
+                };
+                self.points.log_with_time(&msg, ns);
+            }
+        }
+        self.messages += 1;
+    }
+
+    /// Closes the writer (summary and index written) and renames `NAME.partial` to `NAME`.
+    pub fn finish(mut self) -> Result<PathBuf> {
+        self.close()?;
+        std::fs::rename(&self.partial, &self.path).map_err(|source| Error::Io {
+            path: self.path.display().to_string(),
+            source,
+        })?;
+        Ok(self.path.clone())
+    }
+
+    fn close(&mut self) -> Result<()> {
+        if let Some(w) = self.writer.take() {
+            w.close().map_err(|e| mcap_err(&self.partial, e))?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for RunLog {
+    fn drop(&mut self) {
+        // A log dropped without finish (an error path) is still closed, so it stays readable
+        // under its `.partial` name.
+        let _ = self.close();
+    }
+}

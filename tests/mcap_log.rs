@@ -1,0 +1,128 @@
+//! The MCAP log is checked with the official MCAP reader and Foxglove's schemas
+//! (`shared/tools/mcap_check.py`; `.ci/run` installs its Python packages).
+
+use pidlab_log::{Geometry, ParticlesAs, RunLog};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub fn mcap_check(path: &Path, args: &[&str]) -> (bool, String) {
+    let tool = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/tools/mcap_check.py");
+    assert!(tool.exists(), "{} missing", tool.display());
+    let o = Command::new("python3")
+        .arg(&tool)
+        .arg(path)
+        .args(args)
+        .output()
+        .expect("python3");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_ne!(
+        o.status.code(),
+        Some(2),
+        "mcap_check could not run (missing Python packages?): {text}"
+    );
+    (o.status.success(), text)
+}
+
+fn write(path: &Path, as_: ParticlesAs) -> RunLog {
+    let fields = vec![
+        (
+            "/sdof/state",
+            vec!["t".to_string(), "u".to_string(), "v".to_string()],
+        ),
+        ("/damper/state", vec!["t".to_string(), "theta".to_string()]),
+        ("/energy", vec!["t".to_string(), "input_j".to_string()]),
+    ];
+    let mut log = RunLog::create(path, as_, &fields).unwrap();
+    log.metadata("run", [("seed".to_string(), "7".to_string())].into())
+        .unwrap();
+    log.attach("scene.toml", "application/toml", b"name = \"t\"\n")
+        .unwrap();
+    log.geometry(
+        0.0,
+        &Geometry {
+            inner_radius_m: 0.03,
+            outer_radius_m: 0.08,
+            height_m: 0.02,
+            baffles: 8,
+            baffle_thickness_m: 0.002,
+            flywheel_radius_m: 0.109,
+        },
+    );
+    for k in 0..50 {
+        let t = k as f64 * 0.01;
+        log.transforms(t, 0.001 * t.sin(), 0.5 * t);
+        log.json(
+            "/sdof/state",
+            t,
+            &serde_json::json!({"t": t, "u": t.sin(), "v": t.cos()}),
+        )
+        .unwrap();
+        log.json(
+            "/damper/state",
+            t,
+            &serde_json::json!({"t": t, "theta": 0.5 * t}),
+        )
+        .unwrap();
+        log.json("/energy", t, &serde_json::json!({"t": t, "input_j": t}))
+            .unwrap();
+        if k % 5 == 0 {
+            let pos = [[0.05, 0.0, 0.004 + 0.001 * t], [0.0, 0.06, 0.004]];
+            log.particles(t, &pos, &[0.004, 0.004], Some((&[0.1, 0.2], 0.5)));
+        }
+    }
+    log.json(
+        "/run/info",
+        0.49,
+        &serde_json::json!({"status": "completed", "steps": 50}),
+    )
+    .unwrap();
+    log
+}
+
+#[test]
+fn run_log_passes_the_official_reader_with_spheres_and_points() {
+    let dir = std::env::temp_dir().join(format!("pidlab-mcap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (as_, schema) in [
+        (ParticlesAs::Spheres, "foxglove.SceneUpdate"),
+        (ParticlesAs::Points, "foxglove.PointCloud"),
+    ] {
+        let path = dir.join("run.mcap");
+        let _ = std::fs::remove_file(&path);
+        let log = write(&path, as_);
+        assert!(!path.exists(), "the final name appears only at finish");
+        let done = log.finish().unwrap();
+        assert_eq!(done, path);
+        let (ok, text) = mcap_check(
+            &path,
+            &[
+                "--strict",
+                "--require-topic",
+                "/tf",
+                "--require-topic",
+                "/sdof/state",
+                "--require-topic",
+                "/run/info",
+                "--require-schema",
+                "foxglove.FrameTransforms",
+                "--require-schema",
+                schema,
+                "--min-messages",
+                "/sdof/state=50",
+            ],
+        );
+        assert!(ok, "{text}");
+    }
+    // A log dropped without finish (a failed run) is still closed and readable as .partial.
+    let path = dir.join("failed.mcap");
+    drop(write(&path, ParticlesAs::Points));
+    let partial = dir.join("failed.mcap.partial");
+    assert!(partial.exists() && !path.exists());
+    let (ok, text) = mcap_check(&partial, &[]);
+    assert!(ok, "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
