@@ -7,6 +7,7 @@ mod bench_cmd;
 mod model_cmd;
 mod optimize_cmd;
 mod output;
+mod run_cmd;
 mod table2_cmd;
 
 use clap::{Parser, Subcommand};
@@ -33,6 +34,13 @@ enum Command {
     Optimize(optimize_cmd::OptimizeCommand),
     /// Recompute the paper's Table 2 (twelve designs) beside the printed values.
     Table2(table2_cmd::Table2Args),
+    /// Run a scene with the DEM (settling first): MCAP log, summary, CSV.
+    Run(run_cmd::RunArgs),
+    /// Scene files: validate and print derived quantities.
+    #[command(subcommand)]
+    Scene(run_cmd::SceneCommand),
+    /// What an MCAP log holds: channels, duration, run status.
+    Inspect(run_cmd::InspectArgs),
     /// Speed measurements (particle-steps per second of the DEM).
     #[command(subcommand)]
     Bench(bench_cmd::BenchCommand),
@@ -62,6 +70,9 @@ fn main() -> ExitCode {
         Command::Optimize(c) => optimize_cmd::run(c),
         Command::Table2(a) => table2_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
+        Command::Run(a) => run_cmd::run(a),
+        Command::Scene(c) => run_cmd::scene(c),
+        Command::Inspect(a) => run_cmd::inspect(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -196,62 +196,8 @@ impl Simulation {
             }
         }
         let n = radius.len();
-        // Contact properties per species pair and per species–wall.
         let law = cfg.contact;
-        let hertz = matches!(law.normal, NormalLaw::Hertz);
-        let clipped = matches!(
-            law.damping,
-            DampingLaw::Restitution {
-                variant: RestitutionVariant::Clipped
-            }
-        );
-        let beta = calibrate::beta_for(law.restitution, hertz, clipped)?;
-        let ns = cfg.species.len();
-        let mut pp_props = Vec::with_capacity(ns * ns);
-        for a in &cfg.species {
-            for b in &cfg.species {
-                let (e, g) = PairProps::moduli(
-                    a.material.youngs_modulus_pa,
-                    a.material.poisson_ratio,
-                    b.material.youngs_modulus_pa,
-                    b.material.poisson_ratio,
-                );
-                let (ma, mb) = (
-                    a.density_kg_per_m3 * 4.0 / 3.0 * PI * a.radius_m.powi(3),
-                    b.density_kg_per_m3 * 4.0 / 3.0 * PI * b.radius_m.powi(3),
-                );
-                let (ia, ib) = (0.4 * ma * a.radius_m.powi(2), 0.4 * mb * b.radius_m.powi(2));
-                pp_props.push(PairProps {
-                    e_star: e,
-                    g_star: g,
-                    r_star: a.radius_m * b.radius_m / (a.radius_m + b.radius_m),
-                    m_star: ma * mb / (ma + mb),
-                    i_star: ia * ib / (ia + ib),
-                    beta,
-                });
-            }
-        }
-        let pw_props: Vec<PairProps> = cfg
-            .species
-            .iter()
-            .map(|a| {
-                let (e, g) = PairProps::moduli(
-                    a.material.youngs_modulus_pa,
-                    a.material.poisson_ratio,
-                    cfg.wall.youngs_modulus_pa,
-                    cfg.wall.poisson_ratio,
-                );
-                let m = a.density_kg_per_m3 * 4.0 / 3.0 * PI * a.radius_m.powi(3);
-                PairProps {
-                    e_star: e,
-                    g_star: g,
-                    r_star: a.radius_m,
-                    m_star: m,
-                    i_star: 0.4 * m * a.radius_m.powi(2),
-                    beta,
-                }
-            })
-            .collect();
+        let (beta, pp_props, pw_props) = contact_props(&cfg)?;
 
         // Time step (DEM.md §4).
         let derived = derive(&cfg, &cavity, &pw_props, beta, &mass)?;
@@ -391,6 +337,33 @@ impl Simulation {
         sim.refresh_sample()?;
         sim.energy_start = sim.last.energy;
         Ok(sim)
+    }
+
+    /// The derived quantities of a configuration (validated) without building a simulation:
+    /// what `pidlab scene check` prints and what the time-step checks use.
+    pub fn derive(cfg: &SimConfig) -> Result<Derived> {
+        cfg.validate()?;
+        let (beta, _, pw) = contact_props(cfg)?;
+        let mass: Vec<f64> = match &cfg.placement {
+            Placement::Explicit { particles } => particles
+                .iter()
+                .map(|p| {
+                    let s = &cfg.species[p.species];
+                    s.density_kg_per_m3 * 4.0 / 3.0 * PI * s.radius_m.powi(3)
+                })
+                .collect(),
+            _ => cfg
+                .species
+                .iter()
+                .flat_map(|s| {
+                    std::iter::repeat_n(
+                        s.density_kg_per_m3 * 4.0 / 3.0 * PI * s.radius_m.powi(3),
+                        s.count as usize,
+                    )
+                })
+                .collect(),
+        };
+        derive(cfg, &Cavity::new(cfg.cavity), &pw, beta, &mass)
     }
 
     /// Derived quantities (time step, critical times, inertance, masses).
@@ -1088,6 +1061,66 @@ impl StepContacts {
         self.count += 1;
         self.max_ratio = self.max_ratio.max(ratio);
     }
+}
+
+/// β and the contact properties per species pair and per species–wall.
+fn contact_props(cfg: &SimConfig) -> Result<(f64, Vec<PairProps>, Vec<PairProps>)> {
+    let law = cfg.contact;
+    let hertz = matches!(law.normal, NormalLaw::Hertz);
+    let clipped = matches!(
+        law.damping,
+        DampingLaw::Restitution {
+            variant: RestitutionVariant::Clipped
+        }
+    );
+    let beta = calibrate::beta_for(law.restitution, hertz, clipped)?;
+    let ns = cfg.species.len();
+    let mut pp_props = Vec::with_capacity(ns * ns);
+    for a in &cfg.species {
+        for b in &cfg.species {
+            let (e, g) = PairProps::moduli(
+                a.material.youngs_modulus_pa,
+                a.material.poisson_ratio,
+                b.material.youngs_modulus_pa,
+                b.material.poisson_ratio,
+            );
+            let (ma, mb) = (
+                a.density_kg_per_m3 * 4.0 / 3.0 * PI * a.radius_m.powi(3),
+                b.density_kg_per_m3 * 4.0 / 3.0 * PI * b.radius_m.powi(3),
+            );
+            let (ia, ib) = (0.4 * ma * a.radius_m.powi(2), 0.4 * mb * b.radius_m.powi(2));
+            pp_props.push(PairProps {
+                e_star: e,
+                g_star: g,
+                r_star: a.radius_m * b.radius_m / (a.radius_m + b.radius_m),
+                m_star: ma * mb / (ma + mb),
+                i_star: ia * ib / (ia + ib),
+                beta,
+            });
+        }
+    }
+    let pw_props: Vec<PairProps> = cfg
+        .species
+        .iter()
+        .map(|a| {
+            let (e, g) = PairProps::moduli(
+                a.material.youngs_modulus_pa,
+                a.material.poisson_ratio,
+                cfg.wall.youngs_modulus_pa,
+                cfg.wall.poisson_ratio,
+            );
+            let m = a.density_kg_per_m3 * 4.0 / 3.0 * PI * a.radius_m.powi(3);
+            PairProps {
+                e_star: e,
+                g_star: g,
+                r_star: a.radius_m,
+                m_star: m,
+                i_star: 0.4 * m * a.radius_m.powi(2),
+                beta,
+            }
+        })
+        .collect();
+    Ok((beta, pp_props, pw_props))
 }
 
 /// Time step and derived quantities (DEM.md §4).

@@ -1,0 +1,453 @@
+//! The scene schema (SCENE.md keys keep their names; additions are documented here).
+//! Every table is `deny_unknown_fields`; defaults are stated on each field.
+
+use serde::Deserialize;
+
+/// A scene file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Name of the scene.
+    pub name: String,
+    /// Seed of every random choice (placement, synthetic ground motions). Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Simulated time after settling, for any drive. s.
+    pub duration_s: f64,
+    /// World settings.
+    #[serde(default)]
+    pub world: World,
+    /// The SDOF structure; omit for a damper-only scene.
+    pub structure: Option<StructureSec>,
+    /// One PID (count > 1 = identical ones in parallel, one DEM simulated).
+    pub damper: DamperSec,
+    /// The particles.
+    pub particles: ParticlesSec,
+    /// Cavity-wall material (default: the particles').
+    pub walls: Option<WallsSec>,
+    /// Contact model.
+    #[serde(default)]
+    pub contact: ContactSec,
+    /// How the flywheel moves.
+    pub drive: DriveSec,
+    /// Ground acceleration for `drive.kind = "coupled"`.
+    pub excitation: Option<ExcitationSec>,
+    /// Solver settings.
+    #[serde(default)]
+    pub solver: SolverSec,
+    /// Output settings.
+    #[serde(default)]
+    pub output: OutputSec,
+}
+
+/// `[world]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct World {
+    /// Gravity. m/s². Default [0, 0, −9.81].
+    #[serde(default = "default_gravity")]
+    pub gravity_m_per_s2: [f64; 3],
+}
+
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+
+impl Default for World {
+    fn default() -> Self {
+        Self {
+            gravity_m_per_s2: default_gravity(),
+        }
+    }
+}
+
+/// `[structure]`: the SDOF.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StructureSec {
+    /// m. kg.
+    pub mass_kg: f64,
+    /// k. N/m.
+    pub stiffness_n_per_m: f64,
+    /// ξ1.
+    pub damping_ratio: f64,
+}
+
+/// `[damper]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamperSec {
+    /// Number of identical PIDs in parallel. Default 1.
+    #[serde(default = "one")]
+    pub count: u32,
+    /// Ball-screw lead P. m.
+    pub screw_lead_m: f64,
+    /// Ball-screw radius r0. m.
+    pub screw_radius_m: f64,
+    /// Series stiffness k_s (coupled drive). N/m.
+    pub series_stiffness_n_per_m: Option<f64>,
+    /// Flywheel mass m0. kg.
+    pub flywheel_mass_kg: f64,
+    /// Flywheel outer radius r. m.
+    pub flywheel_radius_m: f64,
+    /// Overrides ½ m0 (r0² + r²). kg m².
+    pub flywheel_inertia_kg_m2: Option<f64>,
+    /// The cavity.
+    pub cavity: CavitySec,
+}
+
+fn one() -> u32 {
+    1
+}
+
+/// `[damper.cavity]`: annulus in the flywheel frame, floor at z = 0.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CavitySec {
+    /// R_in. m.
+    pub inner_radius_m: f64,
+    /// R_out. m.
+    pub outer_radius_m: f64,
+    /// h. m.
+    pub height_m: f64,
+    /// N_b. Default 0.
+    #[serde(default)]
+    pub baffles: u32,
+    /// t_b. m. Default 0.
+    #[serde(default)]
+    pub baffle_thickness_m: f64,
+}
+
+/// Particle placement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlacementKind {
+    /// Seeded random positions without overlap (default).
+    #[default]
+    Random,
+    /// A lattice from the floor up.
+    Lattice,
+    /// `[[particles.initial]]` entries.
+    Explicit,
+}
+
+/// `[[particles.initial]]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSec {
+    /// Position in the flywheel frame. m.
+    pub position_m: [f64; 3],
+    /// Velocity. m/s. Default 0.
+    #[serde(default)]
+    pub velocity_m_per_s: [f64; 3],
+    /// Angular velocity. rad/s. Default 0.
+    #[serde(default)]
+    pub angular_velocity_rad_per_s: [f64; 3],
+}
+
+/// `[particles]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesSec {
+    /// Number of particles (0 = empty cavity).
+    pub count: u32,
+    /// Radius. m.
+    pub radius_m: f64,
+    /// Density. kg/m³.
+    pub density_kg_per_m3: f64,
+    /// Young's modulus (softening is the user's explicit choice). Pa.
+    pub youngs_modulus_pa: f64,
+    /// Poisson ratio.
+    pub poisson_ratio: f64,
+    /// Coefficient of restitution e in (0, 1].
+    pub restitution: f64,
+    /// Sliding friction μ_s.
+    pub sliding_friction: f64,
+    /// Dimensionless rolling friction μ_r (the paper's μ_f = μ_r·radius).
+    pub rolling_friction: f64,
+    /// Placement. Default "random".
+    #[serde(default)]
+    pub placement: PlacementKind,
+    /// Settling time under gravity before the drive starts (0 = none). s. Default 0.2.
+    #[serde(default = "default_settle")]
+    pub settle_s: f64,
+    /// Explicit initial states (placement = "explicit").
+    #[serde(default)]
+    pub initial: Vec<InitialSec>,
+}
+
+fn default_settle() -> f64 {
+    0.2
+}
+
+/// `[walls]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallsSec {
+    /// Pa.
+    pub youngs_modulus_pa: f64,
+    /// –.
+    pub poisson_ratio: f64,
+}
+
+/// `contact.normal`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum NormalKind {
+    /// Hertz (default).
+    #[default]
+    Hertz,
+    /// Linear spring (`contact.stiffness_n_per_m`).
+    Linear,
+}
+
+/// `contact.damping`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DampingKind {
+    /// Restitution-based (default).
+    #[default]
+    Restitution,
+    /// The paper's linear dashpot (`contact.damping_ratio` or `contact.damping_n_s_per_m`).
+    Paper,
+}
+
+/// `contact.restitution_variant` (addition).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum VariantKind {
+    /// As LIGGGHTS: attractive end of contact allowed (default).
+    #[default]
+    Liggghts,
+    /// Force clipped at zero, β recalibrated.
+    Clipped,
+}
+
+/// `contact.rolling`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RollingKind {
+    /// Constant directional torque (default).
+    #[default]
+    Cdt,
+    /// Elastic–plastic spring.
+    Epsd,
+    /// None.
+    None,
+}
+
+/// `[contact]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSec {
+    /// Normal law. Default "hertz".
+    #[serde(default)]
+    pub normal: NormalKind,
+    /// Damping law. Default "restitution".
+    #[serde(default)]
+    pub damping: DampingKind,
+    /// Restitution variant (addition). Default "liggghts".
+    #[serde(default)]
+    pub restitution_variant: VariantKind,
+    /// Rolling law. Default "cdt".
+    #[serde(default)]
+    pub rolling: RollingKind,
+    /// Linear stiffness (normal = "linear"). N/m.
+    pub stiffness_n_per_m: Option<f64>,
+    /// Linear dashpot (damping = "paper"). N s/m.
+    pub damping_n_s_per_m: Option<f64>,
+    /// Dashpot damping ratio ζ (damping = "paper").
+    pub damping_ratio: Option<f64>,
+}
+
+/// `drive.kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DriveKind {
+    /// Flywheel held.
+    Fixed,
+    /// θ(t) = amplitude_rad sin(2π frequency_hz t).
+    Rotation,
+    /// x_d(t) = amplitude_m sin(2π frequency_hz t).
+    ScrewDisplacement,
+    /// Structure + screw + flywheel + particles under `[excitation]`.
+    Coupled,
+}
+
+/// `[drive]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSec {
+    /// Kind.
+    pub kind: DriveKind,
+    /// Rotation amplitude. rad.
+    pub amplitude_rad: Option<f64>,
+    /// Screw amplitude. m.
+    pub amplitude_m: Option<f64>,
+    /// Frequency. Hz.
+    pub frequency_hz: Option<f64>,
+    /// Cycles of a smooth ramp-in (addition; 0 = start with the jump in θ̇). Default 0.
+    #[serde(default)]
+    pub ramp_cycles: f64,
+}
+
+/// `excitation.kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExcitationKind {
+    /// a = peak sin(2π frequency_hz t).
+    Harmonic,
+    /// Band-limited white noise up to `cutoff_hz` (seeded).
+    WhiteNoise,
+    /// Kanai–Tajimi filtered noise (seeded), optional envelope.
+    KanaiTajimi,
+    /// A recorded motion from `path` (CSV t,a in m/s², or PEER .AT2 in g).
+    Record,
+}
+
+/// `[excitation.envelope]` (addition).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvelopeSec {
+    /// End of the (t/t1)² rise. s.
+    pub rise_s: f64,
+    /// End of the strong phase. s.
+    pub plateau_end_s: f64,
+    /// Decay rate after it. 1/s.
+    pub decay_per_s: f64,
+}
+
+/// `[excitation]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExcitationSec {
+    /// Kind.
+    pub kind: ExcitationKind,
+    /// Scale the motion to this peak |a|. m/s². (Synthetic motions need it or `scale`.)
+    pub peak_m_per_s2: Option<f64>,
+    /// Harmonic frequency. Hz.
+    pub frequency_hz: Option<f64>,
+    /// Kanai–Tajimi ground damping ξ_g. Default 0.6.
+    #[serde(default = "default_xi_g")]
+    pub ground_damping: f64,
+    /// Kanai–Tajimi ground frequency. Hz. Default: the structure's.
+    pub ground_frequency_hz: Option<f64>,
+    /// Highest frequency of the synthetic noise (addition). Hz. Default 25.
+    #[serde(default = "default_cutoff")]
+    pub cutoff_hz: f64,
+    /// Sample spacing of synthetic motions (addition). s. Default 0.005.
+    #[serde(default = "default_motion_dt")]
+    pub dt_s: f64,
+    /// Envelope of a non-stationary Kanai–Tajimi motion (addition).
+    pub envelope: Option<EnvelopeSec>,
+    /// Record file, relative to the scene file.
+    pub path: Option<String>,
+    /// Factor applied to the motion (before `peak_m_per_s2`). Default 1.
+    #[serde(default = "one_f")]
+    pub scale: f64,
+}
+
+fn default_xi_g() -> f64 {
+    0.6
+}
+fn default_cutoff() -> f64 {
+    25.0
+}
+fn default_motion_dt() -> f64 {
+    0.005
+}
+fn one_f() -> f64 {
+    1.0
+}
+
+/// `solver.dt_s`: `"auto"` or seconds.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum DtSetting {
+    /// A number of seconds.
+    Seconds(f64),
+    /// `"auto"`.
+    Auto(String),
+}
+
+/// `[solver]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSec {
+    /// Step. Default "auto".
+    #[serde(default = "auto")]
+    pub dt_s: DtSetting,
+    /// Fraction of the critical time for "auto". Default 0.15.
+    #[serde(default = "default_safety")]
+    pub safety: f64,
+    /// Abort above this overlap/R. Default 0.05.
+    #[serde(default = "default_overlap")]
+    pub max_overlap_ratio: f64,
+    /// Evaluate contacts with rayon (addition; bit-identical). Default false.
+    #[serde(default)]
+    pub parallel: bool,
+}
+
+fn auto() -> DtSetting {
+    DtSetting::Auto("auto".into())
+}
+fn default_safety() -> f64 {
+    0.15
+}
+fn default_overlap() -> f64 {
+    0.05
+}
+
+impl Default for SolverSec {
+    fn default() -> Self {
+        Self {
+            dt_s: auto(),
+            safety: default_safety(),
+            max_overlap_ratio: default_overlap(),
+            parallel: false,
+        }
+    }
+}
+
+/// `output.particles_as`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ParticlesAsKind {
+    /// SceneUpdate spheres (default).
+    #[default]
+    Spheres,
+    /// PointCloud.
+    Points,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSec {
+    /// Scalar time series rate. Hz. Default 1000.
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+    /// 3D particle states rate. Hz. Default 50.
+    #[serde(default = "default_prate")]
+    pub particles_rate_hz: f64,
+    /// Particles as spheres or points. Default "spheres".
+    #[serde(default)]
+    pub particles_as: ParticlesAsKind,
+}
+
+fn default_rate() -> f64 {
+    1000.0
+}
+fn default_prate() -> f64 {
+    50.0
+}
+
+impl Default for OutputSec {
+    fn default() -> Self {
+        Self {
+            rate_hz: default_rate(),
+            particles_rate_hz: default_prate(),
+            particles_as: ParticlesAsKind::Spheres,
+        }
+    }
+}
