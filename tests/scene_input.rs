@@ -1,0 +1,143 @@
+//! Bad scene input: one test per failure class, each asserting that the message names the
+//! file, the line, the key and the allowed range; several problems are reported together; no
+//! input makes the parser panic.
+
+use pidlab_scene::LoadedScene;
+use proptest::prelude::*;
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn quickstart() -> String {
+    std::fs::read_to_string(root().join("scenes/quickstart.toml")).unwrap()
+}
+
+/// Parses and validates; returns the error text.
+fn error_of(text: &str) -> String {
+    match LoadedScene::from_text(text, "s.toml", root().join("scenes"), &[]) {
+        Err(e) => e.to_string(),
+        Ok(s) => s.validate().err().map(|e| e.to_string()).unwrap_or_default(),
+    }
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+#[test]
+fn every_shipped_scene_is_valid() {
+    for e in std::fs::read_dir(root().join("scenes")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let s = LoadedScene::load(&p, &[]).unwrap();
+            s.validate().unwrap();
+            s.derived().unwrap();
+            assert!(std::fs::read_to_string(&p).unwrap().starts_with("# "), "{} needs a comment header", p.display());
+        }
+    }
+}
+
+#[test]
+fn syntax_error_names_line_and_column() {
+    let t = quickstart().replace("count = 200", "count = = 200");
+    let e = error_of(&t);
+    assert!(e.starts_with(&format!("s.toml:{}:", line_of(&t, "count = = 200"))), "{e}");
+}
+
+#[test]
+fn unknown_key_is_refused() {
+    let t = quickstart().replace("restitution = 0.5", "restitution = 0.5\nrestitusion = 0.5");
+    let e = error_of(&t);
+    assert!(e.contains("restitusion") && e.contains(&format!("s.toml:{}:", line_of(&t, "restitusion"))), "{e}");
+}
+
+#[test]
+fn wrong_type_is_refused() {
+    let t = quickstart().replace("count = 200", "count = \"two hundred\"");
+    let e = error_of(&t);
+    assert!(e.contains(&format!("s.toml:{}:", line_of(&t, "two hundred"))), "{e}");
+}
+
+#[test]
+fn out_of_range_values_are_all_reported_with_key_value_and_range() {
+    let t = quickstart()
+        .replace("restitution = 0.5", "restitution = 1.5")
+        .replace("radius_m = 0.004", "radius_m = -0.004")
+        .replace("damping_ratio = 0.02", "damping_ratio = -1");
+    let e = error_of(&t);
+    let lines: Vec<&str> = e.lines().collect();
+    assert!(lines.len() >= 3, "{e}");
+    assert!(e.contains(&format!("s.toml:{}:", line_of(&t, "restitution = 1.5"))) && e.contains("particles.restitution = 1.5") && e.contains("(0, 1]"), "{e}");
+    assert!(e.contains("particles.radius_m = -0.004") && e.contains("> 0"), "{e}");
+    assert!(e.contains("structure.damping_ratio = -1"), "{e}");
+}
+
+#[test]
+fn inconsistent_geometry_is_refused() {
+    // Too many particles for the cavity, baffles thicker than their spacing, a cavity wider
+    // than the flywheel.
+    let t = quickstart()
+        .replace("count = 200", "count = 5000")
+        .replace("baffle_thickness_m = 0.002", "baffle_thickness_m = 0.05")
+        .replace("outer_radius_m = 0.08", "outer_radius_m = 0.2");
+    let e = error_of(&t);
+    assert!(e.contains("particles.count = 5000") && e.contains("free cavity volume"), "{e}");
+    assert!(e.contains("damper.cavity.baffle_thickness_m = 0.05"), "{e}");
+    assert!(e.contains("damper.cavity.outer_radius_m = 0.2") && e.contains("flywheel_radius_m"), "{e}");
+}
+
+#[test]
+fn time_step_above_the_stability_limit_is_refused() {
+    let t = quickstart().replace("[output]", "[solver]\ndt_s = 1e-3\n\n[output]");
+    let e = error_of(&t);
+    assert!(e.contains("solver.dt_s = 0.001") && e.contains(&format!("s.toml:{}:", line_of(&t, "dt_s = 1e-3"))), "{e}");
+}
+
+#[test]
+fn missing_and_unreadable_record_files_are_named() {
+    let base = quickstart().replace("kind = \"harmonic\"\nfrequency_hz = 1.9492              # sqrt(k/m)/(2 pi)", "kind = \"record\"\npath = \"no-such-record.AT2\"");
+    let e = error_of(&base);
+    assert!(e.contains("excitation.path") && e.contains("no-such-record.AT2") && e.contains("not found"), "{e}");
+    let dir = std::env::temp_dir().join(format!("pidlab-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("bad.csv"), "t,a\n0,0\n0.01,oops\n").unwrap();
+    let t = base.replace("no-such-record.AT2", "bad.csv");
+    let s = LoadedScene::from_text(&t, "s.toml", dir.clone(), &[]).unwrap();
+    let e = s.validate().unwrap_err().to_string();
+    assert!(e.contains("excitation.path") && e.contains("bad.csv:3"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn set_overrides_are_validated_like_the_file() {
+    let p = root().join("scenes/quickstart.toml");
+    let s = LoadedScene::load(&p, &["particles.count=100".into(), "seed=9".into()]).unwrap();
+    assert_eq!(s.scene.particles.count, 100);
+    assert_eq!(s.scene.seed, 9);
+    let e = LoadedScene::load(&p, &["particles.restitution=2".into()]).unwrap().validate().unwrap_err().to_string();
+    assert!(e.contains("particles.restitution = 2"), "{e}");
+    let e = LoadedScene::load(&p, &["particles.colour=red".into()]).unwrap_err().to_string();
+    assert!(e.contains("colour"), "{e}");
+    let e = LoadedScene::load(&p, &["nonsense".into()]).unwrap_err().to_string();
+    assert!(e.contains("KEY=VALUE"), "{e}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// No input makes the parser or the validator panic: random bytes, and the quickstart with
+    /// one line replaced by random text.
+    #[test]
+    fn parser_never_panics(garbage in "\\PC{0,200}", line in 0usize..60, replacement in "[a-z_.=\\[\\]\"0-9 -]{0,30}") {
+        let _ = error_of(&garbage);
+        let text: String = quickstart()
+            .lines()
+            .enumerate()
+            .map(|(i, l)| if i == line { replacement.clone() } else { l.to_string() })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let _ = error_of(&text);
+    }
+}
