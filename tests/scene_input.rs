@@ -18,7 +18,11 @@ fn quickstart() -> String {
 fn error_of(text: &str) -> String {
     match LoadedScene::from_text(text, "s.toml", root().join("scenes"), &[]) {
         Err(e) => e.to_string(),
-        Ok(s) => s.validate().err().map(|e| e.to_string()).unwrap_or_default(),
+        Ok(s) => s
+            .validate()
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default(),
     }
 }
 
@@ -34,7 +38,11 @@ fn every_shipped_scene_is_valid() {
             let s = LoadedScene::load(&p, &[]).unwrap();
             s.validate().unwrap();
             s.derived().unwrap();
-            assert!(std::fs::read_to_string(&p).unwrap().starts_with("# "), "{} needs a comment header", p.display());
+            assert!(
+                std::fs::read_to_string(&p).unwrap().starts_with("# "),
+                "{} needs a comment header",
+                p.display()
+            );
         }
     }
 }
@@ -43,21 +51,30 @@ fn every_shipped_scene_is_valid() {
 fn syntax_error_names_line_and_column() {
     let t = quickstart().replace("count = 200", "count = = 200");
     let e = error_of(&t);
-    assert!(e.starts_with(&format!("s.toml:{}:", line_of(&t, "count = = 200"))), "{e}");
+    assert!(
+        e.starts_with(&format!("s.toml:{}:", line_of(&t, "count = = 200"))),
+        "{e}"
+    );
 }
 
 #[test]
 fn unknown_key_is_refused() {
     let t = quickstart().replace("restitution = 0.5", "restitution = 0.5\nrestitusion = 0.5");
     let e = error_of(&t);
-    assert!(e.contains("restitusion") && e.contains(&format!("s.toml:{}:", line_of(&t, "restitusion"))), "{e}");
+    assert!(
+        e.contains("restitusion") && e.contains(&format!("s.toml:{}:", line_of(&t, "restitusion"))),
+        "{e}"
+    );
 }
 
 #[test]
 fn wrong_type_is_refused() {
     let t = quickstart().replace("count = 200", "count = \"two hundred\"");
     let e = error_of(&t);
-    assert!(e.contains(&format!("s.toml:{}:", line_of(&t, "two hundred"))), "{e}");
+    assert!(
+        e.contains(&format!("s.toml:{}:", line_of(&t, "two hundred"))),
+        "{e}"
+    );
 }
 
 #[test]
@@ -69,8 +86,16 @@ fn out_of_range_values_are_all_reported_with_key_value_and_range() {
     let e = error_of(&t);
     let lines: Vec<&str> = e.lines().collect();
     assert!(lines.len() >= 3, "{e}");
-    assert!(e.contains(&format!("s.toml:{}:", line_of(&t, "restitution = 1.5"))) && e.contains("particles.restitution = 1.5") && e.contains("(0, 1]"), "{e}");
-    assert!(e.contains("particles.radius_m = -0.004") && e.contains("> 0"), "{e}");
+    assert!(
+        e.contains(&format!("s.toml:{}:", line_of(&t, "restitution = 1.5")))
+            && e.contains("particles.restitution = 1.5")
+            && e.contains("(0, 1]"),
+        "{e}"
+    );
+    assert!(
+        e.contains("particles.radius_m = -0.004") && e.contains("> 0"),
+        "{e}"
+    );
     assert!(e.contains("structure.damping_ratio = -1"), "{e}");
 }
 
@@ -83,30 +108,51 @@ fn inconsistent_geometry_is_refused() {
         .replace("baffle_thickness_m = 0.002", "baffle_thickness_m = 0.05")
         .replace("outer_radius_m = 0.08", "outer_radius_m = 0.2");
     let e = error_of(&t);
-    assert!(e.contains("particles.count = 5000") && e.contains("free cavity volume"), "{e}");
+    assert!(
+        e.contains("particles.count = 5000") && e.contains("free cavity volume"),
+        "{e}"
+    );
     assert!(e.contains("damper.cavity.baffle_thickness_m = 0.05"), "{e}");
-    assert!(e.contains("damper.cavity.outer_radius_m = 0.2") && e.contains("flywheel_radius_m"), "{e}");
+    assert!(
+        e.contains("damper.cavity.outer_radius_m = 0.2") && e.contains("flywheel_radius_m"),
+        "{e}"
+    );
 }
 
 #[test]
 fn time_step_above_the_stability_limit_is_refused() {
     let t = quickstart().replace("[output]", "[solver]\ndt_s = 1e-3\n\n[output]");
     let e = error_of(&t);
-    assert!(e.contains("solver.dt_s = 0.001") && e.contains(&format!("s.toml:{}:", line_of(&t, "dt_s = 1e-3"))), "{e}");
+    assert!(
+        e.contains("solver.dt_s = 0.001")
+            && e.contains(&format!("s.toml:{}:", line_of(&t, "dt_s = 1e-3"))),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_and_unreadable_record_files_are_named() {
-    let base = quickstart().replace("kind = \"harmonic\"\nfrequency_hz = 1.9492              # sqrt(k/m)/(2 pi)", "kind = \"record\"\npath = \"no-such-record.AT2\"");
+    let base = quickstart().replace(
+        "kind = \"harmonic\"\nfrequency_hz = 1.9492              # sqrt(k/m)/(2 pi)",
+        "kind = \"record\"\npath = \"no-such-record.AT2\"",
+    );
     let e = error_of(&base);
-    assert!(e.contains("excitation.path") && e.contains("no-such-record.AT2") && e.contains("not found"), "{e}");
+    assert!(
+        e.contains("excitation.path")
+            && e.contains("no-such-record.AT2")
+            && e.contains("not found"),
+        "{e}"
+    );
     let dir = std::env::temp_dir().join(format!("pidlab-scene-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("bad.csv"), "t,a\n0,0\n0.01,oops\n").unwrap();
     let t = base.replace("no-such-record.AT2", "bad.csv");
     let s = LoadedScene::from_text(&t, "s.toml", dir.clone(), &[]).unwrap();
     let e = s.validate().unwrap_err().to_string();
-    assert!(e.contains("excitation.path") && e.contains("bad.csv:3"), "{e}");
+    assert!(
+        e.contains("excitation.path") && e.contains("bad.csv:3"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -116,11 +162,19 @@ fn set_overrides_are_validated_like_the_file() {
     let s = LoadedScene::load(&p, &["particles.count=100".into(), "seed=9".into()]).unwrap();
     assert_eq!(s.scene.particles.count, 100);
     assert_eq!(s.scene.seed, 9);
-    let e = LoadedScene::load(&p, &["particles.restitution=2".into()]).unwrap().validate().unwrap_err().to_string();
+    let e = LoadedScene::load(&p, &["particles.restitution=2".into()])
+        .unwrap()
+        .validate()
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("particles.restitution = 2"), "{e}");
-    let e = LoadedScene::load(&p, &["particles.colour=red".into()]).unwrap_err().to_string();
+    let e = LoadedScene::load(&p, &["particles.colour=red".into()])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("colour"), "{e}");
-    let e = LoadedScene::load(&p, &["nonsense".into()]).unwrap_err().to_string();
+    let e = LoadedScene::load(&p, &["nonsense".into()])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("KEY=VALUE"), "{e}");
 }
 

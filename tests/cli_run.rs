@@ -1,0 +1,239 @@
+//! `pidlab run`, `scene check` and `inspect` end to end: outputs complete and readable, failed
+//! runs not pretending to be complete, Ctrl-C leaving a closed log.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+mod common;
+
+fn pidlab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pidlab"))
+}
+
+fn scene(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name)
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pidlab-run-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn args(dir: &Path) -> Vec<String> {
+    [
+        "--out",
+        "run.mcap",
+        "--summary",
+        "run.json",
+        "--csv",
+        "run.csv",
+    ]
+    .iter()
+    .enumerate()
+    .map(|(i, a)| {
+        if i % 2 == 1 {
+            dir.join(a).display().to_string()
+        } else {
+            a.to_string()
+        }
+    })
+    .collect()
+}
+
+#[test]
+fn impact_run_writes_a_complete_log_summary_and_csv() {
+    let d = tmp("impact");
+    let o = pidlab()
+        .arg("run")
+        .arg(scene("impact.toml"))
+        .args(args(&d))
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("run.json")).unwrap()).unwrap();
+    for k in [
+        "duration_s",
+        "steps",
+        "dt_s",
+        "particles",
+        "u_rms_m",
+        "u_peak_m",
+        "force_rms_n",
+        "force_peak_n",
+        "energy_closure_error",
+        "wall_time_s",
+        "particle_steps_per_s",
+    ] {
+        assert!(s[k].is_number(), "summary key {k}");
+    }
+    assert_eq!(s["status"], "completed");
+    assert!(s["energy_closure_error"].as_f64().unwrap() < 0.01);
+    let csv = std::fs::read_to_string(d.join("run.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for c in [
+        "t",
+        "u",
+        "v",
+        "xd",
+        "theta",
+        "omega",
+        "force_is",
+        "torque_particles",
+        "ke_particles",
+        "contacts",
+        "max_overlap_ratio",
+        "input_j",
+    ] {
+        assert!(header.split(',').any(|h| h == c), "csv column {c}");
+    }
+    // The rebound: the particle's kinetic energy after the contact is e² of the initial one.
+    let ke: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(12).unwrap().parse().unwrap())
+        .collect();
+    let ratio = ke.last().unwrap() / ke[0];
+    assert!(
+        (ratio.sqrt() / 0.7 - 1.0).abs() < 0.01,
+        "restitution {}",
+        ratio.sqrt()
+    );
+    let (ok, text) = common::mcap_check(
+        &d.join("run.mcap"),
+        &[
+            "--strict",
+            "--require-topic",
+            "/tf",
+            "--require-topic",
+            "/sdof/state",
+            "--require-topic",
+            "/damper/state",
+            "--require-topic",
+            "/energy",
+            "--require-topic",
+            "/run/info",
+            "--require-topic",
+            "/particles",
+        ],
+    );
+    assert!(ok, "{text}");
+    let o = pidlab()
+        .arg("inspect")
+        .arg(d.join("run.mcap"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["run_info"]["status"], "completed");
+    assert!(
+        v["attachments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|a| a == "scene.toml")
+    );
+    assert!((v["duration_s"].as_f64().unwrap() - 0.01).abs() < 1e-4);
+}
+
+#[test]
+fn a_failed_run_leaves_closed_partial_outputs_and_a_failed_summary() {
+    let d = tmp("failed");
+    let o = pidlab()
+        .arg("run")
+        .arg(scene("impact.toml"))
+        .args(args(&d))
+        .args(["--quiet", "--set", "solver.max_overlap_ratio=0.005"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("overlap") && err.contains("impact.toml"),
+        "{err}"
+    );
+    assert!(
+        !d.join("run.mcap").exists() && !d.join("run.csv").exists(),
+        "no output pretends to be complete"
+    );
+    assert!(d.join("run.mcap.partial").exists() && d.join("run.csv.partial").exists());
+    let (ok, text) = common::mcap_check(&d.join("run.mcap.partial"), &[]);
+    assert!(ok, "the failed log is still readable: {text}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("run.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "failed");
+    assert!(s["error"].as_str().unwrap().contains("overlap"));
+}
+
+#[test]
+fn bad_scene_input_reports_every_problem_and_writes_nothing() {
+    let d = tmp("bad");
+    let o = pidlab()
+        .arg("run")
+        .arg(scene("quickstart.toml"))
+        .args(args(&d))
+        .args([
+            "--set",
+            "particles.restitution=2",
+            "--set",
+            "structure.mass_kg=-1",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("quickstart.toml:")
+            && err.contains("particles.restitution = 2")
+            && err.contains("structure.mass_kg = -1"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0);
+    let o = pidlab()
+        .args(["scene", "check"])
+        .arg(scene("quickstart.toml"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((v["mu"].as_f64().unwrap() - 0.041).abs() < 1e-3);
+}
+
+#[test]
+fn ctrl_c_closes_the_log_and_marks_the_run_interrupted() {
+    let d = tmp("interrupt");
+    let child = pidlab()
+        .arg("run")
+        .arg(scene("annulus-riggle.toml"))
+        .args(args(&d))
+        .args([
+            "--quiet",
+            "--set",
+            "duration_s=1000",
+            "--set",
+            "particles.count=20",
+            "--set",
+            "particles.settle_s=0",
+        ])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let o = child.wait_with_output().unwrap();
+    assert!(!o.status.success(), "an interrupted run exits non-zero");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("interrupted"));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("run.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "interrupted");
+    let (ok, text) = common::mcap_check(&d.join("run.mcap"), &["--require-topic", "/run/info"]);
+    assert!(ok, "{text}");
+}
