@@ -40,6 +40,11 @@ pub fn run(c: ModelCommand) -> Result<()> {
 #[derive(Debug, Args)]
 #[command(allow_negative_numbers = true)]
 pub struct CoefficientsArgs {
+    /// Take the device, particles and walls from a scene file (the lever arm R_i is the
+    /// cavity's mid radius); --frequency-hz, --linearisation-overlap-m and
+    /// --contact-damping-ratio still apply.
+    #[arg(long)]
+    scene: Option<std::path::PathBuf>,
     /// Flywheel mass m0, kg.
     #[arg(long, default_value_t = 4.8, value_parser = finite)]
     flywheel_mass_kg: f64,
@@ -105,7 +110,30 @@ pub struct CoefficientsArgs {
     json: bool,
 }
 
-fn coefficients(a: CoefficientsArgs) -> Result<()> {
+fn coefficients(mut a: CoefficientsArgs) -> Result<()> {
+    if let Some(path) = &a.scene {
+        let l = pidlab_scene::LoadedScene::load(path, &[]).map_err(|e| anyhow::anyhow!("{e}"))?;
+        l.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let s = &l.scene;
+        let (d, p) = (&s.damper, &s.particles);
+        a.flywheel_mass_kg = d.flywheel_mass_kg;
+        a.screw_radius_m = d.screw_radius_m;
+        a.flywheel_radius_m = d.flywheel_radius_m;
+        a.screw_lead_m = d.screw_lead_m;
+        a.flywheel_inertia_kg_m2 = d.flywheel_inertia_kg_m2;
+        a.particle_count = p.count.max(1);
+        a.particle_radius_m = p.radius_m;
+        a.particle_density_kg_per_m3 = p.density_kg_per_m3;
+        a.lever_arm_m = 0.5 * (d.cavity.inner_radius_m + d.cavity.outer_radius_m);
+        a.rolling_friction = p.rolling_friction;
+        a.rolling_friction_length_m = None;
+        a.particle_youngs_modulus_pa = p.youngs_modulus_pa;
+        a.particle_poisson_ratio = p.poisson_ratio;
+        a.wall_youngs_modulus_pa = s.walls.as_ref().map(|w| w.youngs_modulus_pa);
+        a.wall_poisson_ratio = s.walls.as_ref().map(|w| w.poisson_ratio);
+        a.restitution = p.restitution;
+        a.gravity_m_per_s2 = -s.world.gravity_m_per_s2[2];
+    }
     if !(a.restitution > 0.0 && a.restitution <= 1.0) {
         anyhow::bail!(
             "--restitution = {} is out of range: allowed (0, 1]",

@@ -35,6 +35,11 @@ pub struct RunArgs {
     /// No progress bar on stderr.
     #[arg(long)]
     quiet: bool,
+    /// Also stream the log to Foxglove on ws://localhost:PORT while running (needs --out and
+    /// the `live` cargo feature).
+    #[cfg(feature = "live")]
+    #[arg(long, value_name = "PORT")]
+    live: Option<u16>,
 }
 
 /// `pidlab scene …`.
@@ -243,10 +248,19 @@ pub fn run(a: RunArgs) -> Result<()> {
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
 
+    #[allow(unused_mut)]
     let mut log = match &a.out {
         Some(p) => Some(open_log(p, &loaded, &sim)?),
         None => None,
     };
+    #[cfg(feature = "live")]
+    if let Some(port) = a.live {
+        let l = log
+            .as_mut()
+            .ok_or_else(|| anyhow::anyhow!("--live needs --out"))?;
+        l.serve_live(port)?;
+        eprintln!("streaming to Foxglove on ws://localhost:{port}");
+    }
     let mut csv = match &a.csv {
         Some(p) => {
             let f = std::fs::File::create(partial(p))

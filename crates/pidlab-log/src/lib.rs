@@ -87,6 +87,8 @@ pub struct RunLog {
     json: BTreeMap<&'static str, Arc<RawChannel>>,
     particles_as: ParticlesAs,
     messages: u64,
+    #[cfg(feature = "live")]
+    live: Option<foxglove::WebSocketServerHandle>,
 }
 
 fn mcap_err(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -181,7 +183,23 @@ impl RunLog {
             json,
             particles_as,
             messages: 0,
+            #[cfg(feature = "live")]
+            live: None,
         })
+    }
+
+    /// Streams every channel of this log to Foxglove as well, over a WebSocket on
+    /// 127.0.0.1:`port` (feature `live`). In Foxglove: Open connection → `ws://localhost:PORT`.
+    #[cfg(feature = "live")]
+    pub fn serve_live(&mut self, port: u16) -> Result<()> {
+        let h = foxglove::WebSocketServer::new()
+            .name("pidlab")
+            .bind("127.0.0.1", port)
+            .context(&self._ctx)
+            .start_blocking()
+            .map_err(|e| mcap_err(&self.partial, e))?;
+        self.live = Some(h);
+        Ok(())
     }
 
     fn json_channel(
@@ -472,6 +490,10 @@ impl RunLog {
     }
 
     fn close(&mut self) -> Result<()> {
+        #[cfg(feature = "live")]
+        if let Some(h) = self.live.take() {
+            let _ = h.stop();
+        }
         if let Some(w) = self.writer.take() {
             w.close().map_err(|e| mcap_err(&self.partial, e))?;
         }
