@@ -1,0 +1,371 @@
+//! Identification of F(t) ≈ m_eq ẍ + c_eq ẋ + k_eq x (+ offset) from sampled signals
+//! (VALIDATION.md V3), three independent ways, each with a confidence interval from the
+//! cycle-to-cycle scatter:
+//! - least squares over each cycle (for a pure sine ẍ = −ω²x, so only the dynamic stiffness
+//!   k_eq − m_eq ω² is identifiable at one frequency; [`identify_harmonic`] reports it and
+//!   resolves m_eq and k_eq only when the signal is rich enough, see [`Fit::separable`]);
+//! - the first Fourier harmonic: in-phase part → k_eq − m_eq ω², quadrature → c_eq ω;
+//! - the energy dissipated per cycle E = ∮F dx = π c_eq ω X².
+//! Across a frequency grid, [`split_mass_stiffness`] separates m_eq and k_eq from the dynamic
+//! stiffnesses by a straight-line fit in ω².
+
+use nalgebra::{Matrix4, Vector4};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// An estimate with the half-width of its 95 % confidence interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// Mean over the cycles.
+    pub value: f64,
+    /// Half-width of the 95 % interval of the mean (Student t over the cycles); 0 for one cycle.
+    pub ci95: f64,
+}
+
+/// Two-sided 95 % Student t quantile for `dof` degrees of freedom.
+fn t95(dof: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match dof {
+        0 => f64::INFINITY,
+        d if d <= 30 => T[d - 1],
+        d if d <= 60 => 2.000 + (2.042 - 2.000) * (60 - d) as f64 / 30.0,
+        _ => 1.96,
+    }
+}
+
+fn estimate(xs: &[f64]) -> Estimate {
+    let n = xs.len();
+    let mean = xs.iter().sum::<f64>() / n.max(1) as f64;
+    if n < 2 {
+        return Estimate {
+            value: mean,
+            ci95: 0.0,
+        };
+    }
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    Estimate {
+        value: mean,
+        ci95: t95(n - 1) * (var / n as f64).sqrt(),
+    }
+}
+
+/// A least-squares fit of F = m a + c v + k x + f0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Fit {
+    /// m_eq. kg.
+    pub mass_kg: f64,
+    /// c_eq. N s/m.
+    pub damping_n_s_per_m: f64,
+    /// k_eq. N/m.
+    pub stiffness_n_per_m: f64,
+    /// Offset f0. N.
+    pub offset_n: f64,
+    /// RMS of the residual over RMS of the fitted force: how non-linear the force is.
+    pub residual_ratio: f64,
+    /// Whether m and k were separable (the regressors a and x not collinear).
+    pub separable: bool,
+}
+
+/// Least squares of F = m a + c v + k x + f0 over the samples. When a and x are collinear
+/// (a pure sine), m is set to 0 and k is the dynamic stiffness k − m ω².
+pub fn least_squares(x: &[f64], v: &[f64], a: &[f64], f: &[f64]) -> Fit {
+    let n = x.len().min(v.len()).min(a.len()).min(f.len());
+    // Scale the regressors to unit RMS so that the collinearity test is dimensionless.
+    let rms = |s: &[f64]| {
+        (s[..n].iter().map(|y| y * y).sum::<f64>() / n.max(1) as f64)
+            .sqrt()
+            .max(f64::MIN_POSITIVE)
+    };
+    let (sa, sv, sx) = (rms(a), rms(v), rms(x));
+    let mut m = Matrix4::<f64>::zeros();
+    let mut r = Vector4::<f64>::zeros();
+    for i in 0..n {
+        let row = Vector4::new(a[i] / sa, v[i] / sv, x[i] / sx, 1.0);
+        m += row * row.transpose();
+        r += row * f[i];
+    }
+    // Collinearity of (a, x): |corr| → 1 for a pure sine.
+    let (mut saa, mut sxx, mut sax) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        saa += (a[i] / sa).powi(2);
+        sxx += (x[i] / sx).powi(2);
+        sax += a[i] / sa * x[i] / sx;
+    }
+    let corr = sax / (saa * sxx).sqrt().max(f64::MIN_POSITIVE);
+    let separable = corr.abs() < 1.0 - 1e-6;
+    let coef = if separable {
+        m.lu().solve(&r).unwrap_or_else(Vector4::zeros)
+    } else {
+        // Drop the mass column: solve for (c, k, f0).
+        let sub = m.fixed_view::<3, 3>(1, 1).into_owned();
+        let rs = r.fixed_rows::<3>(1).into_owned();
+        let s = sub.lu().solve(&rs).unwrap_or_else(nalgebra::Vector3::zeros);
+        Vector4::new(0.0, s[0], s[1], s[2])
+    };
+    let (mk, ck, kk, f0) = (coef[0] / sa, coef[1] / sv, coef[2] / sx, coef[3]);
+    let (mut res, mut fit) = (0.0, 0.0);
+    for i in 0..n {
+        let g = mk * a[i] + ck * v[i] + kk * x[i] + f0;
+        res += (f[i] - g).powi(2);
+        fit += g * g;
+    }
+    Fit {
+        mass_kg: mk,
+        damping_n_s_per_m: ck,
+        stiffness_n_per_m: kk,
+        offset_n: f0,
+        residual_ratio: (res / fit.max(f64::MIN_POSITIVE)).sqrt(),
+        separable,
+    }
+}
+
+/// The identification at one drive point (ω, X).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HarmonicIdentification {
+    /// Drive frequency. rad/s.
+    pub omega_rad_per_s: f64,
+    /// Drive amplitude X. m.
+    pub amplitude_m: f64,
+    /// Cycles used.
+    pub cycles: usize,
+    /// Least squares: dynamic stiffness k − m ω² per cycle. N/m.
+    pub ls_dynamic_stiffness_n_per_m: Estimate,
+    /// Least squares: c_eq per cycle. N s/m.
+    pub ls_damping_n_s_per_m: Estimate,
+    /// First harmonic: k − m ω² from the in-phase part. N/m.
+    pub fh_dynamic_stiffness_n_per_m: Estimate,
+    /// First harmonic: c_eq from the quadrature part. N s/m.
+    pub fh_damping_n_s_per_m: Estimate,
+    /// Energy dissipated per cycle ∮F dx. J.
+    pub energy_per_cycle_j: Estimate,
+    /// c_eq = E/(π ω X²). N s/m.
+    pub energy_damping_n_s_per_m: Estimate,
+    /// Residual ratio of the least-squares fit over all cycles used.
+    pub residual_ratio: f64,
+}
+
+/// Identifies F from a harmonic drive x = X sin(ωt) sampled every `dt_s` from t = 0, over the
+/// whole cycles after `skip_cycles` (transients, the start-up jump). `v` and `a` are the
+/// drive's velocity and acceleration.
+#[allow(clippy::too_many_arguments)]
+pub fn identify_harmonic(
+    omega_rad_per_s: f64,
+    amplitude_m: f64,
+    dt_s: f64,
+    x: &[f64],
+    v: &[f64],
+    a: &[f64],
+    f: &[f64],
+    skip_cycles: usize,
+) -> Option<HarmonicIdentification> {
+    let w = omega_rad_per_s;
+    let per = 2.0 * PI / w / dt_s; // samples per cycle (not necessarily whole)
+    let n = x.len().min(v.len()).min(a.len()).min(f.len());
+    let total = (n as f64 / per).floor() as usize;
+    if total <= skip_cycles {
+        return None;
+    }
+    let (mut ls_k, mut ls_c, mut fh_k, mut fh_c, mut en, mut en_c) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    for cyc in skip_cycles..total {
+        let i0 = (cyc as f64 * per).round() as usize;
+        let i1 = (((cyc + 1) as f64 * per).round() as usize).min(n - 1);
+        if i1 <= i0 + 4 {
+            continue;
+        }
+        let fit = least_squares(&x[i0..i1], &v[i0..i1], &a[i0..i1], &f[i0..i1]);
+        ls_k.push(fit.stiffness_n_per_m - fit.mass_kg * w * w);
+        ls_c.push(fit.damping_n_s_per_m);
+        // First harmonic over the cycle (trapezoid on the sample grid):
+        // F ≈ F_s sin ωt + F_c cos ωt; with x = X sin ωt: F_s = (k − m ω²) X, F_c = c ω X.
+        let (mut fs, mut fc, mut e) = (0.0, 0.0, 0.0);
+        for i in i0..i1 {
+            let (t0, t1) = (i as f64 * dt_s, (i + 1) as f64 * dt_s);
+            let g = |j: usize, t: f64| (f[j] * (w * t).sin(), f[j] * (w * t).cos());
+            let (s0, c0) = g(i, t0);
+            let (s1, c1) = g(i + 1, t1);
+            fs += 0.5 * (s0 + s1) * dt_s;
+            fc += 0.5 * (c0 + c1) * dt_s;
+            e += 0.5 * (f[i] + f[i + 1]) * (x[i + 1] - x[i]);
+        }
+        let span = (i1 - i0) as f64 * dt_s;
+        fh_k.push(2.0 * fs / span / amplitude_m);
+        fh_c.push(2.0 * fc / span / (w * amplitude_m));
+        en.push(e);
+        en_c.push(e / (PI * w * amplitude_m * amplitude_m));
+    }
+    let used = ls_k.len();
+    if used == 0 {
+        return None;
+    }
+    let i0 = (skip_cycles as f64 * per).round() as usize;
+    let i1 = ((total as f64 * per).round() as usize).min(n);
+    let whole = least_squares(&x[i0..i1], &v[i0..i1], &a[i0..i1], &f[i0..i1]);
+    Some(HarmonicIdentification {
+        omega_rad_per_s: w,
+        amplitude_m,
+        cycles: used,
+        ls_dynamic_stiffness_n_per_m: estimate(&ls_k),
+        ls_damping_n_s_per_m: estimate(&ls_c),
+        fh_dynamic_stiffness_n_per_m: estimate(&fh_k),
+        fh_damping_n_s_per_m: estimate(&fh_c),
+        energy_per_cycle_j: estimate(&en),
+        energy_damping_n_s_per_m: estimate(&en_c),
+        residual_ratio: whole.residual_ratio,
+    })
+}
+
+/// m_eq and k_eq from dynamic stiffnesses K_i = k − m ω_i² at several frequencies (a straight
+/// line in ω²): returns (m, k) with their 95 % intervals from the fit residual.
+pub fn split_mass_stiffness(points: &[(f64, f64)]) -> Option<(Estimate, Estimate)> {
+    let n = points.len();
+    if n < 2 {
+        return None;
+    }
+    let xs: Vec<f64> = points.iter().map(|p| p.0 * p.0).collect();
+    let ys: Vec<f64> = points.iter().map(|p| p.1).collect();
+    let mx = xs.iter().sum::<f64>() / n as f64;
+    let my = ys.iter().sum::<f64>() / n as f64;
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let slope = sxy / sxx;
+    let icpt = my - slope * mx;
+    let (se_slope, se_icpt) = if n > 2 {
+        let s2 = xs
+            .iter()
+            .zip(&ys)
+            .map(|(x, y)| (y - icpt - slope * x).powi(2))
+            .sum::<f64>()
+            / (n - 2) as f64;
+        (
+            (s2 / sxx).sqrt(),
+            (s2 * (1.0 / n as f64 + mx * mx / sxx)).sqrt(),
+        )
+    } else {
+        (0.0, 0.0)
+    };
+    let t = if n > 2 { t95(n - 2) } else { 0.0 };
+    Some((
+        Estimate {
+            value: -slope,
+            ci95: t * se_slope,
+        },
+        Estimate {
+            value: icpt,
+            ci95: t * se_icpt,
+        },
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    /// A synthetic drive: F = m a + c v + k x + noise, x = X sin ωt.
+    fn synthetic(
+        m: f64,
+        c: f64,
+        k: f64,
+        w: f64,
+        amp: f64,
+        noise: f64,
+        seed: u64,
+    ) -> (f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let dt = 2.0 * PI / w / 400.0;
+        let n = 400 * 40 + 1;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let nd = Normal::new(0.0, noise).unwrap();
+        let (mut x, mut v, mut a, mut f) = (vec![], vec![], vec![], vec![]);
+        for i in 0..n {
+            let t = i as f64 * dt;
+            let (s, co) = (w * t).sin_cos();
+            x.push(amp * s);
+            v.push(amp * w * co);
+            a.push(-amp * w * w * s);
+            f.push(m * a[i] + c * v[i] + k * x[i] + nd.sample(&mut rng));
+        }
+        (dt, x, v, a, f)
+    }
+
+    #[test]
+    fn identification_recovers_known_coefficients_within_its_interval() {
+        // m = 2.5 kg, c = 40 N s/m, k = 3000 N/m at ω = 12 rad/s, X = 5 mm, with force noise of
+        // 5 % of the force amplitude. Over 20 seeds the true values fall inside the claimed 95 %
+        // interval for (nearly) all of them — a miss rate well under 25 % is asserted, and the
+        // three damping estimates agree.
+        let (m, c, k, w, amp): (f64, f64, f64, f64, f64) = (2.5, 40.0, 3000.0, 12.0, 0.005);
+        let f_amp = ((k - m * w * w).powi(2) + (c * w).powi(2)).sqrt() * amp;
+        let mut misses = 0;
+        for seed in 0..20 {
+            let (dt, x, v, a, f) = synthetic(m, c, k, w, amp, 0.05 * f_amp, seed);
+            let id = identify_harmonic(w, amp, dt, &x, &v, &a, &f, 2).unwrap();
+            let truth_k = k - m * w * w;
+            for (e, truth) in [
+                (id.ls_dynamic_stiffness_n_per_m, truth_k),
+                (id.fh_dynamic_stiffness_n_per_m, truth_k),
+                (id.ls_damping_n_s_per_m, c),
+                (id.fh_damping_n_s_per_m, c),
+                (id.energy_damping_n_s_per_m, c),
+            ] {
+                if (e.value - truth).abs() > e.ci95 {
+                    misses += 1;
+                }
+                assert!(
+                    (e.value - truth).abs() < 6.0 * e.ci95.max(1e-12),
+                    "{e:?} vs {truth}"
+                );
+            }
+        }
+        eprintln!("identification: {misses} of 100 95 % intervals missed the truth");
+        assert!(misses < 25, "{misses} of 100 intervals missed the truth");
+    }
+
+    #[test]
+    fn noiseless_signals_are_recovered_exactly_and_mass_splits_across_frequencies() {
+        let (m, c, k, amp) = (11_500.0, 3.0, 0.0, 0.003);
+        let mut pts = Vec::new();
+        for w in [6.0, 12.0, 18.0] {
+            let (dt, x, v, a, f) = synthetic(m, c, k, w, amp, 0.0, 1);
+            let id = identify_harmonic(w, amp, dt, &x, &v, &a, &f, 1).unwrap();
+            let kd = id.ls_dynamic_stiffness_n_per_m.value;
+            assert!((kd / (k - m * w * w) - 1.0).abs() < 1e-9, "{kd}");
+            assert!((id.ls_damping_n_s_per_m.value - c).abs() < 1e-6 * m * w);
+            // The trapezoid first harmonic over a 400-sample cycle is exact to ~1e-5.
+            assert!((id.fh_dynamic_stiffness_n_per_m.value / kd - 1.0).abs() < 1e-4);
+            assert!(id.residual_ratio < 1e-9);
+            pts.push((w, kd));
+        }
+        let (me, ke) = split_mass_stiffness(&pts).unwrap();
+        assert!((me.value / m - 1.0).abs() < 1e-9);
+        assert!(ke.value.abs() < 1e-6 * m);
+        // With a rich signal (two frequencies superposed) m, c, k separate in one fit.
+        let n = 20000;
+        let dt = 1e-3;
+        let (mut x, mut v, mut a, mut f) = (vec![], vec![], vec![], vec![]);
+        for i in 0..n {
+            let t = i as f64 * dt;
+            let (xx, vv, aa) = (
+                0.01 * (3.0 * t).sin() + 0.004 * (17.0 * t).sin(),
+                0.03 * (3.0 * t).cos() + 0.068 * (17.0 * t).cos(),
+                -0.09 * (3.0 * t).sin() - 1.156 * (17.0 * t).sin(),
+            );
+            x.push(xx);
+            v.push(vv);
+            a.push(aa);
+            f.push(2.0 * aa + 5.0 * vv + 700.0 * xx + 0.3);
+        }
+        let fit = least_squares(&x, &v, &a, &f);
+        assert!(fit.separable);
+        assert!((fit.mass_kg - 2.0).abs() < 1e-9 && (fit.damping_n_s_per_m - 5.0).abs() < 1e-9);
+        assert!((fit.stiffness_n_per_m - 700.0).abs() < 1e-7 && (fit.offset_n - 0.3).abs() < 1e-9);
+    }
+}
