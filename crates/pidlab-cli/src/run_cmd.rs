@@ -447,6 +447,36 @@ pub fn run(a: RunArgs) -> Result<()> {
     Ok(())
 }
 
+/// Fields of the JSON time series (their schemas and their messages use the same lists).
+const SDOF_FIELDS: [&str; 6] = ["t", "u", "v", "a", "a_abs", "ag"];
+const DAMPER_FIELDS: [&str; 9] = [
+    "t",
+    "xd",
+    "vd",
+    "theta",
+    "omega",
+    "force_is",
+    "torque_particles",
+    "contacts",
+    "max_overlap_ratio",
+];
+const ENERGY_FIELDS: [&str; 14] = [
+    "t",
+    "input_j",
+    "ke_structure_j",
+    "ke_flywheel_j",
+    "ke_particles_j",
+    "elastic_structure_j",
+    "elastic_series_j",
+    "elastic_contacts_j",
+    "potential_particles_j",
+    "diss_structure_j",
+    "diss_normal_j",
+    "diss_tangential_j",
+    "diss_rolling_j",
+    "closure_error",
+];
+
 fn open_log(path: &Path, loaded: &LoadedScene, sim: &Simulation) -> Result<RunLog> {
     let scene = &loaded.scene;
     let as_ = match scene.output.particles_as {
@@ -455,40 +485,9 @@ fn open_log(path: &Path, loaded: &LoadedScene, sim: &Simulation) -> Result<RunLo
     };
     let f = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let fields = vec![
-        ("/sdof/state", f(&["t", "u", "v", "a", "a_abs", "ag"])),
-        (
-            "/damper/state",
-            f(&[
-                "t",
-                "xd",
-                "vd",
-                "theta",
-                "omega",
-                "force_is",
-                "torque_particles",
-                "contacts",
-                "max_overlap_ratio",
-            ]),
-        ),
-        (
-            "/energy",
-            f(&[
-                "t",
-                "input_j",
-                "ke_structure_j",
-                "ke_flywheel_j",
-                "ke_particles_j",
-                "elastic_structure_j",
-                "elastic_series_j",
-                "elastic_contacts_j",
-                "potential_particles_j",
-                "diss_structure_j",
-                "diss_normal_j",
-                "diss_tangential_j",
-                "diss_rolling_j",
-                "closure_error",
-            ]),
-        ),
+        ("/sdof/state", f(&SDOF_FIELDS)),
+        ("/damper/state", f(&DAMPER_FIELDS)),
+        ("/energy", f(&ENERGY_FIELDS)),
     ];
     let mut log = RunLog::create(path, as_, &fields)?;
     let d = sim.derived();
@@ -545,7 +544,7 @@ fn write_sample(l: &mut RunLog, s: &Sample) -> Result<()> {
         "/sdof/state",
         t,
         &json_of(
-            &["t", "u", "v", "a", "a_abs", "ag"],
+            &SDOF_FIELDS,
             &[
                 t,
                 s.u_m,
@@ -560,17 +559,7 @@ fn write_sample(l: &mut RunLog, s: &Sample) -> Result<()> {
         "/damper/state",
         t,
         &json_of(
-            &[
-                "t",
-                "xd",
-                "vd",
-                "theta",
-                "omega",
-                "force_is",
-                "torque_particles",
-                "contacts",
-                "max_overlap_ratio",
-            ],
+            &DAMPER_FIELDS,
             &[
                 t,
                 s.xd_m,
@@ -589,22 +578,7 @@ fn write_sample(l: &mut RunLog, s: &Sample) -> Result<()> {
         "/energy",
         t,
         &json_of(
-            &[
-                "t",
-                "input_j",
-                "ke_structure_j",
-                "ke_flywheel_j",
-                "ke_particles_j",
-                "elastic_structure_j",
-                "elastic_series_j",
-                "elastic_contacts_j",
-                "potential_particles_j",
-                "diss_structure_j",
-                "diss_normal_j",
-                "diss_tangential_j",
-                "diss_rolling_j",
-                "closure_error",
-            ],
+            &ENERGY_FIELDS,
             &[
                 t,
                 e.input_j,

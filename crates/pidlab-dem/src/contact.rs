@@ -174,6 +174,14 @@ pub struct ContactForce {
     pub u_rolling_j: f64,
 }
 
+/// A history vector turned into the plane normal to `n`, keeping its length (the contact
+/// frame rotates between steps).
+fn rotate_into_plane(v: DVec3, n: DVec3) -> DVec3 {
+    let p = v - v.dot(n) * n;
+    let l = p.length();
+    if l > 0.0 { p * (v.length() / l) } else { p }
+}
+
 /// Evaluates one contact. `h` is updated in place (rotate, accumulate, truncate).
 pub fn evaluate(
     law: &ContactLaw,
@@ -244,13 +252,7 @@ pub fn evaluate(
     if law.sliding_friction > 0.0 {
         let v_t = k.v_rel - vn * n;
         // Rotate the stored spring into the current tangent plane, keeping its length.
-        let old = h.xi_t;
-        let mut xi = old - old.dot(n) * n;
-        let l_old = old.length();
-        let l_new = xi.length();
-        if l_new > 0.0 {
-            xi *= l_old / l_new;
-        }
+        let mut xi = rotate_into_plane(h.xi_t, n);
         xi += v_t * dt;
         let s_t = if is_linear {
             s_n * 4.0 * p.g_star / p.e_star
@@ -299,12 +301,7 @@ pub fn evaluate(
             }
             RollingLaw::Epsd => {
                 let k_r = 2.25 * s_n * law.rolling_friction.powi(2) * p.r_star.powi(2);
-                let old = h.m_roll;
-                let mut m = old - old.dot(n) * n;
-                let (lo, ln) = (old.length(), m.length());
-                if ln > 0.0 {
-                    m *= lo / ln;
-                }
+                let mut m = rotate_into_plane(h.m_roll, n);
                 m -= k_r * w_t * dt;
                 let mag = m.length();
                 if mag > m_max {

@@ -127,6 +127,18 @@ pub fn harmonic(
     })
 }
 
+/// The noise must be representable at the sample spacing.
+fn below_nyquist(cutoff_hz: f64, dt_s: f64) -> Result<()> {
+    if cutoff_hz > 0.5 / dt_s {
+        return Err(Error::OutOfRange {
+            name: "cutoff_hz",
+            value: cutoff_hz,
+            allowed: format!("<= the Nyquist frequency {} Hz of dt_s", 0.5 / dt_s),
+        });
+    }
+    Ok(())
+}
+
 /// Spectral representation of a one-sided density `g(ω)` (m²/s³ per rad/s) on (0, ω_max] with
 /// `terms` frequencies, seeded.
 fn spectral(
@@ -185,13 +197,7 @@ pub fn white_noise(
 ) -> Result<Record> {
     check::positive("rms_m_per_s2", rms_m_per_s2)?;
     check::positive("cutoff_hz", cutoff_hz)?;
-    if cutoff_hz > 0.5 / dt_s {
-        return Err(Error::OutOfRange {
-            name: "cutoff_hz",
-            value: cutoff_hz,
-            allowed: format!("<= the Nyquist frequency {} Hz of dt_s", 0.5 / dt_s),
-        });
-    }
+    below_nyquist(cutoff_hz, dt_s)?;
     let n = samples(dt_s, duration_s)?;
     let wmax = 2.0 * PI * cutoff_hz;
     let g0 = rms_m_per_s2 * rms_m_per_s2 / wmax;
@@ -251,13 +257,7 @@ pub fn kanai_tajimi(
     check::open_closed("ground_damping", ground_damping, 0.0, 10.0)?;
     check::positive("ground_frequency_hz", ground_frequency_hz)?;
     check::positive("cutoff_hz", cutoff_hz)?;
-    if cutoff_hz > 0.5 / dt_s {
-        return Err(Error::OutOfRange {
-            name: "cutoff_hz",
-            value: cutoff_hz,
-            allowed: format!("<= the Nyquist frequency {} Hz of dt_s", 0.5 / dt_s),
-        });
-    }
+    below_nyquist(cutoff_hz, dt_s)?;
     if let Some(e) = &envelope {
         e.validate()?;
     }

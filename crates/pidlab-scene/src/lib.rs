@@ -306,6 +306,25 @@ impl Checker<'_> {
             self.push(key, v, "a finite number >= 0");
         }
     }
+    /// A sine drive needs a finite amplitude and a positive frequency.
+    fn sine_drive(
+        &mut self,
+        key: &str,
+        amplitude: Option<f64>,
+        what: &str,
+        kind: &str,
+        frequency_hz: Option<f64>,
+    ) {
+        match amplitude {
+            Some(a) if a.is_finite() => {}
+            other => self.push(
+                key,
+                other.map_or("missing".into(), |v| v.to_string()),
+                format!("a finite {what} for kind = \"{kind}\""),
+            ),
+        }
+        self.positive("drive.frequency_hz", frequency_hz.unwrap_or(f64::NAN));
+    }
     fn range(&mut self, key: &str, v: f64, lo: f64, hi: f64, lo_open: bool, hi_open: bool) {
         let ok = v.is_finite()
             && (if lo_open { v > lo } else { v >= lo })
@@ -547,28 +566,20 @@ impl Scene {
         let dr = &self.drive;
         match dr.kind {
             DriveKind::Fixed | DriveKind::Coupled => {}
-            DriveKind::Rotation => {
-                match dr.amplitude_rad {
-                    Some(a) if a.is_finite() => {}
-                    other => c.push(
-                        "drive.amplitude_rad",
-                        other.map_or("missing".into(), |v| v.to_string()),
-                        "a finite angle for kind = \"rotation\"",
-                    ),
-                }
-                c.positive("drive.frequency_hz", dr.frequency_hz.unwrap_or(f64::NAN));
-            }
-            DriveKind::ScrewDisplacement => {
-                match dr.amplitude_m {
-                    Some(a) if a.is_finite() => {}
-                    other => c.push(
-                        "drive.amplitude_m",
-                        other.map_or("missing".into(), |v| v.to_string()),
-                        "a finite length for kind = \"screw-displacement\"",
-                    ),
-                }
-                c.positive("drive.frequency_hz", dr.frequency_hz.unwrap_or(f64::NAN));
-            }
+            DriveKind::Rotation => c.sine_drive(
+                "drive.amplitude_rad",
+                dr.amplitude_rad,
+                "angle",
+                "rotation",
+                dr.frequency_hz,
+            ),
+            DriveKind::ScrewDisplacement => c.sine_drive(
+                "drive.amplitude_m",
+                dr.amplitude_m,
+                "length",
+                "screw-displacement",
+                dr.frequency_hz,
+            ),
         }
         c.non_negative("drive.ramp_cycles", dr.ramp_cycles);
         if dr.kind == DriveKind::Coupled {
