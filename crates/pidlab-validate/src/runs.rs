@@ -1,0 +1,255 @@
+//! The driven DEM runs of the validator: V1 (inertance with an empty cavity) and V3
+//! (equivalent coefficients over an amplitude × frequency grid, runs in parallel).
+
+use crate::identify::{self, Estimate, HarmonicIdentification};
+use pidlab_dem::{Drive, SimConfig, Simulation};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Errors of a validation run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The DEM stopped.
+    #[error("DEM run at f = {frequency_hz} Hz, X = {amplitude_m} m: {source}")]
+    Dem {
+        /// Drive frequency. Hz.
+        frequency_hz: f64,
+        /// Drive amplitude. m.
+        amplitude_m: f64,
+        /// The DEM's error.
+        source: pidlab_dem::Error,
+    },
+    /// Too few steady cycles to identify anything.
+    #[error("no steady cycles to identify at f = {frequency_hz} Hz (raise cycles)")]
+    NoCycles {
+        /// Drive frequency. Hz.
+        frequency_hz: f64,
+    },
+    /// A grid needs two frequencies to separate mass and stiffness.
+    #[error("the grid needs at least two frequencies to separate m_eq and k_eq")]
+    Grid,
+}
+
+/// Sampled signals of one harmonic screw drive (after settling), at every step.
+#[derive(Debug, Clone)]
+pub struct DriveRun {
+    /// Drive frequency. Hz.
+    pub frequency_hz: f64,
+    /// Drive amplitude. m.
+    pub amplitude_m: f64,
+    /// Step. s.
+    pub dt_s: f64,
+    /// x_d, ẋ_d, ẍ_d.
+    pub x: Vec<f64>,
+    /// ẋ_d.
+    pub v: Vec<f64>,
+    /// ẍ_d.
+    pub a: Vec<f64>,
+    /// Screw force of one PID F_IS = m_in ẍ_d − (2π/P) T_p. N.
+    pub force_is: Vec<f64>,
+    /// The particles' share −(2π/P) T_p. N.
+    pub force_particles: Vec<f64>,
+}
+
+/// Runs `base` (its particles and cavity) under x_d = X sin(2πft) with a one-cycle ramp, for
+/// `cycles` cycles after `settle_s` of settling.
+pub fn drive(
+    base: &SimConfig,
+    settle_s: f64,
+    frequency_hz: f64,
+    amplitude_m: f64,
+    cycles: usize,
+) -> Result<DriveRun, Error> {
+    let err = |source| Error::Dem {
+        frequency_hz,
+        amplitude_m,
+        source,
+    };
+    let mut cfg = base.clone();
+    cfg.drive = Drive::ScrewDisplacement {
+        amplitude_m,
+        frequency_hz,
+        ramp_cycles: 1.0,
+    };
+    let k2 = 2.0 * PI / cfg.screw_lead_m;
+    let mut sim = Simulation::new(cfg).map_err(err)?;
+    sim.settle(settle_s).map_err(err)?;
+    let dt = sim.derived().dt_s;
+    let steps = ((cycles as f64 + 1.0) / frequency_hz / dt).round() as usize;
+    let mut r = DriveRun {
+        frequency_hz,
+        amplitude_m,
+        dt_s: dt,
+        x: Vec::with_capacity(steps),
+        v: Vec::with_capacity(steps),
+        a: Vec::with_capacity(steps),
+        force_is: Vec::with_capacity(steps),
+        force_particles: Vec::with_capacity(steps),
+    };
+    for _ in 0..steps {
+        sim.step().map_err(err)?;
+        let s = sim.sample();
+        r.x.push(s.xd_m);
+        r.v.push(s.vd_m_per_s);
+        r.a.push(s.ad_m_per_s2);
+        r.force_is.push(s.force_is_n);
+        r.force_particles.push(-k2 * s.torque_particles_n_m);
+    }
+    Ok(r)
+}
+
+/// V1: inertance of the empty cavity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Inertance {
+    /// Identified m_eq (split over two frequencies). kg.
+    pub identified_kg: f64,
+    /// (2π/P)² J_s. kg.
+    pub expected_kg: f64,
+    /// |identified/expected − 1|.
+    pub relative_error: f64,
+    /// Identified stiffness (should be ~0). N/m.
+    pub stiffness_n_per_m: f64,
+    /// Identified damping at the first frequency (should be ~0). N s/m.
+    pub damping_n_s_per_m: f64,
+}
+
+/// V1: the scene's damper with no particles, driven at 1 and 2 Hz with amplitude X.
+pub fn inertance(base: &SimConfig, amplitude_m: f64) -> Result<Inertance, Error> {
+    let mut cfg = base.clone();
+    for s in &mut cfg.species {
+        s.count = 0;
+    }
+    cfg.placement = pidlab_dem::Placement::Random;
+    let mut pts = Vec::new();
+    let mut c = 0.0;
+    for f in [1.0, 2.0] {
+        let r = drive(&cfg, 0.0, f, amplitude_m, 3)?;
+        let id = identify_run(&r, &r.force_is, 1)?;
+        if pts.is_empty() {
+            c = id.ls_damping_n_s_per_m.value;
+        }
+        pts.push((2.0 * PI * f, id.ls_dynamic_stiffness_n_per_m.value));
+    }
+    let (m, k) = identify::split_mass_stiffness(&pts).ok_or(Error::Grid)?;
+    let expected = cfg.inertance_kg();
+    Ok(Inertance {
+        identified_kg: m.value,
+        expected_kg: expected,
+        relative_error: (m.value / expected - 1.0).abs(),
+        stiffness_n_per_m: k.value,
+        damping_n_s_per_m: c,
+    })
+}
+
+fn identify_run(
+    r: &DriveRun,
+    force: &[f64],
+    skip_after_ramp: usize,
+) -> Result<HarmonicIdentification, Error> {
+    identify::identify_harmonic(
+        2.0 * PI * r.frequency_hz,
+        r.amplitude_m,
+        r.dt_s,
+        &r.x,
+        &r.v,
+        &r.a,
+        force,
+        1 + skip_after_ramp,
+    )
+    .ok_or(Error::NoCycles {
+        frequency_hz: r.frequency_hz,
+    })
+}
+
+/// One row of V3: the particles' equivalent coefficients at (f, X).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CoefficientRow {
+    /// Drive frequency. Hz.
+    pub frequency_hz: f64,
+    /// Drive amplitude. m.
+    pub amplitude_m: f64,
+    /// Added mass of the particles m_eq (from the frequency split at this amplitude). kg.
+    pub m_eq_kg: f64,
+    /// Its 95 % half-width. kg.
+    pub m_eq_ci95_kg: f64,
+    /// c_eq (least squares over cycles). N s/m.
+    pub c_eq_n_s_per_m: f64,
+    /// Its 95 % half-width. N s/m.
+    pub c_eq_ci95_n_s_per_m: f64,
+    /// c_eq from the first harmonic. N s/m.
+    pub c_eq_first_harmonic_n_s_per_m: f64,
+    /// c_eq from the energy per cycle. N s/m.
+    pub c_eq_energy_n_s_per_m: f64,
+    /// k_eq (from the frequency split at this amplitude). N/m.
+    pub k_eq_n_per_m: f64,
+    /// Its 95 % half-width. N/m.
+    pub k_eq_ci95_n_per_m: f64,
+    /// Dynamic stiffness k_eq − m_eq ω² at this point. N/m.
+    pub dynamic_stiffness_n_per_m: Estimate,
+    /// Energy dissipated per cycle by the particles. J.
+    pub energy_per_cycle_j: f64,
+    /// Its 95 % half-width. J.
+    pub energy_per_cycle_ci95_j: f64,
+    /// Residual RMS / fitted RMS of the least squares (non-linearity).
+    pub residual_ratio: f64,
+}
+
+/// V3 over the grid (runs in parallel; `progress` is called once per finished run).
+pub fn coefficients(
+    base: &SimConfig,
+    settle_s: f64,
+    frequencies_hz: &[f64],
+    amplitudes_m: &[f64],
+    cycles: usize,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<CoefficientRow>, Error> {
+    if frequencies_hz.len() < 2 {
+        return Err(Error::Grid);
+    }
+    let points: Vec<(f64, f64)> = amplitudes_m
+        .iter()
+        .flat_map(|&x| frequencies_hz.iter().map(move |&f| (f, x)))
+        .collect();
+    let ids: Vec<HarmonicIdentification> = points
+        .par_iter()
+        .map(|&(f, x)| {
+            let r = drive(base, settle_s, f, x, cycles)?;
+            let id = identify_run(&r, &r.force_particles, 1);
+            progress();
+            id
+        })
+        .collect::<Result<_, _>>()?;
+    let mut rows = Vec::with_capacity(ids.len());
+    for (j, &x) in amplitudes_m.iter().enumerate() {
+        let at: Vec<&HarmonicIdentification> = ids
+            [j * frequencies_hz.len()..(j + 1) * frequencies_hz.len()]
+            .iter()
+            .collect();
+        let pts: Vec<(f64, f64)> = at
+            .iter()
+            .map(|id| (id.omega_rad_per_s, id.ls_dynamic_stiffness_n_per_m.value))
+            .collect();
+        let (m, k) = identify::split_mass_stiffness(&pts).ok_or(Error::Grid)?;
+        for (i, id) in at.iter().enumerate() {
+            rows.push(CoefficientRow {
+                frequency_hz: frequencies_hz[i],
+                amplitude_m: x,
+                m_eq_kg: m.value,
+                m_eq_ci95_kg: m.ci95,
+                c_eq_n_s_per_m: id.ls_damping_n_s_per_m.value,
+                c_eq_ci95_n_s_per_m: id.ls_damping_n_s_per_m.ci95,
+                c_eq_first_harmonic_n_s_per_m: id.fh_damping_n_s_per_m.value,
+                c_eq_energy_n_s_per_m: id.energy_damping_n_s_per_m.value,
+                k_eq_n_per_m: k.value,
+                k_eq_ci95_n_per_m: k.ci95,
+                dynamic_stiffness_n_per_m: id.ls_dynamic_stiffness_n_per_m,
+                energy_per_cycle_j: id.energy_per_cycle_j.value,
+                energy_per_cycle_ci95_j: id.energy_per_cycle_j.ci95,
+                residual_ratio: id.residual_ratio,
+            });
+        }
+    }
+    Ok(rows)
+}

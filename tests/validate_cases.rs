@@ -1,0 +1,118 @@
+//! Validator reference cases (VALIDATION.md V1, V3 limits).
+
+use pidlab_dem::contact::{ContactLaw, DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
+use pidlab_dem::{
+    CavityConfig, Drive, InitialParticle, Material, Placement, SimConfig, SolverConfig, Species,
+};
+use pidlab_validate::runs;
+use std::f64::consts::PI;
+
+const R: f64 = 0.004;
+
+fn base() -> SimConfig {
+    let mat = Material {
+        youngs_modulus_pa: 1.0e8,
+        poisson_ratio: 0.3,
+    };
+    SimConfig {
+        seed: 5,
+        gravity_m_per_s2: [0.0, 0.0, -9.81],
+        screw_lead_m: 0.01,
+        flywheel_inertia_kg_m2: 0.5 * 4.8 * (0.016f64.powi(2) + 0.109f64.powi(2)),
+        cavity: CavityConfig {
+            inner_radius_m: 0.03,
+            outer_radius_m: 0.08,
+            height_m: 0.02,
+            baffles: 8,
+            baffle_thickness_m: 0.002,
+        },
+        species: vec![Species {
+            count: 50,
+            radius_m: R,
+            density_kg_per_m3: 7800.0,
+            material: mat,
+        }],
+        wall: mat,
+        contact: ContactLaw {
+            normal: NormalLaw::Hertz,
+            damping: DampingLaw::Restitution {
+                variant: RestitutionVariant::Liggghts,
+            },
+            rolling: RollingLaw::Cdt,
+            restitution: 0.5,
+            sliding_friction: 0.3,
+            rolling_friction: 0.01,
+        },
+        placement: Placement::Random,
+        drive: Drive::Fixed,
+        solver: SolverConfig::default(),
+    }
+}
+
+#[test]
+fn v1_identifies_the_inertance_of_the_empty_cavity() {
+    // F_IS = m_in ẍ_d exactly without particles: the identification must give m_in to 1e-6.
+    let v1 = runs::inertance(&base(), 0.003).unwrap();
+    assert!(v1.relative_error < 1e-6, "{v1:?}");
+    assert!(v1.stiffness_n_per_m.abs() < 1e-6 * v1.expected_kg * (2.0 * PI).powi(2));
+    assert!(v1.damping_n_s_per_m.abs() < 1e-6 * v1.expected_kg * 2.0 * PI);
+}
+
+#[test]
+fn v3_locked_particles_give_the_rigid_lock_inertance() {
+    // One frictionless sphere per sector wedged between its baffles (as in the DEM's rigid-lock
+    // case): the grid identification must find m_eq = Σ m ρ² (2π/P)² within 1 % and no damping.
+    let nb = 21u32;
+    let (r_in, r_out) = (0.03, 0.03 + 2.0 * R + 1e-6);
+    let rho_c = 0.5 * (r_in + r_out);
+    let half = PI / f64::from(nb);
+    let mut cfg = base();
+    cfg.cavity = CavityConfig {
+        inner_radius_m: r_in,
+        outer_radius_m: r_out,
+        height_m: 0.01,
+        baffles: nb,
+        baffle_thickness_m: 2.0 * (rho_c * half.sin() - R + 1e-6),
+    };
+    cfg.species[0].count = nb;
+    cfg.contact.sliding_friction = 0.0;
+    cfg.contact.rolling_friction = 0.0;
+    cfg.placement = Placement::Explicit {
+        particles: (0..nb)
+            .map(|k| {
+                let a = (f64::from(k) + 0.5) * 2.0 * half;
+                InitialParticle {
+                    species: 0,
+                    position_m: [rho_c * a.cos(), rho_c * a.sin(), R + 1e-6],
+                    velocity_m_per_s: [0.0; 3],
+                    angular_velocity_rad_per_s: [0.0; 3],
+                }
+            })
+            .collect(),
+    };
+    let m = 7800.0 * 4.0 / 3.0 * PI * R.powi(3);
+    let expected = f64::from(nb) * m * rho_c * rho_c * (2.0 * PI / 0.01f64).powi(2);
+    let rows = runs::coefficients(&cfg, 0.02, &[2.0, 3.0], &[0.002], 3, &|| {}).unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        assert!(
+            (r.m_eq_kg / expected - 1.0).abs() < 0.01,
+            "m_eq {} vs {expected}",
+            r.m_eq_kg
+        );
+        assert!(
+            r.k_eq_n_per_m.abs() < 0.01 * expected * (2.0 * PI * 2.0).powi(2),
+            "k_eq {}",
+            r.k_eq_n_per_m
+        );
+        assert!(
+            r.c_eq_n_s_per_m.abs() < 0.01 * expected * 2.0 * PI * 2.0,
+            "c_eq {}",
+            r.c_eq_n_s_per_m
+        );
+    }
+    eprintln!(
+        "rigid lock via V3: m_eq = {:.5} kg vs {expected:.5} kg",
+        rows[0].m_eq_kg
+    );
+}
