@@ -6,6 +6,7 @@
 //!   resolves m_eq and k_eq only when the signal is rich enough, see [`Fit::separable`]);
 //! - the first Fourier harmonic: in-phase part → k_eq − m_eq ω², quadrature → c_eq ω;
 //! - the energy dissipated per cycle E = ∮F dx = π c_eq ω X².
+//!
 //! Across a frequency grid, [`split_mass_stiffness`] separates m_eq and k_eq from the dynamic
 //! stiffnesses by a straight-line fit in ω².
 
