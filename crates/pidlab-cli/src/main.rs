@@ -9,6 +9,7 @@ mod optimize_cmd;
 mod output;
 mod run_cmd;
 mod table2_cmd;
+mod validate_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -39,6 +40,8 @@ enum Command {
     /// Scene files: validate and print derived quantities.
     #[command(subcommand)]
     Scene(run_cmd::SceneCommand),
+    /// Validate a scene's damper against the equivalent model (V1 inertance, V3 coefficients).
+    Validate(validate_cmd::ValidateArgs),
     /// What an MCAP log holds: channels, duration, run status.
     Inspect(run_cmd::InspectArgs),
     /// Speed measurements (particle-steps per second of the DEM).
@@ -73,6 +76,7 @@ fn main() -> ExitCode {
         Command::Run(a) => run_cmd::run(a),
         Command::Scene(c) => run_cmd::scene(c),
         Command::Inspect(a) => run_cmd::inspect(a),
+        Command::Validate(a) => validate_cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,14 +12,14 @@ use std::f64::consts::PI;
 #[non_exhaustive]
 pub enum Error {
     /// The DEM stopped.
-    #[error("DEM run at f = {frequency_hz} Hz, X = {amplitude_m} m: {source}")]
+    #[error("DEM run at f = {frequency_hz} Hz, X = {amplitude_m} m: {error}")]
     Dem {
         /// Drive frequency. Hz.
         frequency_hz: f64,
         /// Drive amplitude. m.
         amplitude_m: f64,
         /// The DEM's error.
-        source: pidlab_dem::Error,
+        error: pidlab_dem::Error,
     },
     /// Too few steady cycles to identify anything.
     #[error("no steady cycles to identify at f = {frequency_hz} Hz (raise cycles)")]
@@ -62,10 +62,10 @@ pub fn drive(
     amplitude_m: f64,
     cycles: usize,
 ) -> Result<DriveRun, Error> {
-    let err = |source| Error::Dem {
+    let err = |error| Error::Dem {
         frequency_hz,
         amplitude_m,
-        source,
+        error,
     };
     let mut cfg = base.clone();
     cfg.drive = Drive::ScrewDisplacement {

@@ -1,0 +1,347 @@
+//! `pidlab validate SCENE`: V1 and V3 of VALIDATION.md on a scene's damper, compared with the
+//! analytical forms of `pidlab-model`, written as report.md / report.json / SVG.
+
+use crate::args::finite;
+use crate::output::{print_json, sig};
+use anyhow::{Context, Result};
+use clap::Args;
+use pidlab_model::device::{self, DeviceInput};
+use pidlab_scene::LoadedScene;
+use pidlab_validate::runs::{self, CoefficientRow, Inertance};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Arguments of `pidlab validate`.
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    /// The scene whose damper (cavity, particles, contact law) is validated.
+    scene: PathBuf,
+    /// Write report.md, report.json and SVG plots into this directory.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Print report.json on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Drive frequencies of the V3 grid, Hz (at least two).
+    #[arg(long, value_delimiter = ',', default_values_t = [1.0, 2.0, 3.0, 4.0], value_parser = finite)]
+    frequencies_hz: Vec<f64>,
+    /// Drive amplitudes x_d of the V3 grid, m (θ = 2π x_d/P: with P = 10 mm the defaults turn
+    /// the flywheel by 0.13, 0.25 and 0.5 rad).
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0002, 0.0004, 0.0008], value_parser = finite)]
+    amplitudes_m: Vec<f64>,
+    /// Drive cycles per run (the first is the ramp, the second is discarded).
+    #[arg(long, default_value_t = 4)]
+    cycles: usize,
+    /// Override a scene key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Debug, Serialize)]
+struct References {
+    /// Rigid-lock inertance N m_i R_i² (2π/P)² at the mid radius. kg.
+    rigid_lock_inertance_kg: f64,
+    /// Exact linear-particle added inertance. kg.
+    linear_particle_added_inertance_kg: f64,
+    /// Exact linear-particle damping. N s/m.
+    linear_particle_damping_n_s_per_m: f64,
+    /// Paper: c_d = λ_paper c_n. N s/m.
+    paper_damping_n_s_per_m: f64,
+    /// Paper: k_d = λ_paper k_n. N/m.
+    paper_stiffness_n_per_m: f64,
+    /// Consistent λ: c_d. N s/m.
+    consistent_damping_n_s_per_m: f64,
+    /// Consistent λ: k_d. N/m.
+    consistent_stiffness_n_per_m: f64,
+    /// How k_n and c_n were linearised for the analytical forms.
+    basis: String,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    scene: String,
+    scene_file: String,
+    seed: u64,
+    dt_s: f64,
+    contact_law: String,
+    youngs_modulus_pa: f64,
+    inertance: Inertance,
+    coefficients: Vec<CoefficientRow>,
+    references: References,
+    inertance_pass: bool,
+    wall_time_s: f64,
+}
+
+pub fn run(a: ValidateArgs) -> Result<()> {
+    if a.frequencies_hz.len() < 2 || a.frequencies_hz.iter().any(|f| *f <= 0.0) {
+        anyhow::bail!(
+            "--frequencies-hz = {:?}: allowed at least two frequencies > 0",
+            a.frequencies_hz
+        );
+    }
+    if a.amplitudes_m.is_empty() || a.amplitudes_m.iter().any(|x| *x <= 0.0) {
+        anyhow::bail!(
+            "--amplitudes-m = {:?}: allowed one or more amplitudes > 0",
+            a.amplitudes_m
+        );
+    }
+    if a.cycles < 3 {
+        anyhow::bail!(
+            "--cycles = {}: allowed >= 3 (ramp, discarded, steady)",
+            a.cycles
+        );
+    }
+    let loaded = LoadedScene::load(&a.scene, &a.sets).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let built = loaded.build().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scene = &loaded.scene;
+    let t0 = std::time::Instant::now();
+    let total = (a.frequencies_hz.len() * a.amplitudes_m.len()) as u64;
+    let bar = indicatif::ProgressBar::new(total + 1);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} validation [{bar:40}] {pos}/{len} runs, ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let v1 = runs::inertance(&built.sim, a.amplitudes_m[0]).context("V1")?;
+    bar.inc(1);
+    let done = AtomicU64::new(0);
+    let rows = runs::coefficients(
+        &built.sim,
+        built.settle_s,
+        &a.frequencies_hz,
+        &a.amplitudes_m,
+        a.cycles,
+        &|| {
+            done.fetch_add(1, Ordering::Relaxed);
+            bar.inc(1);
+        },
+    )
+    .context("V3")?;
+    bar.finish_and_clear();
+
+    // Analytical references at the first frequency, Hertz linearised at the settled overlap
+    // m g / k (particle weight on the floor).
+    let p = &scene.particles;
+    let d = &scene.damper;
+    let m_i = scene.particle_mass_kg();
+    let wall = scene
+        .walls
+        .as_ref()
+        .map_or((p.youngs_modulus_pa, p.poisson_ratio), |w| {
+            (w.youngs_modulus_pa, w.poisson_ratio)
+        });
+    let e_star = device::effective_modulus_pa(p.youngs_modulus_pa, p.poisson_ratio, wall.0, wall.1);
+    let k_h = device::hertz_coefficient_n_per_m1_5(e_star, p.radius_m);
+    let overlap = (m_i * 9.81 / k_h).powf(2.0 / 3.0).max(1e-9);
+    let input = DeviceInput {
+        flywheel_mass_kg: d.flywheel_mass_kg,
+        screw_radius_m: d.screw_radius_m,
+        flywheel_radius_m: d.flywheel_radius_m,
+        screw_lead_m: d.screw_lead_m,
+        flywheel_inertia_kg_m2: d.flywheel_inertia_kg_m2,
+        particle_count: p.count.max(1),
+        particle_mass_kg: m_i,
+        particle_radius_m: p.radius_m,
+        lever_arm_m: 0.5 * (d.cavity.inner_radius_m + d.cavity.outer_radius_m),
+        rolling_friction_length_m: p.rolling_friction * p.radius_m,
+        particle_youngs_modulus_pa: p.youngs_modulus_pa,
+        particle_poisson_ratio: p.poisson_ratio,
+        wall_youngs_modulus_pa: wall.0,
+        wall_poisson_ratio: wall.1,
+        contact_damping_ratio: device::damping_ratio_from_restitution(p.restitution),
+        linearisation_overlap_m: overlap,
+        excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * a.frequencies_hz[0],
+        gravity_m_per_s2: 9.81,
+    };
+    let c = device::coefficients(&input).map_err(crate::output::flag_error)?;
+    let references = References {
+        rigid_lock_inertance_kg: c.rigid_lock_inertance_kg,
+        linear_particle_added_inertance_kg: c.linear_particle_added_inertance_kg,
+        linear_particle_damping_n_s_per_m: c.linear_particle_damping_n_s_per_m,
+        paper_damping_n_s_per_m: c.damping_n_s_per_m,
+        paper_stiffness_n_per_m: c.stiffness_n_per_m,
+        consistent_damping_n_s_per_m: c.damping_consistent_n_s_per_m,
+        consistent_stiffness_n_per_m: c.stiffness_consistent_n_per_m,
+        basis: format!(
+            "Hertz tangent at the static overlap {overlap:.3e} m, zeta from e = {}, R_i = mid radius, f0 = {} Hz",
+            p.restitution, a.frequencies_hz[0]
+        ),
+    };
+    let report = Report {
+        scene: scene.name.clone(),
+        scene_file: loaded.file.clone(),
+        seed: scene.seed,
+        dt_s: pidlab_dem::Simulation::derive(&built.sim)
+            .map(|x| x.dt_s)
+            .unwrap_or(f64::NAN),
+        contact_law: format!("{:?}", built.sim.contact),
+        youngs_modulus_pa: p.youngs_modulus_pa,
+        inertance_pass: v1.relative_error < 1e-6,
+        inertance: v1,
+        coefficients: rows,
+        references,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+    };
+    if let Some(dir) = &a.report {
+        write_report(dir, &report)?;
+        eprintln!(
+            "wrote {}/report.md, report.json, c_eq.svg, m_eq.svg",
+            dir.display()
+        );
+    }
+    if a.json {
+        return print_json(&report);
+    }
+    if a.report.is_none() {
+        println!("{}", markdown(&report));
+    }
+    Ok(())
+}
+
+fn markdown(r: &Report) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Validation of `{}`\n", r.scene);
+    let _ = writeln!(
+        s,
+        "Scene `{}`, seed {}, dt = {:.3e} s, E = {:.3e} Pa, contact law `{}`. Wall time {:.1} s.\n",
+        r.scene_file, r.seed, r.dt_s, r.youngs_modulus_pa, r.contact_law, r.wall_time_s
+    );
+    let v = &r.inertance;
+    let _ = writeln!(s, "## V1: inertance, empty cavity\n");
+    let _ = writeln!(
+        s,
+        "| identified m_in (kg) | (2π/P)² J_s (kg) | relative error | k (N/m) | c (N s/m) | verdict (1e-6) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| {} | {} | {:.2e} | {:.2e} | {:.2e} | {} |\n",
+        sig(v.identified_kg, 9),
+        sig(v.expected_kg, 9),
+        v.relative_error,
+        v.stiffness_n_per_m,
+        v.damping_n_s_per_m,
+        if r.inertance_pass { "pass" } else { "FAIL" }
+    );
+    let _ = writeln!(s, "## V3: equivalent coefficients of the particles\n");
+    let _ = writeln!(
+        s,
+        "m_eq and k_eq come from the straight line of the dynamic stiffness k − m ω² over the frequencies at each amplitude (one frequency cannot separate them); c_eq three ways. ± are 95 % intervals from the cycle-to-cycle scatter.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| f (Hz) | X (m) | m_eq (kg) | c_eq LS (N s/m) | c_eq 1st harm. | c_eq energy | k_eq (N/m) | E/cycle (J) | residual |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    for w in &r.coefficients {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} ± {} | {} ± {} | {} | {} | {} ± {} | {} ± {} | {:.3} |",
+            w.frequency_hz,
+            w.amplitude_m,
+            sig(w.m_eq_kg, 4),
+            sig(w.m_eq_ci95_kg, 2),
+            sig(w.c_eq_n_s_per_m, 4),
+            sig(w.c_eq_ci95_n_s_per_m, 2),
+            sig(w.c_eq_first_harmonic_n_s_per_m, 4),
+            sig(w.c_eq_energy_n_s_per_m, 4),
+            sig(w.k_eq_n_per_m, 4),
+            sig(w.k_eq_ci95_n_per_m, 2),
+            sig(w.energy_per_cycle_j, 4),
+            sig(w.energy_per_cycle_ci95_j, 2),
+            w.residual_ratio
+        );
+    }
+    let f = &r.references;
+    let m0 = r.coefficients.first().map_or(f64::NAN, |w| w.m_eq_kg);
+    let c0 = r
+        .coefficients
+        .first()
+        .map_or(f64::NAN, |w| w.c_eq_n_s_per_m);
+    let _ = writeln!(s, "\n## Against the analytical forms (first row)\n");
+    let _ = writeln!(
+        s,
+        "| form | added inertance (kg) | ratio DEM/form | damping (N s/m) | ratio DEM/form | stiffness (N/m) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| rigid lock | {} | {:.3} | – | – | – |",
+        sig(f.rigid_lock_inertance_kg, 4),
+        m0 / f.rigid_lock_inertance_kg
+    );
+    let _ = writeln!(
+        s,
+        "| exact linear particle | {} | {:.3} | {} | {:.3e} | – |",
+        sig(f.linear_particle_added_inertance_kg, 4),
+        m0 / f.linear_particle_added_inertance_kg,
+        sig(f.linear_particle_damping_n_s_per_m, 4),
+        c0 / f.linear_particle_damping_n_s_per_m
+    );
+    let _ = writeln!(
+        s,
+        "| paper (λ Eq. 27) | – | – | {} | {:.3e} | {} |",
+        sig(f.paper_damping_n_s_per_m, 4),
+        c0 / f.paper_damping_n_s_per_m,
+        sig(f.paper_stiffness_n_per_m, 4)
+    );
+    let _ = writeln!(
+        s,
+        "| consistent λ | – | – | {} | {:.3e} | {} |",
+        sig(f.consistent_damping_n_s_per_m, 4),
+        c0 / f.consistent_damping_n_s_per_m,
+        sig(f.consistent_stiffness_n_per_m, 4)
+    );
+    let _ = writeln!(s, "\nBasis of the analytical forms: {}.", f.basis);
+    s
+}
+
+fn write_report(dir: &std::path::Path, r: &Report) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating --report {}", dir.display()))?;
+    std::fs::write(dir.join("report.md"), markdown(r))?;
+    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(r)?)?;
+    let mut amps: Vec<f64> = r.coefficients.iter().map(|w| w.amplitude_m).collect();
+    amps.dedup();
+    let series = |val: &dyn Fn(&CoefficientRow) -> f64| -> Vec<pidlab_plot::Series> {
+        amps.iter()
+            .map(|&x| pidlab_plot::Series {
+                label: format!("X = {x} m"),
+                points: r
+                    .coefficients
+                    .iter()
+                    .filter(|w| w.amplitude_m == x)
+                    .map(|w| (w.frequency_hz, val(w)))
+                    .collect(),
+            })
+            .collect()
+    };
+    let axes = |title: &str, y: &str| pidlab_plot::Axes {
+        title: title.into(),
+        x_label: "f (Hz)".into(),
+        y_label: y.into(),
+        log_x: false,
+        log_y: false,
+    };
+    pidlab_plot::lines(
+        &dir.join("c_eq.svg"),
+        &axes(
+            "Equivalent damping of the particles (least squares)",
+            "c_eq (N s/m)",
+        ),
+        &series(&|w| w.c_eq_n_s_per_m),
+    )?;
+    pidlab_plot::lines(
+        &dir.join("energy_per_cycle.svg"),
+        &axes("Energy dissipated per cycle", "E (J)"),
+        &series(&|w| w.energy_per_cycle_j),
+    )?;
+    pidlab_plot::lines(
+        &dir.join("m_eq.svg"),
+        &axes("Added inertance of the particles", "m_eq (kg)"),
+        &series(&|w| w.m_eq_kg),
+    )?;
+    Ok(())
+}
