@@ -237,3 +237,44 @@ fn ctrl_c_closes_the_log_and_marks_the_run_interrupted() {
     let (ok, text) = common::mcap_check(&d.join("run.mcap"), &["--require-topic", "/run/info"]);
     assert!(ok, "{text}");
 }
+
+#[test]
+fn compare_without_particles_reproduces_the_linear_time_history() {
+    // No particles: the coupled DEM is the SDOF-inerter that pidlab-model integrates exactly.
+    // Symplectic Euler at the automatic step (1/2000 of the period, ω dt = 3e-3) is first order;
+    // 2e-3 of the peak bounds its error over 3 s (measured 4e-4).
+    let o = pidlab()
+        .arg("compare")
+        .arg(scene("quickstart.toml"))
+        .args([
+            "--set",
+            "particles.count=0",
+            "--set",
+            "duration_s=3",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let row = &v["coupled"][0];
+    for k in [
+        "excitation",
+        "u_rms_dem_m",
+        "u_rms_linear_paper_m",
+        "u_rms_linear_identified_m",
+        "u_peak_dem_m",
+        "force_rms_dem_n",
+    ] {
+        assert!(row.get(k).is_some(), "key {k}");
+    }
+    assert!(
+        row["particles_effect_on_u"].as_f64().unwrap() < 2e-3,
+        "{row}"
+    );
+    let (d, l) = (
+        row["u_rms_dem_m"].as_f64().unwrap(),
+        row["u_rms_linear_inertance_only_m"].as_f64().unwrap(),
+    );
+    assert!((d / l - 1.0).abs() < 1e-3);
+}

@@ -42,6 +42,9 @@ enum Command {
     Scene(run_cmd::SceneCommand),
     /// Validate a scene's damper against the equivalent model (V1 inertance, V3 coefficients).
     Validate(validate_cmd::ValidateArgs),
+    /// A coupled scene: the DEM against the linear SDOF-PID with the paper's coefficients (and,
+    /// with --identify, the identified ones).
+    Compare(validate_cmd::CompareArgs),
     /// What an MCAP log holds: channels, duration, run status.
     Inspect(run_cmd::InspectArgs),
     /// Speed measurements (particle-steps per second of the DEM).
@@ -77,6 +80,7 @@ fn main() -> ExitCode {
         Command::Scene(c) => run_cmd::scene(c),
         Command::Inspect(a) => run_cmd::inspect(a),
         Command::Validate(a) => validate_cmd::run(a),
+        Command::Compare(a) => validate_cmd::compare(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

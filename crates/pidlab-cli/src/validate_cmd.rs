@@ -122,41 +122,8 @@ pub fn run(a: ValidateArgs) -> Result<()> {
     .context("V3")?;
     bar.finish_and_clear();
 
-    // Analytical references at the first frequency, Hertz linearised at the settled overlap
-    // m g / k (particle weight on the floor).
+    let (c, overlap) = analytical(scene, a.frequencies_hz[0])?;
     let p = &scene.particles;
-    let d = &scene.damper;
-    let m_i = scene.particle_mass_kg();
-    let wall = scene
-        .walls
-        .as_ref()
-        .map_or((p.youngs_modulus_pa, p.poisson_ratio), |w| {
-            (w.youngs_modulus_pa, w.poisson_ratio)
-        });
-    let e_star = device::effective_modulus_pa(p.youngs_modulus_pa, p.poisson_ratio, wall.0, wall.1);
-    let k_h = device::hertz_coefficient_n_per_m1_5(e_star, p.radius_m);
-    let overlap = (m_i * 9.81 / k_h).powf(2.0 / 3.0).max(1e-9);
-    let input = DeviceInput {
-        flywheel_mass_kg: d.flywheel_mass_kg,
-        screw_radius_m: d.screw_radius_m,
-        flywheel_radius_m: d.flywheel_radius_m,
-        screw_lead_m: d.screw_lead_m,
-        flywheel_inertia_kg_m2: d.flywheel_inertia_kg_m2,
-        particle_count: p.count.max(1),
-        particle_mass_kg: m_i,
-        particle_radius_m: p.radius_m,
-        lever_arm_m: 0.5 * (d.cavity.inner_radius_m + d.cavity.outer_radius_m),
-        rolling_friction_length_m: p.rolling_friction * p.radius_m,
-        particle_youngs_modulus_pa: p.youngs_modulus_pa,
-        particle_poisson_ratio: p.poisson_ratio,
-        wall_youngs_modulus_pa: wall.0,
-        wall_poisson_ratio: wall.1,
-        contact_damping_ratio: device::damping_ratio_from_restitution(p.restitution),
-        linearisation_overlap_m: overlap,
-        excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * a.frequencies_hz[0],
-        gravity_m_per_s2: 9.81,
-    };
-    let c = device::coefficients(&input).map_err(crate::output::flag_error)?;
     let references = References {
         rigid_lock_inertance_kg: c.rigid_lock_inertance_kg,
         linear_particle_added_inertance_kg: c.linear_particle_added_inertance_kg,
@@ -199,6 +166,47 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         println!("{}", markdown(&report));
     }
     Ok(())
+}
+
+/// The analytical coefficients of the scene's device at f0 (Hertz linearised at the static
+/// overlap of a particle resting on the floor, m g = k_H δ^{3/2}); returns them and δ.
+fn analytical(scene: &pidlab_scene::Scene, f0_hz: f64) -> Result<(device::Coefficients, f64)> {
+    let p = &scene.particles;
+    let d = &scene.damper;
+    let m_i = scene.particle_mass_kg();
+    let wall = scene
+        .walls
+        .as_ref()
+        .map_or((p.youngs_modulus_pa, p.poisson_ratio), |w| {
+            (w.youngs_modulus_pa, w.poisson_ratio)
+        });
+    let e_star = device::effective_modulus_pa(p.youngs_modulus_pa, p.poisson_ratio, wall.0, wall.1);
+    let k_h = device::hertz_coefficient_n_per_m1_5(e_star, p.radius_m);
+    let overlap = (m_i * 9.81 / k_h).powf(2.0 / 3.0).max(1e-9);
+    let input = DeviceInput {
+        flywheel_mass_kg: d.flywheel_mass_kg,
+        screw_radius_m: d.screw_radius_m,
+        flywheel_radius_m: d.flywheel_radius_m,
+        screw_lead_m: d.screw_lead_m,
+        flywheel_inertia_kg_m2: d.flywheel_inertia_kg_m2,
+        particle_count: p.count.max(1),
+        particle_mass_kg: m_i,
+        particle_radius_m: p.radius_m,
+        lever_arm_m: 0.5 * (d.cavity.inner_radius_m + d.cavity.outer_radius_m),
+        rolling_friction_length_m: p.rolling_friction * p.radius_m,
+        particle_youngs_modulus_pa: p.youngs_modulus_pa,
+        particle_poisson_ratio: p.poisson_ratio,
+        wall_youngs_modulus_pa: wall.0,
+        wall_poisson_ratio: wall.1,
+        contact_damping_ratio: device::damping_ratio_from_restitution(p.restitution),
+        linearisation_overlap_m: overlap,
+        excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * f0_hz,
+        gravity_m_per_s2: 9.81,
+    };
+    Ok((
+        device::coefficients(&input).map_err(crate::output::flag_error)?,
+        overlap,
+    ))
 }
 
 fn markdown(r: &Report) -> String {
@@ -343,5 +351,218 @@ fn write_report(dir: &std::path::Path, r: &Report) -> Result<()> {
         &axes("Added inertance of the particles", "m_eq (kg)"),
         &series(&|w| w.m_eq_kg),
     )?;
+    Ok(())
+}
+
+/// Arguments of `pidlab compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// A coupled scene (structure, dampers, excitation).
+    scene: PathBuf,
+    /// Also identify the particles' m_eq, c_eq, k_eq at 0.8 and 1.2 × the structure frequency
+    /// and the DEM's screw amplitude (two more DEM runs) and compare that linear model too.
+    #[arg(long)]
+    identify: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Override a scene key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Debug, Serialize)]
+struct CoupledRow {
+    excitation: String,
+    duration_s: f64,
+    dt_s: f64,
+    u_rms_dem_m: f64,
+    u_peak_dem_m: f64,
+    force_rms_dem_n: f64,
+    force_peak_dem_n: f64,
+    u_rms_linear_paper_m: f64,
+    u_peak_linear_paper_m: f64,
+    force_rms_linear_paper_n: f64,
+    u_rms_linear_identified_m: Option<f64>,
+    u_peak_linear_identified_m: Option<f64>,
+    force_rms_linear_identified_n: Option<f64>,
+    u_rms_linear_inertance_only_m: f64,
+    u_peak_linear_inertance_only_m: f64,
+    u_rms_linear_rigid_lock_m: f64,
+    u_rms_uncontrolled_m: f64,
+    /// max |u_DEM − u_linear, inertance only| / peak: the particles' effect on the response.
+    particles_effect_on_u: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct CompareReport {
+    scene: String,
+    coupled: Vec<CoupledRow>,
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+fn peak(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
+}
+
+pub fn compare(a: CompareArgs) -> Result<()> {
+    use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
+    let loaded = LoadedScene::load(&a.scene, &a.sets).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let built = loaded.build().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scene = &loaded.scene;
+    let (Some(st), Some(ks), Some(exc)) = (
+        &scene.structure,
+        scene.damper.series_stiffness_n_per_m,
+        &scene.excitation,
+    ) else {
+        anyhow::bail!(
+            "{}: compare needs drive.kind = \"coupled\" with [structure] and [excitation]",
+            a.scene.display()
+        );
+    };
+    let dem =
+        runs::coupled(&built.sim, built.settle_s, built.duration_s).context("coupled DEM run")?;
+    let structure = Structure {
+        mass_kg: st.mass_kg,
+        stiffness_n_per_m: st.stiffness_n_per_m,
+        damping_ratio: st.damping_ratio,
+    };
+    let f_s = structure.omega_rad_per_s() / (2.0 * std::f64::consts::PI);
+    let m_in = built.sim.inertance_kg();
+    let n = scene.damper.count;
+    let (c, _) = analytical(scene, f_s)?;
+    let linear = |m_add: f64, c_d: f64, k_d: f64| -> Result<(Vec<f64>, Vec<f64>)> {
+        let dev = PidDevice {
+            count: n,
+            inertance_kg: m_in + m_add,
+            damping_n_s_per_m: c_d,
+            stiffness_n_per_m: k_d,
+            series_stiffness_n_per_m: ks,
+        };
+        let h = LinearModel::new(&structure, &Control::Pid(dev))
+            .map_err(crate::output::flag_error)?
+            .simulate(dem.dt_s, &dem.ag_m_per_s2)
+            .map_err(crate::output::flag_error)?;
+        Ok((
+            h.column("u").unwrap_or_default().to_vec(),
+            h.column("force_total").unwrap_or_default().to_vec(),
+        ))
+    };
+    let (u_p, f_p) = linear(0.0, c.damping_n_s_per_m, c.stiffness_n_per_m)?;
+    let (u_0, _) = linear(0.0, 0.0, 0.0)?;
+    let (u_r, _) = linear(c.rigid_lock_inertance_kg, 0.0, 0.0)?;
+    let u_unc = LinearModel::new(&structure, &Control::None)
+        .map_err(crate::output::flag_error)?
+        .simulate(dem.dt_s, &dem.ag_m_per_s2)
+        .map_err(crate::output::flag_error)?
+        .column("u")
+        .unwrap_or_default()
+        .to_vec();
+    let identified = if a.identify {
+        // Screw amplitude of the linear inertance-only response (x_d ≈ u for a stiff link).
+        let x = (rms(&u_0) * 2f64.sqrt()).max(1e-5);
+        let rows = runs::coefficients(
+            &built.sim,
+            built.settle_s,
+            &[0.8 * f_s, 1.2 * f_s],
+            &[x],
+            4,
+            &|| {},
+        )
+        .context("identification runs")?;
+        let r0 = rows[0];
+        let c_mean = 0.5 * (rows[0].c_eq_n_s_per_m + rows[1].c_eq_n_s_per_m);
+        Some(linear(r0.m_eq_kg, c_mean.max(0.0), r0.k_eq_n_per_m)?)
+    } else {
+        None
+    };
+    let peak_dem = peak(&dem.u_m).max(f64::MIN_POSITIVE);
+    let row = CoupledRow {
+        excitation: format!("{:?}", exc.kind).to_lowercase(),
+        duration_s: built.duration_s,
+        dt_s: dem.dt_s,
+        u_rms_dem_m: rms(&dem.u_m),
+        u_peak_dem_m: peak(&dem.u_m),
+        force_rms_dem_n: rms(&dem.force_n),
+        force_peak_dem_n: peak(&dem.force_n),
+        u_rms_linear_paper_m: rms(&u_p),
+        u_peak_linear_paper_m: peak(&u_p),
+        force_rms_linear_paper_n: rms(&f_p),
+        u_rms_linear_identified_m: identified.as_ref().map(|x| rms(&x.0)),
+        u_peak_linear_identified_m: identified.as_ref().map(|x| peak(&x.0)),
+        force_rms_linear_identified_n: identified.as_ref().map(|x| rms(&x.1)),
+        u_rms_linear_inertance_only_m: rms(&u_0),
+        u_peak_linear_inertance_only_m: peak(&u_0),
+        u_rms_linear_rigid_lock_m: rms(&u_r),
+        u_rms_uncontrolled_m: rms(&u_unc),
+        particles_effect_on_u: dem
+            .u_m
+            .iter()
+            .zip(&u_0)
+            .fold(0.0, |m: f64, (p, q)| m.max((p - q).abs()))
+            / peak_dem,
+    };
+    let report = CompareReport {
+        scene: scene.name.clone(),
+        coupled: vec![row],
+    };
+    if a.json {
+        return print_json(&report);
+    }
+    let r = &report.coupled[0];
+    let mut t = crate::output::table(&["model", "u_rms (m)", "u_peak (m)", "F_rms (N)"]);
+    t.add_row(vec![
+        "DEM".into(),
+        sig(r.u_rms_dem_m, 5),
+        sig(r.u_peak_dem_m, 5),
+        sig(r.force_rms_dem_n, 5),
+    ]);
+    t.add_row(vec![
+        "linear, paper coefficients".into(),
+        sig(r.u_rms_linear_paper_m, 5),
+        sig(r.u_peak_linear_paper_m, 5),
+        sig(r.force_rms_linear_paper_n, 5),
+    ]);
+    if let (Some(u), Some(p), Some(f)) = (
+        r.u_rms_linear_identified_m,
+        r.u_peak_linear_identified_m,
+        r.force_rms_linear_identified_n,
+    ) {
+        t.add_row(vec![
+            "linear, identified".into(),
+            sig(u, 5),
+            sig(p, 5),
+            sig(f, 5),
+        ]);
+    }
+    t.add_row(vec![
+        "linear, inertance only".into(),
+        sig(r.u_rms_linear_inertance_only_m, 5),
+        sig(r.u_peak_linear_inertance_only_m, 5),
+        "-".into(),
+    ]);
+    t.add_row(vec![
+        "linear, rigid-lock particles".into(),
+        sig(r.u_rms_linear_rigid_lock_m, 5),
+        "-".into(),
+        "-".into(),
+    ]);
+    t.add_row(vec![
+        "uncontrolled".into(),
+        sig(r.u_rms_uncontrolled_m, 5),
+        "-".into(),
+        "-".into(),
+    ]);
+    println!("{t}");
+    println!(
+        "{} ({}, {} s): the particles change u by up to {:.2} % of its peak",
+        scene.name,
+        r.excitation,
+        r.duration_s,
+        100.0 * r.particles_effect_on_u
+    );
     Ok(())
 }

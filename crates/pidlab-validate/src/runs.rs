@@ -27,6 +27,9 @@ pub enum Error {
         /// Drive frequency. Hz.
         frequency_hz: f64,
     },
+    /// V4 needs a coupled scene.
+    #[error("the scene's drive is not \"coupled\": V4 compares a structure under a ground motion")]
+    NotCoupled,
     /// A grid needs two frequencies to separate mass and stiffness.
     #[error("the grid needs at least two frequencies to separate m_eq and k_eq")]
     Grid,
@@ -252,4 +255,48 @@ pub fn coefficients(
         }
     }
     Ok(rows)
+}
+
+/// Time series of a coupled DEM run (V4), one sample per step.
+#[derive(Debug, Clone)]
+pub struct CoupledRun {
+    /// Step. s.
+    pub dt_s: f64,
+    /// Structure displacement u. m.
+    pub u_m: Vec<f64>,
+    /// Total damper force n k_s (u − x_d). N.
+    pub force_n: Vec<f64>,
+    /// Ground acceleration at each step. m/s².
+    pub ag_m_per_s2: Vec<f64>,
+}
+
+/// Runs the coupled configuration `base` (drive must be coupled) for `duration_s` after
+/// `settle_s`.
+pub fn coupled(base: &SimConfig, settle_s: f64, duration_s: f64) -> Result<CoupledRun, Error> {
+    let Drive::Coupled { count, .. } = base.drive else {
+        return Err(Error::NotCoupled);
+    };
+    let err = |error| Error::Dem {
+        frequency_hz: 0.0,
+        amplitude_m: 0.0,
+        error,
+    };
+    let mut sim = Simulation::new(base.clone()).map_err(err)?;
+    sim.settle(settle_s).map_err(err)?;
+    let dt = sim.derived().dt_s;
+    let steps = (duration_s / dt).round() as usize;
+    let mut r = CoupledRun {
+        dt_s: dt,
+        u_m: Vec::with_capacity(steps),
+        force_n: Vec::with_capacity(steps),
+        ag_m_per_s2: Vec::with_capacity(steps),
+    };
+    for _ in 0..steps {
+        sim.step().map_err(err)?;
+        let s = sim.sample();
+        r.u_m.push(s.u_m);
+        r.force_n.push(f64::from(count) * s.force_is_n);
+        r.ag_m_per_s2.push(s.ag_m_per_s2);
+    }
+    Ok(r)
 }
