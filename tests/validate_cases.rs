@@ -116,3 +116,21 @@ fn v3_locked_particles_give_the_rigid_lock_inertance() {
         rows[0].m_eq_kg
     );
 }
+
+#[test]
+fn v2_rolling_friction_against_the_paper_term() {
+    // Spheres rolling on the floor without reaching a wall. A rolling sphere passes only 5/7 of
+    // its rolling-resistance couple to the floor (the rest goes into its own angular
+    // acceleration: F = (2/7) m a_floor − (5/7) M_r/R sign), so the DEM must give 5/7 of the
+    // paper's m_i0 g (Eq. 7 treats the particle as if the whole resistance reached the screw)
+    // and the rolling inertance (2/7) Σ m ρ² (2π/P)². At 3 Hz the floor accelerates at 25 μ_r g,
+    // but near each reversal the resistance still holds the spheres (~4 % of a cycle): measured
+    // 0.686 against 5/7 = 0.714 and 5.77 kg against 5.71 kg; 5 % is asserted.
+    let v2 = runs::rolling_friction(&base(), 0.0002, 3.0).unwrap();
+    eprintln!("V2: {v2:?}");
+    assert!((v2.ratio / (5.0 / 7.0) - 1.0).abs() < 0.05, "{v2:?}");
+    assert!(
+        (v2.added_inertance_kg / v2.rolling_inertance_kg - 1.0).abs() < 0.05,
+        "{v2:?}"
+    );
+}

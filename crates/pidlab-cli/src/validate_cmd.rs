@@ -68,6 +68,7 @@ struct Report {
     contact_law: String,
     youngs_modulus_pa: f64,
     inertance: Inertance,
+    rolling_friction: runs::RollingFriction,
     coefficients: Vec<CoefficientRow>,
     references: References,
     inertance_pass: bool,
@@ -106,6 +107,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let v1 = runs::inertance(&built.sim, a.amplitudes_m[0]).context("V1")?;
+    let v2 = runs::rolling_friction(&built.sim, 0.0002, 3.0).context("V2")?;
     bar.inc(1);
     let done = AtomicU64::new(0);
     let rows = runs::coefficients(
@@ -148,6 +150,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         youngs_modulus_pa: p.youngs_modulus_pa,
         inertance_pass: v1.relative_error < 1e-6,
         inertance: v1,
+        rolling_friction: v2,
         coefficients: rows,
         references,
         wall_time_s: t0.elapsed().as_secs_f64(),
@@ -233,6 +236,28 @@ fn markdown(r: &Report) -> String {
         v.stiffness_n_per_m,
         v.damping_n_s_per_m,
         if r.inertance_pass { "pass" } else { "FAIL" }
+    );
+    let w2 = &r.rolling_friction;
+    let _ = writeln!(s, "## V2: rolling friction, no collisions\n");
+    let _ = writeln!(
+        s,
+        "{} spheres rolling on the floor (x_d = 0.2 mm at 3 Hz, no wall reached). A rolling sphere passes 5/7 of its rolling resistance to the floor.\n",
+        w2.particles
+    );
+    let _ = writeln!(
+        s,
+        "| friction force DEM (N) | paper m_i0 g, Eq. 7 (N) | ratio | expected ratio (rolling) | added inertance DEM (kg) | (2/7) Σ m ρ² (2π/P)² (kg) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| {} | {} | {:.3} | {:.3} | {} | {} |\n",
+        sig(w2.identified_offset_n, 4),
+        sig(w2.paper_offset_n, 4),
+        w2.ratio,
+        5.0 / 7.0,
+        sig(w2.added_inertance_kg, 4),
+        sig(w2.rolling_inertance_kg, 4)
     );
     let _ = writeln!(s, "## V3: equivalent coefficients of the particles\n");
     let _ = writeln!(

@@ -300,3 +300,86 @@ pub fn coupled(base: &SimConfig, settle_s: f64, duration_s: f64) -> Result<Coupl
     }
     Ok(r)
 }
+
+/// V2: rolling friction without collisions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RollingFriction {
+    /// Particles rolling on the floor (one per sector, mid radius, clear of every wall).
+    pub particles: usize,
+    /// Identified friction force amplitude F_r of F_p ≈ m_add ẍ_d + F_r sign(ẋ_d). N.
+    pub identified_offset_n: f64,
+    /// The paper's m_i0 g (Eq. 7) summed over the particles. N.
+    pub paper_offset_n: f64,
+    /// identified / paper.
+    pub ratio: f64,
+    /// Identified added inertance m_add. kg.
+    pub added_inertance_kg: f64,
+    /// A sphere rolling without slip on the floor: (2/7) Σ m ρ² (2π/P)². kg.
+    pub rolling_inertance_kg: f64,
+}
+
+/// V2: one particle per sector resting at mid radius, the floor moved by x_d = X sin(2πft)
+/// (X small enough that no particle reaches a wall), sliding prevented (μ_s = 1) so that the
+/// particles roll. The floor acceleration must be well above μ_r g, or the rolling resistance
+/// holds the spheres to the floor for part of each cycle.
+pub fn rolling_friction(
+    base: &SimConfig,
+    amplitude_m: f64,
+    frequency_hz: f64,
+) -> Result<RollingFriction, Error> {
+    let mut cfg = base.clone();
+    let c = cfg.cavity;
+    let sectors = c.baffles.max(4) as usize;
+    let s0 = cfg.species[0];
+    let r = s0.radius_m;
+    let rho = 0.5 * (c.inner_radius_m + c.outer_radius_m);
+    cfg.species = vec![pidlab_dem::Species {
+        count: sectors as u32,
+        ..s0
+    }];
+    cfg.placement = pidlab_dem::Placement::Explicit {
+        particles: (0..sectors)
+            .map(|k| {
+                let a = (k as f64 + 0.5) * 2.0 * PI / sectors as f64;
+                pidlab_dem::InitialParticle {
+                    species: 0,
+                    position_m: [rho * a.cos(), rho * a.sin(), r],
+                    velocity_m_per_s: [0.0; 3],
+                    angular_velocity_rad_per_s: [0.0; 3],
+                }
+            })
+            .collect(),
+    };
+    cfg.contact.sliding_friction = 1.0;
+    let run = drive(&cfg, 0.05, frequency_hz, amplitude_m, 4)?;
+    // Least squares of F_p = m ẍ + F_r sign(ẋ) over the steady cycles (after ramp + one).
+    let per = (1.0 / frequency_hz / run.dt_s).round() as usize;
+    let (mut saa, mut sas, mut sss, mut sfa, mut sfs) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in 2 * per..run.x.len() {
+        let (a, s, f) = (run.a[i], run.v[i].signum(), run.force_particles[i]);
+        saa += a * a;
+        sas += a * s;
+        sss += s * s;
+        sfa += f * a;
+        sfs += f * s;
+    }
+    let det = saa * sss - sas * sas;
+    let (m_add, f_r) = if det > 0.0 {
+        ((sfa * sss - sfs * sas) / det, (saa * sfs - sas * sfa) / det)
+    } else {
+        (0.0, 0.0)
+    };
+    let k2 = 2.0 * PI / cfg.screw_lead_m;
+    let m = s0.density_kg_per_m3 * 4.0 / 3.0 * PI * r.powi(3);
+    let g = -cfg.gravity_m_per_s2[2];
+    // Eq. 7: m_i0 g = 2π R_i μ_f m_i g/(r_i P), μ_f = μ_r r_i.
+    let paper = sectors as f64 * k2 * rho * cfg.contact.rolling_friction * m * g;
+    Ok(RollingFriction {
+        particles: sectors,
+        identified_offset_n: f_r,
+        paper_offset_n: paper,
+        ratio: f_r / paper,
+        added_inertance_kg: m_add,
+        rolling_inertance_kg: 2.0 / 7.0 * sectors as f64 * m * rho * rho * k2 * k2,
+    })
+}
