@@ -58,10 +58,9 @@ fn v1_identifies_the_inertance_of_the_empty_cavity() {
     assert!(v1.damping_n_s_per_m.abs() < 1e-6 * v1.expected_kg * 2.0 * PI);
 }
 
-#[test]
-fn v3_locked_particles_give_the_rigid_lock_inertance() {
-    // One frictionless sphere per sector wedged between its baffles (as in the DEM's rigid-lock
-    // case): the grid identification must find m_eq = Σ m ρ² (2π/P)² within 1 % and no damping.
+/// One frictionless sphere per sector wedged between its two baffles (1 µm preload each)
+/// against the outer cylinder. Returns the configuration, the count and the centre radius.
+fn wedged() -> (SimConfig, u32, f64) {
     let nb = 21u32;
     let (r_in, r_out) = (0.03, 0.03 + 2.0 * R + 1e-6);
     let rho_c = 0.5 * (r_in + r_out);
@@ -90,6 +89,42 @@ fn v3_locked_particles_give_the_rigid_lock_inertance() {
             })
             .collect(),
     };
+    (cfg, nb, rho_c)
+}
+
+#[test]
+fn v3_stiff_linear_springs_match_the_exact_linear_particle_impedance() {
+    // The wedged spheres with the linear contact law (k = 2e4 N/m, the paper's dashpot ζ = 0.2):
+    // each sphere sits between two baffle springs, an oscillator of stiffness 2k and dashpot 2c
+    // along the flywheel's tangent. MODEL.md §4's exact impedance then gives the added
+    // inertance −Re Z/ω² and damping Im Z/ω per sphere, times (2πρ/P)². At 3 Hz, ω/ω_i = 0.004,
+    // so Z is the sphere's mass to 5e-5 and the damping ~1e-9 of m ω: the identification must
+    // match within 1 % and find |c_eq| below 1 % of m_eq ω.
+    let (mut cfg, nb, rho_c) = wedged();
+    cfg.contact.normal = NormalLaw::Linear {
+        stiffness_n_per_m: 2.0e4,
+    };
+    cfg.contact.damping = DampingLaw::Paper { damping_ratio: 0.2 };
+    let m = 7800.0 * 4.0 / 3.0 * PI * R.powi(3);
+    let k2 = 2.0 * PI / 0.01;
+    let w = 2.0 * PI * 3.0;
+    let (k, c) = (2.0 * 2.0e4, 2.0 * 2.0 * 0.2 * (m * 2.0e4).sqrt());
+    let z = pidlab_model::device::linear_particle_impedance(m, k, c, w);
+    let expected = f64::from(nb) * (k2 * rho_c).powi(2) * (-z.re / (w * w));
+    let rows = runs::coefficients(&cfg, 0.02, &[3.0, 4.0], &[0.002], 3, &|| {}).unwrap();
+    eprintln!(
+        "linear springs: m_eq = {:.5} kg vs impedance {expected:.5} kg, c_eq = {:.3e}",
+        rows[0].m_eq_kg, rows[0].c_eq_n_s_per_m
+    );
+    assert!((rows[0].m_eq_kg / expected - 1.0).abs() < 0.01);
+    assert!(rows[0].c_eq_n_s_per_m.abs() < 0.01 * expected * w);
+}
+
+#[test]
+fn v3_locked_particles_give_the_rigid_lock_inertance() {
+    // One frictionless sphere per sector wedged between its baffles (as in the DEM's rigid-lock
+    // case): the grid identification must find m_eq = Σ m ρ² (2π/P)² within 1 % and no damping.
+    let (cfg, nb, rho_c) = wedged();
     let m = 7800.0 * 4.0 / 3.0 * PI * R.powi(3);
     let expected = f64::from(nb) * m * rho_c * rho_c * (2.0 * PI / 0.01f64).powi(2);
     let rows = runs::coefficients(&cfg, 0.02, &[2.0, 3.0], &[0.002], 3, &|| {}).unwrap();
