@@ -278,3 +278,60 @@ fn compare_without_particles_reproduces_the_linear_time_history() {
     );
     assert!((d / l - 1.0).abs() < 1e-3);
 }
+
+#[test]
+fn validate_writes_the_report_with_stable_keys() {
+    let d = tmp("validate");
+    let o = pidlab()
+        .arg("validate")
+        .arg(scene("annulus-riggle.toml"))
+        .args([
+            "--set",
+            "particles.count=30",
+            "--set",
+            "particles.settle_s=0.05",
+            "--frequencies-hz",
+            "3,4",
+            "--amplitudes-m",
+            "0.0004",
+            "--cycles",
+            "3",
+            "--report",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+    assert_eq!(v["inertance_pass"], true);
+    let rows = v["coefficients"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for k in [
+        "frequency_hz",
+        "amplitude_m",
+        "m_eq_kg",
+        "c_eq_n_s_per_m",
+        "k_eq_n_per_m",
+        "m_eq_ci95_kg",
+        "c_eq_ci95_n_s_per_m",
+        "energy_per_cycle_j",
+    ] {
+        assert!(rows[0][k].is_number(), "key {k}");
+    }
+    assert!(v["rolling_friction"]["ratio"].is_number());
+    for f in [
+        "report.md",
+        "c_eq.svg",
+        "m_eq.svg",
+        "loops_0.svg",
+        "energy_per_cycle.svg",
+    ] {
+        assert!(d.join(f).exists(), "{f}");
+    }
+    let (ok, text) = common::mcap_check(
+        &d.join("runs.mcap"),
+        &["--strict", "--require-topic", "/validate/loop"],
+    );
+    assert!(ok, "{text}");
+}

@@ -111,7 +111,7 @@ fn v3_stiff_linear_springs_match_the_exact_linear_particle_impedance() {
     let (k, c) = (2.0 * 2.0e4, 2.0 * 2.0 * 0.2 * (m * 2.0e4).sqrt());
     let z = pidlab_model::device::linear_particle_impedance(m, k, c, w);
     let expected = f64::from(nb) * (k2 * rho_c).powi(2) * (-z.re / (w * w));
-    let rows = runs::coefficients(&cfg, 0.02, &[3.0, 4.0], &[0.002], 3, &|| {}).unwrap();
+    let (rows, _) = runs::coefficients(&cfg, 0.02, &[3.0, 4.0], &[0.002], 3, &|| {}).unwrap();
     eprintln!(
         "linear springs: m_eq = {:.5} kg vs impedance {expected:.5} kg, c_eq = {:.3e}",
         rows[0].m_eq_kg, rows[0].c_eq_n_s_per_m
@@ -127,7 +127,7 @@ fn v3_locked_particles_give_the_rigid_lock_inertance() {
     let (cfg, nb, rho_c) = wedged();
     let m = 7800.0 * 4.0 / 3.0 * PI * R.powi(3);
     let expected = f64::from(nb) * m * rho_c * rho_c * (2.0 * PI / 0.01f64).powi(2);
-    let rows = runs::coefficients(&cfg, 0.02, &[2.0, 3.0], &[0.002], 3, &|| {}).unwrap();
+    let (rows, _) = runs::coefficients(&cfg, 0.02, &[2.0, 3.0], &[0.002], 3, &|| {}).unwrap();
     assert_eq!(rows.len(), 2);
     for r in &rows {
         assert!(

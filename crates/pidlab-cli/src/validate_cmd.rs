@@ -110,7 +110,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
     let v2 = runs::rolling_friction(&built.sim, 0.0002, 3.0).context("V2")?;
     bar.inc(1);
     let done = AtomicU64::new(0);
-    let rows = runs::coefficients(
+    let (rows, loops) = runs::coefficients(
         &built.sim,
         built.settle_s,
         &a.frequencies_hz,
@@ -156,9 +156,9 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         wall_time_s: t0.elapsed().as_secs_f64(),
     };
     if let Some(dir) = &a.report {
-        write_report(dir, &report)?;
+        write_report(dir, &report, &loops)?;
         eprintln!(
-            "wrote {}/report.md, report.json, c_eq.svg, m_eq.svg",
+            "wrote {}: report.md, report.json, runs.mcap and SVG plots",
             dir.display()
         );
     }
@@ -332,7 +332,7 @@ fn markdown(r: &Report) -> String {
     s
 }
 
-fn write_report(dir: &std::path::Path, r: &Report) -> Result<()> {
+fn write_report(dir: &std::path::Path, r: &Report, loops: &[runs::ForceLoop]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating --report {}", dir.display()))?;
     std::fs::write(dir.join("report.md"), markdown(r))?;
     std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(r)?)?;
@@ -376,6 +376,67 @@ fn write_report(dir: &std::path::Path, r: &Report) -> Result<()> {
         &axes("Added inertance of the particles", "m_eq (kg)"),
         &series(&|w| w.m_eq_kg),
     )?;
+    // Force–displacement loops of the particles, one plot per amplitude.
+    for (k, &x) in amps.iter().enumerate() {
+        let ss: Vec<pidlab_plot::Series> = loops
+            .iter()
+            .filter(|l| l.amplitude_m == x)
+            .map(|l| pidlab_plot::Series {
+                label: format!("f = {} Hz", l.frequency_hz),
+                points: l
+                    .x_m
+                    .iter()
+                    .zip(&l.force_n)
+                    .map(|(a, b)| (*a, *b))
+                    .collect(),
+            })
+            .collect();
+        pidlab_plot::lines(
+            &dir.join(format!("loops_{k}.svg")),
+            &pidlab_plot::Axes {
+                title: format!("Force-displacement loops of the particles, X = {x} m (last cycle)"),
+                x_label: "x_d (m)".into(),
+                y_label: "-(2 pi/P) T_p (N)".into(),
+                log_x: false,
+                log_y: false,
+            },
+            &ss,
+        )?;
+    }
+    // The runs as an MCAP: each run's last cycle on /validate/loop, one run after another in
+    // time, with the report attached.
+    let fields: Vec<String> = ["t", "x_m", "force_n", "frequency_hz", "amplitude_m"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut log = pidlab_log::RunLog::create(
+        &dir.join("runs.mcap"),
+        pidlab_log::ParticlesAs::Points,
+        &[("/validate/loop", fields)],
+    )?;
+    log.attach(
+        "report.json",
+        "application/json",
+        serde_json::to_string_pretty(r)?.as_bytes(),
+    )?;
+    let mut t0 = 0.0;
+    for l in loops {
+        for i in 0..l.t_s.len() {
+            let t = t0 + l.t_s[i];
+            log.json(
+                "/validate/loop",
+                t,
+                &serde_json::json!({"t": t, "x_m": l.x_m[i], "force_n": l.force_n[i], "frequency_hz": l.frequency_hz, "amplitude_m": l.amplitude_m}),
+            )?;
+        }
+        t0 += l.t_s.last().copied().unwrap_or(0.0) + 0.1;
+    }
+    log.json(
+        "/run/info",
+        t0,
+        &serde_json::json!({"status": "completed", "scene": r.scene, "runs": loops.len()}),
+    )?;
+    log.finish()?;
     Ok(())
 }
 
@@ -489,7 +550,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     let identified = if a.identify {
         // Screw amplitude of the linear inertance-only response (x_d ≈ u for a stiff link).
         let x = (rms(&u_0) * 2f64.sqrt()).max(1e-5);
-        let rows = runs::coefficients(
+        let (rows, _) = runs::coefficients(
             &built.sim,
             built.settle_s,
             &[0.8 * f_s, 1.2 * f_s],

@@ -199,7 +199,37 @@ pub struct CoefficientRow {
     pub residual_ratio: f64,
 }
 
-/// V3 over the grid (runs in parallel; `progress` is called once per finished run).
+/// The last steady cycle of one V3 run: the force–displacement loop of the particles.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ForceLoop {
+    /// Drive frequency. Hz.
+    pub frequency_hz: f64,
+    /// Drive amplitude. m.
+    pub amplitude_m: f64,
+    /// Time within the cycle. s.
+    pub t_s: Vec<f64>,
+    /// x_d. m.
+    pub x_m: Vec<f64>,
+    /// The particles' force −(2π/P) T_p. N.
+    pub force_n: Vec<f64>,
+}
+
+fn last_cycle(r: &DriveRun) -> ForceLoop {
+    let per = ((1.0 / r.frequency_hz / r.dt_s).round() as usize).max(1);
+    let start = r.x.len().saturating_sub(per);
+    let stride = (per / 400).max(1);
+    let idx: Vec<usize> = (start..r.x.len()).step_by(stride).collect();
+    ForceLoop {
+        frequency_hz: r.frequency_hz,
+        amplitude_m: r.amplitude_m,
+        t_s: idx.iter().map(|&i| (i - start) as f64 * r.dt_s).collect(),
+        x_m: idx.iter().map(|&i| r.x[i]).collect(),
+        force_n: idx.iter().map(|&i| r.force_particles[i]).collect(),
+    }
+}
+
+/// V3 over the grid (runs in parallel; `progress` is called once per finished run). Returns
+/// the rows and the force–displacement loop of each run.
 pub fn coefficients(
     base: &SimConfig,
     settle_s: f64,
@@ -207,7 +237,7 @@ pub fn coefficients(
     amplitudes_m: &[f64],
     cycles: usize,
     progress: &(dyn Fn() + Sync),
-) -> Result<Vec<CoefficientRow>, Error> {
+) -> Result<(Vec<CoefficientRow>, Vec<ForceLoop>), Error> {
     if frequencies_hz.len() < 2 {
         return Err(Error::Grid);
     }
@@ -215,15 +245,16 @@ pub fn coefficients(
         .iter()
         .flat_map(|&x| frequencies_hz.iter().map(move |&f| (f, x)))
         .collect();
-    let ids: Vec<HarmonicIdentification> = points
+    let done: Vec<(HarmonicIdentification, ForceLoop)> = points
         .par_iter()
         .map(|&(f, x)| {
             let r = drive(base, settle_s, f, x, cycles)?;
-            let id = identify_run(&r, &r.force_particles, 1);
+            let id = identify_run(&r, &r.force_particles, 1)?;
             progress();
-            id
+            Ok((id, last_cycle(&r)))
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_, Error>>()?;
+    let (ids, loops): (Vec<HarmonicIdentification>, Vec<ForceLoop>) = done.into_iter().unzip();
     let mut rows = Vec::with_capacity(ids.len());
     for (j, &x) in amplitudes_m.iter().enumerate() {
         let at: Vec<&HarmonicIdentification> = ids
@@ -254,7 +285,7 @@ pub fn coefficients(
             });
         }
     }
-    Ok(rows)
+    Ok((rows, loops))
 }
 
 /// Time series of a coupled DEM run (V4), one sample per step.
