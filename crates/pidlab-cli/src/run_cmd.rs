@@ -131,6 +131,7 @@ pub fn scene(c: SceneCommand) -> Result<()> {
 #[derive(Debug, Serialize)]
 struct Summary {
     scene: String,
+    scene_hash: String,
     status: String,
     error: Option<String>,
     seed: u64,
@@ -364,6 +365,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     let e = last.energy;
     let summary = Summary {
         scene: scene.name.clone(),
+        scene_hash: loaded.hash(),
         status: status.clone(),
         error: error.clone(),
         seed: scene.seed,
@@ -495,6 +497,7 @@ fn open_log(path: &Path, loaded: &LoadedScene, sim: &Simulation) -> Result<RunLo
     for (k, v) in [
         ("scene", scene.name.clone()),
         ("scene_file", loaded.file.clone()),
+        ("scene_hash", loaded.hash()),
         ("seed", scene.seed.to_string()),
         ("dt_s", d.dt_s.to_string()),
         ("particles", d.particles.to_string()),

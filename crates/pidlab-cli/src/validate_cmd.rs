@@ -63,6 +63,7 @@ struct References {
 struct Report {
     scene: String,
     scene_file: String,
+    scene_hash: String,
     seed: u64,
     dt_s: f64,
     contact_law: String,
@@ -142,6 +143,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
     let report = Report {
         scene: scene.name.clone(),
         scene_file: loaded.file.clone(),
+        scene_hash: loaded.hash(),
         seed: scene.seed,
         dt_s: pidlab_dem::Simulation::derive(&built.sim)
             .map(|x| x.dt_s)
@@ -217,8 +219,14 @@ fn markdown(r: &Report) -> String {
     let _ = writeln!(s, "# Validation of `{}`\n", r.scene);
     let _ = writeln!(
         s,
-        "Scene `{}`, seed {}, dt = {:.3e} s, E = {:.3e} Pa, contact law `{}`. Wall time {:.1} s.\n",
-        r.scene_file, r.seed, r.dt_s, r.youngs_modulus_pa, r.contact_law, r.wall_time_s
+        "Scene `{}` (hash {}), seed {}, dt = {:.3e} s, E = {:.3e} Pa (softening is the scene's choice), contact law `{}`. Wall time {:.1} s.\n",
+        r.scene_file,
+        r.scene_hash,
+        r.seed,
+        r.dt_s,
+        r.youngs_modulus_pa,
+        r.contact_law,
+        r.wall_time_s
     );
     let v = &r.inertance;
     let _ = writeln!(s, "## V1: inertance, empty cavity\n");
@@ -290,6 +298,7 @@ fn markdown(r: &Report) -> String {
     }
     let f = &r.references;
     let m0 = r.coefficients.first().map_or(f64::NAN, |w| w.m_eq_kg);
+    let k0 = r.coefficients.first().map_or(f64::NAN, |w| w.k_eq_n_per_m);
     let c0 = r
         .coefficients
         .first()
@@ -297,37 +306,73 @@ fn markdown(r: &Report) -> String {
     let _ = writeln!(s, "\n## Against the analytical forms (first row)\n");
     let _ = writeln!(
         s,
-        "| form | added inertance (kg) | ratio DEM/form | damping (N s/m) | ratio DEM/form | stiffness (N/m) |"
+        "A form agrees when DEM/form lies in [0.8, 1.25] (±25 %, the spread the grid itself shows).\n"
+    );
+    let verdict = |ratio: f64| {
+        if (0.8..=1.25).contains(&ratio) {
+            "agrees".to_string()
+        } else {
+            format!("off ({ratio:.2e}×)")
+        }
+    };
+    let _ = writeln!(
+        s,
+        "| form | quantity | form value | DEM | DEM/form | verdict |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|");
-    let _ = writeln!(
-        s,
-        "| rigid lock | {} | {:.3} | – | – | – |",
-        sig(f.rigid_lock_inertance_kg, 4),
-        m0 / f.rigid_lock_inertance_kg
-    );
-    let _ = writeln!(
-        s,
-        "| exact linear particle | {} | {:.3} | {} | {:.3e} | – |",
-        sig(f.linear_particle_added_inertance_kg, 4),
-        m0 / f.linear_particle_added_inertance_kg,
-        sig(f.linear_particle_damping_n_s_per_m, 4),
-        c0 / f.linear_particle_damping_n_s_per_m
-    );
-    let _ = writeln!(
-        s,
-        "| paper (λ Eq. 27) | – | – | {} | {:.3e} | {} |",
-        sig(f.paper_damping_n_s_per_m, 4),
-        c0 / f.paper_damping_n_s_per_m,
-        sig(f.paper_stiffness_n_per_m, 4)
-    );
-    let _ = writeln!(
-        s,
-        "| consistent λ | – | – | {} | {:.3e} | {} |",
-        sig(f.consistent_damping_n_s_per_m, 4),
-        c0 / f.consistent_damping_n_s_per_m,
-        sig(f.consistent_stiffness_n_per_m, 4)
-    );
+    for (form, q, fv, dem) in [
+        (
+            "rigid lock",
+            "added inertance (kg)",
+            f.rigid_lock_inertance_kg,
+            m0,
+        ),
+        (
+            "exact linear particle",
+            "added inertance (kg)",
+            f.linear_particle_added_inertance_kg,
+            m0,
+        ),
+        (
+            "exact linear particle",
+            "damping (N s/m)",
+            f.linear_particle_damping_n_s_per_m,
+            c0,
+        ),
+        (
+            "paper (λ Eq. 27)",
+            "damping (N s/m)",
+            f.paper_damping_n_s_per_m,
+            c0,
+        ),
+        (
+            "paper (λ Eq. 27)",
+            "stiffness (N/m)",
+            f.paper_stiffness_n_per_m,
+            k0,
+        ),
+        (
+            "consistent λ",
+            "damping (N s/m)",
+            f.consistent_damping_n_s_per_m,
+            c0,
+        ),
+        (
+            "consistent λ",
+            "stiffness (N/m)",
+            f.consistent_stiffness_n_per_m,
+            k0,
+        ),
+    ] {
+        let ratio = dem / fv;
+        let _ = writeln!(
+            s,
+            "| {form} | {q} | {} | {} | {ratio:.3e} | {} |",
+            sig(fv, 4),
+            sig(dem, 4),
+            verdict(ratio)
+        );
+    }
     let _ = writeln!(s, "\nBasis of the analytical forms: {}.", f.basis);
     s
 }

@@ -191,6 +191,17 @@ pub fn apply_overrides(text: &str, sets: &[String]) -> Result<String, SceneError
 }
 
 impl LoadedScene {
+    /// FNV-1a hash of the scene text after overrides (hex), so every result can name the exact
+    /// input it came from.
+    pub fn hash(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in self.text.bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        format!("{h:016x}")
+    }
+
     /// Reads, overrides and parses a scene file (no range checks yet: see [`Self::validate`]).
     pub fn load(path: &Path, sets: &[String]) -> Result<Self, SceneError> {
         let file = path.display().to_string();
