@@ -497,6 +497,16 @@ pub struct CompareArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// Also run the structure under harmonic (at its frequency), white-noise and Kanai–Tajimi
+    /// motions of the scene's peak.
+    #[arg(long)]
+    all_excitations: bool,
+    /// Stepped sine: N harmonic runs over 0.7–1.3 × the structure frequency for |H_U|.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    sweep: usize,
+    /// Write time-history (and, with --sweep, |H_U|) SVG plots into this directory.
+    #[arg(long)]
+    plot: Option<PathBuf>,
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
@@ -523,12 +533,26 @@ struct CoupledRow {
     u_rms_uncontrolled_m: f64,
     /// max |u_DEM − u_linear, inertance only| / peak: the particles' effect on the response.
     particles_effect_on_u: f64,
+    /// Steady amplitudes (peak |u| over the last 20 %): DEM, paper, inertance only. m.
+    u_steady_dem_m: f64,
+    u_steady_linear_paper_m: f64,
+    u_steady_linear_inertance_only_m: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct TransferPoint {
+    alpha: f64,
+    h_u_dem: f64,
+    h_u_linear_paper: f64,
+    h_u_linear_inertance_only: f64,
 }
 
 #[derive(Debug, Serialize)]
 struct CompareReport {
     scene: String,
+    scene_hash: String,
     coupled: Vec<CoupledRow>,
+    transfer: Vec<TransferPoint>,
 }
 
 fn rms(v: &[f64]) -> f64 {
@@ -539,9 +563,12 @@ fn peak(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
 }
 
-pub fn compare(a: CompareArgs) -> Result<()> {
+fn compare_one(
+    loaded: &LoadedScene,
+    identify: bool,
+    plot: Option<&std::path::Path>,
+) -> Result<CoupledRow> {
     use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
-    let loaded = LoadedScene::load(&a.scene, &a.sets).map_err(|e| anyhow::anyhow!("{e}"))?;
     let built = loaded.build().map_err(|e| anyhow::anyhow!("{e}"))?;
     let scene = &loaded.scene;
     let (Some(st), Some(ks), Some(exc)) = (
@@ -551,7 +578,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     ) else {
         anyhow::bail!(
             "{}: compare needs drive.kind = \"coupled\" with [structure] and [excitation]",
-            a.scene.display()
+            loaded.file
         );
     };
     let dem =
@@ -592,7 +619,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         .column("u")
         .unwrap_or_default()
         .to_vec();
-    let identified = if a.identify {
+    let identified = if identify {
         // Screw amplitude of the linear inertance-only response (x_d ≈ u for a stiff link).
         let x = (rms(&u_0) * 2f64.sqrt()).max(1e-5);
         let (rows, _) = runs::coefficients(
@@ -612,7 +639,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     };
     let peak_dem = peak(&dem.u_m).max(f64::MIN_POSITIVE);
     let row = CoupledRow {
-        excitation: format!("{:?}", exc.kind).to_lowercase(),
+        excitation: excitation_label(exc.kind).to_string(),
         duration_s: built.duration_s,
         dt_s: dem.dt_s,
         u_rms_dem_m: rms(&dem.u_m),
@@ -635,65 +662,239 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             .zip(&u_0)
             .fold(0.0, |m: f64, (p, q)| m.max((p - q).abs()))
             / peak_dem,
+        u_steady_dem_m: steady_amplitude(&dem.u_m),
+        u_steady_linear_paper_m: steady_amplitude(&u_p),
+        u_steady_linear_inertance_only_m: steady_amplitude(&u_0),
     };
+    if let Some(dir) = plot {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating --plot {}", dir.display()))?;
+        let stride = (dem.u_m.len() / 4000).max(1);
+        let series = |label: &str, u: &[f64]| pidlab_plot::Series {
+            label: label.to_string(),
+            points: u
+                .iter()
+                .enumerate()
+                .step_by(stride)
+                .map(|(k, v)| (k as f64 * dem.dt_s, *v))
+                .collect(),
+        };
+        pidlab_plot::lines(
+            &dir.join(format!("time_history_{}.svg", row.excitation)),
+            &pidlab_plot::Axes {
+                title: format!(
+                    "{}: structure displacement under {}",
+                    scene.name, row.excitation
+                ),
+                x_label: "t (s)".into(),
+                y_label: "u (m)".into(),
+                log_x: false,
+                log_y: false,
+            },
+            &[
+                series("DEM", &dem.u_m),
+                series("linear, paper coefficients", &u_p),
+                series("linear, inertance only", &u_0),
+                series("uncontrolled", &u_unc),
+            ],
+        )?;
+    }
+    Ok(row)
+}
+
+/// The scene's spelling of an excitation kind.
+fn excitation_label(k: pidlab_scene::ExcitationKind) -> &'static str {
+    match k {
+        pidlab_scene::ExcitationKind::Harmonic => "harmonic",
+        pidlab_scene::ExcitationKind::WhiteNoise => "white-noise",
+        pidlab_scene::ExcitationKind::KanaiTajimi => "kanai-tajimi",
+        pidlab_scene::ExcitationKind::Record => "record",
+    }
+}
+
+/// Steady amplitude: the peak |x| over the last 20 % of the record.
+fn steady_amplitude(v: &[f64]) -> f64 {
+    peak(&v[v.len() * 4 / 5..])
+}
+
+pub fn compare(a: CompareArgs) -> Result<()> {
+    let base = LoadedScene::load(&a.scene, &a.sets).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let Some(st) = &base.scene.structure else {
+        anyhow::bail!(
+            "{}: compare needs a [structure] and drive.kind = \"coupled\"",
+            a.scene.display()
+        );
+    };
+    let f_s = (st.stiffness_n_per_m / st.mass_kg).sqrt() / (2.0 * std::f64::consts::PI);
+    let with = |extra: &[String]| -> Result<LoadedScene> {
+        let sets: Vec<String> = a
+            .sets
+            .iter()
+            .cloned()
+            .chain(extra.iter().cloned())
+            .collect();
+        LoadedScene::load(&a.scene, &sets).map_err(|e| anyhow::anyhow!("{e}"))
+    };
+    let harmonic = |f: f64| {
+        vec![
+            "excitation.kind=\"harmonic\"".to_string(),
+            format!("excitation.frequency_hz={f}"),
+        ]
+    };
+    let mut variants: Vec<Vec<String>> = vec![vec![]];
+    if a.all_excitations {
+        let own = base
+            .scene
+            .excitation
+            .as_ref()
+            .map(|e| excitation_label(e.kind));
+        for (kind, sets) in [
+            ("harmonic", harmonic(f_s)),
+            (
+                "white-noise",
+                vec!["excitation.kind=\"white-noise\"".to_string()],
+            ),
+            (
+                "kanai-tajimi",
+                vec!["excitation.kind=\"kanai-tajimi\"".to_string()],
+            ),
+        ] {
+            if own.as_deref() != Some(kind) {
+                variants.push(sets);
+            }
+        }
+    }
+    let mut coupled = Vec::new();
+    for v in &variants {
+        coupled.push(compare_one(&with(v)?, a.identify, a.plot.as_deref())?);
+    }
+    let mut transfer = Vec::new();
+    if a.sweep > 0 {
+        let n = a.sweep.max(2);
+        for k in 0..n {
+            let f = f_s * (0.7 + 0.6 * k as f64 / (n - 1) as f64);
+            let l = with(&harmonic(f))?;
+            let peak_ag = l
+                .scene
+                .excitation
+                .as_ref()
+                .and_then(|e| e.peak_m_per_s2)
+                .unwrap_or(1.0);
+            let r = compare_one(&l, false, None)?;
+            transfer.push(TransferPoint {
+                alpha: f / f_s,
+                h_u_dem: r.u_steady_dem_m / peak_ag,
+                h_u_linear_paper: r.u_steady_linear_paper_m / peak_ag,
+                h_u_linear_inertance_only: r.u_steady_linear_inertance_only_m / peak_ag,
+            });
+        }
+        if let Some(dir) = &a.plot {
+            let series = |label: &str, g: &dyn Fn(&TransferPoint) -> f64| pidlab_plot::Series {
+                label: label.to_string(),
+                points: transfer.iter().map(|t| (t.alpha, g(t))).collect(),
+            };
+            pidlab_plot::lines(
+                &dir.join("transfer.svg"),
+                &pidlab_plot::Axes {
+                    title:
+                        "|H_U| from a stepped sine (steady amplitude / peak ground acceleration)"
+                            .into(),
+                    x_label: "alpha = f/f_s".into(),
+                    y_label: "|H_U| (s^2)".into(),
+                    log_x: false,
+                    log_y: false,
+                },
+                &[
+                    series("DEM", &|t| t.h_u_dem),
+                    series("linear, paper", &|t| t.h_u_linear_paper),
+                    series("linear, inertance only", &|t| t.h_u_linear_inertance_only),
+                ],
+            )?;
+        }
+    }
     let report = CompareReport {
-        scene: scene.name.clone(),
-        coupled: vec![row],
+        scene: base.scene.name.clone(),
+        scene_hash: base.hash(),
+        coupled,
+        transfer,
     };
     if a.json {
         return print_json(&report);
     }
-    let r = &report.coupled[0];
-    let mut t = crate::output::table(&["model", "u_rms (m)", "u_peak (m)", "F_rms (N)"]);
-    t.add_row(vec![
-        "DEM".into(),
-        sig(r.u_rms_dem_m, 5),
-        sig(r.u_peak_dem_m, 5),
-        sig(r.force_rms_dem_n, 5),
+    let mut t = crate::output::table(&[
+        "excitation",
+        "model",
+        "u_rms (m)",
+        "u_peak (m)",
+        "F_rms (N)",
     ]);
-    t.add_row(vec![
-        "linear, paper coefficients".into(),
-        sig(r.u_rms_linear_paper_m, 5),
-        sig(r.u_peak_linear_paper_m, 5),
-        sig(r.force_rms_linear_paper_n, 5),
-    ]);
-    if let (Some(u), Some(p), Some(f)) = (
-        r.u_rms_linear_identified_m,
-        r.u_peak_linear_identified_m,
-        r.force_rms_linear_identified_n,
-    ) {
+    for r in &report.coupled {
         t.add_row(vec![
-            "linear, identified".into(),
-            sig(u, 5),
-            sig(p, 5),
-            sig(f, 5),
+            r.excitation.clone(),
+            "DEM".into(),
+            sig(r.u_rms_dem_m, 5),
+            sig(r.u_peak_dem_m, 5),
+            sig(r.force_rms_dem_n, 5),
+        ]);
+        t.add_row(vec![
+            "".into(),
+            "linear, paper coefficients".into(),
+            sig(r.u_rms_linear_paper_m, 5),
+            sig(r.u_peak_linear_paper_m, 5),
+            sig(r.force_rms_linear_paper_n, 5),
+        ]);
+        if let (Some(u), Some(p), Some(f)) = (
+            r.u_rms_linear_identified_m,
+            r.u_peak_linear_identified_m,
+            r.force_rms_linear_identified_n,
+        ) {
+            t.add_row(vec![
+                "".into(),
+                "linear, identified".into(),
+                sig(u, 5),
+                sig(p, 5),
+                sig(f, 5),
+            ]);
+        }
+        t.add_row(vec![
+            "".into(),
+            "linear, inertance only".into(),
+            sig(r.u_rms_linear_inertance_only_m, 5),
+            sig(r.u_peak_linear_inertance_only_m, 5),
+            "-".into(),
+        ]);
+        t.add_row(vec![
+            "".into(),
+            "linear, rigid-lock particles".into(),
+            sig(r.u_rms_linear_rigid_lock_m, 5),
+            "-".into(),
+            "-".into(),
+        ]);
+        t.add_row(vec![
+            "".into(),
+            "uncontrolled".into(),
+            sig(r.u_rms_uncontrolled_m, 5),
+            "-".into(),
+            "-".into(),
         ]);
     }
-    t.add_row(vec![
-        "linear, inertance only".into(),
-        sig(r.u_rms_linear_inertance_only_m, 5),
-        sig(r.u_peak_linear_inertance_only_m, 5),
-        "-".into(),
-    ]);
-    t.add_row(vec![
-        "linear, rigid-lock particles".into(),
-        sig(r.u_rms_linear_rigid_lock_m, 5),
-        "-".into(),
-        "-".into(),
-    ]);
-    t.add_row(vec![
-        "uncontrolled".into(),
-        sig(r.u_rms_uncontrolled_m, 5),
-        "-".into(),
-        "-".into(),
-    ]);
     println!("{t}");
-    println!(
-        "{} ({}, {} s): the particles change u by up to {:.2} % of its peak",
-        scene.name,
-        r.excitation,
-        r.duration_s,
-        100.0 * r.particles_effect_on_u
-    );
+    for r in &report.coupled {
+        println!(
+            "{} ({} s): the particles change u by up to {:.2} % of its peak",
+            r.excitation,
+            r.duration_s,
+            100.0 * r.particles_effect_on_u
+        );
+    }
+    for p in &report.transfer {
+        println!(
+            "alpha = {:.3}: |H_U| DEM {}, linear paper {}, inertance only {}",
+            p.alpha,
+            sig(p.h_u_dem, 4),
+            sig(p.h_u_linear_paper, 4),
+            sig(p.h_u_linear_inertance_only, 4)
+        );
+    }
     Ok(())
 }
