@@ -759,7 +759,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
                 vec!["excitation.kind=\"kanai-tajimi\"".to_string()],
             ),
         ] {
-            if own.as_deref() != Some(kind) {
+            if own != Some(kind) {
                 variants.push(sets);
             }
         }
