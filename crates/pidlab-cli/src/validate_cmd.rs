@@ -73,6 +73,9 @@ struct Report {
     coefficients: Vec<CoefficientRow>,
     references: References,
     inertance_pass: bool,
+    /// V4 (coupled scenes only): the DEM against the linear model with the paper's and the
+    /// identified coefficients under the scene's excitation.
+    coupled: Vec<CoupledRow>,
     wall_time_s: f64,
 }
 
@@ -124,6 +127,26 @@ pub fn run(a: ValidateArgs) -> Result<()> {
     )
     .context("V3")?;
     bar.finish_and_clear();
+    // V4 for coupled scenes, with the V3 coefficients at the frequency nearest the structure's
+    // (first amplitude).
+    let coupled = match (&scene.structure, &scene.excitation) {
+        (Some(st), Some(_)) if matches!(built.sim.drive, pidlab_dem::Drive::Coupled { .. }) => {
+            let f_s = (st.stiffness_n_per_m / st.mass_kg).sqrt() / (2.0 * std::f64::consts::PI);
+            let best = rows
+                .iter()
+                .filter(|w| w.amplitude_m == a.amplitudes_m[0])
+                .min_by(|x, y| {
+                    (x.frequency_hz - f_s)
+                        .abs()
+                        .total_cmp(&(y.frequency_hz - f_s).abs())
+                });
+            let given = best.map_or(Identified::No, |w| {
+                Identified::Given(w.m_eq_kg, w.c_eq_n_s_per_m, w.k_eq_n_per_m)
+            });
+            vec![compare_one(&loaded, given, a.report.as_deref()).context("V4")?]
+        }
+        _ => Vec::new(),
+    };
 
     let (c, overlap) = analytical(scene, a.frequencies_hz[0])?;
     let p = &scene.particles;
@@ -151,6 +174,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         contact_law: format!("{:?}", built.sim.contact),
         youngs_modulus_pa: p.youngs_modulus_pa,
         inertance_pass: v1.relative_error < 1e-6,
+        coupled,
         inertance: v1,
         rolling_friction: v2,
         coefficients: rows,
@@ -374,6 +398,34 @@ fn markdown(r: &Report) -> String {
         );
     }
     let _ = writeln!(s, "\nBasis of the analytical forms: {}.", f.basis);
+    if !r.coupled.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## V4: coupled structure, DEM against the linear SDOF-PID\n"
+        );
+        let _ = writeln!(
+            s,
+            "| excitation | u_rms DEM (m) | paper (m) | identified (m) | inertance only (m) | uncontrolled (m) | u_peak DEM (m) | paper (m) | F_rms DEM (N) | paper (N) |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+        for c in &r.coupled {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                c.excitation,
+                sig(c.u_rms_dem_m, 4),
+                sig(c.u_rms_linear_paper_m, 4),
+                c.u_rms_linear_identified_m
+                    .map_or("–".into(), |v| sig(v, 4)),
+                sig(c.u_rms_linear_inertance_only_m, 4),
+                sig(c.u_rms_uncontrolled_m, 4),
+                sig(c.u_peak_dem_m, 4),
+                sig(c.u_peak_linear_paper_m, 4),
+                sig(c.force_rms_dem_n, 4),
+                sig(c.force_rms_linear_paper_n, 4)
+            );
+        }
+    }
     s
 }
 
@@ -421,6 +473,43 @@ fn write_report(dir: &std::path::Path, r: &Report, loops: &[runs::ForceLoop]) ->
         &axes("Added inertance of the particles", "m_eq (kg)"),
         &series(&|w| w.m_eq_kg),
     )?;
+    // Maps over amplitude × frequency (rows are amplitude-major, frequency-minor).
+    let mut freqs: Vec<f64> = r.coefficients.iter().map(|w| w.frequency_hz).collect();
+    freqs.sort_by(f64::total_cmp);
+    freqs.dedup();
+    if freqs.len() * amps.len() == r.coefficients.len() {
+        let panel = |title: &str, g: &dyn Fn(&CoefficientRow) -> f64| pidlab_plot::Panel {
+            title: title.to_string(),
+            xs: freqs.clone(),
+            ys: amps.clone(),
+            values: r.coefficients.iter().map(g).collect(),
+        };
+        let axes = pidlab_plot::Axes {
+            title: "Equivalent damping of the particles over the drive grid".into(),
+            x_label: "f (Hz)".into(),
+            y_label: "X (m)".into(),
+            log_x: false,
+            log_y: false,
+        };
+        pidlab_plot::heatmaps(
+            &dir.join("c_eq_map.svg"),
+            &axes,
+            "c_eq (N s/m)",
+            &[panel("c_eq (least squares)", &|w| w.c_eq_n_s_per_m)],
+        )?;
+        let axes = pidlab_plot::Axes {
+            title: "Dynamic stiffness k - m w^2 of the particles over the drive grid".into(),
+            ..axes
+        };
+        pidlab_plot::heatmaps(
+            &dir.join("dynamic_stiffness_map.svg"),
+            &axes,
+            "N/m",
+            &[panel("k_eq - m_eq w^2", &|w| {
+                w.dynamic_stiffness_n_per_m.value
+            })],
+        )?;
+    }
     // Force–displacement loops of the particles, one plot per amplitude.
     for (k, &x) in amps.iter().enumerate() {
         let ss: Vec<pidlab_plot::Series> = loops
@@ -563,9 +652,19 @@ fn peak(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
 }
 
+/// Where the identified coefficients of V4 come from.
+enum Identified {
+    /// Not compared.
+    No,
+    /// Two extra V3 runs at 0.8 and 1.2 × the structure frequency.
+    Run,
+    /// Given (m_eq kg, c_eq N s/m, k_eq N/m), from the V3 grid.
+    Given(f64, f64, f64),
+}
+
 fn compare_one(
     loaded: &LoadedScene,
-    identify: bool,
+    identify: Identified,
     plot: Option<&std::path::Path>,
 ) -> Result<CoupledRow> {
     use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
@@ -619,7 +718,9 @@ fn compare_one(
         .column("u")
         .unwrap_or_default()
         .to_vec();
-    let identified = if identify {
+    let identified = if let Identified::Given(m, c, k) = identify {
+        Some(linear(m, c.max(0.0), k)?)
+    } else if matches!(identify, Identified::Run) {
         // Screw amplitude of the linear inertance-only response (x_d ≈ u for a stiff link).
         let x = (rms(&u_0) * 2f64.sqrt()).max(1e-5);
         let (rows, _) = runs::coefficients(
@@ -766,7 +867,15 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     }
     let mut coupled = Vec::new();
     for v in &variants {
-        coupled.push(compare_one(&with(v)?, a.identify, a.plot.as_deref())?);
+        coupled.push(compare_one(
+            &with(v)?,
+            if a.identify {
+                Identified::Run
+            } else {
+                Identified::No
+            },
+            a.plot.as_deref(),
+        )?);
     }
     let mut transfer = Vec::new();
     if a.sweep > 0 {
@@ -780,7 +889,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
                 .as_ref()
                 .and_then(|e| e.peak_m_per_s2)
                 .unwrap_or(1.0);
-            let r = compare_one(&l, false, None)?;
+            let r = compare_one(&l, Identified::No, None)?;
             transfer.push(TransferPoint {
                 alpha: f / f_s,
                 h_u_dem: r.u_steady_dem_m / peak_ag,
