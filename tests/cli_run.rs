@@ -224,7 +224,13 @@ fn ctrl_c_closes_the_log_and_marks_the_run_interrupted() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // The handler is installed before the log is opened: wait for the log, then a little
+    // running, so the signal lands in the stepping loop even on a loaded machine.
+    let start = std::time::Instant::now();
+    while !d.join("run.mcap.partial").exists() && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
     let _ = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status();
