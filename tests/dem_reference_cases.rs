@@ -4,8 +4,8 @@
 use pidlab_dem::contact::{ContactLaw, DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
 use pidlab_dem::timestep::hertz_time_s;
 use pidlab_dem::{
-    CavityConfig, Drive, GroundAcceleration, InitialParticle, Material, Placement, SimConfig,
-    Simulation, SolverConfig, Species, TimeStep,
+    CavityConfig, Drive, GroundAcceleration, InitialParticle, Placement, SimConfig, Simulation,
+    SolverConfig, TimeStep,
 };
 use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
 use std::f64::consts::PI;
@@ -13,10 +13,6 @@ use std::sync::Arc;
 
 const R: f64 = 0.004;
 const RHO: f64 = 7800.0;
-const MAT: Material = Material {
-    youngs_modulus_pa: 1.0e8,
-    poisson_ratio: 0.3,
-};
 
 fn law(e: f64, mu: f64, mu_r: f64, variant: RestitutionVariant) -> ContactLaw {
     ContactLaw {
@@ -29,31 +25,15 @@ fn law(e: f64, mu: f64, mu_r: f64, variant: RestitutionVariant) -> ContactLaw {
     }
 }
 
+/// The benchmark annulus scene with `n` particles, `baffles` baffles and the given height,
+/// flywheel held, seed 11.
 fn base(n: u32, baffles: u32, height: f64) -> SimConfig {
-    SimConfig {
-        seed: 11,
-        gravity_m_per_s2: [0.0, 0.0, -9.81],
-        screw_lead_m: 0.01,
-        flywheel_inertia_kg_m2: 0.5 * 4.8 * (0.016f64.powi(2) + 0.109f64.powi(2)),
-        cavity: CavityConfig {
-            inner_radius_m: 0.03,
-            outer_radius_m: 0.08,
-            height_m: height,
-            baffles,
-            baffle_thickness_m: 0.002,
-        },
-        species: vec![Species {
-            count: n,
-            radius_m: R,
-            density_kg_per_m3: RHO,
-            material: MAT,
-        }],
-        wall: MAT,
-        contact: law(0.5, 0.3, 0.01, RestitutionVariant::Liggghts),
-        placement: Placement::Random,
-        drive: Drive::Fixed,
-        solver: SolverConfig::default(),
-    }
+    let mut cfg = pidlab_dem::bench_scene::annulus_riggle(n, false);
+    cfg.seed = 11;
+    cfg.cavity.baffles = baffles;
+    cfg.cavity.height_m = height;
+    cfg.drive = Drive::Fixed;
+    cfg
 }
 
 fn explicit(ps: &[([f64; 3], [f64; 3])]) -> Placement {

@@ -1,52 +1,19 @@
 //! Validator reference cases (VALIDATION.md V1, V3 limits).
 
-use pidlab_dem::contact::{ContactLaw, DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
-use pidlab_dem::{
-    CavityConfig, Drive, InitialParticle, Material, Placement, SimConfig, SolverConfig, Species,
-};
+use pidlab_dem::contact::{DampingLaw, NormalLaw};
+use pidlab_dem::{CavityConfig, Drive, InitialParticle, Placement, SimConfig};
 use pidlab_validate::runs;
 use std::f64::consts::PI;
 
 const R: f64 = 0.004;
 
+/// The benchmark annulus scene (steel-like spheres, E = 1e8 Pa, e = 0.5, μ_s = 0.3,
+/// μ_r = 0.01, 8 baffles) with 50 particles and the flywheel held.
 fn base() -> SimConfig {
-    let mat = Material {
-        youngs_modulus_pa: 1.0e8,
-        poisson_ratio: 0.3,
-    };
-    SimConfig {
-        seed: 5,
-        gravity_m_per_s2: [0.0, 0.0, -9.81],
-        screw_lead_m: 0.01,
-        flywheel_inertia_kg_m2: 0.5 * 4.8 * (0.016f64.powi(2) + 0.109f64.powi(2)),
-        cavity: CavityConfig {
-            inner_radius_m: 0.03,
-            outer_radius_m: 0.08,
-            height_m: 0.02,
-            baffles: 8,
-            baffle_thickness_m: 0.002,
-        },
-        species: vec![Species {
-            count: 50,
-            radius_m: R,
-            density_kg_per_m3: 7800.0,
-            material: mat,
-        }],
-        wall: mat,
-        contact: ContactLaw {
-            normal: NormalLaw::Hertz,
-            damping: DampingLaw::Restitution {
-                variant: RestitutionVariant::Liggghts,
-            },
-            rolling: RollingLaw::Cdt,
-            restitution: 0.5,
-            sliding_friction: 0.3,
-            rolling_friction: 0.01,
-        },
-        placement: Placement::Random,
-        drive: Drive::Fixed,
-        solver: SolverConfig::default(),
-    }
+    let mut cfg = pidlab_dem::bench_scene::annulus_riggle(50, false);
+    cfg.seed = 5;
+    cfg.drive = Drive::Fixed;
+    cfg
 }
 
 #[test]
