@@ -41,6 +41,27 @@ pub struct SceneError {
     pub issues: Vec<Issue>,
 }
 
+impl SceneError {
+    /// An error with one issue.
+    fn one(
+        file: &str,
+        key: &str,
+        value: impl Into<String>,
+        allowed: impl Into<String>,
+        at: Option<(usize, usize)>,
+    ) -> Self {
+        Self {
+            file: file.to_string(),
+            issues: vec![Issue {
+                key: key.to_string(),
+                value: value.into(),
+                allowed: allowed.into(),
+                at,
+            }],
+        }
+    }
+}
+
 impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (k, i) in self.issues.iter().enumerate() {
@@ -153,15 +174,8 @@ fn locate_in_table(
 /// Applies `key.path=value` overrides to TOML text: the value is parsed as TOML (a number,
 /// bool, array, quoted string) and, failing that, taken as a bare string.
 pub fn apply_overrides(text: &str, sets: &[String]) -> Result<String, SceneError> {
-    let err = |key: &str, value: &str, allowed: &str| SceneError {
-        file: "--set".into(),
-        issues: vec![Issue {
-            key: key.into(),
-            value: value.into(),
-            allowed: allowed.into(),
-            at: None,
-        }],
-    };
+    let err =
+        |key: &str, value: &str, allowed: &str| SceneError::one("--set", key, value, allowed, None);
     let mut doc: toml_edit::DocumentMut = text
         .parse()
         .map_err(|e: toml_edit::TomlError| err("<file>", "", &e.to_string()))?;
@@ -205,15 +219,8 @@ impl LoadedScene {
     /// Reads, overrides and parses a scene file (no range checks yet: see [`Self::validate`]).
     pub fn load(path: &Path, sets: &[String]) -> Result<Self, SceneError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-            file: file.clone(),
-            issues: vec![Issue {
-                key: "<file>".into(),
-                value: String::new(),
-                allowed: format!("cannot read: {e}"),
-                at: None,
-            }],
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SceneError::one(&file, "<file>", "", format!("cannot read: {e}"), None))?;
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::from_text(&text, &file, base_dir, sets)
     }
@@ -232,15 +239,7 @@ impl LoadedScene {
         };
         let scene: Scene = toml::from_str(&text).map_err(|e| {
             let at = e.span().map(|s| line_col(&text, s.start));
-            SceneError {
-                file: file.to_string(),
-                issues: vec![Issue {
-                    key: "<syntax>".into(),
-                    value: String::new(),
-                    allowed: e.message().trim().to_string(),
-                    at,
-                }],
-            }
+            SceneError::one(file, "<syntax>", "", e.message().trim(), at)
         })?;
         Ok(Self {
             scene,
@@ -841,52 +840,30 @@ impl Scene {
 }
 
 fn dem_issue(e: pidlab_dem::Error) -> SceneError {
-    let issue = match e {
+    match e {
         pidlab_dem::Error::Config {
             key,
             value,
             allowed,
-        } => Issue {
-            key,
-            value,
-            allowed,
-            at: None,
-        },
-        other => Issue {
-            key: "<scene>".into(),
-            value: String::new(),
-            allowed: other.to_string(),
-            at: None,
-        },
-    };
-    SceneError {
-        file: String::new(),
-        issues: vec![issue],
+        } => SceneError::one("", &key, value, allowed, None),
+        other => SceneError::one("", "<scene>", "", other.to_string(), None),
     }
 }
 
 fn model_issue(key: &str, e: pidlab_model::Error) -> SceneError {
-    let issue = match e {
+    match e {
         pidlab_model::Error::OutOfRange {
             name,
             value,
             allowed,
-        } => Issue {
-            key: format!("excitation.{name}"),
-            value: value.to_string(),
+        } => SceneError::one(
+            "",
+            &format!("excitation.{name}"),
+            value.to_string(),
             allowed,
-            at: None,
-        },
-        other => Issue {
-            key: key.into(),
-            value: String::new(),
-            allowed: other.to_string(),
-            at: None,
-        },
-    };
-    SceneError {
-        file: String::new(),
-        issues: vec![issue],
+            None,
+        ),
+        other => SceneError::one("", key, "", other.to_string(), None),
     }
 }
 
