@@ -72,10 +72,9 @@ pub struct InspectArgs {
     json: bool,
 }
 
+/// Reads and parses a scene; the range checks run in `derived()` / `build()`, once.
 fn load(scene: &Path, sets: &[String]) -> Result<LoadedScene> {
-    let s = LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))?;
-    s.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok(s)
+    LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 pub fn scene(c: SceneCommand) -> Result<()> {
