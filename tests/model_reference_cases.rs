@@ -187,13 +187,7 @@ fn physical_model_ratio_equals_non_dimensional_gamma() {
     // The physical SDOF-PID of Section 3.3 (5 PIDs) and the non-dimensional Eq. 30 model are the
     // same system: their stationary RMS ratio must agree to round-off (1e-9).
     let d = design::fixed_point(&DesignTarget::new(0.6, Spectrum::WhiteNoise)).unwrap();
-    let p = PidParams {
-        mu: d.mu,
-        xi1: 0.02,
-        xi2: d.xi2,
-        delta1: d.delta1,
-        delta2: d.delta2,
-    };
+    let p = d.pid_params(0.02);
     let (s, dev) = sec33_pid(&p);
     let c = LinearModel::new(&s, &Control::Pid(dev))
         .unwrap()
@@ -254,13 +248,7 @@ fn time_history_approaches_the_exact_stationary_variance() {
     // standard deviation σ_a at spacing Δ (one-sided S0 = σ_a²Δ/π in the convention of Eq. 36).
     // Linear interpolation attenuates the spectrum by (2 + cos ωΔ)/3 ≈ 1 − 6e-4 at ω.
     let d = design::fixed_point(&DesignTarget::new(0.6, Spectrum::WhiteNoise)).unwrap();
-    let p = PidParams {
-        mu: d.mu,
-        xi1: 0.02,
-        xi2: d.xi2,
-        delta1: d.delta1,
-        delta2: d.delta2,
-    };
+    let p = d.pid_params(0.02);
     let (s, dev) = sec33_pid(&p);
     let model = LinearModel::new(&s, &Control::Pid(dev)).unwrap();
     let (sigma_a, dt, n) = (1.0, 0.005, 2_000_000);

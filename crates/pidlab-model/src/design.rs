@@ -94,6 +94,20 @@ pub struct Design {
     pub psi: f64,
 }
 
+impl Design {
+    /// The design as SDOF-PID parameters (Eq. 30) for a structure with damping ratio ξ1, e.g. to
+    /// simulate it with [`crate::history::PidDevice::from_ratios`].
+    pub fn pid_params(&self, xi1: f64) -> PidParams {
+        PidParams {
+            mu: self.mu,
+            xi1,
+            xi2: self.xi2,
+            delta1: self.delta1,
+            delta2: self.delta2,
+        }
+    }
+}
+
 fn pid(t: &DesignTarget, mu: f64, xi2: f64, delta1: f64) -> PidParams {
     PidParams {
         mu,
