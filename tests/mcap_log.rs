@@ -1,5 +1,5 @@
-//! The MCAP log is checked with the official MCAP reader and Foxglove's schemas
-//! (`shared/tools/mcap_check.py`; `.ci/run` installs its Python packages).
+//! The MCAP log is read back and checked in Rust (`pidlab_log::check`); `.ci/run` also checks
+//! the release binary's logs with the official Python reader (`tools/check-mcap.py`).
 
 use pidlab_log::{Geometry, ParticlesAs, RunLog};
 mod common;
@@ -104,5 +104,51 @@ fn run_log_passes_the_official_reader_with_spheres_and_points() {
     assert!(partial.exists() && !path.exists());
     let (ok, text) = mcap_check(&partial, &[]);
     assert!(ok, "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_checker_refuses_a_truncated_log_and_a_message_off_its_schema() {
+    let dir = std::env::temp_dir().join(format!("pidlab-mcap-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A message whose field is a string where the channel's schema says number.
+    let path = dir.join("off-schema.mcap");
+    let mut log = write(&path, ParticlesAs::Points);
+    log.json(
+        "/energy",
+        0.6,
+        &serde_json::json!({"t": 0.6, "input_j": "lots"}),
+    )
+    .unwrap();
+    log.finish().unwrap();
+    let (ok, text) = mcap_check(&path, &[]);
+    assert!(!ok, "{text}");
+    assert!(
+        text.contains("does not match the channel's schema"),
+        "{text}"
+    );
+    // A field the schema does not list.
+    let path = dir.join("extra-field.mcap");
+    let mut log = write(&path, ParticlesAs::Points);
+    log.json(
+        "/energy",
+        0.6,
+        &serde_json::json!({"t": 0.6, "input_j": 1.0, "surprise": 2.0}),
+    )
+    .unwrap();
+    log.finish().unwrap();
+    assert!(!mcap_check(&path, &[]).0);
+    // The good log cut short: no footer, no summary.
+    let path = dir.join("good.mcap");
+    write(&path, ParticlesAs::Spheres).finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let (ok, text) = mcap_check(&cut, &[]);
+    assert!(!ok, "{text}");
+    assert!(text.contains("not closed"), "{text}");
+    // A required topic that is missing.
+    let (ok, text) = mcap_check(&path, &["--require-topic", "/nowhere"]);
+    assert!(!ok && text.contains("/nowhere"), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

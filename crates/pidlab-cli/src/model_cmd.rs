@@ -450,93 +450,13 @@ pub struct TransferArgs {
     json: bool,
 }
 
-#[derive(Debug, Serialize)]
-struct Curves {
-    alpha: Vec<f64>,
-    /// |H_U|·ω² (controlled).
-    h_u: Vec<f64>,
-    /// |H_Fd| (controlled, per unit m a_g).
-    h_fd: Vec<f64>,
-    /// |H_U0|·ω².
-    h_u0: Vec<f64>,
-    /// |H_Fd0| = |2ξ1 s H_U0|.
-    h_fd0: Vec<f64>,
-    /// |H_U1|·ω², the PID without collision (Eq. 13); absent for the TMD.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    h_u1: Option<Vec<f64>>,
-}
-
 fn transfer_cmd(a: TransferArgs) -> Result<()> {
-    if !(a.alpha_min > 0.0 && a.alpha_max > a.alpha_min) {
-        anyhow::bail!(
-            "--alpha-min = {}, --alpha-max = {}: allowed 0 < alpha-min < alpha-max",
-            a.alpha_min,
-            a.alpha_max
-        );
-    }
-    if !(2..=100_000).contains(&a.points) {
-        anyhow::bail!(
-            "--points = {} is out of range: allowed 2..=100000",
-            a.points
-        );
-    }
-    match a.params.system {
-        SystemKind::Pid => a.params.pid().validate(),
-        SystemKind::Tmd => a.params.tmd().validate(),
-    }
-    .map_err(flag_error)?;
-    let xi1 = a.params.xi1;
-    let alpha: Vec<f64> = (0..a.points)
-        .map(|i| a.alpha_min * (a.alpha_max / a.alpha_min).powf(i as f64 / (a.points - 1) as f64))
-        .collect();
-    let s = |al: f64| transfer::s_of(al, 1.0);
-    let (h_u, h_fd, h_u1): (Vec<f64>, Vec<f64>, Option<Vec<f64>>) = match a.params.system {
-        SystemKind::Pid => {
-            let p = a.params.pid();
-            (
-                alpha
-                    .iter()
-                    .map(|&al| transfer::h_u(&p, s(al), 1.0).norm())
-                    .collect(),
-                alpha
-                    .iter()
-                    .map(|&al| transfer::h_fd(&p, s(al), 1.0).norm())
-                    .collect(),
-                Some(
-                    alpha
-                        .iter()
-                        .map(|&al| transfer::h_u1(&p, s(al), 1.0).norm())
-                        .collect(),
-                ),
-            )
-        }
-        SystemKind::Tmd => {
-            let p = a.params.tmd();
-            let v: Vec<_> = alpha
-                .iter()
-                .map(|&al| transfer::tmd(&p, s(al), 1.0))
-                .collect();
-            (
-                v.iter().map(|x| x.0.norm()).collect(),
-                v.iter().map(|x| x.1.norm()).collect(),
-                None,
-            )
-        }
+    let system = match a.params.system {
+        SystemKind::Pid => transfer::System::Pid(a.params.pid()),
+        SystemKind::Tmd => transfer::System::Tmd(a.params.tmd()),
     };
-    let c = Curves {
-        h_u0: alpha
-            .iter()
-            .map(|&al| transfer::h_u0(xi1, s(al), 1.0).norm())
-            .collect(),
-        h_fd0: alpha
-            .iter()
-            .map(|&al| transfer::h_fd0(xi1, s(al), 1.0).norm())
-            .collect(),
-        alpha,
-        h_u,
-        h_fd,
-        h_u1,
-    };
+    let alpha = transfer::log_spaced(a.alpha_min, a.alpha_max, a.points).map_err(flag_error)?;
+    let c = transfer::sweep(&system, &alpha).map_err(flag_error)?;
     if let Some(path) = &a.csv {
         let mut out = String::from("alpha,h_u,h_fd,h_u0,h_fd0");
         if c.h_u1.is_some() {

@@ -1,23 +1,21 @@
-//! `pidlab run`, `pidlab scene check` and `pidlab inspect`.
+//! `pidlab run`, `pidlab scene check` and `pidlab inspect`: arguments, progress and tables; the
+//! run itself is `pidlab_run::Runner`.
 
 use crate::output::{print_json, sig, table};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
-use pidlab_dem::{Drive, Sample, Simulation};
-use pidlab_log::{Geometry, ParticlesAs, RunLog};
-use pidlab_scene::{LoadedScene, ParticlesAsKind};
+use pidlab_run::{CsvSeries, McapLog, Observer, OutputPaths, Runner, Status};
+use pidlab_scene::{ExcitationKind, LoadedScene, ValidScene, ValidateOptions};
 use serde::Serialize;
-use std::collections::BTreeMap;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::Duration;
 
 /// Arguments of `pidlab run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// The scene file (TOML, see scenes/ and SCENE.md).
+    /// The scene file (TOML, see scenes/ and docs/scenes.md).
     scene: PathBuf,
     /// Write the MCAP log here (Foxglove replays it with no setup).
     #[arg(long)]
@@ -32,6 +30,9 @@ pub struct RunArgs {
     /// --set particles.count=100
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// Run a scene whose solver.dt_s is far below the automatic step (refused otherwise).
+    #[arg(long)]
+    force: bool,
     /// No progress bar on stderr.
     #[arg(long)]
     quiet: bool,
@@ -45,7 +46,8 @@ pub struct RunArgs {
 /// `pidlab scene …`.
 #[derive(Debug, Subcommand)]
 pub enum SceneCommand {
-    /// Validate a scene (every problem, with file:line:column) and print its derived quantities.
+    /// Validate a scene (every problem, with file:line:column), print its derived quantities
+    /// and the cost of running it (particle-steps, and wall time at this machine's rate).
     Check(CheckArgs),
 }
 
@@ -57,6 +59,9 @@ pub struct CheckArgs {
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// Accept a solver.dt_s far below the automatic step.
+    #[arg(long)]
+    force: bool,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -67,22 +72,46 @@ pub struct CheckArgs {
 pub struct InspectArgs {
     /// The MCAP log.
     log: PathBuf,
+    /// Also read every message back and check the log as Foxglove reads it (decoding, schemas,
+    /// timestamps, frames, index); exits non-zero if a check fails.
+    #[arg(long)]
+    check: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
 }
 
-/// Reads and parses a scene; the range checks run in `derived()` / `build()`, once.
-fn load(scene: &Path, sets: &[String]) -> Result<LoadedScene> {
-    LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))
+/// Reads, parses and validates a scene (once: the run uses what this returns).
+fn load(scene: &Path, sets: &[String], force: bool) -> Result<(LoadedScene, ValidScene)> {
+    let loaded = LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let valid = loaded
+        .validate_with(&ValidateOptions { force })
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok((loaded, valid))
 }
+
+/// How long the cost measurement may step the scene.
+const COST_BUDGET: Duration = Duration::from_millis(300);
 
 pub fn scene(c: SceneCommand) -> Result<()> {
     let SceneCommand::Check(a) = c;
-    let s = load(&a.scene, &a.sets)?;
-    let d = s.derived().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (_, v) = load(&a.scene, &a.sets, a.force)?;
+    let d = v.derived;
+    let cost = pidlab_run::estimate(&v, COST_BUDGET)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.scene.display()))?;
     if a.json {
-        return print_json(&d);
+        #[derive(Serialize)]
+        struct Out<'a> {
+            #[serde(flatten)]
+            derived: &'a pidlab_scene::DerivedQuantities,
+            cost: pidlab_run::Cost,
+            warnings: &'a [String],
+        }
+        return print_json(&Out {
+            derived: &d,
+            cost,
+            warnings: &v.warnings,
+        });
     }
     let mut t = table(&["derived quantity", "value", "unit"]);
     let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| sig(x, 5));
@@ -109,6 +138,7 @@ pub fn scene(c: SceneCommand) -> Result<()> {
             "m/s",
         ),
         ("time step dt", sig(d.dt_s, 4), "s"),
+        ("automatic time step", sig(d.dt_auto_s, 4), "s"),
         ("particle mass (one)", sig(d.particle_mass_kg, 5), "kg"),
         (
             "filling ratio beta = N m_i / m0",
@@ -118,128 +148,72 @@ pub fn scene(c: SceneCommand) -> Result<()> {
         ("particles", d.particles.to_string(), "-"),
         ("steps (settling + run)", format!("{:.0}", d.steps), "-"),
         ("particle-steps", format!("{:.3e}", d.particle_steps), "-"),
+        (
+            "estimated wall time (this machine)",
+            human_duration(cost.wall_s),
+            "",
+        ),
     ] {
         t.add_row(vec![k.to_string(), v, u.to_string()]);
     }
     println!("{} is valid", a.scene.display());
     println!("{t}");
+    for w in &v.warnings {
+        println!("warning: {w}");
+    }
     Ok(())
 }
 
-/// The summary of a run (CLI.md keys plus more).
-#[derive(Debug, Serialize)]
-struct Summary {
-    scene: String,
-    scene_hash: String,
-    status: String,
-    error: Option<String>,
-    seed: u64,
-    duration_s: f64,
-    steps: u64,
-    dt_s: f64,
-    particles: usize,
-    dampers: u32,
-    u_rms_m: f64,
-    u_peak_m: f64,
-    force_rms_n: f64,
-    force_peak_n: f64,
-    torque_rms_n_m: f64,
-    energy_input_j: f64,
-    dissipated_structure_j: f64,
-    dissipated_normal_j: f64,
-    dissipated_tangential_j: f64,
-    dissipated_rolling_j: f64,
-    energy_closure_error: f64,
-    restitution: f64,
-    contact_law: String,
-    youngs_modulus_pa: f64,
-    wall_time_s: f64,
-    particle_steps_per_s: f64,
+/// 3.2 s, 4.5 min, 2.1 h, 3.4 days.
+fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else if s < 2.0 * 86400.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.3e} days", s / 86400.0)
+    }
 }
 
-const CSV_COLUMNS: [&str; 25] = [
-    "t",
-    "u",
-    "v",
-    "a",
-    "a_abs",
-    "xd",
-    "vd",
-    "theta",
-    "omega",
-    "force_is",
-    "torque_particles",
-    "ag",
-    "ke_particles",
-    "contacts",
-    "max_overlap_ratio",
-    "input_j",
-    "ke_structure_j",
-    "ke_flywheel_j",
-    "elastic_structure_j",
-    "elastic_series_j",
-    "elastic_contacts_j",
-    "potential_particles_j",
-    "diss_structure_j",
-    "diss_contacts_j",
-    "energy_closure_error",
-];
-
-fn row(s: &Sample) -> [f64; 25] {
-    let e = &s.energy;
-    [
-        s.t_s,
-        s.u_m,
-        s.v_m_per_s,
-        s.a_m_per_s2,
-        s.a_abs_m_per_s2,
-        s.xd_m,
-        s.vd_m_per_s,
-        s.theta_rad,
-        s.omega_rad_per_s,
-        s.force_is_n,
-        s.torque_particles_n_m,
-        s.ag_m_per_s2,
-        e.ke_particles_j,
-        f64::from(s.contacts),
-        s.max_overlap_ratio,
-        e.input_j,
-        e.ke_structure_j,
-        e.ke_flywheel_j,
-        e.elastic_structure_j,
-        e.elastic_series_j,
-        e.elastic_contacts_j,
-        e.potential_particles_j,
-        e.diss_structure_j,
-        e.diss_normal_j + e.diss_tangential_j + e.diss_rolling_j,
-        s.energy_closure_error,
-    ]
-}
-
-fn json_of(names: &[&str], values: &[f64]) -> serde_json::Value {
-    serde_json::Value::Object(
-        names
-            .iter()
-            .zip(values)
-            .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
-            .collect(),
-    )
-}
-
-fn partial(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".partial");
-    PathBuf::from(s)
+/// The files a run reads: the scene, and the ground record of a `record` excitation.
+fn inputs(loaded: &LoadedScene, scene_path: &Path) -> OutputPaths {
+    let mut p = OutputPaths::new().input("scene", scene_path);
+    if let Some(e) = &loaded.scene.excitation
+        && e.kind == ExcitationKind::Record
+        && let Some(rec) = &e.path
+    {
+        p = p.input("excitation.path", &loaded.base_dir.join(rec));
+    }
+    p
 }
 
 pub fn run(a: RunArgs) -> Result<()> {
-    let loaded = load(&a.scene, &a.sets)?;
-    let built = loaded.build().map_err(|e| anyhow::anyhow!("{e}"))?;
-    let scene = &loaded.scene;
-    let mut sim = Simulation::new(built.sim.clone())
-        .map_err(|e| anyhow::anyhow!("{}: {e}", a.scene.display()))?;
-    let dt = sim.derived().dt_s;
-    let n_particles = sim.particle_count();
+    let (loaded, valid) = load(&a.scene, &a.sets, a.force)?;
+    // Before the first step: no output may name an input or another output.
+    inputs(&loaded, &a.scene)
+        .output("--out", a.out.as_deref())
+        .output("--summary", a.summary.as_deref())
+        .output("--csv", a.csv.as_deref())
+        .check()?;
+    for w in &valid.warnings {
+        eprintln!("warning: {}: {w}", a.scene.display());
+    }
+    let d = valid.derived;
+    if !a.quiet {
+        let cost = pidlab_run::estimate(&valid, COST_BUDGET)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", a.scene.display()))?;
+        eprintln!(
+            "{}: {} particles, dt = {:.3e} s, {:.0} steps ({:.3e} particle-steps), about {} here",
+            a.scene.display(),
+            d.particles,
+            d.dt_s,
+            d.steps,
+            d.particle_steps,
+            human_duration(cost.wall_s)
+        );
+    }
 
     // Ctrl-C stops the loop cleanly; the outputs are closed and marked "interrupted".
     let stop = Arc::new(AtomicBool::new(false));
@@ -247,358 +221,99 @@ pub fn run(a: RunArgs) -> Result<()> {
         let stop = stop.clone();
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
-
     #[allow(unused_mut)]
-    let mut log = match &a.out {
-        Some(p) => Some(open_log(p, &loaded, &sim)?),
-        None => None,
-    };
+    let mut mcap = a.out.as_deref().map(McapLog::new);
     #[cfg(feature = "live")]
     if let Some(port) = a.live {
-        let l = log
-            .as_mut()
+        let m = mcap
+            .take()
             .ok_or_else(|| anyhow::anyhow!("--live needs --out"))?;
-        l.serve_live(port)?;
+        mcap = Some(m.live(port));
         eprintln!("streaming to Foxglove on ws://localhost:{port}");
     }
     let mut csv = match &a.csv {
-        Some(p) => {
-            let f = std::fs::File::create(partial(p))
-                .with_context(|| format!("creating {}", partial(p).display()))?;
-            let mut w = std::io::BufWriter::new(f);
-            writeln!(w, "{}", CSV_COLUMNS.join(","))?;
-            Some(w)
-        }
+        Some(p) => Some(CsvSeries::create(p).with_context(|| format!("--csv {}", p.display()))?),
         None => None,
     };
-
-    let t0 = Instant::now();
-    if !a.quiet && built.settle_s > 0.0 {
-        eprintln!(
-            "settling {} particles for {} s ({} steps of {:.3e} s)…",
-            n_particles,
-            built.settle_s,
-            (built.settle_s / dt).round(),
-            dt
-        );
-    }
-    let mut result = sim.settle(built.settle_s).map_err(anyhow::Error::from);
-    let steps_total = (built.duration_s / dt).round() as u64;
-    let every = ((1.0 / (scene.output.rate_hz * dt)).round() as u64).max(1);
-    let every_p = ((1.0 / (scene.output.particles_rate_hz * dt)).round() as u64).max(1);
     let bar = if a.quiet {
         indicatif::ProgressBar::hidden()
     } else {
-        let b = indicatif::ProgressBar::new(steps_total);
+        let b = indicatif::ProgressBar::new(0);
         b.set_style(
             indicatif::ProgressStyle::with_template("{spinner} [{bar:40}] {msg} ETA {eta}")
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b
     };
-    let (mut u2, mut f2, mut t2, mut n_s) = (0.0, 0.0, 0.0, 0u64);
-    let (mut u_peak, mut f_peak) = (0.0f64, 0.0f64);
-    let run_start = Instant::now();
-    let mut status = "completed".to_string();
-    let mut steps_done = 0u64;
-    if result.is_ok() {
-        for k in 0..steps_total {
-            if stop.load(Ordering::SeqCst) {
-                status = "interrupted".into();
-                break;
-            }
-            if let Err(e) = sim.step() {
-                result = Err(e.into());
-                break;
-            }
-            steps_done = k + 1;
-            let s = *sim.sample();
-            u2 += s.u_m * s.u_m;
-            f2 += s.force_is_n * s.force_is_n;
-            t2 += s.torque_particles_n_m * s.torque_particles_n_m;
-            n_s += 1;
-            u_peak = u_peak.max(s.u_m.abs());
-            f_peak = f_peak.max(s.force_is_n.abs());
-            if k % every == 0 {
-                let r = row(&s);
-                if let Some(w) = csv.as_mut() {
-                    let line: Vec<String> = r.iter().map(|v| format!("{v:.9e}")).collect();
-                    writeln!(w, "{}", line.join(","))?;
-                }
-                if let Some(l) = log.as_mut() {
-                    write_sample(l, &s)?;
-                }
-            }
-            if k % every_p == 0
-                && let Some(l) = log.as_mut()
-            {
-                let ps = sim.particles();
-                let pos: Vec<[f64; 3]> = ps.iter().map(|p| p.position_m).collect();
-                let rad: Vec<f64> = ps.iter().map(|p| p.radius_m).collect();
-                let spd: Vec<f64> = ps
-                    .iter()
-                    .map(|p| (p.velocity_m_per_s.iter().map(|v| v * v).sum::<f64>()).sqrt())
-                    .collect();
-                l.particles(s.t_s, &pos, &rad, Some((&spd, 0.5)));
-            }
-            if k % 500 == 0 {
-                bar.set_position(k);
-                let el = run_start.elapsed().as_secs_f64().max(1e-9);
-                bar.set_message(format!(
-                    "t = {:.3}/{:.3} s, {:.2} M particle-steps/s",
-                    s.t_s,
-                    built.duration_s,
-                    (k + 1) as f64 * n_particles as f64 / el / 1e6
-                ));
-            }
-        }
+    let duration_s = valid.duration_s;
+    let mut runner = Runner::new(&loaded, &valid)?
+        .stop_flag(stop)
+        .on_progress(|p| {
+            bar.set_length(p.steps);
+            bar.set_position(p.step);
+            bar.set_message(format!(
+                "t = {:.3}/{:.3} s, {:.2} M particle-steps/s",
+                p.t_s,
+                duration_s,
+                p.particle_steps_per_s / 1e6
+            ));
+        });
+    if !a.quiet && valid.settle_s > 0.0 {
+        eprintln!(
+            "settling {} particles for {} s…",
+            d.particles, valid.settle_s
+        );
     }
+    let mut observers: Vec<&mut dyn Observer> = Vec::new();
+    if let Some(m) = mcap.as_mut() {
+        observers.push(m);
+    }
+    if let Some(c) = csv.as_mut() {
+        observers.push(c);
+    }
+    let outcome = runner.run(&mut observers);
     bar.finish_and_clear();
-    let wall = t0.elapsed().as_secs_f64();
-    let last = *sim.sample();
-    let error = result.as_ref().err().map(|e| format!("{e:#}"));
-    if error.is_some() {
-        status = "failed".into();
-    }
-    let n = n_s.max(1) as f64;
-    let e = last.energy;
-    let summary = Summary {
-        scene: scene.name.clone(),
-        scene_hash: loaded.hash(),
-        status: status.clone(),
-        error: error.clone(),
-        seed: scene.seed,
-        duration_s: last.t_s,
-        steps: steps_done,
-        dt_s: dt,
-        particles: n_particles,
-        dampers: scene.damper.count,
-        u_rms_m: (u2 / n).sqrt(),
-        u_peak_m: u_peak,
-        force_rms_n: (f2 / n).sqrt(),
-        force_peak_n: f_peak,
-        torque_rms_n_m: (t2 / n).sqrt(),
-        energy_input_j: e.input_j,
-        dissipated_structure_j: e.diss_structure_j,
-        dissipated_normal_j: e.diss_normal_j,
-        dissipated_tangential_j: e.diss_tangential_j,
-        dissipated_rolling_j: e.diss_rolling_j,
-        energy_closure_error: last.energy_closure_error,
-        restitution: scene.particles.restitution,
-        contact_law: format!("{:?}", built.sim.contact),
-        youngs_modulus_pa: scene.particles.youngs_modulus_pa,
-        wall_time_s: run_start.elapsed().as_secs_f64(),
-        particle_steps_per_s: steps_done as f64 * n_particles as f64
-            / run_start.elapsed().as_secs_f64().max(1e-9),
-    };
-    // Close the outputs. A failed run keeps the `.partial` names (closed and readable, but not
-    // pretending to be complete); completed and interrupted runs get their final names, and
-    // their status is in the summary and in the log's /run/info and metadata.
-    let info = serde_json::to_value(&summary)?;
-    if let Some(mut l) = log.take() {
-        l.json("/run/info", last.t_s, &info)?;
-        l.metadata("result", [("status".to_string(), status.clone())].into())?;
-        if error.is_none() {
-            let p = l.finish()?;
-            if !a.quiet {
-                eprintln!("wrote {}", p.display());
-            }
-        } else {
-            drop(l);
-        }
-    }
-    if let (Some(mut w), Some(p)) = (csv.take(), &a.csv) {
-        w.flush()?;
-        drop(w);
-        if error.is_none() {
-            std::fs::rename(partial(p), p).with_context(|| format!("renaming {}", p.display()))?;
-        }
-    }
+    let summary = &outcome.summary;
     if let Some(p) = &a.summary {
-        std::fs::write(p, serde_json::to_string_pretty(&summary)?)
+        std::fs::write(p, serde_json::to_string_pretty(summary)?)
             .with_context(|| format!("writing --summary {}", p.display()))?;
     }
     if !a.quiet {
+        if let Some(p) = mcap.as_ref().and_then(|m| m.written.as_ref()) {
+            eprintln!("wrote {}", p.display());
+        }
         eprintln!(
-            "{}: {status} at t = {:.4} s, {} steps in {:.1} s ({:.2} M particle-steps/s); u_rms = {} m, F_rms = {} N, energy closure {:.2e}",
-            scene.name,
-            last.t_s,
-            steps_done,
-            wall,
+            "{}: {} at t = {:.4} s, {} steps in {:.1} s ({:.2} M particle-steps/s); u_rms = {} m, F_rms = {} N, energy closure {:.2e}",
+            summary.scene,
+            summary.status.as_str(),
+            summary.duration_s,
+            summary.steps,
+            summary.wall_time_s + summary.settle_wall_time_s,
             summary.particle_steps_per_s / 1e6,
             sig(summary.u_rms_m, 4),
             sig(summary.force_rms_n, 4),
             summary.energy_closure_error
         );
     }
-    result.with_context(|| {
-        format!(
+    if let Some(e) = outcome.observer_errors.into_iter().next() {
+        return Err(
+            anyhow::Error::from(e).context(format!("{}: writing outputs", a.scene.display()))
+        );
+    }
+    if let Some(e) = outcome.error {
+        return Err(anyhow::Error::from(e).context(format!(
             "{}: the run stopped at t = {:.6} s",
             a.scene.display(),
-            last.t_s
-        )
-    })?;
-    if status == "interrupted" {
+            summary.duration_s
+        )));
+    }
+    if summary.status == Status::Interrupted {
         anyhow::bail!(
             "{}: interrupted at t = {:.4} s (outputs closed and marked \"interrupted\")",
             a.scene.display(),
-            last.t_s
+            summary.duration_s
         );
     }
-    Ok(())
-}
-
-/// Fields of the JSON time series (their schemas and their messages use the same lists).
-const SDOF_FIELDS: [&str; 6] = ["t", "u", "v", "a", "a_abs", "ag"];
-const DAMPER_FIELDS: [&str; 9] = [
-    "t",
-    "xd",
-    "vd",
-    "theta",
-    "omega",
-    "force_is",
-    "torque_particles",
-    "contacts",
-    "max_overlap_ratio",
-];
-const ENERGY_FIELDS: [&str; 14] = [
-    "t",
-    "input_j",
-    "ke_structure_j",
-    "ke_flywheel_j",
-    "ke_particles_j",
-    "elastic_structure_j",
-    "elastic_series_j",
-    "elastic_contacts_j",
-    "potential_particles_j",
-    "diss_structure_j",
-    "diss_normal_j",
-    "diss_tangential_j",
-    "diss_rolling_j",
-    "closure_error",
-];
-
-fn open_log(path: &Path, loaded: &LoadedScene, sim: &Simulation) -> Result<RunLog> {
-    let scene = &loaded.scene;
-    let as_ = match scene.output.particles_as {
-        ParticlesAsKind::Spheres => ParticlesAs::Spheres,
-        ParticlesAsKind::Points => ParticlesAs::Points,
-    };
-    let f = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let fields = vec![
-        ("/sdof/state", f(&SDOF_FIELDS)),
-        ("/damper/state", f(&DAMPER_FIELDS)),
-        ("/energy", f(&ENERGY_FIELDS)),
-    ];
-    let mut log = RunLog::create(path, as_, &fields)?;
-    let d = sim.derived();
-    let mut meta = BTreeMap::new();
-    for (k, v) in [
-        ("scene", scene.name.clone()),
-        ("scene_file", loaded.file.clone()),
-        ("scene_hash", loaded.hash()),
-        ("seed", scene.seed.to_string()),
-        ("dt_s", d.dt_s.to_string()),
-        ("particles", d.particles.to_string()),
-        ("dampers", scene.damper.count.to_string()),
-        (
-            "dem_dampers_note",
-            "one DEM is simulated and its force taken `dampers` times".to_string(),
-        ),
-        ("contact_law", format!("{:?}", sim.config().contact)),
-        (
-            "youngs_modulus_pa",
-            scene.particles.youngs_modulus_pa.to_string(),
-        ),
-        ("beta", d.beta.to_string()),
-        ("inertance_kg", d.inertance_kg.to_string()),
-        ("pidlab_version", env!("CARGO_PKG_VERSION").to_string()),
-    ] {
-        meta.insert(k.to_string(), v);
-    }
-    log.metadata("run", meta.clone())?;
-    log.attach("scene.toml", "application/toml", loaded.text.as_bytes())?;
-    let c = sim.config().cavity;
-    log.geometry(
-        0.0,
-        &Geometry {
-            inner_radius_m: c.inner_radius_m,
-            outer_radius_m: c.outer_radius_m,
-            height_m: c.height_m,
-            baffles: c.baffles,
-            baffle_thickness_m: c.baffle_thickness_m,
-            flywheel_radius_m: scene.damper.flywheel_radius_m,
-        },
-    );
-    let info: serde_json::Map<String, serde_json::Value> = meta
-        .into_iter()
-        .map(|(k, v)| (k, serde_json::Value::String(v)))
-        .collect();
-    log.json("/run/info", 0.0, &serde_json::Value::Object(info))?;
-    let _ = matches!(sim.config().drive, Drive::Coupled { .. });
-    Ok(log)
-}
-
-fn write_sample(l: &mut RunLog, s: &Sample) -> Result<()> {
-    let t = s.t_s;
-    l.transforms(t, s.u_m, s.theta_rad);
-    l.json(
-        "/sdof/state",
-        t,
-        &json_of(
-            &SDOF_FIELDS,
-            &[
-                t,
-                s.u_m,
-                s.v_m_per_s,
-                s.a_m_per_s2,
-                s.a_abs_m_per_s2,
-                s.ag_m_per_s2,
-            ],
-        ),
-    )?;
-    l.json(
-        "/damper/state",
-        t,
-        &json_of(
-            &DAMPER_FIELDS,
-            &[
-                t,
-                s.xd_m,
-                s.vd_m_per_s,
-                s.theta_rad,
-                s.omega_rad_per_s,
-                s.force_is_n,
-                s.torque_particles_n_m,
-                f64::from(s.contacts),
-                s.max_overlap_ratio,
-            ],
-        ),
-    )?;
-    let e = &s.energy;
-    l.json(
-        "/energy",
-        t,
-        &json_of(
-            &ENERGY_FIELDS,
-            &[
-                t,
-                e.input_j,
-                e.ke_structure_j,
-                e.ke_flywheel_j,
-                e.ke_particles_j,
-                e.elastic_structure_j,
-                e.elastic_series_j,
-                e.elastic_contacts_j,
-                e.potential_particles_j,
-                e.diss_structure_j,
-                e.diss_normal_j,
-                e.diss_tangential_j,
-                e.diss_rolling_j,
-                s.energy_closure_error,
-            ],
-        ),
-    )?;
     Ok(())
 }
 
@@ -621,6 +336,9 @@ struct Inspection {
     metadata: Vec<String>,
     attachments: Vec<String>,
     run_info: Option<serde_json::Value>,
+    /// With --check: the log read back as Foxglove reads it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    check: Option<pidlab_log::check::CheckReport>,
 }
 
 pub fn inspect(a: InspectArgs) -> Result<()> {
@@ -679,9 +397,17 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
             .map(|x| x.name.clone())
             .collect(),
         run_info,
+        check: a.check.then(|| {
+            pidlab_log::check::check_file(&a.log, &pidlab_log::check::Requirements::default())
+        }),
     };
+    let failed = ins.check.as_ref().is_some_and(|c| !c.ok());
     if a.json {
-        return print_json(&ins);
+        print_json(&ins)?;
+        if failed {
+            anyhow::bail!("{}: the log check failed", a.log.display());
+        }
+        return Ok(());
     }
     println!(
         "{}: {} messages, t = {:.4} … {:.4} s ({:.4} s)",
@@ -712,6 +438,12 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
             get("u_rms_m"),
             get("force_rms_n")
         );
+    }
+    if let Some(c) = &ins.check {
+        println!("{c}");
+    }
+    if failed {
+        anyhow::bail!("{}: the log check failed", a.log.display());
     }
     Ok(())
 }

@@ -1,17 +1,19 @@
-//! `pidlab validate SCENE`: V1 and V3 of VALIDATION.md on a scene's damper, compared with the
-//! analytical forms of `pidlab-model`, written as report.md / report.json / SVG.
+//! `pidlab validate SCENE` and `pidlab compare SCENE`: arguments, progress, report.md, SVG
+//! plots and tables. V1–V4, the references and the verdicts are `pidlab_validate`.
 
 use crate::args::finite;
 use crate::output::{print_json, sig};
 use anyhow::{Context, Result};
 use clap::Args;
-use pidlab_model::device::{self, DeviceInput};
 use pidlab_scene::LoadedScene;
-use pidlab_validate::runs::{self, CoefficientRow, Inertance};
+use pidlab_validate::coupled::{
+    self, CoupledRow, CoupledSeries, Excitation, Identified, TransferPoint,
+};
+use pidlab_validate::report::{self, Grid, Report};
+use pidlab_validate::runs::{CoefficientRow, ForceLoop};
 use serde::Serialize;
 use std::fmt::Write as _;
-use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::{Path, PathBuf};
 
 /// Arguments of `pidlab validate`.
 #[derive(Debug, Args)]
@@ -24,7 +26,7 @@ pub struct ValidateArgs {
     /// Print report.json on stdout.
     #[arg(long)]
     json: bool,
-    /// Drive frequencies of the V3 grid, Hz (at least two).
+    /// Drive frequencies of the V3 grid, Hz (at least two; sorted before use).
     #[arg(long, value_delimiter = ',', default_values_t = [1.0, 2.0, 3.0, 4.0], value_parser = finite)]
     frequencies_hz: Vec<f64>,
     /// Drive amplitudes x_d of the V3 grid, m (θ = 2π x_d/P: with P = 10 mm the defaults turn
@@ -39,150 +41,36 @@ pub struct ValidateArgs {
     sets: Vec<String>,
 }
 
-#[derive(Debug, Serialize)]
-struct References {
-    /// Rigid-lock inertance N m_i R_i² (2π/P)² at the mid radius. kg.
-    rigid_lock_inertance_kg: f64,
-    /// Exact linear-particle added inertance. kg.
-    linear_particle_added_inertance_kg: f64,
-    /// Exact linear-particle damping. N s/m.
-    linear_particle_damping_n_s_per_m: f64,
-    /// Paper: c_d = λ_paper c_n. N s/m.
-    paper_damping_n_s_per_m: f64,
-    /// Paper: k_d = λ_paper k_n. N/m.
-    paper_stiffness_n_per_m: f64,
-    /// Consistent λ: c_d. N s/m.
-    consistent_damping_n_s_per_m: f64,
-    /// Consistent λ: k_d. N/m.
-    consistent_stiffness_n_per_m: f64,
-    /// How k_n and c_n were linearised for the analytical forms.
-    basis: String,
-}
-
-#[derive(Debug, Serialize)]
-struct Report {
-    scene: String,
-    scene_file: String,
-    scene_hash: String,
-    seed: u64,
-    dt_s: f64,
-    contact_law: String,
-    youngs_modulus_pa: f64,
-    inertance: Inertance,
-    rolling_friction: runs::RollingFriction,
-    coefficients: Vec<CoefficientRow>,
-    references: References,
-    inertance_pass: bool,
-    /// V4 (coupled scenes only): the DEM against the linear model with the paper's and the
-    /// identified coefficients under the scene's excitation.
-    coupled: Vec<CoupledRow>,
-    wall_time_s: f64,
+fn load(scene: &Path, sets: &[String]) -> Result<(LoadedScene, pidlab_scene::ValidScene)> {
+    let loaded = LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let valid = loaded.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok((loaded, valid))
 }
 
 pub fn run(a: ValidateArgs) -> Result<()> {
-    if a.frequencies_hz.len() < 2 || a.frequencies_hz.iter().any(|f| *f <= 0.0) {
-        anyhow::bail!(
-            "--frequencies-hz = {:?}: allowed at least two frequencies > 0",
-            a.frequencies_hz
-        );
+    let grid = Grid::new(a.frequencies_hz.clone(), a.amplitudes_m.clone(), a.cycles)?;
+    let (loaded, valid) = load(&a.scene, &a.sets)?;
+    if let Some(dir) = &a.report {
+        pidlab_run::OutputPaths::new()
+            .input("scene", &a.scene)
+            .output("--report", Some(&dir.join("report.json")))
+            .check()?;
     }
-    if a.amplitudes_m.is_empty() || a.amplitudes_m.iter().any(|x| *x <= 0.0) {
-        anyhow::bail!(
-            "--amplitudes-m = {:?}: allowed one or more amplitudes > 0",
-            a.amplitudes_m
-        );
-    }
-    if a.cycles < 3 {
-        anyhow::bail!(
-            "--cycles = {}: allowed >= 3 (ramp, discarded, steady)",
-            a.cycles
-        );
-    }
-    let loaded = LoadedScene::load(&a.scene, &a.sets).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let built = loaded.build().map_err(|e| anyhow::anyhow!("{e}"))?;
-    let scene = &loaded.scene;
-    let t0 = std::time::Instant::now();
-    let total = (a.frequencies_hz.len() * a.amplitudes_m.len()) as u64;
-    let bar = indicatif::ProgressBar::new(total + 1);
+    let bar = indicatif::ProgressBar::new(grid.len() as u64 + 1);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{spinner} validation [{bar:40}] {pos}/{len} runs, ETA {eta}",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let v1 = runs::inertance(&built.sim, a.amplitudes_m[0]).context("V1")?;
-    let v2 = runs::rolling_friction(&built.sim, 0.0002, 3.0).context("V2")?;
-    bar.inc(1);
-    let done = AtomicU64::new(0);
-    let (rows, loops) = runs::coefficients(
-        &built.sim,
-        built.settle_s,
-        &a.frequencies_hz,
-        &a.amplitudes_m,
-        a.cycles,
-        &|| {
-            done.fetch_add(1, Ordering::Relaxed);
-            bar.inc(1);
-        },
-    )
-    .context("V3")?;
+    let (report, extras) =
+        report::validate(&loaded, &valid, &grid, &|| bar.inc(1)).context("validation")?;
     bar.finish_and_clear();
-    // V4 for coupled scenes, with the V3 coefficients at the frequency nearest the structure's
-    // (first amplitude).
-    let coupled = match (&scene.structure, &scene.excitation) {
-        (Some(st), Some(_)) if matches!(built.sim.drive, pidlab_dem::Drive::Coupled { .. }) => {
-            let f_s = (st.stiffness_n_per_m / st.mass_kg).sqrt() / (2.0 * std::f64::consts::PI);
-            let best = rows
-                .iter()
-                .filter(|w| w.amplitude_m == a.amplitudes_m[0])
-                .min_by(|x, y| {
-                    (x.frequency_hz - f_s)
-                        .abs()
-                        .total_cmp(&(y.frequency_hz - f_s).abs())
-                });
-            let given = best.map_or(Identified::No, |w| {
-                Identified::Given(w.m_eq_kg, w.c_eq_n_s_per_m, w.k_eq_n_per_m)
-            });
-            vec![compare_one(&loaded, given, a.report.as_deref()).context("V4")?]
-        }
-        _ => Vec::new(),
-    };
-
-    let (c, overlap) = analytical(scene, a.frequencies_hz[0])?;
-    let p = &scene.particles;
-    let references = References {
-        rigid_lock_inertance_kg: c.rigid_lock_inertance_kg,
-        linear_particle_added_inertance_kg: c.linear_particle_added_inertance_kg,
-        linear_particle_damping_n_s_per_m: c.linear_particle_damping_n_s_per_m,
-        paper_damping_n_s_per_m: c.damping_n_s_per_m,
-        paper_stiffness_n_per_m: c.stiffness_n_per_m,
-        consistent_damping_n_s_per_m: c.damping_consistent_n_s_per_m,
-        consistent_stiffness_n_per_m: c.stiffness_consistent_n_per_m,
-        basis: format!(
-            "Hertz tangent at the static overlap {overlap:.3e} m, zeta from e = {}, R_i = mid radius, f0 = {} Hz",
-            p.restitution, a.frequencies_hz[0]
-        ),
-    };
-    let report = Report {
-        scene: scene.name.clone(),
-        scene_file: loaded.file.clone(),
-        scene_hash: loaded.hash(),
-        seed: scene.seed,
-        dt_s: pidlab_dem::Simulation::derive(&built.sim)
-            .map(|x| x.dt_s)
-            .unwrap_or(f64::NAN),
-        contact_law: format!("{:?}", built.sim.contact),
-        youngs_modulus_pa: p.youngs_modulus_pa,
-        inertance_pass: v1.relative_error < 1e-6,
-        coupled,
-        inertance: v1,
-        rolling_friction: v2,
-        coefficients: rows,
-        references,
-        wall_time_s: t0.elapsed().as_secs_f64(),
-    };
     if let Some(dir) = &a.report {
-        write_report(dir, &report, &loops)?;
+        write_report(dir, &report, &extras.loops)?;
+        if let Some(s) = extras.coupled_series.first() {
+            plot_time_history(dir, &loaded.scene.name, &report.coupled[0], s)?;
+        }
         eprintln!(
             "wrote {}: report.md, report.json, runs.mcap and SVG plots",
             dir.display()
@@ -197,47 +85,6 @@ pub fn run(a: ValidateArgs) -> Result<()> {
     Ok(())
 }
 
-/// The analytical coefficients of the scene's device at f0 (Hertz linearised at the static
-/// overlap of a particle resting on the floor, m g = k_H δ^{3/2}); returns them and δ.
-fn analytical(scene: &pidlab_scene::Scene, f0_hz: f64) -> Result<(device::Coefficients, f64)> {
-    let p = &scene.particles;
-    let d = &scene.damper;
-    let m_i = scene.particle_mass_kg();
-    let wall = scene
-        .walls
-        .as_ref()
-        .map_or((p.youngs_modulus_pa, p.poisson_ratio), |w| {
-            (w.youngs_modulus_pa, w.poisson_ratio)
-        });
-    let e_star = device::effective_modulus_pa(p.youngs_modulus_pa, p.poisson_ratio, wall.0, wall.1);
-    let k_h = device::hertz_coefficient_n_per_m1_5(e_star, p.radius_m);
-    let overlap = (m_i * 9.81 / k_h).powf(2.0 / 3.0).max(1e-9);
-    let input = DeviceInput {
-        flywheel_mass_kg: d.flywheel_mass_kg,
-        screw_radius_m: d.screw_radius_m,
-        flywheel_radius_m: d.flywheel_radius_m,
-        screw_lead_m: d.screw_lead_m,
-        flywheel_inertia_kg_m2: d.flywheel_inertia_kg_m2,
-        particle_count: p.count.max(1),
-        particle_mass_kg: m_i,
-        particle_radius_m: p.radius_m,
-        lever_arm_m: 0.5 * (d.cavity.inner_radius_m + d.cavity.outer_radius_m),
-        rolling_friction_length_m: p.rolling_friction * p.radius_m,
-        particle_youngs_modulus_pa: p.youngs_modulus_pa,
-        particle_poisson_ratio: p.poisson_ratio,
-        wall_youngs_modulus_pa: wall.0,
-        wall_poisson_ratio: wall.1,
-        contact_damping_ratio: device::damping_ratio_from_restitution(p.restitution),
-        linearisation_overlap_m: overlap,
-        excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * f0_hz,
-        gravity_m_per_s2: 9.81,
-    };
-    Ok((
-        device::coefficients(&input).map_err(crate::output::flag_error)?,
-        overlap,
-    ))
-}
-
 fn markdown(r: &Report) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Validation of `{}`\n", r.scene);
@@ -249,14 +96,15 @@ fn markdown(r: &Report) -> String {
         r.seed,
         r.dt_s,
         r.youngs_modulus_pa,
-        r.contact_law,
+        serde_json::to_string(&r.contact_law).unwrap_or_default(),
         r.wall_time_s
     );
     let v = &r.inertance;
     let _ = writeln!(s, "## V1: inertance, empty cavity\n");
     let _ = writeln!(
         s,
-        "| identified m_in (kg) | (2π/P)² J_s (kg) | relative error | k (N/m) | c (N s/m) | verdict (1e-6) |"
+        "| identified m_in (kg) | (2π/P)² J_s (kg) | relative error | k (N/m) | c (N s/m) | verdict ({:.0e}) |",
+        r.inertance_tolerance
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|");
     let _ = writeln!(
@@ -321,80 +169,31 @@ fn markdown(r: &Report) -> String {
         );
     }
     let f = &r.references;
-    let m0 = r.coefficients.first().map_or(f64::NAN, |w| w.m_eq_kg);
-    let k0 = r.coefficients.first().map_or(f64::NAN, |w| w.k_eq_n_per_m);
-    let c0 = r
-        .coefficients
-        .first()
-        .map_or(f64::NAN, |w| w.c_eq_n_s_per_m);
     let _ = writeln!(s, "\n## Against the analytical forms (first row)\n");
     let _ = writeln!(
         s,
-        "A form agrees when DEM/form lies in [0.8, 1.25] (±25 %, the spread the grid itself shows).\n"
+        "A form agrees when DEM/form lies in [{}, {}] (±25 %, the spread the grid itself shows).\n",
+        r.agreement_range.0, r.agreement_range.1
     );
-    let verdict = |ratio: f64| {
-        if (0.8..=1.25).contains(&ratio) {
-            "agrees".to_string()
-        } else {
-            format!("off ({ratio:.2e}×)")
-        }
-    };
     let _ = writeln!(
         s,
         "| form | quantity | form value | DEM | DEM/form | verdict |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|");
-    for (form, q, fv, dem) in [
-        (
-            "rigid lock",
-            "added inertance (kg)",
-            f.rigid_lock_inertance_kg,
-            m0,
-        ),
-        (
-            "exact linear particle",
-            "added inertance (kg)",
-            f.linear_particle_added_inertance_kg,
-            m0,
-        ),
-        (
-            "exact linear particle",
-            "damping (N s/m)",
-            f.linear_particle_damping_n_s_per_m,
-            c0,
-        ),
-        (
-            "paper (λ Eq. 27)",
-            "damping (N s/m)",
-            f.paper_damping_n_s_per_m,
-            c0,
-        ),
-        (
-            "paper (λ Eq. 27)",
-            "stiffness (N/m)",
-            f.paper_stiffness_n_per_m,
-            k0,
-        ),
-        (
-            "consistent λ",
-            "damping (N s/m)",
-            f.consistent_damping_n_s_per_m,
-            c0,
-        ),
-        (
-            "consistent λ",
-            "stiffness (N/m)",
-            f.consistent_stiffness_n_per_m,
-            k0,
-        ),
-    ] {
-        let ratio = dem / fv;
+    for v in &r.verdicts {
         let _ = writeln!(
             s,
-            "| {form} | {q} | {} | {} | {ratio:.3e} | {} |",
-            sig(fv, 4),
-            sig(dem, 4),
-            verdict(ratio)
+            "| {} | {} | {} | {} | {:.3e} | {} |",
+            v.form,
+            v.quantity,
+            sig(v.form_value, 4),
+            sig(v.dem, 4),
+            v.ratio,
+            if v.agrees {
+                "agrees".to_string()
+            } else {
+                format!("off ({:.2e}×)", v.ratio)
+            }
         );
     }
     let _ = writeln!(s, "\nBasis of the analytical forms: {}.", f.basis);
@@ -429,11 +228,12 @@ fn markdown(r: &Report) -> String {
     s
 }
 
-fn write_report(dir: &std::path::Path, r: &Report, loops: &[runs::ForceLoop]) -> Result<()> {
+fn write_report(dir: &std::path::Path, r: &Report, loops: &[ForceLoop]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating --report {}", dir.display()))?;
     std::fs::write(dir.join("report.md"), markdown(r))?;
     std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(r)?)?;
     let mut amps: Vec<f64> = r.coefficients.iter().map(|w| w.amplitude_m).collect();
+    amps.sort_by(f64::total_cmp);
     amps.dedup();
     let series = |val: &dyn Fn(&CoefficientRow) -> f64| -> Vec<pidlab_plot::Series> {
         amps.iter()
@@ -478,11 +278,23 @@ fn write_report(dir: &std::path::Path, r: &Report, loops: &[runs::ForceLoop]) ->
     freqs.sort_by(f64::total_cmp);
     freqs.dedup();
     if freqs.len() * amps.len() == r.coefficients.len() {
-        let panel = |title: &str, g: &dyn Fn(&CoefficientRow) -> f64| pidlab_plot::Panel {
-            title: title.to_string(),
-            xs: freqs.clone(),
-            ys: amps.clone(),
-            values: r.coefficients.iter().map(g).collect(),
+        // Each value goes to the cell of its own (frequency, amplitude), whatever the order of
+        // the rows (regression: an unsorted --frequencies-hz put values under wrong columns).
+        let panel = |title: &str, g: &dyn Fn(&CoefficientRow) -> f64| {
+            let mut values = vec![f64::NAN; freqs.len() * amps.len()];
+            for w in &r.coefficients {
+                let i = freqs.iter().position(|f| *f == w.frequency_hz);
+                let j = amps.iter().position(|x| *x == w.amplitude_m);
+                if let (Some(i), Some(j)) = (i, j) {
+                    values[j * freqs.len() + i] = g(w);
+                }
+            }
+            pidlab_plot::Panel {
+                title: title.to_string(),
+                xs: freqs.clone(),
+                ys: amps.clone(),
+                values,
+            }
         };
         let axes = pidlab_plot::Axes {
             title: "Equivalent damping of the particles over the drive grid".into(),
@@ -602,41 +414,6 @@ pub struct CompareArgs {
 }
 
 #[derive(Debug, Serialize)]
-struct CoupledRow {
-    excitation: String,
-    duration_s: f64,
-    dt_s: f64,
-    u_rms_dem_m: f64,
-    u_peak_dem_m: f64,
-    force_rms_dem_n: f64,
-    force_peak_dem_n: f64,
-    u_rms_linear_paper_m: f64,
-    u_peak_linear_paper_m: f64,
-    force_rms_linear_paper_n: f64,
-    u_rms_linear_identified_m: Option<f64>,
-    u_peak_linear_identified_m: Option<f64>,
-    force_rms_linear_identified_n: Option<f64>,
-    u_rms_linear_inertance_only_m: f64,
-    u_peak_linear_inertance_only_m: f64,
-    u_rms_linear_rigid_lock_m: f64,
-    u_rms_uncontrolled_m: f64,
-    /// max |u_DEM − u_linear, inertance only| / peak: the particles' effect on the response.
-    particles_effect_on_u: f64,
-    /// Steady amplitudes (peak |u| over the last 20 %): DEM, paper, inertance only. m.
-    u_steady_dem_m: f64,
-    u_steady_linear_paper_m: f64,
-    u_steady_linear_inertance_only_m: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct TransferPoint {
-    alpha: f64,
-    h_u_dem: f64,
-    h_u_linear_paper: f64,
-    h_u_linear_inertance_only: f64,
-}
-
-#[derive(Debug, Serialize)]
 struct CompareReport {
     scene: String,
     scene_hash: String,
@@ -644,282 +421,101 @@ struct CompareReport {
     transfer: Vec<TransferPoint>,
 }
 
-fn rms(v: &[f64]) -> f64 {
-    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
-}
-
-fn peak(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
-}
-
-/// Where the identified coefficients of V4 come from.
-enum Identified {
-    /// Not compared.
-    No,
-    /// Two extra V3 runs at 0.8 and 1.2 × the structure frequency.
-    Run,
-    /// Given (m_eq kg, c_eq N s/m, k_eq N/m), from the V3 grid.
-    Given(f64, f64, f64),
-}
-
-fn compare_one(
-    loaded: &LoadedScene,
-    identify: Identified,
-    plot: Option<&std::path::Path>,
-) -> Result<CoupledRow> {
-    use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
-    let built = loaded.build().map_err(|e| anyhow::anyhow!("{e}"))?;
-    let scene = &loaded.scene;
-    let (Some(st), Some(ks), Some(exc)) = (
-        &scene.structure,
-        scene.damper.series_stiffness_n_per_m,
-        &scene.excitation,
-    ) else {
-        anyhow::bail!(
-            "{}: compare needs drive.kind = \"coupled\" with [structure] and [excitation]",
-            loaded.file
-        );
-    };
-    let dem =
-        runs::coupled(&built.sim, built.settle_s, built.duration_s).context("coupled DEM run")?;
-    let structure = Structure {
-        mass_kg: st.mass_kg,
-        stiffness_n_per_m: st.stiffness_n_per_m,
-        damping_ratio: st.damping_ratio,
-    };
-    let f_s = structure.omega_rad_per_s() / (2.0 * std::f64::consts::PI);
-    let m_in = built.sim.inertance_kg();
-    let n = scene.damper.count;
-    let (c, _) = analytical(scene, f_s)?;
-    let linear = |m_add: f64, c_d: f64, k_d: f64| -> Result<(Vec<f64>, Vec<f64>)> {
-        let dev = PidDevice {
-            count: n,
-            inertance_kg: m_in + m_add,
-            damping_n_s_per_m: c_d,
-            stiffness_n_per_m: k_d,
-            series_stiffness_n_per_m: ks,
-        };
-        let h = LinearModel::new(&structure, &Control::Pid(dev))
-            .map_err(crate::output::flag_error)?
-            .simulate(dem.dt_s, &dem.ag_m_per_s2)
-            .map_err(crate::output::flag_error)?;
-        Ok((
-            h.column("u").unwrap_or_default().to_vec(),
-            h.column("force_total").unwrap_or_default().to_vec(),
-        ))
-    };
-    let (u_p, f_p) = linear(0.0, c.damping_n_s_per_m, c.stiffness_n_per_m)?;
-    let (u_0, _) = linear(0.0, 0.0, 0.0)?;
-    let (u_r, _) = linear(c.rigid_lock_inertance_kg, 0.0, 0.0)?;
-    let u_unc = LinearModel::new(&structure, &Control::None)
-        .map_err(crate::output::flag_error)?
-        .simulate(dem.dt_s, &dem.ag_m_per_s2)
-        .map_err(crate::output::flag_error)?
-        .column("u")
-        .unwrap_or_default()
-        .to_vec();
-    let identified = if let Identified::Given(m, c, k) = identify {
-        Some(linear(m, c.max(0.0), k)?)
-    } else if matches!(identify, Identified::Run) {
-        // Screw amplitude of the linear inertance-only response (x_d ≈ u for a stiff link).
-        let x = (rms(&u_0) * 2f64.sqrt()).max(1e-5);
-        let (rows, _) = runs::coefficients(
-            &built.sim,
-            built.settle_s,
-            &[0.8 * f_s, 1.2 * f_s],
-            &[x],
-            4,
-            &|| {},
-        )
-        .context("identification runs")?;
-        let r0 = rows[0];
-        let c_mean = 0.5 * (rows[0].c_eq_n_s_per_m + rows[1].c_eq_n_s_per_m);
-        Some(linear(r0.m_eq_kg, c_mean.max(0.0), r0.k_eq_n_per_m)?)
-    } else {
-        None
-    };
-    let peak_dem = peak(&dem.u_m).max(f64::MIN_POSITIVE);
-    let row = CoupledRow {
-        excitation: excitation_label(exc.kind).to_string(),
-        duration_s: built.duration_s,
-        dt_s: dem.dt_s,
-        u_rms_dem_m: rms(&dem.u_m),
-        u_peak_dem_m: peak(&dem.u_m),
-        force_rms_dem_n: rms(&dem.force_n),
-        force_peak_dem_n: peak(&dem.force_n),
-        u_rms_linear_paper_m: rms(&u_p),
-        u_peak_linear_paper_m: peak(&u_p),
-        force_rms_linear_paper_n: rms(&f_p),
-        u_rms_linear_identified_m: identified.as_ref().map(|x| rms(&x.0)),
-        u_peak_linear_identified_m: identified.as_ref().map(|x| peak(&x.0)),
-        force_rms_linear_identified_n: identified.as_ref().map(|x| rms(&x.1)),
-        u_rms_linear_inertance_only_m: rms(&u_0),
-        u_peak_linear_inertance_only_m: peak(&u_0),
-        u_rms_linear_rigid_lock_m: rms(&u_r),
-        u_rms_uncontrolled_m: rms(&u_unc),
-        particles_effect_on_u: dem
-            .u_m
+/// The DEM, the linear model with the paper's coefficients, the inertance alone and the
+/// uncontrolled structure under one excitation (SVG).
+fn plot_time_history(dir: &Path, scene: &str, row: &CoupledRow, s: &CoupledSeries) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let stride = (s.dem_m.len() / 4000).max(1);
+    let series = |label: &str, u: &[f64]| pidlab_plot::Series {
+        label: label.to_string(),
+        points: u
             .iter()
-            .zip(&u_0)
-            .fold(0.0, |m: f64, (p, q)| m.max((p - q).abs()))
-            / peak_dem,
-        u_steady_dem_m: steady_amplitude(&dem.u_m),
-        u_steady_linear_paper_m: steady_amplitude(&u_p),
-        u_steady_linear_inertance_only_m: steady_amplitude(&u_0),
+            .enumerate()
+            .step_by(stride)
+            .map(|(k, v)| (k as f64 * s.dt_s, *v))
+            .collect(),
     };
-    if let Some(dir) = plot {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("creating --plot {}", dir.display()))?;
-        let stride = (dem.u_m.len() / 4000).max(1);
-        let series = |label: &str, u: &[f64]| pidlab_plot::Series {
-            label: label.to_string(),
-            points: u
-                .iter()
-                .enumerate()
-                .step_by(stride)
-                .map(|(k, v)| (k as f64 * dem.dt_s, *v))
-                .collect(),
-        };
-        pidlab_plot::lines(
-            &dir.join(format!("time_history_{}.svg", row.excitation)),
-            &pidlab_plot::Axes {
-                title: format!(
-                    "{}: structure displacement under {}",
-                    scene.name, row.excitation
-                ),
-                x_label: "t (s)".into(),
-                y_label: "u (m)".into(),
-                log_x: false,
-                log_y: false,
-            },
-            &[
-                series("DEM", &dem.u_m),
-                series("linear, paper coefficients", &u_p),
-                series("linear, inertance only", &u_0),
-                series("uncontrolled", &u_unc),
-            ],
-        )?;
-    }
-    Ok(row)
-}
-
-/// The scene's spelling of an excitation kind.
-fn excitation_label(k: pidlab_scene::ExcitationKind) -> &'static str {
-    match k {
-        pidlab_scene::ExcitationKind::Harmonic => "harmonic",
-        pidlab_scene::ExcitationKind::WhiteNoise => "white-noise",
-        pidlab_scene::ExcitationKind::KanaiTajimi => "kanai-tajimi",
-        pidlab_scene::ExcitationKind::Record => "record",
-    }
-}
-
-/// Steady amplitude: the peak |x| over the last 20 % of the record.
-fn steady_amplitude(v: &[f64]) -> f64 {
-    peak(&v[v.len() * 4 / 5..])
+    pidlab_plot::lines(
+        &dir.join(format!("time_history_{}.svg", row.excitation)),
+        &pidlab_plot::Axes {
+            title: format!("{scene}: structure displacement under {}", row.excitation),
+            x_label: "t (s)".into(),
+            y_label: "u (m)".into(),
+            log_x: false,
+            log_y: false,
+        },
+        &[
+            series("DEM", &s.dem_m),
+            series("linear, paper coefficients", &s.paper_m),
+            series("linear, inertance only", &s.inertance_only_m),
+            series("uncontrolled", &s.uncontrolled_m),
+        ],
+    )?;
+    Ok(())
 }
 
 pub fn compare(a: CompareArgs) -> Result<()> {
-    let base = LoadedScene::load(&a.scene, &a.sets).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (base, _) = load(&a.scene, &a.sets)?;
     let Some(st) = &base.scene.structure else {
         anyhow::bail!(
             "{}: compare needs a [structure] and drive.kind = \"coupled\"",
             a.scene.display()
         );
     };
-    let f_s = (st.stiffness_n_per_m / st.mass_kg).sqrt() / (2.0 * std::f64::consts::PI);
-    let with = |extra: &[String]| -> Result<LoadedScene> {
-        let sets: Vec<String> = a
-            .sets
-            .iter()
-            .cloned()
-            .chain(extra.iter().cloned())
-            .collect();
-        LoadedScene::load(&a.scene, &sets).map_err(|e| anyhow::anyhow!("{e}"))
-    };
-    let harmonic = |f: f64| {
-        vec![
-            "excitation.kind=\"harmonic\"".to_string(),
-            format!("excitation.frequency_hz={f}"),
-        ]
-    };
-    let mut variants: Vec<Vec<String>> = vec![vec![]];
+    let f_s = st.frequency_hz();
+    let alphas = coupled::stepped_sine_alphas(a.sweep)
+        .map_err(|e| anyhow::anyhow!("--sweep = {}: {e}", a.sweep))?;
+    let mut variants = vec![Excitation::Scene];
     if a.all_excitations {
-        let own = base
-            .scene
-            .excitation
-            .as_ref()
-            .map(|e| excitation_label(e.kind));
-        for (kind, sets) in [
-            ("harmonic", harmonic(f_s)),
-            (
-                "white-noise",
-                vec!["excitation.kind=\"white-noise\"".to_string()],
-            ),
-            (
-                "kanai-tajimi",
-                vec!["excitation.kind=\"kanai-tajimi\"".to_string()],
-            ),
+        let own = base.scene.excitation.as_ref().map(|e| e.kind);
+        for v in [
+            Excitation::Harmonic(f_s),
+            Excitation::WhiteNoise,
+            Excitation::KanaiTajimi,
         ] {
-            if own != Some(kind) {
-                variants.push(sets);
+            if own != v.kind() {
+                variants.push(v);
             }
         }
     }
+    let identify = if a.identify {
+        Identified::Run
+    } else {
+        Identified::No
+    };
     let mut coupled = Vec::new();
-    for v in &variants {
-        coupled.push(compare_one(
-            &with(v)?,
-            if a.identify {
-                Identified::Run
-            } else {
-                Identified::No
-            },
-            a.plot.as_deref(),
-        )?);
-    }
-    let mut transfer = Vec::new();
-    if a.sweep > 0 {
-        let n = a.sweep.max(2);
-        for k in 0..n {
-            let f = f_s * (0.7 + 0.6 * k as f64 / (n - 1) as f64);
-            let l = with(&harmonic(f))?;
-            let peak_ag = l
-                .scene
-                .excitation
-                .as_ref()
-                .and_then(|e| e.peak_m_per_s2)
-                .unwrap_or(1.0);
-            let r = compare_one(&l, Identified::No, None)?;
-            transfer.push(TransferPoint {
-                alpha: f / f_s,
-                h_u_dem: r.u_steady_dem_m / peak_ag,
-                h_u_linear_paper: r.u_steady_linear_paper_m / peak_ag,
-                h_u_linear_inertance_only: r.u_steady_linear_inertance_only_m / peak_ag,
-            });
-        }
+    for v in variants {
+        let (l, valid) = coupled::with_excitation(&base, v)?;
+        let (row, series) = coupled::compare(&l, &valid, identify)?;
         if let Some(dir) = &a.plot {
-            let series = |label: &str, g: &dyn Fn(&TransferPoint) -> f64| pidlab_plot::Series {
-                label: label.to_string(),
-                points: transfer.iter().map(|t| (t.alpha, g(t))).collect(),
-            };
-            pidlab_plot::lines(
-                &dir.join("transfer.svg"),
-                &pidlab_plot::Axes {
-                    title:
-                        "|H_U| from a stepped sine (steady amplitude / peak ground acceleration)"
-                            .into(),
-                    x_label: "alpha = f/f_s".into(),
-                    y_label: "|H_U| (s^2)".into(),
-                    log_x: false,
-                    log_y: false,
-                },
-                &[
-                    series("DEM", &|t| t.h_u_dem),
-                    series("linear, paper", &|t| t.h_u_linear_paper),
-                    series("linear, inertance only", &|t| t.h_u_linear_inertance_only),
-                ],
-            )?;
+            plot_time_history(dir, &base.scene.name, &row, &series)?;
         }
+        coupled.push(row);
+    }
+    let transfer = coupled::stepped_sine(&base, &alphas)?;
+    if let Some(dir) = &a.plot
+        && !transfer.is_empty()
+    {
+        let series = |label: &str, g: &dyn Fn(&TransferPoint) -> f64| pidlab_plot::Series {
+            label: label.to_string(),
+            points: transfer.iter().map(|t| (t.alpha, g(t))).collect(),
+        };
+        pidlab_plot::lines(
+            &dir.join("transfer.svg"),
+            &pidlab_plot::Axes {
+                title: "|H_U| from a stepped sine (steady amplitude / peak ground acceleration)"
+                    .into(),
+                x_label: "alpha = f/f_s".into(),
+                y_label: "|H_U| (s^2)".into(),
+                log_x: false,
+                log_y: false,
+            },
+            &[
+                series("DEM", &|t| t.h_u_dem),
+                series("linear, paper", &|t| t.h_u_linear_paper),
+                series("linear, inertance only", &|t| t.h_u_linear_inertance_only),
+            ],
+        )?;
     }
     let report = CompareReport {
         scene: base.scene.name.clone(),

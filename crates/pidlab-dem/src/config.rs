@@ -45,6 +45,18 @@ pub struct Species {
     pub material: Material,
 }
 
+impl Species {
+    /// Mass of one particle of this species. kg.
+    pub fn mass_kg(&self) -> f64 {
+        pidlab_model::device::sphere_mass_kg(self.radius_m, self.density_kg_per_m3)
+    }
+
+    /// Moment of inertia of one particle about a diameter. kg m².
+    pub fn inertia_kg_m2(&self) -> f64 {
+        pidlab_model::device::sphere_inertia_kg_m2(self.mass_kg(), self.radius_m)
+    }
+}
+
 /// Explicit initial state of one particle, in the flywheel frame at θ = 0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct InitialParticle {
@@ -210,7 +222,9 @@ pub struct SolverConfig {
 impl Default for SolverConfig {
     fn default() -> Self {
         Self {
-            time_step: TimeStep::Auto { safety: 0.15 },
+            time_step: TimeStep::Auto {
+                safety: crate::timestep::DEFAULT_SAFETY,
+            },
             max_overlap_ratio: 0.05,
             parallel: false,
             impact_speed_m_per_s: None,

@@ -101,10 +101,11 @@ pub struct PairProps {
 impl PairProps {
     /// 1/E* = (1−ν_i²)/E_i + (1−ν_j²)/E_j ; 1/G* = 2(2−ν_i)(1+ν_i)/E_i + 2(2−ν_j)(1+ν_j)/E_j.
     pub fn moduli(e_i: f64, nu_i: f64, e_j: f64, nu_j: f64) -> (f64, f64) {
-        let e_star = 1.0 / ((1.0 - nu_i * nu_i) / e_i + (1.0 - nu_j * nu_j) / e_j);
-        let g_star = 1.0
-            / (2.0 * (2.0 - nu_i) * (1.0 + nu_i) / e_i + 2.0 * (2.0 - nu_j) * (1.0 + nu_j) / e_j);
-        (e_star, g_star)
+        // One definition of E* and G* for the DEM and the equivalent model.
+        (
+            pidlab_model::device::effective_modulus_pa(e_i, nu_i, e_j, nu_j),
+            pidlab_model::device::effective_shear_modulus_pa(e_i, nu_i, e_j, nu_j),
+        )
     }
 }
 

@@ -187,11 +187,10 @@ impl Simulation {
         let mut inertia = Vec::new();
         let mut species = Vec::new();
         for (k, s) in cfg.species.iter().enumerate() {
-            let m = s.density_kg_per_m3 * 4.0 / 3.0 * PI * s.radius_m.powi(3);
             for _ in 0..s.count {
                 radius.push(s.radius_m);
-                mass.push(m);
-                inertia.push(0.4 * m * s.radius_m * s.radius_m);
+                mass.push(s.mass_kg());
+                inertia.push(s.inertia_kg_m2());
                 species.push(k as u16);
             }
         }
@@ -221,10 +220,9 @@ impl Simulation {
                     species.clear();
                     for p in particles {
                         let s = &cfg.species[p.species];
-                        let m = s.density_kg_per_m3 * 4.0 / 3.0 * PI * s.radius_m.powi(3);
                         radius.push(s.radius_m);
-                        mass.push(m);
-                        inertia.push(0.4 * m * s.radius_m * s.radius_m);
+                        mass.push(s.mass_kg());
+                        inertia.push(s.inertia_kg_m2());
                         species.push(p.species as u16);
                     }
                     (
@@ -347,20 +345,12 @@ impl Simulation {
         let mass: Vec<f64> = match &cfg.placement {
             Placement::Explicit { particles } => particles
                 .iter()
-                .map(|p| {
-                    let s = &cfg.species[p.species];
-                    s.density_kg_per_m3 * 4.0 / 3.0 * PI * s.radius_m.powi(3)
-                })
+                .map(|p| cfg.species[p.species].mass_kg())
                 .collect(),
             _ => cfg
                 .species
                 .iter()
-                .flat_map(|s| {
-                    std::iter::repeat_n(
-                        s.density_kg_per_m3 * 4.0 / 3.0 * PI * s.radius_m.powi(3),
-                        s.count as usize,
-                    )
-                })
+                .flat_map(|s| std::iter::repeat_n(s.mass_kg(), s.count as usize))
                 .collect(),
         };
         derive(cfg, &Cavity::new(cfg.cavity), &pw, beta, &mass)
@@ -1084,11 +1074,8 @@ fn contact_props(cfg: &SimConfig) -> Result<(f64, Vec<PairProps>, Vec<PairProps>
                 b.material.youngs_modulus_pa,
                 b.material.poisson_ratio,
             );
-            let (ma, mb) = (
-                a.density_kg_per_m3 * 4.0 / 3.0 * PI * a.radius_m.powi(3),
-                b.density_kg_per_m3 * 4.0 / 3.0 * PI * b.radius_m.powi(3),
-            );
-            let (ia, ib) = (0.4 * ma * a.radius_m.powi(2), 0.4 * mb * b.radius_m.powi(2));
+            let (ma, mb) = (a.mass_kg(), b.mass_kg());
+            let (ia, ib) = (a.inertia_kg_m2(), b.inertia_kg_m2());
             pp_props.push(PairProps {
                 e_star: e,
                 g_star: g,
@@ -1109,13 +1096,12 @@ fn contact_props(cfg: &SimConfig) -> Result<(f64, Vec<PairProps>, Vec<PairProps>
                 cfg.wall.youngs_modulus_pa,
                 cfg.wall.poisson_ratio,
             );
-            let m = a.density_kg_per_m3 * 4.0 / 3.0 * PI * a.radius_m.powi(3);
             PairProps {
                 e_star: e,
                 g_star: g,
                 r_star: a.radius_m,
-                m_star: m,
-                i_star: 0.4 * m * a.radius_m.powi(2),
+                m_star: a.mass_kg(),
+                i_star: a.inertia_kg_m2(),
                 beta,
             }
         })
@@ -1191,7 +1177,7 @@ fn derive(
         Drive::Coupled { structure, .. } => 2.0 * PI / structure.omega_rad_per_s(),
     };
     let critical = if mass.is_empty() {
-        period / 2000.0 / 0.15
+        period / timestep::NO_PARTICLE_PERIOD_DIVISOR
     } else {
         rayleigh.min(hertz)
     };

@@ -14,3 +14,15 @@ pub fn hertz_time_s(m_star: f64, r_star: f64, e_star: f64, speed_m_per_s: f64) -
 
 /// The exact constant of the Hertz contact time: 2·(15/16)^{2/5}·√π·Γ(2/5)/Γ(9/10) ≈ 2.8683.
 pub const HERTZ_CONSTANT: f64 = 2.868_265_699_5;
+
+/// Default fraction of the critical time taken as the automatic step (`solver.safety`).
+pub const DEFAULT_SAFETY: f64 = 0.15;
+
+/// Without particles there is no contact time: the critical time is this fraction of the
+/// shortest period of the drive or the structure, so that the default safety gives 2000 steps a
+/// period (ω dt ≈ 3e-3 for symplectic Euler, whose phase error is then ~1e-6 a period).
+pub const NO_PARTICLE_PERIOD_DIVISOR: f64 = 2000.0 * DEFAULT_SAFETY;
+
+/// A user's `solver.dt_s` below this fraction of the automatic step is refused unless forced:
+/// it costs a hundred times the particle-steps for no accuracy the contact law can use.
+pub const SMALLEST_DT_FRACTION: f64 = 0.01;

@@ -7,6 +7,9 @@
 //! ends the run, the writer is closed so the file is indexed and readable.
 #![warn(missing_docs)]
 
+#[cfg(feature = "check")]
+pub mod check;
+
 use foxglove::messages::{
     Color, CylinderPrimitive, Duration, FrameTransform, FrameTransforms, PackedElementField,
     PointCloud, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3,
@@ -163,7 +166,14 @@ impl RunLog {
                 .iter()
                 .map(|f| (f.clone(), serde_json::json!({"type": "number"})))
                 .collect();
-            let schema = serde_json::json!({"type": "object", "properties": props});
+            // Every field required and nothing else allowed: a reader (and `check`) can rely
+            // on the plot paths existing in every message.
+            let schema = serde_json::json!({
+                "type": "object",
+                "properties": props,
+                "required": fields,
+                "additionalProperties": false,
+            });
             json.insert(*topic, Self::json_channel(&ctx, topic, &schema, &partial)?);
         }
         let info_schema = serde_json::json!({"type": "object"});

@@ -41,6 +41,22 @@ pub fn particle_inertance_kg(
         / (particle_radius_m * screw_lead_m)
 }
 
+/// Mass of a solid sphere, (4/3) π R³ ρ. kg. (The one place the sphere mass is written out.)
+pub fn sphere_mass_kg(radius_m: f64, density_kg_per_m3: f64) -> f64 {
+    density_kg_per_m3 * 4.0 / 3.0 * std::f64::consts::PI * radius_m.powi(3)
+}
+
+/// Moment of inertia of a solid sphere about a diameter, (2/5) m R². kg m².
+pub fn sphere_inertia_kg_m2(mass_kg: f64, radius_m: f64) -> f64 {
+    0.4 * mass_kg * radius_m * radius_m
+}
+
+/// Effective shear modulus G*, 1/G* = 2(2 − ν_i)(1 + ν_i)/E_i + 2(2 − ν_j)(1 + ν_j)/E_j
+/// (Mindlin's tangential stiffness S_t = 8 G* √(R* δ)). Pa.
+pub fn effective_shear_modulus_pa(e_i: f64, nu_i: f64, e_j: f64, nu_j: f64) -> f64 {
+    1.0 / (2.0 * (2.0 - nu_i) * (1.0 + nu_i) / e_i + 2.0 * (2.0 - nu_j) * (1.0 + nu_j) / e_j)
+}
+
 /// Effective modulus E*, 1/E* = (1 − ν_i²)/E_i + (1 − ν_j²)/E_j. Pa.
 pub fn effective_modulus_pa(e_i: f64, nu_i: f64, e_j: f64, nu_j: f64) -> f64 {
     1.0 / ((1.0 - nu_i * nu_i) / e_i + (1.0 - nu_j * nu_j) / e_j)

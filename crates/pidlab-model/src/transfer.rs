@@ -189,3 +189,97 @@ mod tests {
         }
     }
 }
+
+/// Transfer-function moduli over a log-spaced α grid, as `pidlab model transfer` tabulates
+/// them (ω = 1: displacements are |H|·ω², forces per unit m·a_g).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Sweep {
+    /// Frequency ratios α = ω0/ω.
+    pub alpha: Vec<f64>,
+    /// |H_U|·ω² (controlled).
+    pub h_u: Vec<f64>,
+    /// |H_Fd| (controlled, per unit m a_g).
+    pub h_fd: Vec<f64>,
+    /// |H_U0|·ω² (uncontrolled, same ξ1).
+    pub h_u0: Vec<f64>,
+    /// |H_Fd0| = |2ξ1 s H_U0|.
+    pub h_fd0: Vec<f64>,
+    /// |H_U1|·ω², the PID without collision (Eq. 13); absent for the TMD.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub h_u1: Option<Vec<f64>>,
+}
+
+/// The system a [`sweep`] tabulates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum System {
+    /// SDOF-PID (Eqs. 31–35, and Eq. 13 without collision).
+    Pid(PidParams),
+    /// SDOF-TMD (MODEL.md §9).
+    Tmd(TmdParams),
+}
+
+/// `points` log-spaced frequency ratios from `alpha_min` to `alpha_max` (both included).
+pub fn log_spaced(alpha_min: f64, alpha_max: f64, points: usize) -> crate::Result<Vec<f64>> {
+    crate::check::positive("alpha_min", alpha_min)?;
+    if !(alpha_max.is_finite() && alpha_max > alpha_min) {
+        return Err(crate::Error::OutOfRange {
+            name: "alpha_max",
+            value: alpha_max,
+            allowed: format!("> alpha_min = {alpha_min}"),
+        });
+    }
+    if !(2..=100_000).contains(&points) {
+        return Err(crate::Error::OutOfRange {
+            name: "points",
+            value: points as f64,
+            allowed: "2..=100000".into(),
+        });
+    }
+    Ok((0..points)
+        .map(|i| alpha_min * (alpha_max / alpha_min).powf(i as f64 / (points - 1) as f64))
+        .collect())
+}
+
+/// Tabulates the transfer functions of `system` at the ratios `alpha` (parameters validated).
+pub fn sweep(system: &System, alpha: &[f64]) -> crate::Result<Sweep> {
+    let s = |al: f64| s_of(al, 1.0);
+    let xi1 = match system {
+        System::Pid(p) => {
+            p.validate()?;
+            p.xi1
+        }
+        System::Tmd(p) => {
+            p.validate()?;
+            p.xi1
+        }
+    };
+    let (h_u, h_fd, h_u1) = match system {
+        System::Pid(p) => (
+            alpha.iter().map(|&al| h_u(p, s(al), 1.0).norm()).collect(),
+            alpha.iter().map(|&al| h_fd(p, s(al), 1.0).norm()).collect(),
+            Some(alpha.iter().map(|&al| h_u1(p, s(al), 1.0).norm()).collect()),
+        ),
+        System::Tmd(p) => {
+            let v: Vec<_> = alpha.iter().map(|&al| tmd(p, s(al), 1.0)).collect();
+            (
+                v.iter().map(|x| x.0.norm()).collect(),
+                v.iter().map(|x| x.1.norm()).collect(),
+                None,
+            )
+        }
+    };
+    Ok(Sweep {
+        alpha: alpha.to_vec(),
+        h_u,
+        h_fd,
+        h_u0: alpha
+            .iter()
+            .map(|&al| h_u0(xi1, s(al), 1.0).norm())
+            .collect(),
+        h_fd0: alpha
+            .iter()
+            .map(|&al| h_fd0(xi1, s(al), 1.0).norm())
+            .collect(),
+        h_u1,
+    })
+}

@@ -1,4 +1,5 @@
-//! The scene schema (SCENE.md keys keep their names; additions are documented here).
+//! The scene schema (docs/scenes.md: every key, unit, default and range; keys keep their
+//! names, additions are documented there).
 //! Every table is `deny_unknown_fields`; defaults are stated on each field.
 
 use serde::Deserialize;
@@ -71,6 +72,13 @@ pub struct StructureSec {
     pub stiffness_n_per_m: f64,
     /// ξ1.
     pub damping_ratio: f64,
+}
+
+impl StructureSec {
+    /// Natural frequency √(k/m)/(2π). Hz.
+    pub fn frequency_hz(&self) -> f64 {
+        (self.stiffness_n_per_m / self.mass_kg).sqrt() / (2.0 * std::f64::consts::PI)
+    }
 }
 
 /// `[damper]`.
@@ -392,7 +400,7 @@ fn auto() -> DtSetting {
     DtSetting::Auto("auto".into())
 }
 fn default_safety() -> f64 {
-    0.15
+    pidlab_dem::timestep::DEFAULT_SAFETY
 }
 fn default_overlap() -> f64 {
     0.05

@@ -33,6 +33,19 @@ pub enum Error {
     /// A grid needs two frequencies to separate mass and stiffness.
     #[error("the grid needs at least two frequencies to separate m_eq and k_eq")]
     Grid,
+    /// The configuration cannot be used for this run.
+    #[error("{0}")]
+    Config(String),
+    /// A least-squares fit had no unique solution.
+    #[error(
+        "the {what} fit is singular (determinant {determinant:e}): the signals do not separate its terms"
+    )]
+    Singular {
+        /// Which fit.
+        what: &'static str,
+        /// The normal equations' determinant.
+        determinant: f64,
+    },
 }
 
 /// Sampled signals of one harmonic screw drive (after settling), at every step.
@@ -358,10 +371,15 @@ pub fn rolling_friction(
     amplitude_m: f64,
     frequency_hz: f64,
 ) -> Result<RollingFriction, Error> {
+    cfg_check(base)?;
     let mut cfg = base.clone();
     let c = cfg.cavity;
     let sectors = c.baffles.max(4) as usize;
-    let s0 = cfg.species[0];
+    let Some(&s0) = cfg.species.first() else {
+        return Err(Error::Config(
+            "V2 needs a particle species (the scene has none)".into(),
+        ));
+    };
     let r = s0.radius_m;
     let rho = 0.5 * (c.inner_radius_m + c.outer_radius_m);
     cfg.species = vec![pidlab_dem::Species {
@@ -395,13 +413,16 @@ pub fn rolling_friction(
         sfs += f * s;
     }
     let det = saa * sss - sas * sas;
-    let (m_add, f_r) = if det > 0.0 {
-        ((sfa * sss - sfs * sas) / det, (saa * sfs - sas * sfa) / det)
-    } else {
-        (0.0, 0.0)
-    };
+    // Relative to the scale of the terms: a determinant this small is a rank-deficient fit.
+    if det.is_nan() || det <= 1e-12 * saa * sss {
+        return Err(Error::Singular {
+            what: "rolling-friction (m_add, F_r)",
+            determinant: det,
+        });
+    }
+    let (m_add, f_r) = ((sfa * sss - sfs * sas) / det, (saa * sfs - sas * sfa) / det);
     let k2 = 2.0 * PI / cfg.screw_lead_m;
-    let m = s0.density_kg_per_m3 * 4.0 / 3.0 * PI * r.powi(3);
+    let m = s0.mass_kg();
     let g = -cfg.gravity_m_per_s2[2];
     // Eq. 7: m_i0 g = 2π R_i μ_f m_i g/(r_i P), μ_f = μ_r r_i.
     let paper = sectors as f64 * k2 * rho * cfg.contact.rolling_friction * m * g;
@@ -412,5 +433,14 @@ pub fn rolling_friction(
         ratio: f_r / paper,
         added_inertance_kg: m_add,
         rolling_inertance_kg: 2.0 / 7.0 * sectors as f64 * m * rho * rho * k2 * k2,
+    })
+}
+
+/// The configuration is usable by a validation run (validated by the DEM's own checks).
+fn cfg_check(base: &SimConfig) -> Result<(), Error> {
+    base.validate().map_err(|error| Error::Dem {
+        frequency_hz: 0.0,
+        amplitude_m: 0.0,
+        error,
     })
 }

@@ -1,0 +1,59 @@
+//! The run driver (docs/running.md): a [`Runner`] settles a validated scene's particle bed,
+//! steps the DEM and feeds [`Observer`]s, while it keeps the summary statistics. The `pidlab
+//! run` command, a Rust program and a sweep share this one loop.
+//!
+//! - [`runner`]: the loop, its stop flag and progress callback, the [`Summary`];
+//! - [`observers`]: the MCAP log ([`McapLog`]), the CSV of every scalar ([`CsvSeries`]) and an
+//!   in-memory [`Recorder`];
+//! - [`outputs`]: refusing output paths that name an input or another output, before the first
+//!   step;
+//! - [`cost`]: particle-steps and the wall time a run will take at this machine's measured rate.
+#![warn(missing_docs)]
+
+pub mod cost;
+pub mod observers;
+pub mod outputs;
+pub mod runner;
+
+pub use cost::{Cost, estimate};
+pub use observers::{CsvSeries, McapLog, Recorder};
+pub use outputs::{OutputPaths, partial_path};
+pub use runner::{Observer, Outcome, Progress, Runner, Status, Summary};
+
+/// What can go wrong around a run (a failure of the simulation itself is an [`Outcome`]).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The DEM refused the configuration.
+    #[error("{file}: {source}")]
+    Dem {
+        /// The scene file.
+        file: String,
+        /// The DEM's error.
+        source: pidlab_dem::Error,
+    },
+    /// Writing the log failed.
+    #[error(transparent)]
+    Log(#[from] pidlab_log::Error),
+    /// A file operation failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Two outputs, or an output and an input, are the same file.
+    #[error("{0}")]
+    Paths(String),
+}
+
+/// Result with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+pub(crate) fn io_err(path: &std::path::Path, source: std::io::Error) -> Error {
+    Error::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}

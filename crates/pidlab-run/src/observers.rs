@@ -1,0 +1,388 @@
+//! Observers of a run: the MCAP log, the CSV of every scalar, an in-memory recorder.
+//!
+//! Files are written under `NAME.partial` ([`crate::partial_path`]); a completed or interrupted
+//! run renames them to `NAME` (their status is inside), a failed run keeps the `.partial` name
+//! (closed and readable, but not pretending to be complete).
+
+use crate::runner::{Observer, RunInfo, Status, Summary};
+use crate::{Result, io_err, partial_path};
+use pidlab_dem::{Sample, Simulation};
+use pidlab_log::{Geometry, ParticlesAs, RunLog};
+use pidlab_scene::ParticlesAsKind;
+use std::collections::BTreeMap;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Columns of the CSV, in order (docs/cli.md).
+pub const CSV_COLUMNS: [&str; 25] = [
+    "t",
+    "u",
+    "v",
+    "a",
+    "a_abs",
+    "xd",
+    "vd",
+    "theta",
+    "omega",
+    "force_is",
+    "torque_particles",
+    "ag",
+    "ke_particles",
+    "contacts",
+    "max_overlap_ratio",
+    "input_j",
+    "ke_structure_j",
+    "ke_flywheel_j",
+    "elastic_structure_j",
+    "elastic_series_j",
+    "elastic_contacts_j",
+    "potential_particles_j",
+    "diss_structure_j",
+    "diss_contacts_j",
+    "energy_closure_error",
+];
+
+/// One CSV row of a sample, in [`CSV_COLUMNS`] order.
+pub fn csv_row(s: &Sample) -> [f64; 25] {
+    let e = &s.energy;
+    [
+        s.t_s,
+        s.u_m,
+        s.v_m_per_s,
+        s.a_m_per_s2,
+        s.a_abs_m_per_s2,
+        s.xd_m,
+        s.vd_m_per_s,
+        s.theta_rad,
+        s.omega_rad_per_s,
+        s.force_is_n,
+        s.torque_particles_n_m,
+        s.ag_m_per_s2,
+        e.ke_particles_j,
+        f64::from(s.contacts),
+        s.max_overlap_ratio,
+        e.input_j,
+        e.ke_structure_j,
+        e.ke_flywheel_j,
+        e.elastic_structure_j,
+        e.elastic_series_j,
+        e.elastic_contacts_j,
+        e.potential_particles_j,
+        e.diss_structure_j,
+        e.diss_normal_j + e.diss_tangential_j + e.diss_rolling_j,
+        s.energy_closure_error,
+    ]
+}
+
+/// The scalar time series as CSV, one row per output sample.
+pub struct CsvSeries {
+    path: PathBuf,
+    writer: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl CsvSeries {
+    /// Creates `path.partial` with the header row.
+    pub fn create(path: &Path) -> Result<Self> {
+        let partial = partial_path(path);
+        let f = std::fs::File::create(&partial).map_err(|e| io_err(&partial, e))?;
+        let mut w = std::io::BufWriter::new(f);
+        writeln!(w, "{}", CSV_COLUMNS.join(",")).map_err(|e| io_err(&partial, e))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer: Some(w),
+        })
+    }
+}
+
+impl Observer for CsvSeries {
+    fn sample(&mut self, s: &Sample) -> Result<()> {
+        if let Some(w) = self.writer.as_mut() {
+            let line: Vec<String> = csv_row(s).iter().map(|v| format!("{v:.9e}")).collect();
+            writeln!(w, "{}", line.join(",")).map_err(|e| io_err(&partial_path(&self.path), e))?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<()> {
+        let partial = partial_path(&self.path);
+        if let Some(mut w) = self.writer.take() {
+            w.flush().map_err(|e| io_err(&partial, e))?;
+        }
+        if summary.status != Status::Failed {
+            std::fs::rename(&partial, &self.path).map_err(|e| io_err(&self.path, e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Samples (and, if asked, particle states) kept in memory: for Rust users and tests.
+#[derive(Debug, Default, Clone)]
+pub struct Recorder {
+    /// Every sample at the output rate.
+    pub samples: Vec<Sample>,
+    /// Keep the particle states at the particle rate too.
+    pub keep_particles: bool,
+    /// (t, particles) at the particle rate, when `keep_particles`.
+    pub particles: Vec<(f64, Vec<pidlab_dem::ParticleState>)>,
+}
+
+impl Observer for Recorder {
+    fn sample(&mut self, s: &Sample) -> Result<()> {
+        self.samples.push(*s);
+        Ok(())
+    }
+    fn particles(&mut self, t_s: f64, sim: &Simulation) -> Result<()> {
+        if self.keep_particles {
+            self.particles.push((t_s, sim.particles()));
+        }
+        Ok(())
+    }
+}
+
+/// Fields of the JSON time series (their schemas and their messages use the same lists).
+const SDOF_FIELDS: [&str; 6] = ["t", "u", "v", "a", "a_abs", "ag"];
+const DAMPER_FIELDS: [&str; 9] = [
+    "t",
+    "xd",
+    "vd",
+    "theta",
+    "omega",
+    "force_is",
+    "torque_particles",
+    "contacts",
+    "max_overlap_ratio",
+];
+const ENERGY_FIELDS: [&str; 14] = [
+    "t",
+    "input_j",
+    "ke_structure_j",
+    "ke_flywheel_j",
+    "ke_particles_j",
+    "elastic_structure_j",
+    "elastic_series_j",
+    "elastic_contacts_j",
+    "potential_particles_j",
+    "diss_structure_j",
+    "diss_normal_j",
+    "diss_tangential_j",
+    "diss_rolling_j",
+    "closure_error",
+];
+
+fn json_of(names: &[&str], values: &[f64]) -> serde_json::Value {
+    serde_json::Value::Object(
+        names
+            .iter()
+            .zip(values)
+            .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+            .collect(),
+    )
+}
+
+/// The MCAP log of a run (docs/logging.md): metadata, the scene attached, the cavity, `/tf`,
+/// the JSON time series, the particles, and `/run/info` at the start and the end.
+pub struct McapLog {
+    path: PathBuf,
+    log: Option<RunLog>,
+    live_port: Option<u16>,
+    /// Where the log went when it was closed (None for a failed run: it keeps `.partial`).
+    pub written: Option<PathBuf>,
+}
+
+impl McapLog {
+    /// A log to be written at `path` (created when the run starts).
+    pub fn new(path: &Path) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            log: None,
+            live_port: None,
+            written: None,
+        }
+    }
+
+    /// Also streams the log to Foxglove on ws://127.0.0.1:`port` (cargo feature `live`).
+    pub fn live(mut self, port: u16) -> Self {
+        self.live_port = Some(port);
+        self
+    }
+
+    /// The open log (after `start`), for a live view.
+    pub fn log_mut(&mut self) -> Option<&mut RunLog> {
+        self.log.as_mut()
+    }
+}
+
+impl Observer for McapLog {
+    fn start(&mut self, run: &RunInfo<'_>, sim: &Simulation) -> Result<()> {
+        let loaded = run.scene;
+        let scene = &loaded.scene;
+        let as_ = match scene.output.particles_as {
+            ParticlesAsKind::Spheres => ParticlesAs::Spheres,
+            ParticlesAsKind::Points => ParticlesAs::Points,
+        };
+        let f = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let fields = vec![
+            ("/sdof/state", f(&SDOF_FIELDS)),
+            ("/damper/state", f(&DAMPER_FIELDS)),
+            ("/energy", f(&ENERGY_FIELDS)),
+        ];
+        #[allow(unused_mut)]
+        let mut log = RunLog::create(&self.path, as_, &fields)?;
+        #[cfg(feature = "live")]
+        if let Some(port) = self.live_port {
+            log.serve_live(port)?;
+        }
+        #[cfg(not(feature = "live"))]
+        if self.live_port.is_some() {
+            return Err(crate::Error::Paths(
+                "a live view needs pidlab built with the cargo feature `live`".into(),
+            ));
+        }
+        let d = sim.derived();
+        let contact_law = serde_json::to_string(&sim.config().contact).unwrap_or_default();
+        let mut meta = BTreeMap::new();
+        for (k, v) in [
+            ("scene", scene.name.clone()),
+            ("scene_file", loaded.file.clone()),
+            ("scene_hash", loaded.hash()),
+            ("seed", scene.seed.to_string()),
+            ("dt_s", d.dt_s.to_string()),
+            ("particles", d.particles.to_string()),
+            ("dampers", scene.damper.count.to_string()),
+            (
+                "dem_dampers_note",
+                "one DEM is simulated and its force taken `dampers` times".to_string(),
+            ),
+            ("contact_law", contact_law),
+            (
+                "youngs_modulus_pa",
+                scene.particles.youngs_modulus_pa.to_string(),
+            ),
+            ("beta", d.beta.to_string()),
+            ("inertance_kg", d.inertance_kg.to_string()),
+            ("pidlab_version", env!("CARGO_PKG_VERSION").to_string()),
+        ] {
+            meta.insert(k.to_string(), v);
+        }
+        log.metadata("run", meta.clone())?;
+        log.attach("scene.toml", "application/toml", loaded.text.as_bytes())?;
+        let c = sim.config().cavity;
+        log.geometry(
+            0.0,
+            &Geometry {
+                inner_radius_m: c.inner_radius_m,
+                outer_radius_m: c.outer_radius_m,
+                height_m: c.height_m,
+                baffles: c.baffles,
+                baffle_thickness_m: c.baffle_thickness_m,
+                flywheel_radius_m: scene.damper.flywheel_radius_m,
+            },
+        );
+        let info: serde_json::Map<String, serde_json::Value> = meta
+            .into_iter()
+            .map(|(k, v)| (k, serde_json::Value::String(v)))
+            .collect();
+        log.json("/run/info", 0.0, &serde_json::Value::Object(info))?;
+        self.log = Some(log);
+        Ok(())
+    }
+
+    fn sample(&mut self, s: &Sample) -> Result<()> {
+        let Some(l) = self.log.as_mut() else {
+            return Ok(());
+        };
+        let t = s.t_s;
+        l.transforms(t, s.u_m, s.theta_rad);
+        l.json(
+            "/sdof/state",
+            t,
+            &json_of(
+                &SDOF_FIELDS,
+                &[
+                    t,
+                    s.u_m,
+                    s.v_m_per_s,
+                    s.a_m_per_s2,
+                    s.a_abs_m_per_s2,
+                    s.ag_m_per_s2,
+                ],
+            ),
+        )?;
+        l.json(
+            "/damper/state",
+            t,
+            &json_of(
+                &DAMPER_FIELDS,
+                &[
+                    t,
+                    s.xd_m,
+                    s.vd_m_per_s,
+                    s.theta_rad,
+                    s.omega_rad_per_s,
+                    s.force_is_n,
+                    s.torque_particles_n_m,
+                    f64::from(s.contacts),
+                    s.max_overlap_ratio,
+                ],
+            ),
+        )?;
+        let e = &s.energy;
+        l.json(
+            "/energy",
+            t,
+            &json_of(
+                &ENERGY_FIELDS,
+                &[
+                    t,
+                    e.input_j,
+                    e.ke_structure_j,
+                    e.ke_flywheel_j,
+                    e.ke_particles_j,
+                    e.elastic_structure_j,
+                    e.elastic_series_j,
+                    e.elastic_contacts_j,
+                    e.potential_particles_j,
+                    e.diss_structure_j,
+                    e.diss_normal_j,
+                    e.diss_tangential_j,
+                    e.diss_rolling_j,
+                    s.energy_closure_error,
+                ],
+            ),
+        )?;
+        Ok(())
+    }
+
+    fn particles(&mut self, t_s: f64, sim: &Simulation) -> Result<()> {
+        let Some(l) = self.log.as_mut() else {
+            return Ok(());
+        };
+        let ps = sim.particles();
+        let pos: Vec<[f64; 3]> = ps.iter().map(|p| p.position_m).collect();
+        let rad: Vec<f64> = ps.iter().map(|p| p.radius_m).collect();
+        let spd: Vec<f64> = ps
+            .iter()
+            .map(|p| (p.velocity_m_per_s.iter().map(|v| v * v).sum::<f64>()).sqrt())
+            .collect();
+        l.particles(t_s, &pos, &rad, Some((&spd, 0.5)));
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<()> {
+        let Some(mut l) = self.log.take() else {
+            return Ok(());
+        };
+        let info = serde_json::to_value(summary).unwrap_or_default();
+        l.json("/run/info", summary.duration_s, &info)?;
+        l.metadata(
+            "result",
+            [("status".to_string(), summary.status.as_str().to_string())].into(),
+        )?;
+        if summary.status == Status::Failed {
+            drop(l); // closed, keeps its .partial name
+        } else {
+            self.written = Some(l.finish()?);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,104 @@
+//! Output paths are checked before the first step: none may name an input (the scene, a ground
+//! record) or another output, counting the `.partial` names they are written under.
+
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// `path` with `.partial` appended (`run.mcap` → `run.mcap.partial`): the name a file is
+/// written under until its run completes.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+/// The inputs and outputs of one run, named as the user gave them (`--out`, `scene`).
+#[derive(Debug, Default, Clone)]
+pub struct OutputPaths {
+    inputs: Vec<(String, PathBuf)>,
+    outputs: Vec<(String, PathBuf)>,
+}
+
+/// An absolute, normalised form of a path that may not exist yet: the canonical parent joined
+/// with the file name (so `./q.toml` and `q.toml` compare equal, and so do links).
+fn resolved(path: &Path) -> PathBuf {
+    if let Ok(p) = path.canonicalize() {
+        return p;
+    }
+    let abs = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::env::current_dir()
+            .map(|d| d.join(path))
+            .unwrap_or_else(|_| path.to_path_buf())
+    };
+    match (abs.parent(), abs.file_name()) {
+        (Some(dir), Some(name)) => dir
+            .canonicalize()
+            .map(|d| d.join(name))
+            .unwrap_or(abs.clone()),
+        _ => abs,
+    }
+}
+
+impl OutputPaths {
+    /// No paths yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// An input the run reads (`what` names it in the error: `scene`, `excitation.path`).
+    pub fn input(mut self, what: &str, path: &Path) -> Self {
+        self.inputs.push((what.to_string(), path.to_path_buf()));
+        self
+    }
+
+    /// An output the run writes, if given (`what` is its flag: `--out`).
+    pub fn output(mut self, what: &str, path: Option<&Path>) -> Self {
+        if let Some(p) = path {
+            self.outputs.push((what.to_string(), p.to_path_buf()));
+        }
+        self
+    }
+
+    /// Refuses an output that names an input or another output (final or `.partial` name), or
+    /// an existing directory.
+    pub fn check(&self) -> Result<()> {
+        let inputs: Vec<(String, PathBuf, PathBuf)> = self
+            .inputs
+            .iter()
+            .map(|(w, p)| (w.clone(), p.clone(), resolved(p)))
+            .collect();
+        let mut seen: Vec<(String, PathBuf, PathBuf)> = Vec::new();
+        for (flag, p) in &self.outputs {
+            if p.is_dir() {
+                return Err(Error::Paths(format!(
+                    "{flag} {}: is a directory; allowed a file path",
+                    p.display()
+                )));
+            }
+            for name in [p.clone(), partial_path(p)] {
+                let r = resolved(&name);
+                if let Some((what, ip, _)) = inputs.iter().find(|(_, _, q)| *q == r) {
+                    return Err(Error::Paths(format!(
+                        "{flag} {}: would overwrite the input {what} {}; allowed a path that \
+                         names no input",
+                        p.display(),
+                        ip.display()
+                    )));
+                }
+                if let Some((other, op, _)) = seen.iter().find(|(_, _, q)| *q == r) {
+                    return Err(Error::Paths(format!(
+                        "{flag} {}: the same file as {other} {}; allowed a path that names no \
+                         other output",
+                        p.display(),
+                        op.display()
+                    )));
+                }
+            }
+            seen.push((flag.clone(), p.clone(), resolved(p)));
+            seen.push((flag.clone(), p.clone(), resolved(&partial_path(p))));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,343 @@
+//! The loop: settle, step, decimate to the output rates, feed the observers, keep statistics.
+
+use crate::{Error, Result};
+use pidlab_dem::contact::ContactLaw;
+use pidlab_dem::{Sample, Simulation};
+use pidlab_scene::{LoadedScene, ValidScene};
+use serde::Serialize;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Every step of `duration_s` was taken.
+    Completed,
+    /// The stop flag was raised (Ctrl-C); the outputs are closed and say so.
+    Interrupted,
+    /// The simulation failed (overlap limit, non-finite state); the error says where.
+    Failed,
+}
+
+impl Status {
+    /// The lower-case word used in summaries and logs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::Interrupted => "interrupted",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// The summary of a run (docs/cli.md keys plus more). RMS and peaks are over every step after
+/// settling.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Scene name.
+    pub scene: String,
+    /// Hash of the scene text after overrides.
+    pub scene_hash: String,
+    /// How the run ended.
+    pub status: Status,
+    /// The error of a failed run.
+    pub error: Option<String>,
+    /// Seed.
+    pub seed: u64,
+    /// Simulated time after settling. s.
+    pub duration_s: f64,
+    /// Steps after settling.
+    pub steps: u64,
+    /// Time step. s.
+    pub dt_s: f64,
+    /// Particles.
+    pub particles: usize,
+    /// Identical PIDs in parallel (one DEM, its force taken `dampers` times).
+    pub dampers: u32,
+    /// RMS of u. m.
+    pub u_rms_m: f64,
+    /// Peak |u|. m.
+    pub u_peak_m: f64,
+    /// RMS of F_IS (one PID). N.
+    pub force_rms_n: f64,
+    /// Peak |F_IS|. N.
+    pub force_peak_n: f64,
+    /// RMS of the particles' torque T_p. N m.
+    pub torque_rms_n_m: f64,
+    /// Work of the ground motion or the drive. J.
+    pub energy_input_j: f64,
+    /// Dissipated by the structure's damping. J.
+    pub dissipated_structure_j: f64,
+    /// Dissipated by normal contact damping. J.
+    pub dissipated_normal_j: f64,
+    /// Dissipated by friction. J.
+    pub dissipated_tangential_j: f64,
+    /// Dissipated by rolling resistance. J.
+    pub dissipated_rolling_j: f64,
+    /// Energy closure error at the end (docs/dem.md, energy audit).
+    pub energy_closure_error: f64,
+    /// Restitution of the material pair.
+    pub restitution: f64,
+    /// The contact law that ran (normal, damping, rolling, coefficients).
+    pub contact_law: ContactLaw,
+    /// Young's modulus of the particles (softening is the scene's choice). Pa.
+    pub youngs_modulus_pa: f64,
+    /// Wall time of the steps after settling. s.
+    pub wall_time_s: f64,
+    /// Wall time of settling. s.
+    pub settle_wall_time_s: f64,
+    /// Particle-steps per second after settling.
+    pub particle_steps_per_s: f64,
+}
+
+/// Where a run is, for a progress bar.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Steps done after settling.
+    pub step: u64,
+    /// Steps of the run.
+    pub steps: u64,
+    /// Simulated time. s.
+    pub t_s: f64,
+    /// Particle-steps per second so far.
+    pub particle_steps_per_s: f64,
+}
+
+/// Something that watches a run. Every method has a default that does nothing.
+pub trait Observer {
+    /// Before settling: the simulation is built, nothing stepped.
+    fn start(&mut self, _run: &RunInfo<'_>, _sim: &Simulation) -> Result<()> {
+        Ok(())
+    }
+    /// A sample at the scalar output rate (`output.rate_hz`), from t = 0 (end of settling).
+    fn sample(&mut self, _sample: &Sample) -> Result<()> {
+        Ok(())
+    }
+    /// The particles at `output.particles_rate_hz`.
+    fn particles(&mut self, _t_s: f64, _sim: &Simulation) -> Result<()> {
+        Ok(())
+    }
+    /// After the last step, whatever the outcome: close the output (a failed run's output is
+    /// closed but keeps its `.partial` name).
+    fn finish(&mut self, _summary: &Summary) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// What observers may read about the run when it starts.
+#[derive(Debug, Clone, Copy)]
+pub struct RunInfo<'a> {
+    /// The scene as loaded (text, file, hash).
+    pub scene: &'a LoadedScene,
+    /// The validated configuration.
+    pub valid: &'a ValidScene,
+}
+
+/// The result of [`Runner::run`].
+#[derive(Debug)]
+pub struct Outcome {
+    /// The summary (also for failed and interrupted runs).
+    pub summary: Summary,
+    /// The simulation's error, for a failed run.
+    pub error: Option<pidlab_dem::Error>,
+    /// Errors of observers (a log that could not be written); the run went on without them.
+    pub observer_errors: Vec<Error>,
+}
+
+/// Settles and steps one scene.
+pub struct Runner<'a> {
+    scene: &'a LoadedScene,
+    valid: &'a ValidScene,
+    sim: Simulation,
+    stop: Option<Arc<AtomicBool>>,
+    progress: Option<Box<dyn FnMut(Progress) + 'a>>,
+}
+
+impl<'a> Runner<'a> {
+    /// Builds the simulation of a validated scene (places the particles; nothing is stepped).
+    pub fn new(scene: &'a LoadedScene, valid: &'a ValidScene) -> Result<Self> {
+        let sim = Simulation::new(valid.sim.clone()).map_err(|source| Error::Dem {
+            file: scene.file.clone(),
+            source,
+        })?;
+        Ok(Self {
+            scene,
+            valid,
+            sim,
+            stop: None,
+            progress: None,
+        })
+    }
+
+    /// Stops the run cleanly when `flag` turns true (Ctrl-C).
+    pub fn stop_flag(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.stop = Some(flag);
+        self
+    }
+
+    /// Calls `f` every few hundred steps.
+    pub fn on_progress(mut self, f: impl FnMut(Progress) + 'a) -> Self {
+        self.progress = Some(Box::new(f));
+        self
+    }
+
+    /// The simulation (before or after the run).
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// Steps of the run after settling.
+    pub fn steps(&self) -> u64 {
+        (self.valid.duration_s / self.sim.derived().dt_s).round() as u64
+    }
+
+    /// Settles, runs `duration_s`, feeds `observers` and returns the summary. Observer errors
+    /// are collected, not fatal: the simulation result is never lost to a full disk.
+    pub fn run(&mut self, observers: &mut [&mut dyn Observer]) -> Outcome {
+        let mut observer_errors = Vec::new();
+        let info = RunInfo {
+            scene: self.scene,
+            valid: self.valid,
+        };
+        for o in observers.iter_mut() {
+            if let Err(e) = o.start(&info, &self.sim) {
+                observer_errors.push(e);
+            }
+        }
+        let dt = self.sim.derived().dt_s;
+        let n_particles = self.sim.particle_count();
+        let out = &self.scene.scene.output;
+        let every = ((1.0 / (out.rate_hz * dt)).round() as u64).max(1);
+        let every_p = ((1.0 / (out.particles_rate_hz * dt)).round() as u64).max(1);
+        let steps_total = self.steps();
+        let stopped =
+            |s: &Option<Arc<AtomicBool>>| s.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
+
+        let t_settle = Instant::now();
+        let mut result = self.sim.settle(self.valid.settle_s);
+        let settle_wall = t_settle.elapsed().as_secs_f64();
+        let mut stats = Stats::default();
+        let mut status = Status::Completed;
+        let run_start = Instant::now();
+        if result.is_ok() {
+            for k in 0..steps_total {
+                if stopped(&self.stop) {
+                    status = Status::Interrupted;
+                    break;
+                }
+                if let Err(e) = self.sim.step() {
+                    result = Err(e);
+                    break;
+                }
+                let s = *self.sim.sample();
+                stats.add(&s);
+                if k % every == 0 {
+                    for o in observers.iter_mut() {
+                        if let Err(e) = o.sample(&s) {
+                            observer_errors.push(e);
+                        }
+                    }
+                }
+                if k % every_p == 0 {
+                    for o in observers.iter_mut() {
+                        if let Err(e) = o.particles(s.t_s, &self.sim) {
+                            observer_errors.push(e);
+                        }
+                    }
+                }
+                if k % 500 == 0
+                    && let Some(p) = self.progress.as_mut()
+                {
+                    let el = run_start.elapsed().as_secs_f64().max(1e-9);
+                    p(Progress {
+                        step: k,
+                        steps: steps_total,
+                        t_s: s.t_s,
+                        particle_steps_per_s: (k + 1) as f64 * n_particles as f64 / el,
+                    });
+                }
+            }
+        } else if stopped(&self.stop) {
+            status = Status::Interrupted;
+        }
+        let wall = run_start.elapsed().as_secs_f64();
+        let error = result.err();
+        if error.is_some() {
+            status = Status::Failed;
+        }
+        let last = *self.sim.sample();
+        let e = last.energy;
+        let scene = &self.scene.scene;
+        let summary = Summary {
+            scene: scene.name.clone(),
+            scene_hash: self.scene.hash(),
+            status,
+            error: error.as_ref().map(|e| e.to_string()),
+            seed: scene.seed,
+            duration_s: last.t_s,
+            steps: stats.n,
+            dt_s: dt,
+            particles: n_particles,
+            dampers: scene.damper.count,
+            u_rms_m: stats.rms(stats.u2),
+            u_peak_m: stats.u_peak,
+            force_rms_n: stats.rms(stats.f2),
+            force_peak_n: stats.f_peak,
+            torque_rms_n_m: stats.rms(stats.t2),
+            energy_input_j: e.input_j,
+            dissipated_structure_j: e.diss_structure_j,
+            dissipated_normal_j: e.diss_normal_j,
+            dissipated_tangential_j: e.diss_tangential_j,
+            dissipated_rolling_j: e.diss_rolling_j,
+            energy_closure_error: last.energy_closure_error,
+            restitution: scene.particles.restitution,
+            contact_law: self.valid.sim.contact,
+            youngs_modulus_pa: scene.particles.youngs_modulus_pa,
+            wall_time_s: wall,
+            settle_wall_time_s: settle_wall,
+            particle_steps_per_s: stats.n as f64 * n_particles as f64 / wall.max(1e-9),
+        };
+        for o in observers.iter_mut() {
+            if let Err(e) = o.finish(&summary) {
+                observer_errors.push(e);
+            }
+        }
+        Outcome {
+            summary,
+            error,
+            observer_errors,
+        }
+    }
+}
+
+/// Running sums for RMS and peaks (every step after settling).
+#[derive(Default)]
+struct Stats {
+    n: u64,
+    u2: f64,
+    f2: f64,
+    t2: f64,
+    u_peak: f64,
+    f_peak: f64,
+}
+
+impl Stats {
+    fn add(&mut self, s: &Sample) {
+        self.n += 1;
+        self.u2 += s.u_m * s.u_m;
+        self.f2 += s.force_is_n * s.force_is_n;
+        self.t2 += s.torque_particles_n_m * s.torque_particles_n_m;
+        self.u_peak = self.u_peak.max(s.u_m.abs());
+        self.f_peak = self.f_peak.max(s.force_is_n.abs());
+    }
+    /// RMS of a sum of squares; 0 for a run that took no step.
+    fn rms(&self, sum_sq: f64) -> f64 {
+        if self.n == 0 {
+            0.0
+        } else {
+            (sum_sq / self.n as f64).sqrt()
+        }
+    }
+}

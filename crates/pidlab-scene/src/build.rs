@@ -1,0 +1,360 @@
+//! Building a checked scene into the typed configuration of a run: the DEM configuration, the
+//! ground record, the derived quantities (one time step, derived once) and the warnings.
+
+use crate::schema::*;
+use crate::{DerivedQuantities, SceneError};
+use pidlab_dem::contact::{ContactLaw, DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
+use pidlab_dem::{
+    CavityConfig, Drive, GroundAcceleration, InitialParticle, Material, Placement, SimConfig,
+    SolverConfig, Species, TimeStep,
+};
+use pidlab_model::ground::{self, Envelope, Record};
+use pidlab_model::history::Structure;
+use std::path::Path;
+use std::sync::Arc;
+
+/// A missing value that the checks should have caught (an error, never a placeholder).
+fn missing(key: &str) -> SceneError {
+    SceneError::one("", key, "missing", "a value (required here)", None)
+}
+
+fn need(v: Option<f64>, key: &str) -> Result<f64, SceneError> {
+    v.ok_or_else(|| missing(key))
+}
+
+/// A validated scene: everything a run needs, checked once.
+#[derive(Debug, Clone)]
+pub struct ValidScene {
+    /// The DEM configuration (with the real ground record of a coupled run).
+    pub sim: SimConfig,
+    /// The ground acceleration record of a coupled run.
+    pub record: Option<Record>,
+    /// Settling time before the drive. s.
+    pub settle_s: f64,
+    /// Duration of the run after settling. s.
+    pub duration_s: f64,
+    /// Derived quantities (the time step the run uses).
+    pub derived: DerivedQuantities,
+    /// Things a user should know that do not stop the run (a dt above the automatic one).
+    pub warnings: Vec<String>,
+}
+
+/// What validation may let through when asked.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ValidateOptions {
+    /// Accept a `solver.dt_s` far below the automatic step (`--force`).
+    pub force: bool,
+}
+
+impl Scene {
+    /// The DEM configuration of a checked scene; `record` is the ground motion of a coupled run.
+    /// A missing value is an error here, never a NaN placeholder.
+    fn sim_config(&self, record: Option<&Record>) -> Result<SimConfig, SceneError> {
+        let p = &self.particles;
+        let mat = Material {
+            youngs_modulus_pa: p.youngs_modulus_pa,
+            poisson_ratio: p.poisson_ratio,
+        };
+        let wall = self.walls.as_ref().map_or(mat, |w| Material {
+            youngs_modulus_pa: w.youngs_modulus_pa,
+            poisson_ratio: w.poisson_ratio,
+        });
+        let m = self.particle_mass_kg();
+        let ct = &self.contact;
+        let normal = match ct.normal {
+            NormalKind::Hertz => NormalLaw::Hertz,
+            NormalKind::Linear => NormalLaw::Linear {
+                stiffness_n_per_m: need(ct.stiffness_n_per_m, "contact.stiffness_n_per_m")?,
+            },
+        };
+        let damping = match ct.damping {
+            DampingKind::Restitution => DampingLaw::Restitution {
+                variant: match ct.restitution_variant {
+                    VariantKind::Liggghts => RestitutionVariant::Liggghts,
+                    VariantKind::Clipped => RestitutionVariant::Clipped,
+                },
+            },
+            DampingKind::Paper => {
+                // A given dashpot c_n becomes the ratio ζ = c_n/(2√(m k)) of a particle–wall
+                // contact (linear k, or the Hertz tangent at 1 % overlap for Hertz).
+                let zeta = match (ct.damping_ratio, ct.damping_n_s_per_m) {
+                    (Some(z), _) => z,
+                    (None, Some(cn)) => {
+                        // Hertz tangent 2 E* √(R δ) at δ = 1 % of R.
+                        let k = ct.stiffness_n_per_m.unwrap_or_else(|| {
+                            2.0 * self.wall_effective_modulus_pa()
+                                * (p.radius_m * 0.01 * p.radius_m).sqrt()
+                        });
+                        cn / (2.0 * (m * k).sqrt())
+                    }
+                    (None, None) => need(None, "contact.damping_ratio")?,
+                };
+                DampingLaw::Paper {
+                    damping_ratio: zeta,
+                }
+            }
+        };
+        let rolling = match ct.rolling {
+            RollingKind::Cdt => RollingLaw::Cdt,
+            RollingKind::Epsd => RollingLaw::Epsd,
+            RollingKind::None => RollingLaw::None,
+        };
+        let placement = match p.placement {
+            PlacementKind::Random => Placement::Random,
+            PlacementKind::Lattice => Placement::Lattice,
+            PlacementKind::Explicit => Placement::Explicit {
+                particles: p
+                    .initial
+                    .iter()
+                    .map(|e| InitialParticle {
+                        species: 0,
+                        position_m: e.position_m,
+                        velocity_m_per_s: e.velocity_m_per_s,
+                        angular_velocity_rad_per_s: e.angular_velocity_rad_per_s,
+                    })
+                    .collect(),
+            },
+        };
+        let dr = &self.drive;
+        let drive = match dr.kind {
+            DriveKind::Fixed => Drive::Fixed,
+            DriveKind::Rotation => Drive::Rotation {
+                amplitude_rad: need(dr.amplitude_rad, "drive.amplitude_rad")?,
+                frequency_hz: need(dr.frequency_hz, "drive.frequency_hz")?,
+                ramp_cycles: dr.ramp_cycles,
+            },
+            DriveKind::ScrewDisplacement => Drive::ScrewDisplacement {
+                amplitude_m: need(dr.amplitude_m, "drive.amplitude_m")?,
+                frequency_hz: need(dr.frequency_hz, "drive.frequency_hz")?,
+                ramp_cycles: dr.ramp_cycles,
+            },
+            DriveKind::Coupled => {
+                let st = self
+                    .structure
+                    .as_ref()
+                    .ok_or_else(|| missing("structure"))?;
+                let s = Structure {
+                    mass_kg: st.mass_kg,
+                    stiffness_n_per_m: st.stiffness_n_per_m,
+                    damping_ratio: st.damping_ratio,
+                };
+                let r = record.ok_or_else(|| missing("excitation"))?;
+                let ground = GroundAcceleration::Sampled {
+                    dt_s: r.dt_s,
+                    values_m_per_s2: Arc::from(r.values_m_per_s2.clone()),
+                };
+                Drive::Coupled {
+                    structure: s,
+                    count: self.damper.count,
+                    series_stiffness_n_per_m: need(
+                        self.damper.series_stiffness_n_per_m,
+                        "damper.series_stiffness_n_per_m",
+                    )?,
+                    ground,
+                }
+            }
+        };
+        let time_step = match &self.solver.dt_s {
+            DtSetting::Seconds(v) => TimeStep::Fixed { dt_s: *v },
+            DtSetting::Auto(_) => TimeStep::Auto {
+                safety: self.solver.safety,
+            },
+        };
+        Ok(SimConfig {
+            seed: self.seed,
+            gravity_m_per_s2: self.world.gravity_m_per_s2,
+            screw_lead_m: self.damper.screw_lead_m,
+            flywheel_inertia_kg_m2: self.flywheel_inertia_kg_m2(),
+            cavity: CavityConfig {
+                inner_radius_m: self.damper.cavity.inner_radius_m,
+                outer_radius_m: self.damper.cavity.outer_radius_m,
+                height_m: self.damper.cavity.height_m,
+                baffles: self.damper.cavity.baffles,
+                baffle_thickness_m: self.damper.cavity.baffle_thickness_m,
+            },
+            species: vec![Species {
+                count: p.count,
+                radius_m: p.radius_m,
+                density_kg_per_m3: p.density_kg_per_m3,
+                material: mat,
+            }],
+            wall,
+            contact: ContactLaw {
+                normal,
+                damping,
+                rolling,
+                restitution: p.restitution,
+                sliding_friction: p.sliding_friction,
+                rolling_friction: p.rolling_friction,
+            },
+            placement,
+            drive,
+            solver: SolverConfig {
+                time_step,
+                max_overlap_ratio: self.solver.max_overlap_ratio,
+                parallel: self.solver.parallel,
+                impact_speed_m_per_s: None,
+            },
+        })
+    }
+
+    /// The ground-acceleration record of a coupled run, sampled at `excitation.dt_s` over the
+    /// run (plus a margin).
+    pub fn record(&self, base: &Path) -> Result<Option<Record>, SceneError> {
+        if self.drive.kind != DriveKind::Coupled {
+            return Ok(None);
+        }
+        let Some(e) = &self.excitation else {
+            return Ok(None);
+        };
+        e.record(self, base).map(Some)
+    }
+
+    /// Builds a checked scene (see [`crate::LoadedScene::validate`]): the record is read once,
+    /// the time step derived once, from the configuration the run will use.
+    pub(crate) fn build(
+        &self,
+        base: &Path,
+        opts: &ValidateOptions,
+    ) -> Result<ValidScene, SceneError> {
+        let record = self.record(base)?;
+        let sim = self.sim_config(record.as_ref())?;
+        let dem = pidlab_dem::Simulation::derive(&sim).map_err(dem_issue)?;
+        let mut warnings = Vec::new();
+        // The automatic step of the same configuration, to judge a user's dt against.
+        let dt_auto_s = match sim.solver.time_step {
+            TimeStep::Auto { .. } => dem.dt_s,
+            TimeStep::Fixed { .. } => {
+                let mut auto = sim.clone();
+                auto.solver.time_step = TimeStep::Auto {
+                    safety: self.solver.safety,
+                };
+                pidlab_dem::Simulation::derive(&auto)
+                    .map_err(dem_issue)?
+                    .dt_s
+            }
+        };
+        if let TimeStep::Fixed { dt_s } = sim.solver.time_step {
+            if dt_s > dt_auto_s {
+                warnings.push(format!(
+                    "solver.dt_s = {dt_s:e} s is above the automatic step {dt_auto_s:.3e} s \
+                     (safety {} of the critical time): contacts are resolved by fewer steps \
+                     than the default",
+                    self.solver.safety
+                ));
+            }
+            let floor = pidlab_dem::timestep::SMALLEST_DT_FRACTION * dt_auto_s;
+            if dt_s < floor && !opts.force {
+                return Err(SceneError::one(
+                    "",
+                    "solver.dt_s",
+                    format!("{dt_s:e}"),
+                    format!(
+                        ">= {floor:.3e} ({} of the automatic step {dt_auto_s:.3e} s); a smaller \
+                         step only costs time (pass --force to run it anyway)",
+                        pidlab_dem::timestep::SMALLEST_DT_FRACTION
+                    ),
+                    None,
+                ));
+            }
+        }
+        let derived = DerivedQuantities::new(self, &sim, &dem, dt_auto_s);
+        Ok(ValidScene {
+            sim,
+            record,
+            settle_s: self.particles.settle_s,
+            duration_s: self.duration_s,
+            derived,
+            warnings,
+        })
+    }
+}
+
+pub(crate) fn dem_issue(e: pidlab_dem::Error) -> SceneError {
+    match e {
+        pidlab_dem::Error::Config {
+            key,
+            value,
+            allowed,
+        } => SceneError::one("", &key, value, allowed, None),
+        other => SceneError::one("", "<scene>", "", other.to_string(), None),
+    }
+}
+
+fn model_issue(key: &str, e: pidlab_model::Error) -> SceneError {
+    match e {
+        pidlab_model::Error::OutOfRange {
+            name,
+            value,
+            allowed,
+        } => SceneError::one(
+            "",
+            &format!("excitation.{name}"),
+            value.to_string(),
+            allowed,
+            None,
+        ),
+        other => SceneError::one("", key, "", other.to_string(), None),
+    }
+}
+
+impl ExcitationSec {
+    fn record(&self, scene: &Scene, base: &Path) -> Result<Record, SceneError> {
+        let horizon = scene.duration_s + 1.0;
+        let dt = self.dt_s;
+        let key = "excitation";
+        let structure_hz = scene.structure.as_ref().map_or(1.0, |s| {
+            (s.stiffness_n_per_m / s.mass_kg).sqrt() / (2.0 * std::f64::consts::PI)
+        });
+        let seed = scene.seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let r = match self.kind {
+            ExcitationKind::Harmonic => ground::harmonic(
+                1.0,
+                need(self.frequency_hz, "excitation.frequency_hz")?,
+                dt,
+                horizon,
+            ),
+            ExcitationKind::WhiteNoise => {
+                ground::white_noise(1.0, self.cutoff_hz, dt, horizon, seed)
+            }
+            ExcitationKind::KanaiTajimi => ground::kanai_tajimi(
+                1.0,
+                self.ground_damping,
+                self.ground_frequency_hz.unwrap_or(structure_hz),
+                self.cutoff_hz,
+                self.envelope.map(|e| Envelope {
+                    rise_s: e.rise_s,
+                    plateau_end_s: e.plateau_end_s,
+                    decay_per_s: e.decay_per_s,
+                }),
+                dt,
+                horizon,
+                seed,
+            ),
+            ExcitationKind::Record => {
+                let p = self
+                    .path
+                    .as_deref()
+                    .ok_or_else(|| missing("excitation.path"))?;
+                match ground::read_record(&base.join(p)) {
+                    Ok(r) => Ok(r),
+                    Err(e) => {
+                        return Err(SceneError::one(
+                            "",
+                            "excitation.path",
+                            format!("\"{p}\""),
+                            format!("a readable record: {e}"),
+                            None,
+                        ));
+                    }
+                }
+            }
+        }
+        .map_err(|e| model_issue(key, e))?;
+        let r = r.scaled(self.scale).map_err(|e| model_issue(key, e))?;
+        match self.peak_m_per_s2 {
+            Some(p) => r.scaled_to_peak(p).map_err(|e| model_issue(key, e)),
+            None => Ok(r),
+        }
+    }
+}

@@ -1,0 +1,428 @@
+//! Range checks of every number and of the geometry, before anything is built.
+
+use crate::Issue;
+use crate::schema::*;
+use std::fmt;
+use std::path::Path;
+
+pub(crate) struct Checker<'a> {
+    issues: &'a mut Vec<Issue>,
+}
+
+impl Checker<'_> {
+    fn push(&mut self, key: &str, value: impl fmt::Display, allowed: impl Into<String>) {
+        self.issues.push(Issue {
+            key: key.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+            at: None,
+        });
+    }
+    fn positive(&mut self, key: &str, v: f64) {
+        if !(v.is_finite() && v > 0.0) {
+            self.push(key, v, "a finite number > 0");
+        }
+    }
+    fn non_negative(&mut self, key: &str, v: f64) {
+        if !(v.is_finite() && v >= 0.0) {
+            self.push(key, v, "a finite number >= 0");
+        }
+    }
+    /// A sine drive needs a finite amplitude and a positive frequency.
+    fn sine_drive(
+        &mut self,
+        key: &str,
+        amplitude: Option<f64>,
+        what: &str,
+        kind: &str,
+        frequency_hz: Option<f64>,
+    ) {
+        match amplitude {
+            Some(a) if a.is_finite() => {}
+            other => self.push(
+                key,
+                other.map_or("missing".into(), |v| v.to_string()),
+                format!("a finite {what} for kind = \"{kind}\""),
+            ),
+        }
+        self.positive("drive.frequency_hz", frequency_hz.unwrap_or(f64::NAN));
+    }
+    fn range(&mut self, key: &str, v: f64, lo: f64, hi: f64, lo_open: bool, hi_open: bool) {
+        let ok = v.is_finite()
+            && (if lo_open { v > lo } else { v >= lo })
+            && (if hi_open { v < hi } else { v <= hi });
+        if !ok {
+            let a = if lo_open { "(" } else { "[" };
+            let b = if hi_open { ")" } else { "]" };
+            self.push(key, v, format!("{a}{lo}, {hi}{b}"));
+        }
+    }
+}
+
+impl Scene {
+    /// Flywheel inertia J_s (given, or ½ m0 (r0² + r²), Eq. 3). kg m².
+    pub fn flywheel_inertia_kg_m2(&self) -> f64 {
+        let d = &self.damper;
+        d.flywheel_inertia_kg_m2.unwrap_or_else(|| {
+            pidlab_model::device::flywheel_inertia_kg_m2(
+                d.flywheel_mass_kg,
+                d.screw_radius_m,
+                d.flywheel_radius_m,
+            )
+        })
+    }
+
+    /// Mass of one particle. kg.
+    pub fn particle_mass_kg(&self) -> f64 {
+        pidlab_model::device::sphere_mass_kg(
+            self.particles.radius_m,
+            self.particles.density_kg_per_m3,
+        )
+    }
+
+    /// Every number and the geometry, all problems together (positions are added by the
+    /// caller). The record is read, and the time step derived, by [`Scene::build`].
+    pub(crate) fn check(&self, base: &Path) -> Vec<Issue> {
+        let mut issues = Vec::new();
+        let mut c = Checker {
+            issues: &mut issues,
+        };
+        if self.name.trim().is_empty() {
+            c.push("name", "\"\"", "a non-empty name");
+        }
+        c.positive("duration_s", self.duration_s);
+        for (i, g) in self.world.gravity_m_per_s2.iter().enumerate() {
+            if !g.is_finite() {
+                c.push(
+                    &format!("world.gravity_m_per_s2[{i}]"),
+                    g,
+                    "a finite number",
+                );
+            }
+        }
+        if let Some(s) = &self.structure {
+            c.positive("structure.mass_kg", s.mass_kg);
+            c.positive("structure.stiffness_n_per_m", s.stiffness_n_per_m);
+            c.range(
+                "structure.damping_ratio",
+                s.damping_ratio,
+                0.0,
+                10.0,
+                false,
+                false,
+            );
+        }
+        let d = &self.damper;
+        if d.count == 0 {
+            c.push("damper.count", 0, ">= 1");
+        }
+        c.positive("damper.screw_lead_m", d.screw_lead_m);
+        c.positive("damper.screw_radius_m", d.screw_radius_m);
+        c.positive("damper.flywheel_mass_kg", d.flywheel_mass_kg);
+        if !(d.flywheel_radius_m.is_finite() && d.flywheel_radius_m > d.screw_radius_m) {
+            c.push(
+                "damper.flywheel_radius_m",
+                d.flywheel_radius_m,
+                format!("> screw_radius_m = {}", d.screw_radius_m),
+            );
+        }
+        if let Some(j) = d.flywheel_inertia_kg_m2 {
+            c.positive("damper.flywheel_inertia_kg_m2", j);
+        }
+        if let Some(k) = d.series_stiffness_n_per_m {
+            c.positive("damper.series_stiffness_n_per_m", k);
+        }
+        let cav = &d.cavity;
+        c.positive("damper.cavity.inner_radius_m", cav.inner_radius_m);
+        c.positive("damper.cavity.height_m", cav.height_m);
+        if !(cav.outer_radius_m.is_finite() && cav.outer_radius_m > cav.inner_radius_m) {
+            c.push(
+                "damper.cavity.outer_radius_m",
+                cav.outer_radius_m,
+                format!("> inner_radius_m = {}", cav.inner_radius_m),
+            );
+        }
+        if cav.outer_radius_m > d.flywheel_radius_m {
+            c.push(
+                "damper.cavity.outer_radius_m",
+                cav.outer_radius_m,
+                format!(
+                    "<= flywheel_radius_m = {} (the cavity is inside the flywheel)",
+                    d.flywheel_radius_m
+                ),
+            );
+        }
+        if cav.baffles > 0 {
+            let gap =
+                2.0 * cav.inner_radius_m * (std::f64::consts::PI / f64::from(cav.baffles)).sin();
+            if !(cav.baffle_thickness_m > 0.0 && cav.baffle_thickness_m < gap) {
+                c.push(
+                    "damper.cavity.baffle_thickness_m",
+                    cav.baffle_thickness_m,
+                    format!(
+                        "(0, {gap:.6}) (the spacing of {} baffles at the inner radius)",
+                        cav.baffles
+                    ),
+                );
+            }
+        }
+        let p = &self.particles;
+        c.positive("particles.radius_m", p.radius_m);
+        c.positive("particles.density_kg_per_m3", p.density_kg_per_m3);
+        c.positive("particles.youngs_modulus_pa", p.youngs_modulus_pa);
+        c.range(
+            "particles.poisson_ratio",
+            p.poisson_ratio,
+            -1.0,
+            0.5,
+            true,
+            true,
+        );
+        c.range(
+            "particles.restitution",
+            p.restitution,
+            0.0,
+            1.0,
+            true,
+            false,
+        );
+        c.non_negative("particles.sliding_friction", p.sliding_friction);
+        c.non_negative("particles.rolling_friction", p.rolling_friction);
+        c.non_negative("particles.settle_s", p.settle_s);
+        let half_gap = 0.5 * (cav.outer_radius_m - cav.inner_radius_m);
+        if p.radius_m >= half_gap || 2.0 * p.radius_m > cav.height_m {
+            c.push(
+                "particles.radius_m",
+                p.radius_m,
+                format!(
+                    "< {half_gap} (half the annulus width) and <= {} (half the height)",
+                    0.5 * cav.height_m
+                ),
+            );
+        } else if p.count > 0 {
+            // Filling: the particles' volume against the free volume of the cavity (a random
+            // loose packing holds at most ~0.55 of it; 0.5 is the limit here).
+            let area = std::f64::consts::PI
+                * (cav.outer_radius_m.powi(2) - cav.inner_radius_m.powi(2))
+                - f64::from(cav.baffles)
+                    * cav.baffle_thickness_m
+                    * (cav.outer_radius_m - cav.inner_radius_m);
+            let free = area * cav.height_m;
+            let solid = f64::from(p.count) * 4.0 / 3.0 * std::f64::consts::PI * p.radius_m.powi(3);
+            if solid > 0.5 * free {
+                c.push(
+                    "particles.count",
+                    p.count,
+                    format!(
+                        "<= {} (half the free cavity volume {free:.3e} m³ at radius {} m)",
+                        (0.5 * free / (solid / f64::from(p.count))).floor(),
+                        p.radius_m
+                    ),
+                );
+            }
+        }
+        match (&p.placement, &p.initial) {
+            (PlacementKind::Explicit, init) if init.len() != p.count as usize => {
+                c.push(
+                    "particles.initial",
+                    format!("{} entries", init.len()),
+                    format!("exactly particles.count = {} entries", p.count),
+                );
+            }
+            (PlacementKind::Random | PlacementKind::Lattice, init) if !init.is_empty() => {
+                c.push(
+                    "particles.initial",
+                    format!("{} entries", init.len()),
+                    "only with placement = \"explicit\"",
+                );
+            }
+            _ => {}
+        }
+        for (i, e) in p.initial.iter().enumerate() {
+            for v in e
+                .position_m
+                .iter()
+                .chain(&e.velocity_m_per_s)
+                .chain(&e.angular_velocity_rad_per_s)
+            {
+                if !v.is_finite() {
+                    c.push(&format!("particles.initial[{i}]"), v, "finite numbers");
+                }
+            }
+        }
+        if let Some(w) = &self.walls {
+            c.positive("walls.youngs_modulus_pa", w.youngs_modulus_pa);
+            c.range(
+                "walls.poisson_ratio",
+                w.poisson_ratio,
+                -1.0,
+                0.5,
+                true,
+                true,
+            );
+        }
+        let ct = &self.contact;
+        if ct.normal == NormalKind::Linear {
+            match ct.stiffness_n_per_m {
+                Some(k) => c.positive("contact.stiffness_n_per_m", k),
+                None => c.push(
+                    "contact.stiffness_n_per_m",
+                    "missing",
+                    "a stiffness for normal = \"linear\"",
+                ),
+            }
+        }
+        if ct.damping == DampingKind::Paper {
+            match (ct.damping_ratio, ct.damping_n_s_per_m) {
+                (Some(z), None) => c.range("contact.damping_ratio", z, 0.0, 10.0, false, false),
+                (None, Some(cn)) => c.non_negative("contact.damping_n_s_per_m", cn),
+                (Some(_), Some(_)) => c.push(
+                    "contact.damping_ratio",
+                    "and damping_n_s_per_m",
+                    "one of the two, not both",
+                ),
+                (None, None) => c.push(
+                    "contact.damping_ratio",
+                    "missing",
+                    "damping_ratio (or damping_n_s_per_m) for damping = \"paper\"",
+                ),
+            }
+        }
+        let dr = &self.drive;
+        match dr.kind {
+            DriveKind::Fixed | DriveKind::Coupled => {}
+            DriveKind::Rotation => c.sine_drive(
+                "drive.amplitude_rad",
+                dr.amplitude_rad,
+                "angle",
+                "rotation",
+                dr.frequency_hz,
+            ),
+            DriveKind::ScrewDisplacement => c.sine_drive(
+                "drive.amplitude_m",
+                dr.amplitude_m,
+                "length",
+                "screw-displacement",
+                dr.frequency_hz,
+            ),
+        }
+        c.non_negative("drive.ramp_cycles", dr.ramp_cycles);
+        if dr.kind == DriveKind::Coupled {
+            if self.structure.is_none() {
+                c.push(
+                    "structure",
+                    "missing",
+                    "a [structure] table for drive.kind = \"coupled\"",
+                );
+            }
+            if d.series_stiffness_n_per_m.is_none() {
+                c.push(
+                    "damper.series_stiffness_n_per_m",
+                    "missing",
+                    "k_s for drive.kind = \"coupled\"",
+                );
+            }
+            match &self.excitation {
+                None => c.push(
+                    "excitation",
+                    "missing",
+                    "an [excitation] table for drive.kind = \"coupled\"",
+                ),
+                Some(e) => e.check(&mut c, base),
+            }
+        }
+        let s = &self.solver;
+        match &s.dt_s {
+            DtSetting::Auto(a) if a != "auto" => c.push(
+                "solver.dt_s",
+                format!("\"{a}\""),
+                "\"auto\" or a number of seconds",
+            ),
+            DtSetting::Seconds(v) => c.positive("solver.dt_s", *v),
+            _ => {}
+        }
+        c.range("solver.safety", s.safety, 0.0, 1.0, true, false);
+        c.range(
+            "solver.max_overlap_ratio",
+            s.max_overlap_ratio,
+            0.0,
+            0.5,
+            true,
+            false,
+        );
+        let o = &self.output;
+        c.positive("output.rate_hz", o.rate_hz);
+        c.positive("output.particles_rate_hz", o.particles_rate_hz);
+        issues
+    }
+}
+
+/// The DEM configuration; `record` is the ground motion of a coupled run.
+impl ExcitationSec {
+    pub(crate) fn check(&self, c: &mut Checker<'_>, base: &Path) {
+        if let Some(p) = self.peak_m_per_s2 {
+            c.positive("excitation.peak_m_per_s2", p);
+        }
+        c.positive("excitation.dt_s", self.dt_s);
+        match self.kind {
+            ExcitationKind::Harmonic => c.positive(
+                "excitation.frequency_hz",
+                self.frequency_hz.unwrap_or(f64::NAN),
+            ),
+            ExcitationKind::WhiteNoise | ExcitationKind::KanaiTajimi => {
+                c.positive("excitation.cutoff_hz", self.cutoff_hz);
+                if self.cutoff_hz > 0.5 / self.dt_s {
+                    c.push(
+                        "excitation.cutoff_hz",
+                        self.cutoff_hz,
+                        format!("<= {} (Nyquist of excitation.dt_s)", 0.5 / self.dt_s),
+                    );
+                }
+                if self.kind == ExcitationKind::KanaiTajimi {
+                    c.range(
+                        "excitation.ground_damping",
+                        self.ground_damping,
+                        0.0,
+                        10.0,
+                        true,
+                        false,
+                    );
+                    if let Some(f) = self.ground_frequency_hz {
+                        c.positive("excitation.ground_frequency_hz", f);
+                    }
+                }
+                if let Some(e) = &self.envelope {
+                    c.positive("excitation.envelope.rise_s", e.rise_s);
+                    if e.plateau_end_s.is_nan() || e.plateau_end_s < e.rise_s {
+                        c.push(
+                            "excitation.envelope.plateau_end_s",
+                            e.plateau_end_s,
+                            format!(">= rise_s = {}", e.rise_s),
+                        );
+                    }
+                    c.positive("excitation.envelope.decay_per_s", e.decay_per_s);
+                }
+            }
+            ExcitationKind::Record => match &self.path {
+                None => c.push(
+                    "excitation.path",
+                    "missing",
+                    "a CSV (t,a) or PEER .AT2 file for kind = \"record\"",
+                ),
+                Some(p) => {
+                    let full = base.join(p);
+                    if !full.exists() {
+                        c.push(
+                            "excitation.path",
+                            format!("\"{p}\""),
+                            format!("an existing file ({} not found)", full.display()),
+                        );
+                    }
+                }
+            },
+        }
+        if !self.scale.is_finite() {
+            c.push("excitation.scale", self.scale, "a finite factor");
+        }
+    }
+}

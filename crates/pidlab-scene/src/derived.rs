@@ -1,0 +1,82 @@
+//! Derived quantities of a validated scene (what `pidlab scene check` prints and the run logs).
+
+use crate::schema::Scene;
+use pidlab_dem::SimConfig;
+
+/// Derived quantities of a scene, as `pidlab scene check` prints them. They come from the
+/// configuration the run uses (the real ground record), so check and run agree on dt.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DerivedQuantities {
+    /// Flywheel inertia J_s. kg m².
+    pub flywheel_inertia_kg_m2: f64,
+    /// Inertance of one PID m_in. kg.
+    pub inertance_kg: f64,
+    /// μ = n m_in/m (coupled scenes).
+    pub mu: Option<f64>,
+    /// δ1 = n k_s/k (coupled scenes).
+    pub delta1: Option<f64>,
+    /// Structure frequency. Hz.
+    pub structure_frequency_hz: Option<f64>,
+    /// Hertz coefficient of a particle–wall contact (4/3) E* √R. N/m^1.5.
+    pub hertz_coefficient_n_per_m1_5: f64,
+    /// Rayleigh time. s.
+    pub rayleigh_time_s: f64,
+    /// Hertz contact time at the expected impact speed. s.
+    pub hertz_time_s: f64,
+    /// Expected impact speed. m/s.
+    pub impact_speed_m_per_s: f64,
+    /// The time step of the run. s.
+    pub dt_s: f64,
+    /// The automatic time step (safety × the critical time) of the same scene. s.
+    pub dt_auto_s: f64,
+    /// Mass of one particle. kg.
+    pub particle_mass_kg: f64,
+    /// Filling ratio β = total particle mass / flywheel mass.
+    pub filling_ratio_beta: f64,
+    /// Particles.
+    pub particles: u32,
+    /// Steps of settling plus run.
+    pub steps: f64,
+    /// Particle-steps of settling plus run (the cost of the run).
+    pub particle_steps: f64,
+}
+
+impl DerivedQuantities {
+    pub(crate) fn new(s: &Scene, cfg: &SimConfig, d: &pidlab_dem::Derived, dt_auto_s: f64) -> Self {
+        let m_in = cfg.inertance_kg();
+        let n = f64::from(s.damper.count);
+        let p = &s.particles;
+        let e_star = pidlab_model::device::effective_modulus_pa(
+            cfg.species[0].material.youngs_modulus_pa,
+            cfg.species[0].material.poisson_ratio,
+            cfg.wall.youngs_modulus_pa,
+            cfg.wall.poisson_ratio,
+        );
+        let steps = ((p.settle_s + s.duration_s) / d.dt_s).ceil();
+        Self {
+            flywheel_inertia_kg_m2: s.flywheel_inertia_kg_m2(),
+            inertance_kg: m_in,
+            mu: s.structure.as_ref().map(|st| n * m_in / st.mass_kg),
+            delta1: s
+                .structure
+                .as_ref()
+                .zip(s.damper.series_stiffness_n_per_m)
+                .map(|(st, ks)| n * ks / st.stiffness_n_per_m),
+            structure_frequency_hz: s.structure.as_ref().map(|st| st.frequency_hz()),
+            hertz_coefficient_n_per_m1_5: pidlab_model::device::hertz_coefficient_n_per_m1_5(
+                e_star, p.radius_m,
+            ),
+            rayleigh_time_s: d.rayleigh_time_s,
+            hertz_time_s: d.hertz_time_s,
+            impact_speed_m_per_s: d.impact_speed_m_per_s,
+            dt_s: d.dt_s,
+            dt_auto_s,
+            particle_mass_kg: s.particle_mass_kg(),
+            filling_ratio_beta: f64::from(p.count) * s.particle_mass_kg()
+                / s.damper.flywheel_mass_kg,
+            particles: p.count,
+            steps,
+            particle_steps: steps * f64::from(p.count),
+        }
+    }
+}

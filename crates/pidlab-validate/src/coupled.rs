@@ -1,0 +1,335 @@
+//! V4 (docs/validation.md): a coupled scene, the DEM against the linear SDOF-PID under the same
+//! ground motion, with the paper's coefficients, the inertance alone, rigid-lock particles, the
+//! uncontrolled structure and, when given or identified, the DEM's own coefficients; and the
+//! stepped-sine |H_U(α)|.
+
+use crate::references::{self, References};
+use crate::runs::{self, Error};
+use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
+use pidlab_scene::{ExcitationKind, LoadedScene, ValidScene};
+use serde::Serialize;
+
+/// Where the identified coefficients of V4 come from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Identified {
+    /// Not compared.
+    No,
+    /// Two extra V3 runs at 0.8 and 1.2 × the structure frequency, at the screw amplitude of
+    /// the inertance-only response.
+    Run,
+    /// Given (m_eq kg, c_eq N s/m, k_eq N/m), from a V3 grid.
+    Given(f64, f64, f64),
+}
+
+/// One excitation: the DEM and the linear models side by side. Totals over the `dampers` PIDs.
+#[derive(Debug, Clone, Serialize)]
+pub struct CoupledRow {
+    /// The excitation kind (`harmonic`, `white-noise`, `kanai-tajimi`, `record`).
+    pub excitation: String,
+    /// Simulated time. s.
+    pub duration_s: f64,
+    /// Time step. s.
+    pub dt_s: f64,
+    /// Peak |a_g| of the record that ran. m/s².
+    pub ag_peak_m_per_s2: f64,
+    /// DEM u_rms. m.
+    pub u_rms_dem_m: f64,
+    /// DEM peak |u|. m.
+    pub u_peak_dem_m: f64,
+    /// DEM RMS of the total damper force. N.
+    pub force_rms_dem_n: f64,
+    /// DEM peak total damper force. N.
+    pub force_peak_dem_n: f64,
+    /// Linear model, paper's coefficients: u_rms. m.
+    pub u_rms_linear_paper_m: f64,
+    /// Linear model, paper's coefficients: peak |u|. m.
+    pub u_peak_linear_paper_m: f64,
+    /// Linear model, paper's coefficients: force RMS. N.
+    pub force_rms_linear_paper_n: f64,
+    /// Linear model, identified coefficients: u_rms. m.
+    pub u_rms_linear_identified_m: Option<f64>,
+    /// Linear model, identified coefficients: peak |u|. m.
+    pub u_peak_linear_identified_m: Option<f64>,
+    /// Linear model, identified coefficients: force RMS. N.
+    pub force_rms_linear_identified_n: Option<f64>,
+    /// The identified (m_eq, c_eq, k_eq) used, when any. kg, N s/m, N/m.
+    pub identified_coefficients: Option<(f64, f64, f64)>,
+    /// Linear model with the flywheel inertance only: u_rms. m.
+    pub u_rms_linear_inertance_only_m: f64,
+    /// Inertance only: peak |u|. m.
+    pub u_peak_linear_inertance_only_m: f64,
+    /// Rigid-lock particles (added inertance only): u_rms. m.
+    pub u_rms_linear_rigid_lock_m: f64,
+    /// The uncontrolled structure: u_rms. m.
+    pub u_rms_uncontrolled_m: f64,
+    /// max |u_DEM − u_inertance only| / peak |u_DEM|: the particles' effect on the response.
+    pub particles_effect_on_u: f64,
+    /// Steady amplitude (peak |u| over the last 20 %), DEM. m.
+    pub u_steady_dem_m: f64,
+    /// Steady amplitude, paper's coefficients. m.
+    pub u_steady_linear_paper_m: f64,
+    /// Steady amplitude, inertance only. m.
+    pub u_steady_linear_inertance_only_m: f64,
+}
+
+/// The time histories behind a [`CoupledRow`] (for plots), one value per step.
+#[derive(Debug, Clone)]
+pub struct CoupledSeries {
+    /// Step. s.
+    pub dt_s: f64,
+    /// u of the DEM. m.
+    pub dem_m: Vec<f64>,
+    /// u of the linear model with the paper's coefficients. m.
+    pub paper_m: Vec<f64>,
+    /// u with the inertance only. m.
+    pub inertance_only_m: Vec<f64>,
+    /// u of the uncontrolled structure. m.
+    pub uncontrolled_m: Vec<f64>,
+}
+
+/// One point of a stepped sine.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TransferPoint {
+    /// α = f/f_s.
+    pub alpha: f64,
+    /// Steady |u| over the peak |a_g| of the record, DEM. s².
+    pub h_u_dem: f64,
+    /// The same, linear model with the paper's coefficients. s².
+    pub h_u_linear_paper: f64,
+    /// The same, inertance only. s².
+    pub h_u_linear_inertance_only: f64,
+}
+
+/// A ground motion in place of the scene's own, for `compare --all-excitations` and the
+/// stepped sine. The scene's peak, seed and record settings are kept.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Excitation {
+    /// The scene's own.
+    Scene,
+    /// Harmonic at this frequency. Hz.
+    Harmonic(f64),
+    /// Band-limited white noise.
+    WhiteNoise,
+    /// Kanai–Tajimi.
+    KanaiTajimi,
+}
+
+impl Excitation {
+    /// The scene's spelling of the kind, or `None` for [`Excitation::Scene`].
+    pub fn kind(self) -> Option<ExcitationKind> {
+        match self {
+            Excitation::Scene => None,
+            Excitation::Harmonic(_) => Some(ExcitationKind::Harmonic),
+            Excitation::WhiteNoise => Some(ExcitationKind::WhiteNoise),
+            Excitation::KanaiTajimi => Some(ExcitationKind::KanaiTajimi),
+        }
+    }
+}
+
+/// The scene's spelling of an excitation kind.
+pub fn excitation_label(k: ExcitationKind) -> &'static str {
+    match k {
+        ExcitationKind::Harmonic => "harmonic",
+        ExcitationKind::WhiteNoise => "white-noise",
+        ExcitationKind::KanaiTajimi => "kanai-tajimi",
+        ExcitationKind::Record => "record",
+    }
+}
+
+/// The scene with another excitation, validated like a file (its text, and so its hash, say
+/// what ran).
+pub fn with_excitation(
+    loaded: &LoadedScene,
+    exc: Excitation,
+) -> Result<(LoadedScene, ValidScene), Error> {
+    let mut sets = Vec::new();
+    if let Some(k) = exc.kind() {
+        sets.push(format!("excitation.kind=\"{}\"", excitation_label(k)));
+    }
+    if let Excitation::Harmonic(f) = exc {
+        sets.push(format!("excitation.frequency_hz={f:e}"));
+    }
+    let variant = if sets.is_empty() {
+        loaded.clone()
+    } else {
+        LoadedScene::from_text(&loaded.text, &loaded.file, loaded.base_dir.clone(), &sets)
+            .map_err(|e| Error::Config(e.to_string()))?
+    };
+    let valid = variant
+        .validate()
+        .map_err(|e| Error::Config(e.to_string()))?;
+    Ok((variant, valid))
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+fn peak(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
+}
+
+/// Steady amplitude: the peak |x| over the last 20 % of the record.
+fn steady_amplitude(v: &[f64]) -> f64 {
+    peak(&v[v.len() * 4 / 5..])
+}
+
+/// V4 of one coupled scene.
+pub fn compare(
+    loaded: &LoadedScene,
+    valid: &ValidScene,
+    identify: Identified,
+) -> Result<(CoupledRow, CoupledSeries), Error> {
+    let scene = &loaded.scene;
+    let (Some(st), Some(ks), Some(exc)) = (
+        &scene.structure,
+        scene.damper.series_stiffness_n_per_m,
+        &scene.excitation,
+    ) else {
+        return Err(Error::NotCoupled);
+    };
+    let dem = runs::coupled(&valid.sim, valid.settle_s, valid.duration_s)?;
+    let structure = Structure {
+        mass_kg: st.mass_kg,
+        stiffness_n_per_m: st.stiffness_n_per_m,
+        damping_ratio: st.damping_ratio,
+    };
+    let f_s = st.frequency_hz();
+    let m_in = valid.sim.inertance_kg();
+    let n = scene.damper.count;
+    let refs: References = references::at(scene, f_s)?;
+    let model_err = |e: pidlab_model::Error| Error::Config(format!("linear model: {e}"));
+    let linear = |m_add: f64, c_d: f64, k_d: f64| -> Result<(Vec<f64>, Vec<f64>), Error> {
+        let dev = PidDevice {
+            count: n,
+            inertance_kg: m_in + m_add,
+            damping_n_s_per_m: c_d,
+            stiffness_n_per_m: k_d,
+            series_stiffness_n_per_m: ks,
+        };
+        let h = LinearModel::new(&structure, &Control::Pid(dev))
+            .map_err(model_err)?
+            .simulate(dem.dt_s, &dem.ag_m_per_s2)
+            .map_err(model_err)?;
+        let col = |name: &str| -> Result<Vec<f64>, Error> {
+            h.column(name)
+                .map(<[f64]>::to_vec)
+                .ok_or_else(|| Error::Config(format!("linear model has no column {name}")))
+        };
+        Ok((col("u")?, col("force_total")?))
+    };
+    let (u_p, f_p) = linear(
+        0.0,
+        refs.paper_damping_n_s_per_m,
+        refs.paper_stiffness_n_per_m,
+    )?;
+    let (u_0, _) = linear(0.0, 0.0, 0.0)?;
+    let (u_r, _) = linear(refs.rigid_lock_inertance_kg, 0.0, 0.0)?;
+    let u_unc = LinearModel::new(&structure, &Control::None)
+        .map_err(model_err)?
+        .simulate(dem.dt_s, &dem.ag_m_per_s2)
+        .map_err(model_err)?
+        .column("u")
+        .map(<[f64]>::to_vec)
+        .ok_or_else(|| Error::Config("linear model has no column u".into()))?;
+    let coefficients = match identify {
+        Identified::No => None,
+        Identified::Given(m, c, k) => Some((m, c, k)),
+        Identified::Run => {
+            // Screw amplitude of the inertance-only response (x_d ≈ u for a stiff link).
+            let x = (rms(&u_0) * 2f64.sqrt()).max(1e-5);
+            let (rows, _) = runs::coefficients(
+                &valid.sim,
+                valid.settle_s,
+                &[0.8 * f_s, 1.2 * f_s],
+                &[x],
+                4,
+                &|| {},
+            )?;
+            let c_mean = 0.5 * (rows[0].c_eq_n_s_per_m + rows[1].c_eq_n_s_per_m);
+            Some((rows[0].m_eq_kg, c_mean, rows[0].k_eq_n_per_m))
+        }
+    };
+    // A negative identified damping would make the linear model unstable; it is clipped at 0
+    // and the row reports the coefficients as identified.
+    let identified = match coefficients {
+        Some((m, c, k)) => Some(linear(m, c.max(0.0), k)?),
+        None => None,
+    };
+    let peak_dem = peak(&dem.u_m).max(f64::MIN_POSITIVE);
+    let row = CoupledRow {
+        excitation: excitation_label(exc.kind).to_string(),
+        duration_s: valid.duration_s,
+        dt_s: dem.dt_s,
+        ag_peak_m_per_s2: peak(&dem.ag_m_per_s2),
+        u_rms_dem_m: rms(&dem.u_m),
+        u_peak_dem_m: peak(&dem.u_m),
+        force_rms_dem_n: rms(&dem.force_n),
+        force_peak_dem_n: peak(&dem.force_n),
+        u_rms_linear_paper_m: rms(&u_p),
+        u_peak_linear_paper_m: peak(&u_p),
+        force_rms_linear_paper_n: rms(&f_p),
+        u_rms_linear_identified_m: identified.as_ref().map(|x| rms(&x.0)),
+        u_peak_linear_identified_m: identified.as_ref().map(|x| peak(&x.0)),
+        force_rms_linear_identified_n: identified.as_ref().map(|x| rms(&x.1)),
+        identified_coefficients: coefficients,
+        u_rms_linear_inertance_only_m: rms(&u_0),
+        u_peak_linear_inertance_only_m: peak(&u_0),
+        u_rms_linear_rigid_lock_m: rms(&u_r),
+        u_rms_uncontrolled_m: rms(&u_unc),
+        particles_effect_on_u: dem
+            .u_m
+            .iter()
+            .zip(&u_0)
+            .fold(0.0, |m: f64, (p, q)| m.max((p - q).abs()))
+            / peak_dem,
+        u_steady_dem_m: steady_amplitude(&dem.u_m),
+        u_steady_linear_paper_m: steady_amplitude(&u_p),
+        u_steady_linear_inertance_only_m: steady_amplitude(&u_0),
+    };
+    let series = CoupledSeries {
+        dt_s: dem.dt_s,
+        dem_m: dem.u_m,
+        paper_m: u_p,
+        inertance_only_m: u_0,
+        uncontrolled_m: u_unc,
+    };
+    Ok((row, series))
+}
+
+/// The ratios α of an `n`-point stepped sine over 0.7–1.3 × the structure frequency. One point
+/// cannot make a curve: n must be 0 (none) or at least 2.
+pub fn stepped_sine_alphas(n: usize) -> Result<Vec<f64>, Error> {
+    match n {
+        0 => Ok(Vec::new()),
+        1 => Err(Error::Config(
+            "a stepped sine of 1 point: allowed 0 (none) or >= 2 points".into(),
+        )),
+        n => Ok((0..n)
+            .map(|k| 0.7 + 0.6 * k as f64 / (n - 1) as f64)
+            .collect()),
+    }
+}
+
+/// The stepped sine: one harmonic coupled run per α, |H_U| = steady |u| / peak |a_g| of the
+/// record that ran (the scene's `peak_m_per_s2`, or the record's own peak when it sets none).
+pub fn stepped_sine(loaded: &LoadedScene, alphas: &[f64]) -> Result<Vec<TransferPoint>, Error> {
+    let Some(st) = &loaded.scene.structure else {
+        return Err(Error::NotCoupled);
+    };
+    let f_s = st.frequency_hz();
+    alphas
+        .iter()
+        .map(|&alpha| {
+            let (l, v) = with_excitation(loaded, Excitation::Harmonic(alpha * f_s))?;
+            let (r, _) = compare(&l, &v, Identified::No)?;
+            let a = r.ag_peak_m_per_s2.max(f64::MIN_POSITIVE);
+            Ok(TransferPoint {
+                alpha,
+                h_u_dem: r.u_steady_dem_m / a,
+                h_u_linear_paper: r.u_steady_linear_paper_m / a,
+                h_u_linear_inertance_only: r.u_steady_linear_inertance_only_m / a,
+            })
+        })
+        .collect()
+}

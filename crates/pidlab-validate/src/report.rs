@@ -1,0 +1,198 @@
+//! `pidlab validate` as a library call: V1, V2, V3 on a scene's damper, V4 when the scene is
+//! coupled, the analytical references and the verdicts, in one [`Report`] whose JSON is
+//! `report.json`.
+
+use crate::coupled::{self, CoupledRow, CoupledSeries, Identified};
+use crate::references::{self, References, Verdict};
+use crate::runs::{self, CoefficientRow, Error, ForceLoop, Inertance, RollingFriction};
+use pidlab_dem::contact::ContactLaw;
+use pidlab_scene::{LoadedScene, ValidScene};
+use serde::Serialize;
+
+/// V1 passes when the identified inertance is within this relative error of (2π/P)² J_s (the
+/// empty cavity is a linear system the DEM integrates to round-off; 1e-6 leaves room for the
+/// identification's own least squares over a finite record).
+pub const INERTANCE_TOLERANCE: f64 = 1e-6;
+
+/// The drive grid of V3.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    /// Drive frequencies, ascending, distinct. Hz.
+    pub frequencies_hz: Vec<f64>,
+    /// Drive amplitudes x_d, ascending, distinct. m.
+    pub amplitudes_m: Vec<f64>,
+    /// Cycles per run (the first is the ramp, the second discarded).
+    pub cycles: usize,
+}
+
+impl Grid {
+    /// A grid from values in any order: sorted and deduplicated (the rows of the report are
+    /// then amplitude-major, frequency-minor, both ascending). Refuses fewer than two
+    /// frequencies, no amplitude, values ≤ 0 and fewer than 3 cycles.
+    pub fn new(
+        mut frequencies_hz: Vec<f64>,
+        mut amplitudes_m: Vec<f64>,
+        cycles: usize,
+    ) -> Result<Self, Error> {
+        let bad = |v: &[f64]| v.iter().any(|x| !(x.is_finite() && *x > 0.0));
+        frequencies_hz.sort_by(f64::total_cmp);
+        frequencies_hz.dedup();
+        amplitudes_m.sort_by(f64::total_cmp);
+        amplitudes_m.dedup();
+        if frequencies_hz.len() < 2 || bad(&frequencies_hz) {
+            return Err(Error::Config(format!(
+                "--frequencies-hz = {frequencies_hz:?}: allowed at least two distinct \
+                 frequencies > 0"
+            )));
+        }
+        if amplitudes_m.is_empty() || bad(&amplitudes_m) {
+            return Err(Error::Config(format!(
+                "--amplitudes-m = {amplitudes_m:?}: allowed one or more amplitudes > 0"
+            )));
+        }
+        if cycles < 3 {
+            return Err(Error::Config(format!(
+                "--cycles = {cycles}: allowed >= 3 (ramp, discarded, steady)"
+            )));
+        }
+        Ok(Self {
+            frequencies_hz,
+            amplitudes_m,
+            cycles,
+        })
+    }
+
+    /// Runs in the grid.
+    pub fn len(&self) -> usize {
+        self.frequencies_hz.len() * self.amplitudes_m.len()
+    }
+
+    /// Never: a grid has at least two points.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Everything `pidlab validate` found (report.json).
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Scene name.
+    pub scene: String,
+    /// Scene file.
+    pub scene_file: String,
+    /// Hash of the scene text.
+    pub scene_hash: String,
+    /// Seed.
+    pub seed: u64,
+    /// Time step of the runs. s.
+    pub dt_s: f64,
+    /// The contact law.
+    pub contact_law: ContactLaw,
+    /// Young's modulus of the particles. Pa.
+    pub youngs_modulus_pa: f64,
+    /// V1.
+    pub inertance: Inertance,
+    /// V1 within [`INERTANCE_TOLERANCE`].
+    pub inertance_pass: bool,
+    /// The tolerance V1 was judged by.
+    pub inertance_tolerance: f64,
+    /// V2.
+    pub rolling_friction: RollingFriction,
+    /// V3 rows, amplitude-major, frequency-minor, ascending.
+    pub coefficients: Vec<CoefficientRow>,
+    /// The analytical forms at the first frequency.
+    pub references: References,
+    /// Each form against the first row, with the agreement range.
+    pub verdicts: Vec<Verdict>,
+    /// The range DEM/form must lie in to agree.
+    pub agreement_range: (f64, f64),
+    /// V4 (coupled scenes only), with the V3 coefficients nearest the structure frequency.
+    pub coupled: Vec<CoupledRow>,
+    /// Wall time. s.
+    pub wall_time_s: f64,
+}
+
+/// What a validation produced besides the report: the loops and the V4 time histories.
+#[derive(Debug, Clone)]
+pub struct Extras {
+    /// The last steady cycle of every V3 run.
+    pub loops: Vec<ForceLoop>,
+    /// The V4 time histories (one per coupled row).
+    pub coupled_series: Vec<CoupledSeries>,
+}
+
+/// V1–V4 on a scene (V3 in parallel; `progress` is called once per finished run, V1+V2
+/// counting as one).
+pub fn validate(
+    loaded: &LoadedScene,
+    valid: &ValidScene,
+    grid: &Grid,
+    progress: &(dyn Fn() + Sync),
+) -> Result<(Report, Extras), Error> {
+    let t0 = std::time::Instant::now();
+    let scene = &loaded.scene;
+    let v1 = runs::inertance(&valid.sim, grid.amplitudes_m[0])?;
+    let v2 = runs::rolling_friction(&valid.sim, 0.0002, 3.0)?;
+    progress();
+    let (rows, loops) = runs::coefficients(
+        &valid.sim,
+        valid.settle_s,
+        &grid.frequencies_hz,
+        &grid.amplitudes_m,
+        grid.cycles,
+        progress,
+    )?;
+    let mut coupled = Vec::new();
+    let mut coupled_series = Vec::new();
+    if let (Some(st), Some(_), pidlab_dem::Drive::Coupled { .. }) =
+        (&scene.structure, &scene.excitation, &valid.sim.drive)
+    {
+        // The V3 coefficients at the frequency nearest the structure's, first amplitude.
+        let f_s = st.frequency_hz();
+        let best = rows
+            .iter()
+            .filter(|w| w.amplitude_m == grid.amplitudes_m[0])
+            .min_by(|x, y| {
+                (x.frequency_hz - f_s)
+                    .abs()
+                    .total_cmp(&(y.frequency_hz - f_s).abs())
+            });
+        let given = best.map_or(Identified::No, |w| {
+            Identified::Given(w.m_eq_kg, w.c_eq_n_s_per_m, w.k_eq_n_per_m)
+        });
+        let (row, series) = coupled::compare(loaded, valid, given)?;
+        coupled.push(row);
+        coupled_series.push(series);
+    }
+    let references = references::at(scene, grid.frequencies_hz[0])?;
+    let verdicts = rows
+        .first()
+        .map(|first| references::verdicts(&references, first))
+        .unwrap_or_default();
+    let report = Report {
+        scene: scene.name.clone(),
+        scene_file: loaded.file.clone(),
+        scene_hash: loaded.hash(),
+        seed: scene.seed,
+        dt_s: valid.derived.dt_s,
+        contact_law: valid.sim.contact,
+        youngs_modulus_pa: scene.particles.youngs_modulus_pa,
+        inertance_pass: v1.relative_error < INERTANCE_TOLERANCE,
+        inertance_tolerance: INERTANCE_TOLERANCE,
+        inertance: v1,
+        rolling_friction: v2,
+        coefficients: rows,
+        references,
+        verdicts,
+        agreement_range: references::AGREEMENT,
+        coupled,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+    };
+    Ok((
+        report,
+        Extras {
+            loops,
+            coupled_series,
+        },
+    ))
+}

@@ -1,0 +1,258 @@
+#!/usr/bin/env python3
+"""Check pidlab MCAP logs with the official MCAP reader and Foxglove's published schemas.
+
+This is the independent cross-check of the Rust checker (`pidlab_log::check`, used by
+`cargo test`): different reader, different schema definitions. `.ci/run` runs it on logs that
+the release binary writes.
+
+Install (a virtual environment is fine):
+    python3 -m pip install -r tools/requirements.txt
+
+Usage:
+    tools/check-mcap.py RUN.mcap [RUN2.mcap ...] [--require-topic T]... [--require-schema S]...
+                        [--min-messages T=N]... [--json]
+
+Checks, per file:
+  * closed: header, footer and summary section with statistics and chunk indexes;
+  * a linear pass over every record with CRCs validated, and the indexed pass (the way
+    Foxglove reads) reach the same number of messages per channel as the statistics;
+  * foxglove.* messages decode with the official classes of foxglove-schemas-protobuf, after
+    checking that the schema embedded in the file agrees with them field by field;
+  * JSON messages parse and validate against their channel's JSON Schema (an object schema);
+  * log times never decrease on a channel; `timestamp` fields equal the log time;
+  * every frame used is reachable from one root frame `world` through /tf;
+  * attachments and metadata readable.
+
+Exit status: 0 all files pass, 1 a check failed, 2 bad arguments or missing packages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from collections import defaultdict
+
+try:
+    import jsonschema
+    import foxglove_schemas_protobuf  # noqa: F401  (the official foxglove.* classes)
+    from mcap.reader import make_reader
+    from mcap.stream_reader import StreamReader, breakup_chunk
+    from mcap.records import Chunk, Message
+    from mcap_protobuf.decoder import DecoderFactory
+except ImportError as exc:  # pragma: no cover
+    sys.stderr.write(f"check-mcap: missing package ({exc}); pip install -r tools/requirements.txt\n")
+    sys.exit(2)
+
+
+def official_class(name: str):
+    short = name.split(".", 1)[1]
+    try:
+        return getattr(importlib.import_module(f"foxglove_schemas_protobuf.{short}_pb2"), short)
+    except (ImportError, AttributeError):
+        return None
+
+
+def descriptor_differences(embedded, official, path: str, seen: set) -> list[str]:
+    """Fields where the embedded descriptor disagrees with the official one."""
+    if embedded.full_name in seen:
+        return []
+    seen.add(embedded.full_name)
+    out = []
+    by_number = {f.number: f for f in official.fields}
+    for f in embedded.fields:
+        o = by_number.get(f.number)
+        where = f"{path}.{f.name}"
+        if o is None:
+            out.append(f"{where}: field {f.number} is not in the official schema")
+        elif f.type != o.type:
+            out.append(f"{where}: type differs from the official schema")
+        elif f.message_type is not None and o.message_type is not None:
+            out += descriptor_differences(f.message_type, o.message_type, where, seen)
+    return out
+
+
+def stamps(obj) -> list[int]:
+    """The `timestamp` fields (ns) of a decoded foxglove message and its repeated entries."""
+    out = []
+    if "timestamp" in obj.DESCRIPTOR.fields_by_name and obj.HasField("timestamp"):
+        out.append(obj.timestamp.seconds * 1_000_000_000 + obj.timestamp.nanos)
+    for name in ("transforms", "entities"):
+        if hasattr(obj, name):
+            for e in getattr(obj, name):
+                out += stamps(e)
+    return out
+
+
+class Check:
+    def __init__(self, path: str, args) -> None:
+        self.path, self.args = path, args
+        self.errors: list[str] = []
+        self.counts: dict[str, int] = defaultdict(int)
+        self.schemas: set[str] = set()
+        self.edges: dict[str, str] = {}
+        self.used: set[str] = set()
+
+    def err(self, text: str) -> None:
+        if len(self.errors) < 50:
+            self.errors.append(text)
+
+    def run(self) -> None:
+        with open(self.path, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                self.err("no summary section with statistics: the file was not closed")
+                return
+            if summary.statistics.message_count and not summary.chunk_indexes:
+                self.err("no chunk indexes: Foxglove reads the file as unindexed")
+            validators: dict[int, object] = {}
+            checked: set[int] = set()
+            last: dict[int, int] = {}
+            for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+                topic = channel.topic
+                self.counts[topic] += 1
+                if schema is not None:
+                    self.schemas.add(schema.name)
+                if last.get(channel.id, -1) > message.log_time:
+                    self.err(f"{topic}: log time decreases")
+                last[channel.id] = message.log_time
+                if channel.message_encoding == "protobuf":
+                    self.protobuf(topic, schema, message, decoded, checked)
+                elif channel.message_encoding == "json":
+                    self.json(topic, schema, message, validators)
+                else:
+                    self.err(f"{topic}: unexpected encoding {channel.message_encoding}")
+            st = summary.statistics
+            for cid, n in st.channel_message_counts.items():
+                topic = summary.channels[cid].topic
+                if self.counts[topic] != n:
+                    self.err(f"{topic}: statistics say {n}, the index gave {self.counts[topic]}")
+            for a in summary.attachment_indexes:
+                f.seek(a.offset)
+                if len(f.read(a.length)) != a.length:
+                    self.err(f"attachment {a.name} cut short")
+            list(reader.iter_metadata())
+            self.linear(f, st)
+        self.frames()
+        self.requirements()
+
+    def protobuf(self, topic, schema, message, decoded, checked) -> None:
+        if not schema.name.startswith("foxglove."):
+            return
+        cls = official_class(schema.name)
+        if cls is None:
+            self.err(f"{topic}: {schema.name} is not a published Foxglove schema")
+            return
+        if schema.id not in checked:
+            checked.add(schema.id)
+            for d in descriptor_differences(decoded.DESCRIPTOR, cls.DESCRIPTOR, schema.name, set()):
+                self.err(f"{topic}: {d}")
+        try:
+            obj = cls.FromString(message.data)
+        except Exception as exc:  # noqa: BLE001
+            self.err(f"{topic}: does not decode with the official class: {exc}")
+            return
+        for ns in stamps(obj):
+            if ns != message.log_time:
+                self.err(f"{topic}: timestamp {ns} ns at log time {message.log_time} ns")
+                break
+        for t in getattr(obj, "transforms", []):
+            self.edges[t.child_frame_id] = t.parent_frame_id
+        for e in getattr(obj, "entities", []):
+            self.used.add(e.frame_id)
+        if schema.name == "foxglove.PointCloud":
+            self.used.add(obj.frame_id)
+
+    def json(self, topic, schema, message, validators) -> None:
+        if schema is None or schema.encoding != "jsonschema":
+            self.err(f"{topic}: JSON channel without a jsonschema schema")
+            return
+        if schema.id not in validators:
+            doc = json.loads(schema.data)
+            if doc.get("type") != "object":
+                self.err(f"{topic}: schema has no top-level \"type\": \"object\"")
+            validators[schema.id] = jsonschema.validators.validator_for(doc)(doc)
+        try:
+            value = json.loads(message.data)
+        except ValueError as exc:
+            self.err(f"{topic}: not JSON: {exc}")
+            return
+        e = next(iter(validators[schema.id].iter_errors(value)), None)
+        if e is not None:
+            self.err(f"{topic}: does not match its schema: {e.message}")
+
+    def linear(self, f, st) -> None:
+        f.seek(0)
+        total = 0
+        try:
+            for record in StreamReader(f, validate_crcs=True, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    total += sum(isinstance(r, Message) for r in breakup_chunk(record, validate_crc=True))
+                elif isinstance(record, Message):
+                    self.err("a message outside any chunk (unindexed)")
+                    total += 1
+        except Exception as exc:  # noqa: BLE001
+            self.err(f"linear read failed after {total} messages: {exc}")
+            return
+        if total != st.message_count:
+            self.err(f"linear pass read {total} messages, statistics say {st.message_count}")
+
+    def frames(self) -> None:
+        roots = {p for p in self.edges.values() if p not in self.edges}
+        if self.edges and roots != {"world"}:
+            self.err(f"/tf roots {sorted(roots)}; expected the single root 'world'")
+        for frame in sorted(self.used):
+            at, hops = frame, 0
+            while at in self.edges and hops <= len(self.edges):
+                at, hops = self.edges[at], hops + 1
+            if at != "world":
+                self.err(f"frame {frame!r} is not reachable from 'world'")
+
+    def requirements(self) -> None:
+        for t in self.args.require_topic:
+            if self.counts.get(t, 0) == 0:
+                self.err(f"required topic {t} missing or empty")
+        for s in self.args.require_schema:
+            if s not in self.schemas:
+                self.err(f"required schema {s} not used")
+        for item in self.args.min_messages:
+            t, _, n = item.rpartition("=")
+            if self.counts.get(t, 0) < int(n):
+                self.err(f"{t}: {self.counts.get(t, 0)} messages, at least {n} required")
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("files", nargs="+")
+    p.add_argument("--require-topic", action="append", default=[])
+    p.add_argument("--require-schema", action="append", default=[])
+    p.add_argument("--min-messages", action="append", default=[], metavar="TOPIC=N")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    for item in args.min_messages:
+        if "=" not in item or not item.rpartition("=")[2].isdigit():
+            p.error(f"--min-messages expects TOPIC=N, got {item!r}")
+    results = []
+    for path in args.files:
+        c = Check(path, args)
+        try:
+            c.run()
+        except Exception as exc:  # noqa: BLE001 - a report, never a traceback
+            c.err(f"unreadable: {type(exc).__name__}: {exc}")
+        results.append({"file": path, "ok": not c.errors, "errors": c.errors, "messages": dict(c.counts)})
+    if args.json:
+        json.dump(results, sys.stdout, indent=2)
+        print()
+    else:
+        for r in results:
+            n = sum(r["messages"].values())
+            print(f"{r['file']}: {'OK' if r['ok'] else 'FAILED'} ({n} messages, {len(r['messages'])} topics)")
+            for e in r["errors"]:
+                print(f"  ERROR: {e}")
+    return 0 if all(r["ok"] for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
