@@ -100,7 +100,8 @@ class Check:
 
     def run(self) -> None:
         with open(self.path, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            reader = make_reader(f)
+            embedded_decoders = DecoderFactory()
             summary = reader.get_summary()
             if summary is None or summary.statistics is None:
                 self.err("no summary section with statistics: the file was not closed")
@@ -110,7 +111,7 @@ class Check:
             validators: dict[int, object] = {}
             checked: set[int] = set()
             last: dict[int, int] = {}
-            for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            for schema, channel, message in reader.iter_messages(log_time_order=True):
                 topic = channel.topic
                 self.counts[topic] += 1
                 if schema is not None:
@@ -119,7 +120,7 @@ class Check:
                     self.err(f"{topic}: log time decreases")
                 last[channel.id] = message.log_time
                 if channel.message_encoding == "protobuf":
-                    self.protobuf(topic, schema, message, decoded, checked)
+                    self.protobuf(topic, schema, message, embedded_decoders, checked)
                 elif channel.message_encoding == "json":
                     self.json(topic, schema, message, validators)
                 else:
@@ -138,8 +139,9 @@ class Check:
         self.frames()
         self.requirements()
 
-    def protobuf(self, topic, schema, message, decoded, checked) -> None:
+    def protobuf(self, topic, schema, message, embedded_decoders, checked) -> None:
         if not schema.name.startswith("foxglove."):
+            self.err(f"{topic}: protobuf schema {schema.name} is not a Foxglove schema")
             return
         cls = official_class(schema.name)
         if cls is None:
@@ -147,7 +149,10 @@ class Check:
             return
         if schema.id not in checked:
             checked.add(schema.id)
-            for d in descriptor_differences(decoded.DESCRIPTOR, cls.DESCRIPTOR, schema.name, set()):
+            # The schema embedded in the file, as a decoder builds it, field by field against
+            # the official definition.
+            embedded = embedded_decoders.decoder_for("protobuf", schema)(message.data)
+            for d in descriptor_differences(embedded.DESCRIPTOR, cls.DESCRIPTOR, schema.name, set()):
                 self.err(f"{topic}: {d}")
         try:
             obj = cls.FromString(message.data)
