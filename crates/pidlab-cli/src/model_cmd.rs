@@ -110,70 +110,23 @@ pub struct CoefficientsArgs {
     json: bool,
 }
 
-fn coefficients(mut a: CoefficientsArgs) -> Result<()> {
-    if let Some(path) = &a.scene {
-        let l = pidlab_scene::LoadedScene::load(path, &[]).map_err(|e| anyhow::anyhow!("{e}"))?;
-        l.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-        let s = &l.scene;
-        let (d, p) = (&s.damper, &s.particles);
-        a.flywheel_mass_kg = d.flywheel_mass_kg;
-        a.screw_radius_m = d.screw_radius_m;
-        a.flywheel_radius_m = d.flywheel_radius_m;
-        a.screw_lead_m = d.screw_lead_m;
-        a.flywheel_inertia_kg_m2 = d.flywheel_inertia_kg_m2;
-        a.particle_count = p.count.max(1);
-        a.particle_radius_m = p.radius_m;
-        a.particle_density_kg_per_m3 = p.density_kg_per_m3;
-        a.lever_arm_m = 0.5 * (d.cavity.inner_radius_m + d.cavity.outer_radius_m);
-        a.rolling_friction = p.rolling_friction;
-        a.rolling_friction_length_m = None;
-        a.particle_youngs_modulus_pa = p.youngs_modulus_pa;
-        a.particle_poisson_ratio = p.poisson_ratio;
-        a.wall_youngs_modulus_pa = s.walls.as_ref().map(|w| w.youngs_modulus_pa);
-        a.wall_poisson_ratio = s.walls.as_ref().map(|w| w.poisson_ratio);
-        a.restitution = p.restitution;
-        a.gravity_m_per_s2 = -s.world.gravity_m_per_s2[2];
-    }
-    if !(a.restitution > 0.0 && a.restitution <= 1.0) {
-        anyhow::bail!(
-            "--restitution = {} is out of range: allowed (0, 1]",
-            a.restitution
-        );
-    }
-    if a.particle_density_kg_per_m3.is_nan() || a.particle_density_kg_per_m3 <= 0.0 {
-        anyhow::bail!(
-            "--particle-density-kg-per-m3 = {} is out of range: allowed a finite number > 0",
-            a.particle_density_kg_per_m3
-        );
-    }
-    let mass = a.particle_density_kg_per_m3 * 4.0 / 3.0
-        * std::f64::consts::PI
-        * a.particle_radius_m.powi(3);
-    let input = DeviceInput {
-        flywheel_mass_kg: a.flywheel_mass_kg,
-        screw_radius_m: a.screw_radius_m,
-        flywheel_radius_m: a.flywheel_radius_m,
-        screw_lead_m: a.screw_lead_m,
-        flywheel_inertia_kg_m2: a.flywheel_inertia_kg_m2,
-        particle_count: a.particle_count,
-        particle_mass_kg: mass,
-        particle_radius_m: a.particle_radius_m,
-        lever_arm_m: a.lever_arm_m,
-        rolling_friction_length_m: a
-            .rolling_friction_length_m
-            .unwrap_or(a.rolling_friction * a.particle_radius_m),
-        particle_youngs_modulus_pa: a.particle_youngs_modulus_pa,
-        particle_poisson_ratio: a.particle_poisson_ratio,
-        wall_youngs_modulus_pa: a
-            .wall_youngs_modulus_pa
-            .unwrap_or(a.particle_youngs_modulus_pa),
-        wall_poisson_ratio: a.wall_poisson_ratio.unwrap_or(a.particle_poisson_ratio),
-        contact_damping_ratio: a
-            .contact_damping_ratio
-            .unwrap_or_else(|| device::damping_ratio_from_restitution(a.restitution)),
-        linearisation_overlap_m: a.linearisation_overlap_m,
-        excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * a.frequency_hz,
-        gravity_m_per_s2: a.gravity_m_per_s2,
+fn coefficients(a: CoefficientsArgs) -> Result<()> {
+    let input = match &a.scene {
+        // One mapping from a scene onto the model (its own gravity), in pidlab-scene.
+        Some(path) => {
+            let l =
+                pidlab_scene::LoadedScene::load(path, &[]).map_err(|e| anyhow::anyhow!("{e}"))?;
+            l.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+            let mut input = l.scene.device_input(
+                a.frequency_hz,
+                pidlab_scene::Linearisation::Overlap(a.linearisation_overlap_m),
+            );
+            if let Some(z) = a.contact_damping_ratio {
+                input.contact_damping_ratio = z;
+            }
+            input
+        }
+        None => input_from_flags(&a)?,
     };
     let c = device::coefficients(&input).map_err(|e| {
         // The API's excitation frequency is in rad/s; the flag is in Hz.
@@ -201,7 +154,7 @@ fn coefficients(mut a: CoefficientsArgs) -> Result<()> {
         }
         return print_json(&Out {
             c: &c,
-            particle_mass_kg: mass,
+            particle_mass_kg: input.particle_mass_kg,
             contact_damping_ratio: input.contact_damping_ratio,
             contact_stiffness_basis: format!(
                 "Hertz tangent 1.5*k_H*sqrt(delta0) at delta0 = {} m",
@@ -224,7 +177,12 @@ fn coefficients(mut a: CoefficientsArgs) -> Result<()> {
             "-",
             "Eq. 8",
         ),
-        ("particle mass m_i (one)", mass, "kg", "rho 4/3 pi r^3"),
+        (
+            "particle mass m_i (one)",
+            input.particle_mass_kg,
+            "kg",
+            "rho 4/3 pi r^3",
+        ),
         (
             "friction inertance m_i0 (all N)",
             c.particle_inertance_kg,
@@ -348,6 +306,49 @@ fn coefficients(mut a: CoefficientsArgs) -> Result<()> {
         input.linearisation_overlap_m
     );
     Ok(())
+}
+
+/// The model's input from the geometry and material flags (no scene).
+fn input_from_flags(a: &CoefficientsArgs) -> Result<DeviceInput> {
+    if !(a.restitution > 0.0 && a.restitution <= 1.0) {
+        anyhow::bail!(
+            "--restitution = {} is out of range: allowed (0, 1]",
+            a.restitution
+        );
+    }
+    if a.particle_density_kg_per_m3.is_nan() || a.particle_density_kg_per_m3 <= 0.0 {
+        anyhow::bail!(
+            "--particle-density-kg-per-m3 = {} is out of range: allowed a finite number > 0",
+            a.particle_density_kg_per_m3
+        );
+    }
+    let mass = device::sphere_mass_kg(a.particle_radius_m, a.particle_density_kg_per_m3);
+    Ok(DeviceInput {
+        flywheel_mass_kg: a.flywheel_mass_kg,
+        screw_radius_m: a.screw_radius_m,
+        flywheel_radius_m: a.flywheel_radius_m,
+        screw_lead_m: a.screw_lead_m,
+        flywheel_inertia_kg_m2: a.flywheel_inertia_kg_m2,
+        particle_count: a.particle_count,
+        particle_mass_kg: mass,
+        particle_radius_m: a.particle_radius_m,
+        lever_arm_m: a.lever_arm_m,
+        rolling_friction_length_m: a
+            .rolling_friction_length_m
+            .unwrap_or(a.rolling_friction * a.particle_radius_m),
+        particle_youngs_modulus_pa: a.particle_youngs_modulus_pa,
+        particle_poisson_ratio: a.particle_poisson_ratio,
+        wall_youngs_modulus_pa: a
+            .wall_youngs_modulus_pa
+            .unwrap_or(a.particle_youngs_modulus_pa),
+        wall_poisson_ratio: a.wall_poisson_ratio.unwrap_or(a.particle_poisson_ratio),
+        contact_damping_ratio: a
+            .contact_damping_ratio
+            .unwrap_or_else(|| device::damping_ratio_from_restitution(a.restitution)),
+        linearisation_overlap_m: a.linearisation_overlap_m,
+        excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * a.frequency_hz,
+        gravity_m_per_s2: a.gravity_m_per_s2,
+    })
 }
 
 // ---------------------------------------------------------------- rms

@@ -61,3 +61,48 @@ pub fn annulus_riggle(particles: u32, parallel: bool) -> SimConfig {
         },
     }
 }
+
+/// One timing of the DEM: steps after settling, wall time and rate.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Measurement {
+    /// Particles.
+    pub particles: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// Time step. s.
+    pub dt_s: f64,
+    /// Wall time of the timed steps. s.
+    pub wall_time_s: f64,
+    /// Particle-steps per second.
+    pub particle_steps_per_s: f64,
+    /// Contacts evaluated per step, on average.
+    pub mean_contacts: f64,
+    /// Candidate-list rebuilds during the timed steps.
+    pub candidate_rebuilds: u64,
+}
+
+/// Settles `sim` for `settle_s` (not timed), then times `steps` steps.
+pub fn measure(
+    sim: &mut crate::Simulation,
+    settle_s: f64,
+    steps: u64,
+) -> crate::Result<Measurement> {
+    sim.settle(settle_s)?;
+    let rebuilds0 = sim.candidate_rebuilds();
+    let t0 = std::time::Instant::now();
+    let mut contacts = 0u64;
+    for _ in 0..steps {
+        sim.step()?;
+        contacts += u64::from(sim.sample().contacts);
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    Ok(Measurement {
+        particles: sim.particle_count(),
+        steps,
+        dt_s: sim.derived().dt_s,
+        wall_time_s: wall,
+        particle_steps_per_s: sim.particle_count() as f64 * steps as f64 / wall.max(1e-12),
+        mean_contacts: contacts as f64 / steps.max(1) as f64,
+        candidate_rebuilds: sim.candidate_rebuilds() - rebuilds0,
+    })
+}

@@ -1,4 +1,4 @@
-//! Discrete-element simulation of the particle-inertial damper (`shared/spec/DEM.md`).
+//! Discrete-element simulation of the particle-inertial damper (docs/dem.md).
 //!
 //! rapier3d-f64 hosts the bodies, the integration (symplectic Euler) and the broad phase; this
 //! crate owns the contact law and its history ([`contact`]), the analytic cavity walls
@@ -13,6 +13,7 @@ pub mod config;
 pub mod contact;
 pub mod energy;
 mod error;
+pub mod liggghts;
 mod packing;
 mod sim;
 pub mod timestep;

@@ -1,7 +1,14 @@
-//! Contact laws as swappable sub-models (DEM.md §3): normal (Hertz, linear), damping
-//! (restitution-based as LIGGGHTS `model hertz`, optionally clipped at zero force; the paper's
-//! linear dashpot), tangential (Mindlin history with the Coulomb cap) and rolling resistance
-//! (CDT, EPSD). A contact is a pure function of the overlap, the relative motion and its history.
+//! Contact laws as swappable sub-models (docs/dem.md, contact law), one file each as in LAMMPS'
+//! GRANULAR package: [`normal`] (Hertz, linear), [`damping`] (restitution-based as LIGGGHTS
+//! `model hertz`, optionally clipped at zero force; the paper's linear dashpot), [`tangential`]
+//! (Mindlin history with the Coulomb cap) and [`rolling`] (CDT, EPSD). A contact is a pure
+//! function of the overlap, the relative motion and its history; [`evaluate`] composes the
+//! sub-models.
+
+pub mod damping;
+pub mod normal;
+pub mod rolling;
+pub mod tangential;
 
 use rapier3d_f64::glamx::DVec3;
 use serde::{Deserialize, Serialize};
@@ -177,7 +184,7 @@ pub struct ContactForce {
 
 /// A history vector turned into the plane normal to `n`, keeping its length (the contact
 /// frame rotates between steps).
-fn rotate_into_plane(v: DVec3, n: DVec3) -> DVec3 {
+pub(crate) fn rotate_into_plane(v: DVec3, n: DVec3) -> DVec3 {
     let p = v - v.dot(n) * n;
     let l = p.length();
     if l > 0.0 { p * (v.length() / l) } else { p }
@@ -194,133 +201,49 @@ pub fn evaluate(
     let d = k.overlap_m.max(0.0);
     let n = k.normal;
     let vn = k.v_rel.dot(n); // δ̇ > 0 approaching
-    // Normal elastic force, its tangent stiffness and stored energy.
-    let (f_el, s_n, u_n) = match law.normal {
-        NormalLaw::Hertz => {
-            let kh = 4.0 / 3.0 * p.e_star * p.r_star.sqrt();
-            let sq = d.sqrt();
-            (
-                kh * d * sq,
-                2.0 * p.e_star * (p.r_star * d).sqrt(),
-                0.4 * kh * d * d * sq,
-            )
-        }
-        NormalLaw::Linear {
-            stiffness_n_per_m: kl,
-        } => (kl * d, kl, 0.5 * kl * d * d),
-    };
-    let is_linear = matches!(law.normal, NormalLaw::Linear { .. });
-    // Damping coefficient (N s/m) of the normal and tangential directions.
-    let (c_n, damp_factor_t) = match law.damping {
-        DampingLaw::Restitution { .. } => {
-            let f = if is_linear {
-                2.0
-            } else {
-                2.0 * (5.0f64 / 6.0).sqrt()
-            };
-            (-f * p.beta * (s_n * p.m_star).sqrt(), -f * p.beta)
-        }
-        DampingLaw::Paper { damping_ratio } => (
-            2.0 * damping_ratio * (p.m_star * s_n).sqrt(),
-            2.0 * damping_ratio,
-        ),
-    };
-    let f_d = c_n * vn;
-    let mut f_n = f_el + f_d;
-    let clipped = matches!(
-        law.damping,
-        DampingLaw::Restitution {
-            variant: RestitutionVariant::Clipped
-        }
-    ) || matches!(law.damping, DampingLaw::Paper { .. });
-    let mut f_damp = f_d;
-    if clipped && f_n < 0.0 {
-        // The damping force is reduced to cancel the spring.
-        f_damp = -f_el;
-        f_n = 0.0;
-    }
+    let el = normal::elastic(&law.normal, p, d);
+    let dm = damping::coefficients(&law.damping, &law.normal, p, el.stiffness_n_per_m);
+    let nf = damping::normal_force(&law.damping, el.force_n, dm.normal_n_s_per_m * vn);
     let mut out = ContactForce {
         normal: n,
-        normal_force_n: f_n,
-        damping_normal_n: f_damp,
-        diss_normal_j: f_damp * vn * dt,
-        u_normal_j: u_n,
+        normal_force_n: nf.total_n,
+        damping_normal_n: nf.damping_n,
+        diss_normal_j: nf.damping_n * vn * dt,
+        u_normal_j: el.energy_j,
         ..Default::default()
     };
-    let mut force = -f_n * n;
-
-    // Tangential: Mindlin spring with history, Coulomb cap.
+    let mut force = -nf.total_n * n;
     if law.sliding_friction > 0.0 {
-        let v_t = k.v_rel - vn * n;
-        // Rotate the stored spring into the current tangent plane, keeping its length.
-        let mut xi = rotate_into_plane(h.xi_t, n);
-        xi += v_t * dt;
-        let s_t = if is_linear {
-            s_n * 4.0 * p.g_star / p.e_star
-        } else {
-            8.0 * p.g_star * (p.r_star * d).sqrt()
-        };
-        let gamma_t = damp_factor_t * (s_t * p.m_star).sqrt();
-        let mut f_t = -s_t * xi - gamma_t * v_t;
-        let cap = law.sliding_friction * f_n.abs();
-        let mag = f_t.length();
-        if mag > cap {
-            f_t *= if mag > 0.0 { cap / mag } else { 0.0 };
-            xi = if s_t > 0.0 { -f_t / s_t } else { DVec3::ZERO };
-        }
-        let u_t = if s_t > 0.0 {
-            0.5 * s_t * xi.length_squared()
-        } else {
-            0.0
-        };
-        // Energy taken from the bodies by the tangential force over the step, less what the
-        // spring now stores more than before: friction and tangential damping.
-        out.diss_tangential_j = -f_t.dot(v_t) * dt - (u_t - h.u_t);
-        out.du_tangential_j = u_t - h.u_t;
-        out.u_tangential_j = u_t;
-        h.xi_t = xi;
-        h.u_t = u_t;
-        out.tangential_on_i = f_t;
-        force += f_t;
+        let t = tangential::mindlin(
+            law,
+            p,
+            &el,
+            dm.tangential_factor,
+            k.v_rel - vn * n,
+            n,
+            d,
+            nf.total_n,
+            dt,
+            h,
+        );
+        out.diss_tangential_j = t.dissipated_j;
+        out.du_tangential_j = t.du_j;
+        out.u_tangential_j = t.energy_j;
+        out.tangential_on_i = t.force_n;
+        force += t.force_n;
     }
-
-    // Rolling resistance on the tangential part of the relative angular velocity.
     if law.rolling_friction > 0.0 {
         let w_t = k.w_rel - k.w_rel.dot(n) * n;
-        let m_max = law.rolling_friction * p.r_star * f_n.abs();
-        match law.rolling {
-            RollingLaw::None => {}
-            RollingLaw::Cdt => {
-                let w = w_t.length();
-                if w > 0.0 {
-                    // Cap at the couple that would just stop the relative rotation this step.
-                    let m = m_max.min(p.i_star * w / dt);
-                    let c = -m * w_t / w;
-                    out.couple_on_i = c;
-                    out.diss_rolling_j = -c.dot(w_t) * dt;
-                }
-            }
-            RollingLaw::Epsd => {
-                let k_r = 2.25 * s_n * law.rolling_friction.powi(2) * p.r_star.powi(2);
-                let mut m = rotate_into_plane(h.m_roll, n);
-                m -= k_r * w_t * dt;
-                let mag = m.length();
-                if mag > m_max {
-                    m *= m_max / mag;
-                }
-                let u_r = if k_r > 0.0 {
-                    0.5 * m.length_squared() / k_r
-                } else {
-                    0.0
-                };
-                out.diss_rolling_j = -m.dot(w_t) * dt - (u_r - h.u_r);
-                out.du_rolling_j = u_r - h.u_r;
-                out.u_rolling_j = u_r;
-                h.m_roll = m;
-                h.u_r = u_r;
-                out.couple_on_i = m;
-            }
-        }
+        let m_max = law.rolling_friction * p.r_star * nf.total_n.abs();
+        let r = match law.rolling {
+            RollingLaw::None => rolling::Couple::default(),
+            RollingLaw::Cdt => rolling::cdt(p, w_t, m_max, dt),
+            RollingLaw::Epsd => rolling::epsd(law, p, el.stiffness_n_per_m, w_t, n, m_max, dt, h),
+        };
+        out.couple_on_i = r.couple_n_m;
+        out.diss_rolling_j = r.dissipated_j;
+        out.du_rolling_j = r.du_j;
+        out.u_rolling_j = r.energy_j;
     }
     out.force_on_i = force;
     out

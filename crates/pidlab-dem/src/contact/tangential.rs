@@ -1,0 +1,67 @@
+//! Tangential sub-model: Mindlin spring with history ξ_t (rotated into the current tangent
+//! plane every step), S_t = 8 G* √(R* δ), a tangential dashpot, and the Coulomb cap
+//! |F_t| ≤ μ_s |F_n| (the spring is truncated when sliding; the energy lost is friction).
+
+use super::normal::Elastic;
+use super::{ContactLaw, History, NormalLaw, PairProps, rotate_into_plane};
+use rapier3d_f64::glamx::DVec3;
+
+/// The tangential force of one step and its energy terms.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Tangential {
+    /// Force on body i, at the contact point. N.
+    pub force_n: DVec3,
+    /// Spring energy now. J.
+    pub energy_j: f64,
+    /// Change of the spring energy over the step. J.
+    pub du_j: f64,
+    /// Dissipated by friction and the dashpot over the step. J.
+    pub dissipated_j: f64,
+}
+
+/// One step of the Mindlin spring (updates `h.xi_t`, `h.u_t`).
+#[allow(clippy::too_many_arguments)]
+pub fn mindlin(
+    law: &ContactLaw,
+    p: &PairProps,
+    el: &Elastic,
+    damping_factor: f64,
+    v_t: DVec3,
+    n: DVec3,
+    d: f64,
+    normal_force_n: f64,
+    dt: f64,
+    h: &mut History,
+) -> Tangential {
+    let mut xi = rotate_into_plane(h.xi_t, n);
+    xi += v_t * dt;
+    let s_t = if matches!(law.normal, NormalLaw::Linear { .. }) {
+        el.stiffness_n_per_m * 4.0 * p.g_star / p.e_star
+    } else {
+        8.0 * p.g_star * (p.r_star * d).sqrt()
+    };
+    let gamma_t = damping_factor * (s_t * p.m_star).sqrt();
+    let mut f_t = -s_t * xi - gamma_t * v_t;
+    let cap = law.sliding_friction * normal_force_n.abs();
+    let mag = f_t.length();
+    if mag > cap {
+        f_t *= if mag > 0.0 { cap / mag } else { 0.0 };
+        xi = if s_t > 0.0 { -f_t / s_t } else { DVec3::ZERO };
+    }
+    let u_t = if s_t > 0.0 {
+        0.5 * s_t * xi.length_squared()
+    } else {
+        0.0
+    };
+    // Energy taken from the bodies by the tangential force over the step, less what the spring
+    // now stores more than before: friction and tangential damping.
+    let out = Tangential {
+        force_n: f_t,
+        energy_j: u_t,
+        du_j: u_t - h.u_t,
+        dissipated_j: -f_t.dot(v_t) * dt - (u_t - h.u_t),
+    };
+    h.xi_t = xi;
+    h.u_t = u_t;
+    out
+}

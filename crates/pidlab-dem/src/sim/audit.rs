@@ -1,0 +1,123 @@
+//! The energy audit: stored energies at the current state and the dissipation of each step, in
+//! the form the symplectic integrator balances exactly (docs/dem.md, energy audit).
+
+use super::{Phase, Simulation};
+use crate::Result;
+use crate::config::Drive;
+use crate::energy::EnergyTerms;
+use rapier3d_f64::glamx::DVec3;
+
+impl Simulation {
+    /// Dissipation of this step by normal damping, tangential forces and rolling resistance:
+    /// the forces of step n times the mean of the velocities before (n − ½) and after (n + ½)
+    /// the update, i.e. over the half steps on either side of t_n. This is the work that the
+    /// discrete kinetic energy ½ m v_{n−½}·v_{n+½} balances (`wall_rate` is the flywheel's mean
+    /// rate (θ_{n+1} − θ_{n−1})/(2 dt)).
+    pub(super) fn half_step_dissipation(&self, dt: f64, wall_rate: f64) -> (f64, f64, f64) {
+        let w_wall = DVec3::new(0.0, 0.0, wall_rate);
+        let next = |i: usize| {
+            (
+                self.vel[i] + self.force[i] * (0.5 * dt / self.mass[i]),
+                self.omg[i] + self.torque[i] * (0.5 * dt / self.inertia[i]),
+            )
+        };
+        let (mut dn, mut dtg, mut dr) = (0.0, 0.0, 0.0);
+        for r in &self.records {
+            let (vi, wi) = next(r.i);
+            let (vj, wj) = match r.j {
+                Some(j) => {
+                    let (v, w) = next(j);
+                    (v + w.cross(r.c - self.pos[j]), w)
+                }
+                None => (w_wall.cross(r.c), w_wall),
+            };
+            let v_rel = vi + wi.cross(r.c - self.pos[r.i]) - vj;
+            let w_rel = wi - wj;
+            let vn = v_rel.dot(r.normal);
+            dn += r.damping_n * vn * dt;
+            dtg += -r.tangential.dot(v_rel) * dt - r.du_t;
+            let w_t = w_rel - w_rel.dot(r.normal) * r.normal;
+            dr += -r.couple.dot(w_t) * dt - r.du_r;
+        }
+        (dn, dtg, dr)
+    }
+
+    /// Stored energy terms at the current (cached) state, with the accumulators of `acc`.
+    ///
+    /// Symplectic Euler keeps positions at whole steps and velocities, in effect, at half steps
+    /// (v_n is v_{n−½}, v_{n+1} = v_{n+½}). The kinetic energy consistent with U(x_n) is then
+    /// ½ m v_{n−½}·v_{n+½}, which for a linear oscillator makes E exactly conserved; `dt` = 0
+    /// gives the plain ½ m v². `accel` is (ü, ẍ_d) of the coupled drive.
+    pub(super) fn stored_energy(
+        &self,
+        acc: EnergyTerms,
+        contacts_j: f64,
+        dt: f64,
+        accel: (f64, f64),
+    ) -> EnergyTerms {
+        let mut e = acc;
+        let nn = match &self.cfg.drive {
+            Drive::Coupled { count, .. } if matches!(self.phase, Phase::Running) => {
+                f64::from(*count)
+            }
+            _ => 1.0,
+        };
+        let mut ke = 0.0;
+        let mut pe = 0.0;
+        for i in 0..self.radius.len() {
+            let v_next = self.vel[i] + self.force[i] * (dt / self.mass[i]);
+            let w_next = self.omg[i] + self.torque[i] * (dt / self.inertia[i]);
+            ke += 0.5 * self.mass[i] * self.vel[i].dot(v_next)
+                + 0.5 * self.inertia[i] * self.omg[i].dot(w_next);
+            pe -= self.mass[i] * self.gravity.dot(self.pos[i]);
+        }
+        e.ke_particles_j = nn * ke;
+        e.potential_particles_j = nn * pe;
+        e.elastic_contacts_j = nn * contacts_j;
+        if let (
+            Phase::Running,
+            Drive::Coupled {
+                structure,
+                series_stiffness_n_per_m: ks,
+                ..
+            },
+        ) = (&self.phase, &self.cfg.drive)
+        {
+            e.ke_structure_j = 0.5 * structure.mass_kg * self.v * (self.v + dt * accel.0);
+            e.elastic_structure_j = 0.5 * structure.stiffness_n_per_m * self.u * self.u;
+            e.elastic_series_j = nn * 0.5 * ks * (self.u - self.xd).powi(2);
+            e.ke_flywheel_j =
+                nn * 0.5 * self.derived.inertance_kg * self.vd * (self.vd + dt * accel.1);
+        }
+        e
+    }
+
+    /// Re-evaluates the sample at the current state without stepping (after construction and
+    /// settling).
+    pub(super) fn refresh_sample(&mut self) -> Result<()> {
+        self.read_state();
+        self.collect_pairs();
+        let (theta, theta_dot) = match (&self.phase, &self.cfg.drive) {
+            (Phase::Running, Drive::Coupled { .. }) => (self.theta, self.theta_dot),
+            _ => {
+                let (a, b, _) = self.prescribed(self.time_s);
+                (a, b)
+            }
+        };
+        // Evaluate with a zero step so that no history or dissipation advances.
+        let saved = (self.pp_hist.clone(), self.pw_hist.clone());
+        let sc = self.contacts(theta, theta_dot, 0.0)?;
+        (self.pp_hist, self.pw_hist) = saved;
+        let mut s = self.last;
+        s.t_s = self.time_s;
+        s.theta_rad = theta;
+        s.omega_rad_per_s = theta_dot;
+        s.torque_particles_n_m = sc.torque;
+        s.contacts = sc.count;
+        s.max_overlap_ratio = sc.max_ratio;
+        s.energy = self.stored_energy(self.energy, sc.stored, 0.0, (0.0, 0.0));
+        s.energy_closure_error = 0.0;
+        self.last = s;
+        Ok(())
+    }
+}

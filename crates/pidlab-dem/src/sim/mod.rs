@@ -1,0 +1,429 @@
+//! The stepping loop. rapier owns the bodies, the integration (`PhysicsPipeline::step` with one
+//! solver iteration = symplectic Euler) and the broad phase (its BVH of the particle balls,
+//! queried for a Verlet candidate list); this module owns the overlaps (recomputed from current
+//! positions), the contact law and its history, the analytic walls, the torque on the flywheel
+//! and the structure/screw equations, integrated with the same scheme (DEM.md §5).
+//!
+//! Candidate pairs: DEM.md §5 used rapier's sensor intersection graph, refreshed by the narrow
+//! phase every step. On the dense 1000-particle bed that narrow phase was 60 % of rapier's step
+//! (0.26 of 0.41 ms), so the balls take part in no rapier pair (empty collision types) and the
+//! candidates come from rapier's BVH instead, rebuilt only when a particle has moved by half the
+//! skin since the last rebuild (the Verlet-list criterion: no pair outside the list can touch).
+
+//! Files by stage, as rapier splits its pipeline: [`bridge`] (the rapier world, reading the
+//! state back, integrating), [`candidates`] (the Verlet list on rapier's BVH), [`forces`] (the
+//! contact loop and the analytic walls), [`drive`] (prescribed kinematics and the coupled
+//! structure/screw update), [`audit`] (the energy terms), [`derive`] (contact properties, time
+//! step) and [`sample`] (what a step reports).
+
+mod audit;
+mod bridge;
+mod candidates;
+mod derive;
+mod drive;
+mod forces;
+mod sample;
+#[cfg(test)]
+mod tests;
+
+pub use sample::{Derived, ParticleState, Sample};
+
+use crate::cavity::{Cavity, FeatureId};
+use crate::config::{Drive, Placement, SimConfig};
+use crate::contact::{ContactLaw, History, PairProps};
+use crate::energy::EnergyTerms;
+use crate::packing;
+use crate::{Error, Result};
+use bridge::build_world;
+use derive::{contact_props, derive};
+use forces::Record;
+use rapier3d_f64::glamx::DVec3;
+use rapier3d_f64::prelude::*;
+
+/// Verlet skin as a fraction of the largest radius: pairs closer than R_i + R_j + skin at a
+/// rebuild are candidates until some particle has moved by skin/2.
+const SKIN: f64 = 0.25;
+
+#[derive(Debug, Clone, Copy)]
+enum Phase {
+    Settling,
+    Running,
+}
+
+/// A DEM simulation of one PID (and, if coupled, of the structure).
+pub struct Simulation {
+    cfg: SimConfig,
+    derived: Derived,
+    world: PhysicsWorld,
+    flywheel: RigidBodyHandle,
+    handles: Vec<RigidBodyHandle>,
+    cavity: Cavity,
+    law: ContactLaw,
+    // Static particle data.
+    radius: Vec<f64>,
+    mass: Vec<f64>,
+    inertia: Vec<f64>,
+    species: Vec<u16>,
+    pp_props: Vec<PairProps>, // species × species
+    pw_props: Vec<PairProps>, // per species
+    // Cached state at the current step.
+    pos: Vec<DVec3>,
+    vel: Vec<DVec3>,
+    omg: Vec<DVec3>,
+    force: Vec<DVec3>,
+    torque: Vec<DVec3>,
+    pairs: Vec<(u32, u32)>,
+    /// Positions at the last candidate-list rebuild (empty: rebuild now).
+    verlet_ref: Vec<DVec3>,
+    /// Skin of the candidate list. m.
+    skin_m: f64,
+    /// Rebuilds so far.
+    rebuilds: u64,
+    records: Vec<Record>,
+    pp_hist: Vec<Vec<(u32, History)>>,
+    /// Spare buffers for the next step's particle–particle histories.
+    pp_hist_spare: Vec<Vec<(u32, History)>>,
+    pw_hist: Vec<Vec<(FeatureId, History)>>,
+    gravity: DVec3,
+    // Time and the flywheel / structure state.
+    phase: Phase,
+    time_s: f64,
+    steps: u64,
+    theta: f64,
+    /// θ at the previous step, for the wall's displacement rate over the last half step.
+    theta_prev: f64,
+    theta_dot: f64,
+    xd: f64,
+    vd: f64,
+    u: f64,
+    v: f64,
+    energy: EnergyTerms,
+    energy_start: EnergyTerms,
+    /// Largest energy turnover seen since the start of the run. J.
+    turnover_j: f64,
+    last: Sample,
+}
+
+impl Simulation {
+    /// Builds the simulation: validates, derives the time step, places the particles (seeded)
+    /// and sets up rapier. Nothing is stepped yet; call [`Simulation::settle`] to settle under
+    /// gravity before the drive starts.
+    pub fn new(cfg: SimConfig) -> Result<Self> {
+        cfg.validate()?;
+        let cavity = Cavity::new(cfg.cavity);
+        // Particle list, species in order.
+        let mut radius = Vec::new();
+        let mut mass = Vec::new();
+        let mut inertia = Vec::new();
+        let mut species = Vec::new();
+        for (k, s) in cfg.species.iter().enumerate() {
+            for _ in 0..s.count {
+                radius.push(s.radius_m);
+                mass.push(s.mass_kg());
+                inertia.push(s.inertia_kg_m2());
+                species.push(k as u16);
+            }
+        }
+        let n = radius.len();
+        let law = cfg.contact;
+        let (beta, pp_props, pw_props) = contact_props(&cfg)?;
+
+        // Time step (DEM.md §4).
+        let derived = derive(&cfg, &cavity, &pw_props, beta, &mass)?;
+
+        // Placement.
+        let (positions, velocities, spins): (Vec<DVec3>, Vec<DVec3>, Vec<DVec3>) =
+            match &cfg.placement {
+                Placement::Random => {
+                    let p = packing::random(&cavity, &radius, cfg.seed)?;
+                    (p, vec![DVec3::ZERO; n], vec![DVec3::ZERO; n])
+                }
+                Placement::Lattice => {
+                    let p = packing::lattice(&cavity, &radius)?;
+                    (p, vec![DVec3::ZERO; n], vec![DVec3::ZERO; n])
+                }
+                Placement::Explicit { particles } => {
+                    // Species order of the explicit list defines the ids.
+                    radius.clear();
+                    mass.clear();
+                    inertia.clear();
+                    species.clear();
+                    for p in particles {
+                        let s = &cfg.species[p.species];
+                        radius.push(s.radius_m);
+                        mass.push(s.mass_kg());
+                        inertia.push(s.inertia_kg_m2());
+                        species.push(p.species as u16);
+                    }
+                    (
+                        particles
+                            .iter()
+                            .map(|p| DVec3::from_array(p.position_m))
+                            .collect(),
+                        particles
+                            .iter()
+                            .map(|p| DVec3::from_array(p.velocity_m_per_s))
+                            .collect(),
+                        particles
+                            .iter()
+                            .map(|p| DVec3::from_array(p.angular_velocity_rad_per_s))
+                            .collect(),
+                    )
+                }
+            };
+
+        // rapier world (settings measured on rapier 0.36: docs/dem.md, "What rapier does").
+        let (world, flywheel, handles) = build_world(
+            derived.dt_s,
+            0.1 * cfg.cavity.height_m,
+            &radius,
+            &mass,
+            &inertia,
+            (&positions, &velocities, &spins),
+        );
+        let radius_max = radius.iter().fold(0.0_f64, |m, r| m.max(*r));
+
+        let g = DVec3::from_array(cfg.gravity_m_per_s2);
+        let mut sim = Self {
+            derived,
+            world,
+            flywheel,
+            handles,
+            cavity,
+            law,
+            radius,
+            mass,
+            inertia,
+            species,
+            pp_props,
+            pw_props,
+            pos: positions,
+            vel: velocities,
+            omg: spins,
+            force: vec![DVec3::ZERO; n],
+            torque: vec![DVec3::ZERO; n],
+            pairs: Vec::new(),
+            verlet_ref: Vec::new(),
+            skin_m: SKIN * radius_max,
+            rebuilds: 0,
+            records: Vec::new(),
+            pp_hist: vec![Vec::new(); n],
+            pp_hist_spare: vec![Vec::new(); n],
+            pw_hist: vec![Vec::new(); n],
+            gravity: g,
+            phase: Phase::Running,
+            time_s: 0.0,
+            steps: 0,
+            theta: 0.0,
+            theta_prev: 0.0,
+            theta_dot: 0.0,
+            xd: 0.0,
+            vd: 0.0,
+            u: 0.0,
+            v: 0.0,
+            energy: EnergyTerms::default(),
+            energy_start: EnergyTerms::default(),
+            turnover_j: 0.0,
+            last: Sample::default(),
+            cfg,
+        };
+        sim.refresh_sample()?;
+        sim.energy_start = sim.last.energy;
+        Ok(sim)
+    }
+
+    /// The derived quantities of a configuration (validated) without building a simulation:
+    /// what `pidlab scene check` prints and what the time-step checks use.
+    pub fn derive(cfg: &SimConfig) -> Result<Derived> {
+        cfg.validate()?;
+        let (beta, _, pw) = contact_props(cfg)?;
+        let mass: Vec<f64> = match &cfg.placement {
+            Placement::Explicit { particles } => particles
+                .iter()
+                .map(|p| cfg.species[p.species].mass_kg())
+                .collect(),
+            _ => cfg
+                .species
+                .iter()
+                .flat_map(|s| std::iter::repeat_n(s.mass_kg(), s.count as usize))
+                .collect(),
+        };
+        derive(cfg, &Cavity::new(cfg.cavity), &pw, beta, &mass)
+    }
+
+    /// Derived quantities (time step, critical times, inertance, masses).
+    pub fn derived(&self) -> &Derived {
+        &self.derived
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+
+    /// Time since the start of the run. s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Steps taken (settling included).
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The scalars at `sample().t_s`: the state at the start of the last step and the forces
+    /// computed from it (so that every field refers to one instant).
+    pub fn sample(&self) -> &Sample {
+        &self.last
+    }
+
+    /// Number of particles.
+    pub fn particle_count(&self) -> usize {
+        self.radius.len()
+    }
+
+    /// Particle states at `sample().t_s` (the start of the last step), in id order.
+    pub fn particles(&self) -> Vec<ParticleState> {
+        (0..self.radius.len())
+            .map(|i| ParticleState {
+                id: i as u32,
+                species: self.species[i],
+                radius_m: self.radius[i],
+                position_m: self.pos[i].to_array(),
+                velocity_m_per_s: self.vel[i].to_array(),
+                angular_velocity_rad_per_s: self.omg[i].to_array(),
+            })
+            .collect()
+    }
+
+    /// Settles the particles under gravity with the flywheel held, for `duration_s`; then the
+    /// run clock and the energy audit restart at zero (the settled state starts the run).
+    pub fn settle(&mut self, duration_s: f64) -> Result<()> {
+        if !(duration_s >= 0.0 && duration_s.is_finite()) {
+            return Err(Error::config("particles.settle_s", duration_s, ">= 0"));
+        }
+        self.phase = Phase::Settling;
+        let n = (duration_s / self.derived.dt_s).round() as u64;
+        for _ in 0..n {
+            self.step()?;
+        }
+        self.phase = Phase::Running;
+        self.time_s = 0.0;
+        self.theta_prev = self.theta;
+        self.energy = EnergyTerms::default();
+        self.refresh_sample()?;
+        self.energy_start = self.last.energy;
+        self.turnover_j = 0.0;
+        Ok(())
+    }
+
+    /// Advances one step.
+    pub fn step(&mut self) -> Result<()> {
+        let dt = self.derived.dt_s;
+        let t = self.time_s;
+        self.read_state();
+        self.check_finite()?;
+        self.collect_pairs();
+        // Flywheel kinematics at t.
+        let coupled = matches!(
+            (&self.phase, &self.cfg.drive),
+            (Phase::Running, Drive::Coupled { .. })
+        );
+        let (theta, theta_dot, theta_ddot_prescribed) = if coupled {
+            (self.theta, self.theta_dot, 0.0)
+        } else {
+            self.prescribed(t)
+        };
+        let sc = self.contacts(theta, theta_dot, dt)?;
+        // Structure and screw (coupled), same symplectic Euler as rapier's.
+        let mut s = Sample {
+            t_s: t,
+            theta_rad: theta,
+            omega_rad_per_s: theta_dot,
+            torque_particles_n_m: sc.torque,
+            contacts: sc.count,
+            max_overlap_ratio: sc.max_ratio,
+            ..Default::default()
+        };
+        let mut e = self.energy;
+        self.advance_drive(&mut s, &mut e, &sc, theta_ddot_prescribed);
+        // Contact dissipation: the work of the damping, friction and rolling forces of step n
+        // over the displacement of that step (the velocities of n + ½), less the spring energy
+        // they stored. This is the work the integrator actually does.
+        let nn = match (&self.phase, &self.cfg.drive) {
+            (Phase::Running, Drive::Coupled { count, .. }) => f64::from(*count),
+            _ => 1.0,
+        };
+        let (dn, dtg, dr) =
+            self.half_step_dissipation(dt, (self.theta - self.theta_prev) / (2.0 * dt));
+        self.theta_prev = theta;
+        e.diss_normal_j += nn * dn;
+        e.diss_tangential_j += nn * dtg;
+        e.diss_rolling_j += nn * dr;
+        self.turnover_j = self.turnover_j.max(s.energy.turnover_j(&self.energy_start));
+        s.energy_closure_error = if self.turnover_j > 0.0 {
+            s.energy.residual_j(&self.energy_start).abs() / self.turnover_j
+        } else {
+            0.0
+        };
+        self.last = s;
+        self.energy = e;
+
+        // Hand the forces to rapier and integrate.
+        self.integrate();
+        self.time_s += dt;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// Checks the state for non-finite values.
+    pub fn check_finite(&self) -> Result<()> {
+        for i in 0..self.radius.len() {
+            if !(self.pos[i].is_finite() && self.vel[i].is_finite() && self.omg[i].is_finite()) {
+                return Err(Error::NonFinite {
+                    time_s: self.time_s,
+                    what: format!("particle {i}"),
+                });
+            }
+        }
+        for (name, v) in [
+            ("u", self.u),
+            ("u_dot", self.v),
+            ("x_d", self.xd),
+            ("x_d_dot", self.vd),
+            ("theta", self.theta),
+        ] {
+            if !v.is_finite() {
+                return Err(Error::NonFinite {
+                    time_s: self.time_s,
+                    what: name.to_string(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// A hash of the complete dynamic state (bits of every position, velocity and spin, and the
+    /// structure/screw state), for determinism tests.
+    pub fn state_hash(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |x: f64| {
+            for b in x.to_bits().to_le_bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        for h_body in &self.handles {
+            let b = &self.world.bodies[*h_body];
+            for v in [b.translation(), b.linvel(), b.angvel()] {
+                eat(v.x);
+                eat(v.y);
+                eat(v.z);
+            }
+        }
+        for v in [self.u, self.v, self.xd, self.vd, self.theta, self.theta_dot] {
+            eat(v);
+        }
+        h
+    }
+}

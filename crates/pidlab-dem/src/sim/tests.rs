@@ -1,0 +1,83 @@
+//! Unit tests of the stepping loop.
+
+use super::*;
+use crate::config::Drive;
+use crate::config::{CavityConfig, Material, SolverConfig, Species};
+use crate::contact::{DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
+
+#[test]
+fn broad_phase_candidates_contain_every_touching_pair() {
+    // rapier's intersection graph is one step old; the sensor skin must make it a superset
+    // of the pairs that overlap now. Checked against brute force over a violent run.
+    let mat = Material {
+        youngs_modulus_pa: 1e8,
+        poisson_ratio: 0.3,
+    };
+    let cfg = SimConfig {
+        seed: 3,
+        gravity_m_per_s2: [0.0, 0.0, -9.81],
+        screw_lead_m: 0.01,
+        flywheel_inertia_kg_m2: 0.03,
+        cavity: CavityConfig {
+            inner_radius_m: 0.03,
+            outer_radius_m: 0.08,
+            height_m: 0.02,
+            baffles: 8,
+            baffle_thickness_m: 0.002,
+        },
+        species: vec![
+            Species {
+                count: 150,
+                radius_m: 0.004,
+                density_kg_per_m3: 7800.0,
+                material: mat,
+            },
+            Species {
+                count: 50,
+                radius_m: 0.003,
+                density_kg_per_m3: 7800.0,
+                material: mat,
+            },
+        ],
+        wall: mat,
+        contact: ContactLaw {
+            normal: NormalLaw::Hertz,
+            damping: DampingLaw::Restitution {
+                variant: RestitutionVariant::Liggghts,
+            },
+            rolling: RollingLaw::Cdt,
+            restitution: 0.5,
+            sliding_friction: 0.3,
+            rolling_friction: 0.01,
+        },
+        placement: Placement::Random,
+        drive: Drive::Rotation {
+            amplitude_rad: 0.5,
+            frequency_hz: 2.5,
+            ramp_cycles: 0.0,
+        },
+        solver: SolverConfig::default(),
+    };
+    let mut sim = Simulation::new(cfg).unwrap();
+    let n = sim.particle_count();
+    let mut checked = 0;
+    for k in 0..3000 {
+        sim.step().unwrap();
+        if k % 25 == 0 {
+            sim.read_state();
+            sim.collect_pairs();
+            for i in 0..n {
+                for j in i + 1..n {
+                    if (sim.pos[j] - sim.pos[i]).length() < sim.radius[i] + sim.radius[j] {
+                        assert!(
+                            sim.pairs.binary_search(&(i as u32, j as u32)).is_ok(),
+                            "pair ({i}, {j}) missed at step {k}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "only {checked} touching pairs seen");
+}
