@@ -297,7 +297,7 @@ fn validate_writes_the_report_with_stable_keys() {
             "--set",
             "particles.settle_s=0.05",
             "--frequencies-hz",
-            "3,4",
+            "4,3",
             "--amplitudes-m",
             "0.0004",
             "--cycles",
@@ -313,6 +313,15 @@ fn validate_writes_the_report_with_stable_keys() {
     assert_eq!(v["inertance_pass"], true);
     let rows = v["coefficients"].as_array().unwrap();
     assert_eq!(rows.len(), 2);
+    // Given unsorted, the grid runs (and reports, and maps) in ascending order.
+    assert_eq!(rows[0]["frequency_hz"], 3.0);
+    assert_eq!(rows[1]["frequency_hz"], 4.0);
+    // The verdicts are in report.json, with the range they were judged by.
+    let verdicts = v["verdicts"].as_array().unwrap();
+    assert_eq!(verdicts.len(), 7);
+    assert!(verdicts.iter().all(|x| x["agrees"].is_boolean()));
+    assert_eq!(v["agreement_range"][0], 0.8);
+    assert!(v["dt_s"].as_f64().unwrap() > 0.0);
     for k in [
         "frequency_hz",
         "amplitude_m",
@@ -332,6 +341,8 @@ fn validate_writes_the_report_with_stable_keys() {
         "m_eq.svg",
         "loops_0.svg",
         "energy_per_cycle.svg",
+        "c_eq_map.svg",
+        "dynamic_stiffness_map.svg",
     ] {
         assert!(d.join(f).exists(), "{f}");
     }

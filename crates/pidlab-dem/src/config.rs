@@ -126,13 +126,20 @@ impl GroundAcceleration {
                 dt_s,
                 values_m_per_s2: v,
             } => {
-                if t < 0.0 || v.is_empty() {
+                // Index arithmetic in f64 first: a zero, negative or NaN spacing, or a time
+                // far past the record, must not overflow the cast or the index (validate()
+                // refuses such a spacing; this stays safe without it).
+                let x = t / dt_s;
+                if x.is_nan() || x < 0.0 || v.is_empty() {
                     return 0.0;
                 }
-                let x = t / dt_s;
+                // The last sample holds for one spacing, then 0 (as before: x in [n−1, n)).
+                if x >= v.len() as f64 {
+                    return 0.0;
+                }
                 let i = x.floor() as usize;
-                if i + 1 >= v.len() {
-                    return if i + 1 == v.len() { v[i] } else { 0.0 };
+                if i + 1 == v.len() {
+                    return v[i];
                 }
                 let s = x - i as f64;
                 v[i] + s * (v[i + 1] - v[i])
@@ -404,7 +411,7 @@ impl SimConfig {
                 structure,
                 count,
                 series_stiffness_n_per_m,
-                ..
+                ground,
             } => {
                 positive("structure.mass_kg", structure.mass_kg)?;
                 positive("structure.stiffness_n_per_m", structure.stiffness_n_per_m)?;
@@ -419,6 +426,31 @@ impl SimConfig {
                     return Err(Error::config("damper.count", count, ">= 1"));
                 }
                 positive("damper.series_stiffness_n_per_m", *series_stiffness_n_per_m)?;
+                if let GroundAcceleration::Sampled {
+                    dt_s,
+                    values_m_per_s2,
+                } = ground
+                {
+                    positive("excitation.dt_s", *dt_s)?;
+                    if values_m_per_s2.is_empty() {
+                        return Err(Error::config(
+                            "excitation",
+                            "0 samples",
+                            "at least one sample",
+                        ));
+                    }
+                    if let Some((i, v)) = values_m_per_s2
+                        .iter()
+                        .enumerate()
+                        .find(|(_, v)| !v.is_finite())
+                    {
+                        return Err(Error::config(
+                            &format!("excitation sample {i}"),
+                            v,
+                            "a finite acceleration",
+                        ));
+                    }
+                }
             }
         }
         match self.solver.time_step {
@@ -471,5 +503,63 @@ impl SimConfig {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sampled(dt_s: f64, values: &[f64]) -> GroundAcceleration {
+        GroundAcceleration::Sampled {
+            dt_s,
+            values_m_per_s2: Arc::from(values.to_vec()),
+        }
+    }
+
+    #[test]
+    fn sampled_ground_interpolates_and_is_zero_outside() {
+        let g = sampled(0.1, &[0.0, 1.0, 3.0]);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(g.at(0.05), 0.5));
+        assert!(close(g.at(0.15), 2.0));
+        assert!(close(g.at(0.2), 3.0));
+        assert!(close(g.at(0.25), 3.0));
+        assert_eq!(g.at(0.31), 0.0);
+        assert_eq!(g.at(-1.0), 0.0);
+        assert_eq!(g.at(1e300), 0.0);
+    }
+
+    #[test]
+    fn a_zero_or_nan_spacing_neither_overflows_nor_indexes_out_of_bounds() {
+        // Regression: `Sampled { dt_s: 0 }` made t/dt infinite, and the cast to usize then
+        // overflowed `i + 1` (debug) or indexed past the end.
+        for dt in [0.0, -0.1, f64::NAN] {
+            let g = sampled(dt, &[1.0, 2.0]);
+            for t in [0.0, 0.5, 10.0] {
+                assert!(g.at(t).is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn validate_refuses_a_zero_spacing_and_a_non_finite_sample() {
+        let mut cfg = crate::bench_scene::annulus_riggle(10, false);
+        let coupled = |ground| Drive::Coupled {
+            structure: Structure {
+                mass_kg: 1.2e6,
+                stiffness_n_per_m: 1.8e8,
+                damping_ratio: 0.02,
+            },
+            count: 1,
+            series_stiffness_n_per_m: 1e6,
+            ground,
+        };
+        cfg.drive = coupled(sampled(0.0, &[1.0]));
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains("excitation.dt_s"), "{e}");
+        cfg.drive = coupled(sampled(0.01, &[1.0, f64::NAN]));
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains("excitation sample 1"), "{e}");
     }
 }

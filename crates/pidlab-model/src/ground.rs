@@ -300,6 +300,8 @@ pub fn read_csv(path: &Path) -> Result<Record> {
         std::fs::read_to_string(path).map_err(|e| rec_err(path, 0, format!("cannot read: {e}")))?;
     let mut t = Vec::new();
     let mut a = Vec::new();
+    // The 1-based line of each sample, so that every problem names its line.
+    let mut lines = Vec::new();
     for (k, line) in text.lines().enumerate() {
         let l = line.trim();
         if l.is_empty() || l.starts_with('#') {
@@ -319,6 +321,7 @@ pub fn read_csv(path: &Path) -> Result<Record> {
             (Ok(x), Ok(y)) if x.is_finite() && y.is_finite() => {
                 t.push(x);
                 a.push(y);
+                lines.push(k + 1);
             }
             _ if t.is_empty() => continue, // a header line
             _ => {
@@ -331,22 +334,37 @@ pub fn read_csv(path: &Path) -> Result<Record> {
         }
     }
     if t.len() < 2 {
-        return Err(rec_err(path, 0, "fewer than two samples"));
+        return Err(rec_err(
+            path,
+            lines.first().copied().unwrap_or(0),
+            format!("{} sample(s): at least two rows t,a are needed", t.len()),
+        ));
     }
     let dt = t[1] - t[0];
     if dt.is_nan() || dt <= 0.0 {
-        return Err(rec_err(path, 0, format!("time step {dt} is not positive")));
+        return Err(rec_err(
+            path,
+            lines[1],
+            format!(
+                "t = {} after t = {}: times must increase (time step {dt} is not positive)",
+                t[1], t[0]
+            ),
+        ));
     }
     for (i, w) in t.windows(2).enumerate() {
-        if ((w[1] - w[0]) - dt).abs() > 1e-6 * dt {
+        let step = w[1] - w[0];
+        if step <= 0.0 {
             return Err(rec_err(
                 path,
-                0,
-                format!(
-                    "times are not uniformly spaced (sample {}: step {} vs {dt})",
-                    i + 2,
-                    w[1] - w[0]
-                ),
+                lines[i + 1],
+                format!("t = {} after t = {}: times must increase", w[1], w[0]),
+            ));
+        }
+        if (step - dt).abs() > 1e-6 * dt {
+            return Err(rec_err(
+                path,
+                lines[i + 1],
+                format!("times are not uniformly spaced (step {step} here, {dt} at the start)"),
             ));
         }
     }
@@ -492,6 +510,24 @@ mod tests {
             e.contains("missing.csv") && e.contains("cannot read"),
             "{e}"
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn times_that_go_backwards_name_their_line() {
+        // Regression: a record whose times go backwards was reported at `file:0`.
+        let dir = std::env::temp_dir().join(format!("pidlab-ground-back-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("back.csv");
+        std::fs::write(&csv, "t,a\n# comment\n0,0\n0.01,1\n0.02,2\n0.015,3\n").unwrap();
+        let e = read_record(&csv).unwrap_err().to_string();
+        assert!(e.contains("back.csv:6") && e.contains("increase"), "{e}");
+        std::fs::write(&csv, "t,a\n0.01,0\n0.0,1\n").unwrap();
+        let e = read_record(&csv).unwrap_err().to_string();
+        assert!(e.contains("back.csv:3") && e.contains("increase"), "{e}");
+        std::fs::write(&csv, "t,a\n0,0\n0.01,1\n0.03,2\n").unwrap();
+        let e = read_record(&csv).unwrap_err().to_string();
+        assert!(e.contains("back.csv:4") && e.contains("uniformly"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
