@@ -1,4 +1,4 @@
-//! End-to-end tests of the `pidlab` binary: the CLI.md contract (commands, JSON keys) and the
+//! End-to-end tests of the `pidlab` binary: the docs/cli.md contract (commands, JSON keys) and the
 //! one-line errors for bad input.
 
 use std::process::{Command, Output};

@@ -149,7 +149,7 @@ fn hertz_contact_time_matches_theory() {
 #[test]
 fn effective_restitution_equals_requested() {
     // Both variants, wall and pair. At a step of 0.05 of the Rayleigh time (~70 steps per
-    // contact) the restitution must equal the request within 1 % (DEM.md §3). At the default
+    // contact) the restitution must equal the request within 1 % (docs/dem.md §3). At the default
     // 0.15 (~23 steps) symplectic Euler's first-order damping lag costs up to ~1.2 %; 2 % is
     // asserted there so that the default stays honest.
     for variant in [RestitutionVariant::Liggghts, RestitutionVariant::Clipped] {
@@ -291,7 +291,7 @@ fn flywheel_torque_balances_particle_angular_momentum() {
 fn rigid_lock_adds_orbital_inertance() {
     // One frictionless particle per sector, wedged between its two baffles (1 µm preload each)
     // against the outer cylinder: it cannot move relative to the cavity, so under a prescribed
-    // x_d(t) the particles add the inertance Σ m_i ρ_i² (2π/P)² (MODEL.md §4, VALIDATION.md).
+    // x_d(t) the particles add the inertance Σ m_i ρ_i² (2π/P)² (docs/model.md §4, docs/validation.md).
     let nb = 21u32;
     let (r_in, r_out) = (0.03, 0.03 + 2.0 * R + 1e-6);
     let rho_c = 0.5 * (r_in + r_out);
@@ -355,7 +355,7 @@ fn rigid_lock_adds_orbital_inertance() {
 
 #[test]
 fn empty_cavity_screw_force_is_inertance_times_acceleration() {
-    // No particles: F_IS = m_in ẍ_d exactly (VALIDATION.md V1).
+    // No particles: F_IS = m_in ẍ_d exactly (docs/validation.md V1).
     let mut cfg = base(0, 8, 0.02);
     cfg.drive = Drive::ScrewDisplacement {
         amplitude_m: 0.003,

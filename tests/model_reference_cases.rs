@@ -1,4 +1,4 @@
-//! Named reference cases of the equivalent linear model (MODEL.md), each against a closed form
+//! Named reference cases of the equivalent linear model (docs/model.md), each against a closed form
 //! or an independent computation, with its tolerance justified.
 
 use pidlab_model::design::{self, DesignTarget};
@@ -279,7 +279,7 @@ fn time_history_approaches_the_exact_stationary_variance() {
 #[test]
 fn table2_reproduces_within_printed_precision() {
     // Each recomputed value must be within one unit of the printed last digit, or within 1.5 %
-    // (the spread MODEL.md reports for Decisions 1–5). One cell is a known misprint.
+    // (the spread docs/model.md reports for Decisions 1–5). One cell is a known misprint.
     let rows = pidlab_model::table2::recompute(&Default::default()).unwrap();
     assert_eq!(rows.len(), 12);
     let unit = |v: f64| {
@@ -301,7 +301,7 @@ fn table2_reproduces_within_printed_precision() {
         ];
         for (name, got, printed) in pairs {
             if r.condition == "ISS-1" && r.method.label() == "M2" && name == "gamma_fd" {
-                // Known misprint (MODEL.md): printed 1.48; ≈ 1.39 follows from the model.
+                // Known misprint (docs/model.md): printed 1.48; ≈ 1.39 follows from the model.
                 assert!((got - 1.39).abs() < 0.01, "M2 ISS-1 gamma_fd = {got}");
                 assert!(!r.note.is_empty());
                 continue;
@@ -325,7 +325,7 @@ fn table2_reproduces_within_printed_precision() {
 
 #[test]
 fn performance_cost_psi_readings_match_the_spec() {
-    // MODEL.md §8: the paper's M1 IWN-1 design has ψ = 1.49 in the mean-square reading
+    // docs/model.md §7: the paper's M1 IWN-1 design has ψ = 1.49 in the mean-square reading
     // (active) and the RMS-reading optimum moves to ξ2 ≈ 0.0172, δ1 ≈ 0.069.
     let p = PidParams {
         mu: 0.048,
@@ -351,7 +351,7 @@ fn performance_cost_psi_readings_match_the_spec() {
     let d = design::performance_cost(&t).unwrap();
     assert!((d.design.xi2 - 0.0172).abs() < 0.0001);
     assert!((d.design.delta1 - 0.069).abs() < 0.001);
-    // The reduced 1-D solve and the general COBYLA search agree (MODEL.md: SLSQP agreed to 1e-5).
+    // The reduced 1-D solve and the general COBYLA search agree (docs/model.md: SLSQP agreed to 1e-5).
     let (a, b) = (d.reduced.unwrap(), d.general.unwrap());
     assert!((a.gamma_fd / b.gamma_fd - 1.0).abs() < 1e-5);
     assert!((a.mu / b.mu - 1.0).abs() < 1e-3);

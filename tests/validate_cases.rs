@@ -1,4 +1,4 @@
-//! Validator reference cases (VALIDATION.md V1, V3 limits).
+//! Validator reference cases (docs/validation.md V1, V3 limits).
 
 use pidlab_dem::contact::{DampingLaw, NormalLaw};
 use pidlab_dem::{CavityConfig, Drive, InitialParticle, Placement, SimConfig};
@@ -63,7 +63,7 @@ fn wedged() -> (SimConfig, u32, f64) {
 fn v3_stiff_linear_springs_match_the_exact_linear_particle_impedance() {
     // The wedged spheres with the linear contact law (k = 2e4 N/m, the paper's dashpot ζ = 0.2):
     // each sphere sits between two baffle springs, an oscillator of stiffness 2k and dashpot 2c
-    // along the flywheel's tangent. MODEL.md §4's exact impedance then gives the added
+    // along the flywheel's tangent. docs/model.md §4's exact impedance then gives the added
     // inertance −Re Z/ω² and damping Im Z/ω per sphere, times (2πρ/P)². At 3 Hz, ω/ω_i = 0.004,
     // so Z is the sphere's mass to 5e-5 and the damping ~1e-9 of m ω: the identification must
     // match within 1 % and find |c_eq| below 1 % of m_eq ω.

@@ -1,4 +1,4 @@
-//! `pidlab`: the command line of the pidlab toolkit (CLI.md). Every `--json` prints one JSON
+//! `pidlab`: the command line of the pidlab toolkit (docs/cli.md). Every `--json` prints one JSON
 //! object on stdout; errors exit non-zero with a one-line message naming the flag, the value
 //! and what is allowed.
 

@@ -35,7 +35,7 @@ pub fn run(c: ModelCommand) -> Result<()> {
 
 // ---------------------------------------------------------------- coefficients
 
-/// Device geometry, particles and contact. Defaults are the SCENE.md example device (steel-like
+/// Device geometry, particles and contact. Defaults are the example device of docs/scenes.md (steel-like
 /// particles with the scene's softened E = 1e8 Pa).
 #[derive(Debug, Args)]
 #[command(allow_negative_numbers = true)]
@@ -105,7 +105,7 @@ pub struct CoefficientsArgs {
     /// Gravity g, m/s².
     #[arg(long, default_value_t = 9.81, value_parser = finite)]
     gravity_m_per_s2: f64,
-    /// Print one JSON object (CLI.md keys) instead of a table.
+    /// Print one JSON object (docs/cli.md keys) instead of a table.
     #[arg(long)]
     json: bool,
 }
@@ -252,7 +252,7 @@ fn coefficients(a: CoefficientsArgs) -> Result<()> {
             "lambda, consistent (1 + |T|)",
             c.lambda_consistent,
             "-",
-            "MODEL.md D6",
+            "model.md D6",
         ),
         (
             "c_d = lambda_paper c_n",
@@ -270,13 +270,13 @@ fn coefficients(a: CoefficientsArgs) -> Result<()> {
             "c_d, consistent",
             c.damping_consistent_n_s_per_m,
             "N s/m",
-            "MODEL.md D6",
+            "model.md D6",
         ),
         (
             "k_d, consistent",
             c.stiffness_consistent_n_per_m,
             "N/m",
-            "MODEL.md D6",
+            "model.md D6",
         ),
         (
             "linear particles: added inertance",

@@ -44,7 +44,7 @@ pub struct OptimizeArgs {
     /// Lower bound ψ0 of the performance–cost index (Eq. 47; dimensionless).
     #[arg(long, default_value_t = 1.5, value_parser = finite)]
     psi0: f64,
-    /// Reading of ψ: mean-square (paper) or RMS values (MODEL.md Decision 3).
+    /// Reading of ψ: mean-square (paper) or RMS values (docs/model.md Decision 3).
     #[arg(long, value_enum, default_value = "mean-square")]
     psi_reading: PsiArg,
     /// Print one JSON object (keys mu, xi2, delta1, delta2, gamma_u, gamma_fd, psi).

@@ -1,5 +1,5 @@
 //! Effective restitution of a single normal impact under the restitution-based damping, from
-//! the non-dimensional impact ODE, and the β that makes it equal a requested e (DEM.md §3 (a):
+//! the non-dimensional impact ODE, and the β that makes it equal a requested e (docs/dem.md §3 (a):
 //! clipping the force at zero with the closed-form β gives 0.718 for 0.7, so β must be
 //! recalibrated for the clipped variant).
 //!
@@ -111,7 +111,7 @@ mod tests {
 
     #[test]
     fn closed_form_beta_gives_requested_restitution_unclipped() {
-        // DEM.md: LIGGGHTS' law (attractive end allowed) gives e exactly (0.7000 for 0.7); the
+        // docs/dem.md: LIGGGHTS' law (attractive end allowed) gives e exactly (0.7000 for 0.7); the
         // ODE agrees to 1e-6 (RK4 at 1e-4 of the contact time).
         for e in [0.3, 0.5, 0.7, 0.9] {
             let got = hertz_restitution(beta_of_restitution(e), false).unwrap();
@@ -123,7 +123,7 @@ mod tests {
 
     #[test]
     fn clipping_raises_restitution_and_recalibration_restores_it() {
-        // DEM.md: clipped with the closed-form β: 0.718 for 0.7, 0.550 for 0.5.
+        // docs/dem.md: clipped with the closed-form β: 0.718 for 0.7, 0.550 for 0.5.
         let c7 = hertz_restitution(beta_of_restitution(0.7), true).unwrap();
         let c5 = hertz_restitution(beta_of_restitution(0.5), true).unwrap();
         assert!((c7 - 0.718).abs() < 0.002, "{c7}");

@@ -1,4 +1,4 @@
-//! The analytic cavity (DEM.md §1, §5): annulus with floor, lid and radial baffles, evaluated in
+//! The analytic cavity (docs/dem.md §1, §5): annulus with floor, lid and radial baffles, evaluated in
 //! the flywheel frame. Exact surfaces, no faceting; each wall feature has a stable id for the
 //! contact history.
 

@@ -1,4 +1,4 @@
-//! Energy audit of a run (DEM.md §6).
+//! Energy audit of a run (docs/dem.md §6).
 
 use serde::{Deserialize, Serialize};
 

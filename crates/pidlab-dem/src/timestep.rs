@@ -1,4 +1,4 @@
-//! Critical times of the contact problem (DEM.md §4).
+//! Critical times of the contact problem (docs/dem.md §4).
 
 /// Rayleigh time π R √(ρ/G)/(0.1631ν + 0.8766), G = E/(2(1+ν)). s.
 pub fn rayleigh_time_s(radius_m: f64, density: f64, youngs_modulus_pa: f64, poisson: f64) -> f64 {

@@ -1,4 +1,4 @@
-//! MCAP logs that Foxglove replays with no setup (`shared/spec/LOGGING.md`): one writer on its
+//! MCAP logs that Foxglove replays with no setup (docs/logging.md): one writer on its
 //! own foxglove context, simulation-time stamps on every message, `/tf` frames
 //! `world → structure → flywheel`, the particles as `SceneUpdate` spheres or a `PointCloud`, the
 //! cavity and flywheel geometry, flat JSON time series, run metadata and the scene attached.

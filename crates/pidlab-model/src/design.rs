@@ -6,7 +6,7 @@ use crate::{Error, PidParams, Result, Spectrum, TmdParams, check};
 use roots::{SimpleConvergency, find_root_brent};
 use serde::{Deserialize, Serialize};
 
-/// Lower and upper bounds of μ, ξ2 and δ1 in the performance–cost problem (MODEL.md Decision 11).
+/// Lower and upper bounds of μ, ξ2 and δ1 in the performance–cost problem (docs/model.md Decision 11).
 pub const BOUNDS: (f64, f64) = (0.01, 1.0);
 
 /// What a design must achieve and under which conditions.
@@ -199,7 +199,7 @@ pub fn fixed_point_parameters(mu: f64, delta2: f64) -> Result<(f64, f64)> {
     Ok((delta1, xi2))
 }
 
-/// M2 (MODEL.md Decision 12): δ1*, ξ2* from Eq. 45, with μ solved so that γ_U (with ξ1 kept)
+/// M2 (docs/model.md Decision 12): δ1*, ξ2* from Eq. 45, with μ solved so that γ_U (with ξ1 kept)
 /// equals the target. The smallest such μ is returned.
 pub fn fixed_point(t: &DesignTarget) -> Result<Design> {
     t.validate()?;
@@ -242,7 +242,7 @@ fn lowest(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Den Hartog TMD (MODEL.md Decision 5) with μ solved so that γ_U equals the target.
+/// Den Hartog TMD (docs/model.md Decision 5) with μ solved so that γ_U equals the target.
 pub fn tmd(t: &DesignTarget) -> Result<Design> {
     t.validate()?;
     let gamma = |mu: f64| -> Result<f64> {
@@ -298,7 +298,7 @@ pub struct PerformanceCost {
 /// Constraint tolerance accepted from the general optimiser (γ_U and ψ are O(1)).
 const FEASIBILITY_TOL: f64 = 1e-7;
 
-/// M1 (Eqs. 46–47, MODEL.md Decision 11): minimise σ_Fd over (μ, ξ2, δ1) ∈ [0.01, 1]³ subject to
+/// M1 (Eqs. 46–47, docs/model.md Decision 11): minimise σ_Fd over (μ, ξ2, δ1) ∈ [0.01, 1]³ subject to
 /// γ_U ≤ target and ψ ≥ ψ0. Solved twice: a 1-D search over μ with both constraints active (ξ2
 /// from ψ = ψ0, δ1 the root of γ_U = target with the lower σ_Fd), and a general multi-start
 /// COBYLA over the three variables; the better feasible design is returned.

@@ -1,4 +1,4 @@
-//! Device coefficients of the PID (MODEL.md §1, §3, §4): flywheel inertia and inertance,
+//! Device coefficients of the PID (docs/model.md §1, §3, §4): flywheel inertia and inertance,
 //! rolling friction, Hertz contact, the particle transmissibility, and the equivalent damping
 //! and stiffness through λ in the paper's forms and the consistent form, with the exact
 //! linear-particle impedance beside them.
@@ -63,7 +63,7 @@ pub fn effective_modulus_pa(e_i: f64, nu_i: f64, e_j: f64, nu_j: f64) -> f64 {
 }
 
 /// Hertz coefficient k_n = (4/3) E* √r_i of F = k_n δ^{3/2} (Eq. 17, best reading).
-/// Unit N/m^1.5, **not** N/m (MODEL.md Decision 7).
+/// Unit N/m^1.5, **not** N/m (docs/model.md Decision 7).
 pub fn hertz_coefficient_n_per_m1_5(effective_modulus_pa: f64, particle_radius_m: f64) -> f64 {
     4.0 / 3.0 * effective_modulus_pa * particle_radius_m.sqrt()
 }
@@ -109,7 +109,7 @@ fn lambda_prefactor(lever_arm_m: f64, flywheel_radius_m: f64, lead_m: f64) -> f6
     4.0 * PI * PI * lever_arm_m * flywheel_radius_m / lead_m.powi(2)
 }
 
-/// Consistent λ (MODEL.md §4 (C), Decision 6): (4π² R_i r/P²)(1 ± |T|), "+" for stage 1.
+/// Consistent λ (docs/model.md §4 (C), Decision 6): (4π² R_i r/P²)(1 ± |T|), "+" for stage 1.
 pub fn lambda_consistent(
     lever_arm_m: f64,
     flywheel_radius_m: f64,
@@ -164,7 +164,7 @@ pub fn q_eq25(
 }
 
 /// Impedance of one particle treated exactly as a linear oscillator on the cavity wall
-/// (MODEL.md §4, caveat): Z(iω0) = −m_iω0²(k_n + iω0c_n)/(k_n − m_iω0² + iω0c_n), so that the
+/// (docs/model.md §4, caveat): Z(iω0) = −m_iω0²(k_n + iω0c_n)/(k_n − m_iω0² + iω0c_n), so that the
 /// wall force is Z·x_wall. N/m (complex).
 pub fn linear_particle_impedance(mass_kg: f64, k_n: f64, c_n: f64, omega0: f64) -> Complex<f64> {
     let num = Complex::new(k_n, omega0 * c_n) * (-mass_kg * omega0 * omega0);
@@ -405,7 +405,7 @@ mod tests {
         // In N/mm^1.5 with r in mm: E* in N/mm² = e_star·1e-6.
         let k_mm = hertz_coefficient_n_per_m1_5(e_star * 1e-6, 5.0);
         assert!((k_mm / k_m / 10f64.powf(-4.5) - 1.0).abs() < 1e-12);
-        // Steel, r_i = 5 mm: 1.07e10 N/m^1.5 (MODEL.md §3); tangent at 1 µm ≈ 1.6e7 N/m.
+        // Steel, r_i = 5 mm: 1.07e10 N/m^1.5 (docs/model.md §3); tangent at 1 µm ≈ 1.6e7 N/m.
         assert!((k_m / 1.07e10 - 1.0).abs() < 0.01);
         let k_lin = hertz_tangent_stiffness_n_per_m(k_m, 1e-6);
         assert!((k_lin / 1.6e7 - 1.0).abs() < 0.01);
@@ -429,7 +429,7 @@ mod tests {
     #[test]
     fn linear_particle_is_added_inertance_at_low_frequency() {
         // ω0 ≪ ω_i: Z ≈ −m_i ω0² (pure mass) plus the damping Im Z/ω0 = m_i² ω0⁴ c_n/k_n² to
-        // leading order. (MODEL.md §4 prints "m_i² ω0² c_n/k_n²", which is not a damping
+        // leading order. (docs/model.md §4 prints "m_i² ω0² c_n/k_n²", which is not a damping
         // coefficient dimensionally: the exact expansion has ω0⁴.)
         let (m, k, c, w) = (2e-3, 1.6e7, 5.0, 10.0);
         let z = linear_particle_impedance(m, k, c, w);

@@ -1,8 +1,8 @@
 //! Linear time histories of the SDOF, SDOF-PID and SDOF-TMD in physical units, exact for a
-//! piecewise-linear ground acceleration (first-order hold, MODEL.md §11): the state is advanced
+//! piecewise-linear ground acceleration (first-order hold, docs/model.md §8): the state is advanced
 //! by the exponential of an augmented matrix, so the only error is round-off.
 //!
-//! Equations (n identical PIDs in parallel, DEM.md §2 with the equivalent linear device):
+//! Equations (n identical PIDs in parallel, docs/dem.md §2 with the equivalent linear device):
 //! m ü + c u̇ + k u + n k_s (u − x_d) = −m a_g,   m_in ẍ_d + c_d ẋ_d + k_d x_d = k_s (u − x_d).
 
 use crate::linalg::{is_hurwitz, lyapunov};
@@ -213,7 +213,7 @@ impl LinearModel {
                 t.validate()?;
                 let (mt, ct, kt) = (t.mass_kg, t.damping_n_s_per_m, t.stiffness_n_per_m);
                 // The TMD mass is driven through its link only (a_g on the main mass alone,
-                // MODEL.md §9), so z is measured like u and the link force is kt(z−u)+ct(ż−u̇).
+                // docs/model.md §7), so z is measured like u and the link force is kt(z−u)+ct(ż−u̇).
                 #[rustfmt::skip]
                 let a = DMatrix::from_row_slice(4, 4, &[
                     0.0, 1.0, 0.0, 0.0,

@@ -1,5 +1,5 @@
 //! The equivalent linear model of the particle-inertial damper (PID) of Xie et al.,
-//! *Buildings* 2023, 13, 2264, rebuilt as in `shared/spec/MODEL.md` (its Decisions are
+//! *Buildings* 2023, 13, 2264, rebuilt as in docs/model.md (its Decisions are
 //! followed; equation numbers are the paper's).
 //!
 //! - [`device`]: flywheel, screw, rolling friction and contact coefficients (Eqs. 3–8, 14–27),
@@ -15,7 +15,7 @@
 //! - [`ground`]: ground motions shared with the DEM: harmonic, band-limited white noise,
 //!   Kanai–Tajimi (with an optional envelope), recorded motions from CSV and PEER `.AT2`.
 //!
-//! Everything is SI; non-dimensional ratios follow MODEL.md §0 (ξ2 is referred to m and ω).
+//! Everything is SI; non-dimensional ratios follow docs/model.md, notation (ξ2 is referred to m and ω).
 #![warn(missing_docs)]
 
 mod check;

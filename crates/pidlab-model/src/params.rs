@@ -1,4 +1,4 @@
-//! Non-dimensional parameters of the controlled SDOF (MODEL.md §0).
+//! Non-dimensional parameters of the controlled SDOF (docs/model.md, notation).
 
 use crate::{Result, check};
 use serde::{Deserialize, Serialize};
@@ -35,7 +35,7 @@ impl PidParams {
     }
 }
 
-/// SDOF-TMD (MODEL.md §9): μ = m_t/m, ξ2 = c_t/(2mω), δ1 = k_t/k.
+/// SDOF-TMD (docs/model.md §7): μ = m_t/m, ξ2 = c_t/(2mω), δ1 = k_t/k.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TmdParams {
     /// Mass ratio μ = m_t/m.
@@ -58,7 +58,7 @@ impl TmdParams {
         Ok(())
     }
 
-    /// Den Hartog's optimum in his own normalisation (critical damping 2·m_t·ω), MODEL.md
+    /// Den Hartog's optimum in his own normalisation (critical damping 2·m_t·ω), docs/model.md
     /// Decision 5: ξ2 = μ·√(3μ/(8(1+μ)³)), δ1 = μ/(1+μ)².
     pub fn den_hartog(mu: f64, xi1: f64) -> Self {
         let zeta = (3.0 * mu / (8.0 * (1.0 + mu).powi(3))).sqrt();

@@ -1,6 +1,6 @@
 //! Globally adaptive Gauss–Kronrod (7–15) quadrature, as QUADPACK's QAG: the interval with the
 //! largest error estimate is bisected until the total estimate meets the tolerance. Used as the
-//! independent cross-check of the Lyapunov RMS values (MODEL.md Decision 1).
+//! independent cross-check of the Lyapunov RMS values (docs/model.md Decision 1).
 
 use crate::{Error, Result};
 

@@ -1,4 +1,4 @@
-//! Stationary RMS responses and the ratios γ_U, γ_Fd (Eqs. 36, 39, 40; MODEL.md §6).
+//! Stationary RMS responses and the ratios γ_U, γ_Fd (Eqs. 36, 39, 40; docs/model.md §6).
 //!
 //! σ_Y² = ∫₀^∞ |H_Y(iα)|² S(α) dα at ω = 1 and S0 = 1 (the ratios do not depend on ω or S0).
 //! Two independent evaluations:
@@ -32,7 +32,7 @@ pub enum Method {
 pub struct RmsResponse {
     /// γ_U = σ_U/σ_U0 (Eq. 39).
     pub gamma_u: f64,
-    /// γ_Fd = σ_Fd/σ_Fd0 (Eq. 40), with F_d0 = c·u̇0 (MODEL.md Decision 2).
+    /// γ_Fd = σ_Fd/σ_Fd0 (Eq. 40), with F_d0 = c·u̇0 (docs/model.md Decision 2).
     pub gamma_fd: f64,
     /// σ_U of the controlled structure.
     pub sigma_u: f64,
@@ -54,7 +54,7 @@ pub enum System {
     },
     /// SDOF-PID with collision (Eq. 30).
     Pid(PidParams),
-    /// SDOF-TMD (MODEL.md §9).
+    /// SDOF-TMD (docs/model.md §7).
     Tmd(TmdParams),
 }
 
@@ -142,7 +142,7 @@ impl System {
 }
 
 /// State-space model driven by unit white noise w, with the Kanai–Tajimi filter appended when
-/// the spectrum asks for it (MODEL.md §6 (b)).
+/// the spectrum asks for it (docs/model.md §6 (b)).
 fn augmented(sys: &System, spectrum: &Spectrum) -> (DMatrix<f64>, DVector<f64>, [DVector<f64>; 2]) {
     let (a, b, cu, cf) = sys.state_space();
     match *spectrum {
@@ -267,7 +267,7 @@ fn ratios(sys: &System, xi1: f64, spectrum: &Spectrum, method: Method) -> Result
     })
 }
 
-/// Which σ the performance–cost index ψ (Eq. 47) is built from (MODEL.md Decision 3).
+/// Which σ the performance–cost index ψ (Eq. 47) is built from (docs/model.md Decision 3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum PsiReading {

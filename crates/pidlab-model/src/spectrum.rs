@@ -1,4 +1,4 @@
-//! Ground-acceleration spectra for the stationary analysis (Eq. 36, MODEL.md §6).
+//! Ground-acceleration spectra for the stationary analysis (Eq. 36, docs/model.md §6).
 
 use crate::{Result, check};
 use serde::{Deserialize, Serialize};
@@ -11,7 +11,7 @@ pub enum Spectrum {
     /// Ideal white noise, S(α) = 1.
     WhiteNoise,
     /// Kanai–Tajimi, S(α) = (1 + 4ξ_g²r²)/[(1 − r²)² + 4ξ_g²r²], r = α/α_g.
-    /// "Most severe" (Table 1) means α_g = 1; ξ_g defaults to 0.45 (MODEL.md Decision 4).
+    /// "Most severe" (Table 1) means α_g = 1; ξ_g defaults to 0.45 (docs/model.md Decision 4).
     KanaiTajimi {
         /// Ground damping ratio ξ_g.
         ground_damping: f64,
@@ -21,7 +21,7 @@ pub enum Spectrum {
 }
 
 impl Spectrum {
-    /// Default ground damping ratio for reproducing Table 2 (MODEL.md Decision 4, §10).
+    /// Default ground damping ratio for reproducing Table 2 (docs/model.md Decision 4, §10).
     pub const DEFAULT_GROUND_DAMPING: f64 = 0.45;
 
     /// The paper's "most severe" Kanai–Tajimi spectrum (α_g = 1) with ground damping ξ_g.

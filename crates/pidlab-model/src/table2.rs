@@ -1,4 +1,4 @@
-//! Table 2 of the paper recomputed (MODEL.md Decisions 1–5, 11, 12), beside the printed values.
+//! Table 2 of the paper recomputed (docs/model.md Decisions 1–5, 11, 12), beside the printed values.
 
 use crate::design::{self, Design, DesignMethod, DesignTarget};
 use crate::{Result, Spectrum};
@@ -57,7 +57,7 @@ pub struct Options {
     /// Kanai–Tajimi ground damping ξ_g for the seismic rows (default 0.45, Decision 4).
     pub ground_damping: f64,
     /// Flywheel amplification μ1 = m_in/m0, turning μ into μ0 = μ/μ1 (Decision 10). The default
-    /// 2396 is the SCENE.md device: r0 = 16 mm, r = 109 mm, P = 10 mm.
+    /// 2396 is the example device of docs/scenes.md: r0 = 16 mm, r = 109 mm, P = 10 mm.
     pub mu1: f64,
     /// Inherent damping ratio ξ1 (0.02).
     pub xi1: f64,
@@ -175,7 +175,7 @@ pub const PRINTED: [(DesignMethod, &str, bool, f64, Printed); 12] = [
     ),
 ];
 
-/// The known misprint (MODEL.md, "Known result"): no ξ_g reproduces the printed 1.48.
+/// The known misprint (docs/model.md, Decisions): no ξ_g reproduces the printed 1.48.
 const MISPRINT_NOTE: &str = "printed gamma_fd 1.48 is reproduced by no ground damping; most likely a misprint of about 1.39";
 
 /// Recomputes all twelve rows (in parallel; each row is independent).

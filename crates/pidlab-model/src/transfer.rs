@@ -1,5 +1,5 @@
 //! Transfer functions of the SDOF, SDOF-PID and SDOF-TMD as complex functions of s = iαω
-//! (MODEL.md §2, §5, §9). Displacements are per unit ground acceleration; forces are per unit
+//! (docs/model.md §2, §5, §9). Displacements are per unit ground acceleration; forces are per unit
 //! m·a_g (dimensionless).
 
 use crate::{PidParams, TmdParams};
@@ -28,7 +28,7 @@ pub fn h_u1(p: &PidParams, s: Complex<f64>, omega: f64) -> Complex<f64> {
 }
 
 /// H_U2: response to the rolling-friction step per unit g, second term of Eq. 12 with the sign
-/// of the friction torque positive: −μ3 δ1 ω²/(s M(s)), μ3 = m_i0/m (MODEL.md Decision 8).
+/// of the friction torque positive: −μ3 δ1 ω²/(s M(s)), μ3 = m_i0/m (docs/model.md Decision 8).
 pub fn h_u2(p: &PidParams, mu3: f64, s: Complex<f64>, omega: f64) -> Complex<f64> {
     -(mu3 * p.delta1 * omega * omega) / (s * m_no_collision(p, s, omega))
 }
@@ -72,12 +72,12 @@ pub fn h_u0(xi1: f64, s: Complex<f64>, omega: f64) -> Complex<f64> {
 }
 
 /// Reference damper force of the uncontrolled SDOF, F_d0 = c u̇0 per unit m·a_g
-/// (MODEL.md Decision 2): 2ξ1ω s H_U0.
+/// (docs/model.md Decision 2): 2ξ1ω s H_U0.
 pub fn h_fd0(xi1: f64, s: Complex<f64>, omega: f64) -> Complex<f64> {
     2.0 * xi1 * omega * s * h_u0(xi1, s, omega)
 }
 
-/// SDOF-TMD (MODEL.md §9): (U/A_g, F_d/(m A_g)), with a_g on the main mass only and
+/// SDOF-TMD (docs/model.md §7): (U/A_g, F_d/(m A_g)), with a_g on the main mass only and
 /// F_d = c_t(ż − u̇) + k_t(z − u) the force the TMD puts on the structure.
 pub fn tmd(p: &TmdParams, s: Complex<f64>, w: f64) -> (Complex<f64>, Complex<f64>) {
     let link = 2.0 * p.xi2 * w * s + p.delta1 * w * w; // per unit m
@@ -214,7 +214,7 @@ pub struct Sweep {
 pub enum System {
     /// SDOF-PID (Eqs. 31–35, and Eq. 13 without collision).
     Pid(PidParams),
-    /// SDOF-TMD (MODEL.md §9).
+    /// SDOF-TMD (docs/model.md §7).
     Tmd(TmdParams),
 }
 

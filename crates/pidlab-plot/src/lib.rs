@@ -35,7 +35,7 @@ pub enum Error {
     },
 }
 
-/// One heat-map panel: `values[j * xs.len() + i]` is the value at (xs[i], ys[j]).
+/// One heat-map panel: `values[j * xs.len() + i]` is the value at (`xs[i]`, `ys[j]`).
 #[derive(Debug, Clone)]
 pub struct Panel {
     /// Panel title.

@@ -1,5 +1,5 @@
 //! Identification of F(t) ≈ m_eq ẍ + c_eq ẋ + k_eq x (+ offset) from sampled signals
-//! (VALIDATION.md V3), three independent ways, each with a confidence interval from the
+//! (docs/validation.md V3), three independent ways, each with a confidence interval from the
 //! cycle-to-cycle scatter:
 //! - least squares over each cycle (for a pure sine ẍ = −ω²x, so only the dynamic stiffness
 //!   k_eq − m_eq ω² is identifiable at one frequency; [`identify_harmonic`] reports it and

@@ -26,7 +26,7 @@ pub(super) fn build_world(
     world.gravity = DVec3::ZERO; // gravity is applied with the contact forces
     let ip = &mut world.integration_parameters;
     ip.dt = dt_s;
-    // length_unit ≈ particle radius (DEM.md §5: left at 1 the broad-phase margin is 4 cm).
+    // length_unit ≈ particle radius (docs/dem.md §5: left at 1 the broad-phase margin is 4 cm).
     ip.length_unit = radius.iter().fold(length_cap_m, |m, r| m.min(*r));
     ip.normalized_max_linear_velocity = f64::MAX;
     ip.max_ccd_substeps = 0;

@@ -66,7 +66,7 @@ pub(super) fn contact_props(cfg: &SimConfig) -> Result<(f64, Vec<PairProps>, Vec
     Ok((beta, pp_props, pw_props))
 }
 
-/// Time step and derived quantities (DEM.md §4).
+/// Time step and derived quantities (docs/dem.md §4).
 pub(super) fn derive(
     cfg: &SimConfig,
     cavity: &Cavity,

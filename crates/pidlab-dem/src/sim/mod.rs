@@ -2,9 +2,9 @@
 //! solver iteration = symplectic Euler) and the broad phase (its BVH of the particle balls,
 //! queried for a Verlet candidate list); this module owns the overlaps (recomputed from current
 //! positions), the contact law and its history, the analytic walls, the torque on the flywheel
-//! and the structure/screw equations, integrated with the same scheme (DEM.md §5).
+//! and the structure/screw equations, integrated with the same scheme (docs/dem.md §5).
 //!
-//! Candidate pairs: DEM.md §5 used rapier's sensor intersection graph, refreshed by the narrow
+//! Candidate pairs: docs/dem.md §5 used rapier's sensor intersection graph, refreshed by the narrow
 //! phase every step. On the dense 1000-particle bed that narrow phase was 60 % of rapier's step
 //! (0.26 of 0.41 ms), so the balls take part in no rapier pair (empty collision types) and the
 //! candidates come from rapier's BVH instead, rebuilt only when a particle has moved by half the
@@ -128,7 +128,7 @@ impl Simulation {
         let law = cfg.contact;
         let (beta, pp_props, pw_props) = contact_props(&cfg)?;
 
-        // Time step (DEM.md §4).
+        // Time step (docs/dem.md §4).
         let derived = derive(&cfg, &cavity, &pw_props, beta, &mass)?;
 
         // Placement.

@@ -3,7 +3,7 @@
 use crate::energy::EnergyTerms;
 use serde::{Deserialize, Serialize};
 
-/// Derived quantities of a run, computed once (DEM.md §4, §7).
+/// Derived quantities of a run, computed once (docs/dem.md §4, §7).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Derived {
     /// The time step in use. s.
@@ -24,7 +24,7 @@ pub struct Derived {
     pub particles: usize,
 }
 
-/// Scalars of one instant (DEM.md §7), all at time `t_s` (positions and the forces from them).
+/// Scalars of one instant (docs/dem.md §7), all at time `t_s` (positions and the forces from them).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Sample {
     /// Time since the start of the run (end of settling). s.
