@@ -51,7 +51,7 @@ fn explicit(ps: &[([f64; 3], [f64; 3])]) -> Placement {
 }
 
 fn mass() -> f64 {
-    RHO * 4.0 / 3.0 * PI * R.powi(3)
+    pidlab_model::device::sphere_mass_kg(R, RHO)
 }
 
 /// One impact: returns (contact duration, speed ratio out/in along `axis`). Gravity off. The

@@ -72,7 +72,7 @@ fn v3_stiff_linear_springs_match_the_exact_linear_particle_impedance() {
         stiffness_n_per_m: 2.0e4,
     };
     cfg.contact.damping = DampingLaw::Paper { damping_ratio: 0.2 };
-    let m = 7800.0 * 4.0 / 3.0 * PI * R.powi(3);
+    let m = pidlab_model::device::sphere_mass_kg(R, 7800.0);
     let k2 = 2.0 * PI / 0.01;
     let w = 2.0 * PI * 3.0;
     let (k, c) = (2.0 * 2.0e4, 2.0 * 2.0 * 0.2 * (m * 2.0e4).sqrt());
@@ -92,7 +92,7 @@ fn v3_locked_particles_give_the_rigid_lock_inertance() {
     // One frictionless sphere per sector wedged between its baffles (as in the DEM's rigid-lock
     // case): the grid identification must find m_eq = Σ m ρ² (2π/P)² within 1 % and no damping.
     let (cfg, nb, rho_c) = wedged();
-    let m = 7800.0 * 4.0 / 3.0 * PI * R.powi(3);
+    let m = pidlab_model::device::sphere_mass_kg(R, 7800.0);
     let expected = f64::from(nb) * m * rho_c * rho_c * (2.0 * PI / 0.01f64).powi(2);
     let (rows, _) = runs::coefficients(&cfg, 0.02, &[2.0, 3.0], &[0.002], 3, &|| {}).unwrap();
     assert_eq!(rows.len(), 2);

@@ -149,7 +149,7 @@ pub fn scene(c: SceneCommand) -> Result<()> {
         ("steps (settling + run)", format!("{:.0}", d.steps), "-"),
         ("particle-steps", format!("{:.3e}", d.particle_steps), "-"),
         (
-            "estimated wall time (this machine)",
+            "estimated wall time here (at least)",
             human_duration(cost.wall_s),
             "",
         ),
@@ -205,7 +205,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         let cost = pidlab_run::estimate(&valid, COST_BUDGET)
             .map_err(|e| anyhow::anyhow!("{}: {e}", a.scene.display()))?;
         eprintln!(
-            "{}: {} particles, dt = {:.3e} s, {:.0} steps ({:.3e} particle-steps), about {} here",
+            "{}: {} particles, dt = {:.3e} s, {:.0} steps ({:.3e} particle-steps), at least {} here",
             a.scene.display(),
             d.particles,
             d.dt_s,

@@ -17,13 +17,15 @@ pub struct Cost {
     pub measured_steps_per_s: f64,
     /// Steps the measurement took.
     pub measured_steps: u64,
-    /// Estimated wall time of the run. s.
+    /// Estimated wall time of the run (a lower bound, see [`estimate`]). s.
     pub wall_s: f64,
 }
 
 /// Measures the step rate on a copy of the scene (at most `budget` of stepping, 20 to 400
-/// steps) and scales it to the whole run. The first steps include the candidate list build,
-/// so the estimate errs long.
+/// steps) and scales it to the whole run. The copy starts from the placement, before the bed
+/// has settled into contact, so its steps are cheaper than a settled bed's: the estimate is a
+/// lower bound (on the quickstart scene about a third of the real wall time; exact for an
+/// empty cavity).
 pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem::Error> {
     let d = &valid.derived;
     let mut sim = Simulation::new(valid.sim.clone())?;

@@ -303,9 +303,11 @@ impl ExcitationSec {
         let horizon = scene.duration_s + 1.0;
         let dt = self.dt_s;
         let key = "excitation";
-        let structure_hz = scene.structure.as_ref().map_or(1.0, |s| {
-            (s.stiffness_n_per_m / s.mass_kg).sqrt() / (2.0 * std::f64::consts::PI)
-        });
+        let structure_hz = scene
+            .structure
+            .as_ref()
+            .map(StructureSec::frequency_hz)
+            .ok_or_else(|| missing("structure"))?;
         let seed = scene.seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let r = match self.kind {
             ExcitationKind::Harmonic => ground::harmonic(

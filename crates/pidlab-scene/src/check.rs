@@ -23,6 +23,13 @@ impl Checker<'_> {
             self.push(key, v, "a finite number > 0");
         }
     }
+    /// A value that must be given and be > 0 (missing is reported as missing, not as NaN).
+    fn required_positive(&mut self, key: &str, v: Option<f64>) {
+        match v {
+            Some(v) => self.positive(key, v),
+            None => self.push(key, "missing", "a finite number > 0 (required here)"),
+        }
+    }
     fn non_negative(&mut self, key: &str, v: f64) {
         if !(v.is_finite() && v >= 0.0) {
             self.push(key, v, "a finite number >= 0");
@@ -45,7 +52,7 @@ impl Checker<'_> {
                 format!("a finite {what} for kind = \"{kind}\""),
             ),
         }
-        self.positive("drive.frequency_hz", frequency_hz.unwrap_or(f64::NAN));
+        self.required_positive("drive.frequency_hz", frequency_hz);
     }
     fn range(&mut self, key: &str, v: f64, lo: f64, hi: f64, lo_open: bool, hi_open: bool) {
         let ok = v.is_finite()
@@ -200,7 +207,7 @@ impl Scene {
                 ),
             );
         } else if p.count > 0 {
-            // Filling: the particles' volume against the free volume of the cavity (a random
+            // Filling: the particles' volume (the mass at unit density) against the free volume of the cavity (a random
             // loose packing holds at most ~0.55 of it; 0.5 is the limit here).
             let area = std::f64::consts::PI
                 * (cav.outer_radius_m.powi(2) - cav.inner_radius_m.powi(2))
@@ -208,7 +215,7 @@ impl Scene {
                     * cav.baffle_thickness_m
                     * (cav.outer_radius_m - cav.inner_radius_m);
             let free = area * cav.height_m;
-            let solid = f64::from(p.count) * 4.0 / 3.0 * std::f64::consts::PI * p.radius_m.powi(3);
+            let solid = f64::from(p.count) * pidlab_model::device::sphere_mass_kg(p.radius_m, 1.0);
             if solid > 0.5 * free {
                 c.push(
                     "particles.count",
@@ -365,10 +372,9 @@ impl ExcitationSec {
         }
         c.positive("excitation.dt_s", self.dt_s);
         match self.kind {
-            ExcitationKind::Harmonic => c.positive(
-                "excitation.frequency_hz",
-                self.frequency_hz.unwrap_or(f64::NAN),
-            ),
+            ExcitationKind::Harmonic => {
+                c.required_positive("excitation.frequency_hz", self.frequency_hz)
+            }
             ExcitationKind::WhiteNoise | ExcitationKind::KanaiTajimi => {
                 c.positive("excitation.cutoff_hz", self.cutoff_hz);
                 if self.cutoff_hz > 0.5 / self.dt_s {
