@@ -102,3 +102,63 @@ impl OutputPaths {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("pidlab-outputs-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn partial_appends_to_the_whole_name() {
+        assert_eq!(
+            partial_path(Path::new("a/run.mcap")),
+            PathBuf::from("a/run.mcap.partial")
+        );
+        assert_eq!(partial_path(Path::new("x")), PathBuf::from("x.partial"));
+    }
+
+    #[test]
+    fn distinct_paths_pass_and_collisions_are_named() {
+        let d = dir("collide");
+        let scene = d.join("s.toml");
+        std::fs::write(&scene, "name = \"s\"").unwrap();
+        let ok = OutputPaths::new()
+            .input("scene", &scene)
+            .output("--out", Some(&d.join("r.mcap")))
+            .output("--csv", Some(&d.join("r.csv")))
+            .output("--summary", None);
+        assert!(ok.check().is_ok());
+        let e = OutputPaths::new()
+            .input("scene", &scene)
+            .output("--out", Some(&d.join("./s.toml")))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--out") && e.contains("input scene"), "{e}");
+        // Writing s.toml.partial would clobber an input named so.
+        let e = OutputPaths::new()
+            .input("excitation.path", &scene)
+            .output("--csv", Some(&d.join("s")))
+            .check();
+        assert!(e.is_ok(), "s.partial is not s.toml");
+        let e = OutputPaths::new()
+            .output("--out", Some(&d.join("a")))
+            .output("--csv", Some(&d.join("a.partial")))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--csv") && e.contains("--out"), "{e}");
+        let e = OutputPaths::new()
+            .output("--out", Some(&d))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("directory"), "{e}");
+    }
+}

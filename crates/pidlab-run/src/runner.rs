@@ -341,3 +341,44 @@ impl Stats {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Recorder;
+
+    fn impact() -> LoadedScene {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/impact.toml");
+        LoadedScene::load(&p, &["duration_s=0.002".into()]).unwrap()
+    }
+
+    #[test]
+    fn a_run_feeds_every_sample_and_summarises_every_step() {
+        let scene = impact();
+        let valid = scene.validate().unwrap();
+        let mut rec = Recorder::default();
+        let out = Runner::new(&scene, &valid).unwrap().run(&mut [&mut rec]);
+        assert!(out.error.is_none() && out.observer_errors.is_empty());
+        let s = &out.summary;
+        assert_eq!(s.status, Status::Completed);
+        // 0.002 s at dt = 1e-6: 2000 steps; output at 100 kHz: every 10th step.
+        assert_eq!(s.steps, 2000);
+        assert_eq!(rec.samples.len(), 200);
+        assert_eq!(rec.samples[0].t_s, 0.0);
+        assert!(s.energy_closure_error < 1e-3, "{}", s.energy_closure_error);
+    }
+
+    #[test]
+    fn a_raised_stop_flag_interrupts_before_the_first_step() {
+        let scene = impact();
+        let valid = scene.validate().unwrap();
+        let flag = Arc::new(AtomicBool::new(true));
+        let out = Runner::new(&scene, &valid)
+            .unwrap()
+            .stop_flag(flag)
+            .run(&mut []);
+        assert_eq!(out.summary.status, Status::Interrupted);
+        assert_eq!(out.summary.steps, 0);
+        assert_eq!(out.summary.u_rms_m, 0.0, "no NaN from an empty run");
+    }
+}
