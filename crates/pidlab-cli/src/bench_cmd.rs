@@ -18,16 +18,24 @@ pub enum BenchCommand {
 
 #[derive(Debug, Args)]
 pub struct DemArgs {
-    /// Number of particles (the cavity grows taller above 200: 0.02 m × N/200).
+    /// Number of particles (the cavity grows taller above 200: 0.02 m × N/200). Ignored with
+    /// --radius-m.
     #[arg(long, default_value_t = 200)]
     particles: u32,
+    /// The size axis instead: the 20 mm cavity kept, spheres of this radius at the same filling
+    /// (200 × (4 mm/R)³ particles: 1600 at 2 mm, 12800 at 1 mm), m.
+    #[arg(long, value_name = "R", value_parser = crate::args::finite)]
+    radius_m: Option<f64>,
+    /// Threads of the contact loop (1 = serial; > 1 runs the parallel loop on that many).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// Timed steps after settling.
     #[arg(long, default_value_t = 20_000)]
     steps: u64,
     /// Settling time before the timed steps, s (not timed).
     #[arg(long, default_value_t = 0.2)]
     settle_s: f64,
-    /// Evaluate contacts with rayon.
+    /// Evaluate contacts with rayon on the global pool (same as --threads = all cores).
     #[arg(long)]
     parallel: bool,
     /// Also write the same scene (initial positions, mesh, input script) for LIGGGHTS into DIR.
@@ -41,6 +49,7 @@ pub struct DemArgs {
 #[derive(Debug, Serialize)]
 struct Out {
     particles: u32,
+    threads: usize,
     steps: u64,
     dt_s: f64,
     wall_time_s: f64,
@@ -52,27 +61,47 @@ struct Out {
 
 pub fn run(c: BenchCommand) -> Result<()> {
     let BenchCommand::Dem(a) = c;
-    if a.particles == 0 || a.steps == 0 {
+    if (a.radius_m.is_none() && a.particles == 0) || a.steps == 0 {
         anyhow::bail!(
             "--particles and --steps must be >= 1 (got {} and {})",
             a.particles,
             a.steps
         );
     }
-    let cfg = bench_scene::annulus_riggle(a.particles, a.parallel);
+    if a.threads == 0 {
+        anyhow::bail!("--threads = 0 is out of range: allowed >= 1");
+    }
+    let parallel = a.parallel || a.threads > 1;
+    let cfg = match a.radius_m {
+        Some(r) if r > 0.0 && r <= 0.004 => bench_scene::annulus_riggle_at_radius(r, parallel),
+        Some(r) => anyhow::bail!("--radius-m = {r} is out of range: allowed (0, 0.004]"),
+        None => bench_scene::annulus_riggle(a.particles, parallel),
+    };
+    let particles = cfg.species.iter().map(|s| s.count).sum::<u32>();
     let mut sim = Simulation::new(cfg).context("building the benchmark scene")?;
     if let Some(dir) = &a.export_liggghts {
         pidlab_dem::liggghts::export(dir, &sim, a.settle_s, a.steps)
             .with_context(|| format!("--export-liggghts {}", dir.display()))?;
     }
-    let m = bench_scene::measure(&mut sim, a.settle_s, a.steps).context("timing the DEM")?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(if a.parallel && a.threads == 1 {
+            0
+        } else {
+            a.threads
+        })
+        .build()
+        .context("building the thread pool")?;
+    let m = pool
+        .install(|| bench_scene::measure(&mut sim, a.settle_s, a.steps))
+        .context("timing the DEM")?;
     let o = Out {
-        particles: a.particles,
+        particles,
+        threads: pool.current_num_threads(),
         steps: m.steps,
         dt_s: m.dt_s,
         wall_time_s: m.wall_time_s,
         particle_steps_per_s: m.particle_steps_per_s,
-        parallel: a.parallel,
+        parallel,
         mean_contacts: m.mean_contacts,
         candidate_rebuilds: m.candidate_rebuilds,
     };
@@ -86,7 +115,11 @@ pub fn run(c: BenchCommand) -> Result<()> {
         o.dt_s,
         o.wall_time_s,
         o.particle_steps_per_s / 1e6,
-        if o.parallel { "rayon" } else { "one thread" },
+        if o.parallel {
+            format!("{} threads", o.threads)
+        } else {
+            "one thread".to_string()
+        },
         o.mean_contacts,
         o.candidate_rebuilds
     );

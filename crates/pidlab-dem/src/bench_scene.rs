@@ -9,6 +9,29 @@
 use crate::config::{CavityConfig, Drive, Material, Placement, SimConfig, SolverConfig, Species};
 use crate::contact::{ContactLaw, DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
 
+/// The free volume of the benchmark cavity (R_in 30 mm, R_out 80 mm, 20 mm tall, 8 baffles of
+/// 2 mm). m³.
+pub fn free_volume_m3() -> f64 {
+    (std::f64::consts::PI * (0.08f64.powi(2) - 0.03f64.powi(2)) - 8.0 * 0.002 * 0.05) * 0.02
+}
+
+/// Particles of radius `radius_m` that fill the benchmark cavity as 200 spheres of 4 mm do
+/// (about 16 % of its free volume): 200 (4 mm / R)³ — 200, 1600 and 12 800 at 4, 2 and 1 mm.
+pub fn count_at_radius(radius_m: f64) -> u32 {
+    (200.0 * (0.004 / radius_m).powi(3)).round() as u32
+}
+
+/// The size axis of the speed benchmark: the device kept (the 20 mm cavity), the shot shrunk to
+/// `radius_m` at the same filling ([`count_at_radius`]), seeded random placement.
+pub fn annulus_riggle_at_radius(radius_m: f64, parallel: bool) -> SimConfig {
+    let mut cfg = annulus_riggle(200, parallel);
+    let n = count_at_radius(radius_m);
+    cfg.species[0].radius_m = radius_m;
+    cfg.species[0].count = n;
+    cfg.placement = Placement::Random;
+    cfg
+}
+
 /// The benchmark scene with `particles` spheres (rotation drive; `parallel` selects rayon).
 pub fn annulus_riggle(particles: u32, parallel: bool) -> SimConfig {
     let mat = Material {

@@ -9,8 +9,8 @@ pub(super) fn quat_z(theta: f64) -> DQuat {
 }
 
 /// The rapier world of one damper: a kinematic (position-based) flywheel and one dynamic body
-/// with a sensor ball per particle, taking part in no rapier contact (the contact law is
-/// ours); settings as measured on rapier 0.36 (docs/dem.md): `length_unit` ≈ the smallest
+/// per particle, with no collider (the contact law and the candidate list are ours, so rapier's
+/// broad phase would only cost: it was a fifth of the step on a 4000-particle bed); settings as measured on rapier 0.36 (docs/dem.md): `length_unit` ≈ the smallest
 /// radius (capped at `length_cap_m`), no velocity cap, no CCD, one solver iteration (exactly
 /// symplectic Euler), no contact recycling or clustering, gravity applied with our forces.
 pub(super) fn build_world(
@@ -53,16 +53,9 @@ pub(super) fn build_world(
                 DVec3::splat(inertia[i]),
             ))
             .build();
-        let collider = ColliderBuilder::ball(radius[i])
-            .sensor(true)
-            .density(0.0)
-            .active_collision_types(ActiveCollisionTypes::empty())
-            .user_data(i as u128)
-            .build();
-        let (h, _) = world.insert(body, collider);
+        let h = world.insert_body(body);
         handles.push(h);
     }
-    world.detect_collisions(&(), &());
     (world, flywheel, handles)
 }
 

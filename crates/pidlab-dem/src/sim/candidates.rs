@@ -1,13 +1,15 @@
-//! Candidate pairs: a Verlet list from rapier's BVH, rebuilt when a particle has moved by half
-//! the skin since the last rebuild (no pair outside the list can touch before then).
+//! Candidate pairs: a Verlet list from a BVH of the particles (parry's, built at each rebuild
+//! from the current positions), rebuilt when a particle has moved by half the skin since the
+//! last rebuild (no pair outside the list can touch before then).
 
 use super::Simulation;
+use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy};
 use rapier3d_f64::glamx::DVec3;
-use rapier3d_f64::prelude::*;
 
 impl Simulation {
-    /// Candidate pairs (i < j, sorted): rebuilt from rapier's BVH when some particle has moved
-    /// by more than skin/2 since the last rebuild, otherwise kept.
+    /// Candidate pairs (i < j, sorted): rebuilt from a BVH of the particles when some particle
+    /// has moved by more than skin/2 since the last rebuild, otherwise kept.
     pub(super) fn collect_pairs(&mut self) {
         let n = self.radius.len();
         let half = 0.5 * self.skin_m;
@@ -21,15 +23,21 @@ impl Simulation {
             return;
         }
         self.pairs.clear();
-        let r_max = self.radius.iter().fold(0.0_f64, |m, r| m.max(*r));
-        let qp = self.world.query_pipeline();
+        // Leaves: each ball's box at the current positions. A query box of half-width
+        // R_i + skin around particle i meets every leaf j with |x_j − x_i|∞ < R_i + R_j + skin,
+        // a superset of the pairs the exact test below keeps.
+        let leaves: Vec<Aabb> = (0..n)
+            .map(|j| {
+                let e = DVec3::splat(self.radius[j]);
+                Aabb::new(self.pos[j] - e, self.pos[j] + e)
+            })
+            .collect();
+        let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
         for i in 0..n {
-            // The BVH holds the balls at the start of the last rapier step; the query box is
-            // wide enough for that lag (one step ≪ skin) and the exact test below decides.
-            let e = self.radius[i] + r_max + 2.0 * self.skin_m;
-            let aabb = Aabb::new(self.pos[i] - DVec3::splat(e), self.pos[i] + DVec3::splat(e));
-            for (_, co) in qp.intersect_aabb_conservative(aabb) {
-                let j = co.user_data as usize;
+            let e = DVec3::splat(self.radius[i] + self.skin_m);
+            let query = Aabb::new(self.pos[i] - e, self.pos[i] + e);
+            for j in bvh.intersect_aabb(&query) {
+                let j = j as usize;
                 if j > i
                     && (self.pos[j] - self.pos[i]).length()
                         < self.radius[i] + self.radius[j] + self.skin_m

@@ -7,8 +7,8 @@ use crate::contact::{DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
 
 #[test]
 fn broad_phase_candidates_contain_every_touching_pair() {
-    // rapier's intersection graph is one step old; the sensor skin must make it a superset
-    // of the pairs that overlap now. Checked against brute force over a violent run.
+    // The Verlet list (parry BVH at each rebuild, kept until a particle moves half the skin) must
+    // hold every pair that overlaps now. Checked against brute force over a violent run.
     let mat = Material {
         youngs_modulus_pa: 1e8,
         poisson_ratio: 0.3,
