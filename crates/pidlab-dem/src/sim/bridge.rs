@@ -56,14 +56,30 @@ pub(super) fn build_world(
         let h = world.insert_body(body);
         handles.push(h);
     }
+    // The force and state loops walk the arena in order: it must be the particles' id order.
+    let order: Vec<RigidBodyHandle> = world
+        .bodies
+        .iter()
+        .map(|(h, _)| h)
+        .filter(|h| *h != flywheel)
+        .collect();
+    assert_eq!(
+        order, handles,
+        "rapier's arena order is not the insertion order"
+    );
     (world, flywheel, handles)
 }
 
 impl Simulation {
     /// Reads positions, velocities and spins back from rapier's bodies.
+    ///
+    /// The bodies are walked in rapier's arena order, which is the particles' id order (they
+    /// were inserted in that order into a fresh world, after the flywheel; `build_world` checks
+    /// it): a handle lookup per body was a twentieth of the step.
     pub(super) fn read_state(&mut self) {
-        for (i, h) in self.handles.iter().enumerate() {
-            let b = &self.world.bodies[*h];
+        let fly = self.flywheel;
+        let particles = self.world.bodies.iter().filter(|(h, _)| *h != fly);
+        for (i, (_, b)) in particles.enumerate() {
             self.pos[i] = b.translation();
             self.vel[i] = b.linvel();
             self.omg[i] = b.angvel();
@@ -73,14 +89,22 @@ impl Simulation {
     /// Hands this step's forces and torques to rapier, moves the kinematic flywheel to the new
     /// θ and lets rapier integrate one step (symplectic Euler with one solver iteration).
     pub(super) fn integrate(&mut self) {
-        for (i, h) in self.handles.iter().enumerate() {
-            let b = &mut self.world.bodies[*h];
+        let fly = self.flywheel;
+        let theta = self.theta;
+        let mut i = 0;
+        // `iter_mut` marks every body modified once (rapier's own change tracking), in arena
+        // order, as `IndexMut` per handle did with a lookup and a duplicate check each.
+        for (h, b) in self.world.bodies.iter_mut() {
+            if h == fly {
+                b.set_next_kinematic_rotation(quat_z(theta));
+                continue;
+            }
             b.reset_forces(false);
             b.reset_torques(false);
             b.add_force(self.force[i], false);
             b.add_torque(self.torque[i], false);
+            i += 1;
         }
-        self.world.bodies[self.flywheel].set_next_kinematic_rotation(quat_z(self.theta));
         self.world.step();
     }
 }

@@ -25,41 +25,6 @@ impl Simulation {
         let law = self.law;
         let ns = self.cfg.species.len();
         // Particle–particle: evaluate (in parallel if asked), then accumulate in pair order.
-        let eval_pp =
-            |&(i, j): &(u32, u32)| -> Option<(u32, u32, ContactForce, History, DVec3, f64)> {
-                let (iu, ju) = (i as usize, j as usize);
-                let d = self.pos[ju] - self.pos[iu];
-                let dist = d.length();
-                let overlap = self.radius[iu] + self.radius[ju] - dist;
-                if overlap <= 0.0 || dist <= 0.0 {
-                    return None;
-                }
-                let nrm = d / dist;
-                let c = self.pos[iu] + nrm * (self.radius[iu] - 0.5 * overlap);
-                let v_rel = (self.vel[iu] + self.omg[iu].cross(c - self.pos[iu]))
-                    - (self.vel[ju] + self.omg[ju].cross(c - self.pos[ju]));
-                let props =
-                    &self.pp_props[self.species[iu] as usize * ns + self.species[ju] as usize];
-                let mut h = self.pp_hist[iu]
-                    .iter()
-                    .find(|e| e.0 == j)
-                    .map(|e| e.1)
-                    .unwrap_or_default();
-                let k = Kinematics {
-                    overlap_m: overlap,
-                    normal: nrm,
-                    v_rel,
-                    w_rel: self.omg[iu] - self.omg[ju],
-                };
-                let f = contact::evaluate(&law, props, &k, dt, &mut h);
-                let ratio = overlap / self.radius[iu].min(self.radius[ju]);
-                Some((i, j, f, h, c, ratio))
-            };
-        let pp: Vec<_> = if self.cfg.solver.parallel {
-            self.pairs.par_iter().map(eval_pp).collect()
-        } else {
-            self.pairs.iter().map(eval_pp).collect()
-        };
         // New histories go to the spare buffers (capacity kept), then the buffers swap.
         let mut new_pp = std::mem::take(&mut self.pp_hist_spare);
         new_pp.resize_with(n, Vec::new);
@@ -68,18 +33,42 @@ impl Simulation {
         }
         // The largest overlap ratio and where it occurred: (ratio, i, j or feature, is_wall).
         let mut worst: (f64, u32, u32, bool) = (0.0, 0, 0, false);
-        for (i, j, f, h, c, ratio) in pp.into_iter().flatten() {
-            let (iu, ju) = (i as usize, j as usize);
-            self.force[iu] += f.force_on_i;
-            self.force[ju] -= f.force_on_i;
-            self.torque[iu] += (c - self.pos[iu]).cross(f.tangential_on_i) + f.couple_on_i;
-            self.torque[ju] -= (c - self.pos[ju]).cross(f.tangential_on_i) + f.couple_on_i;
-            out.add(&f, ratio);
-            self.records.push(Record::new(iu, Some(ju), c, &f));
-            if ratio > worst.0 {
-                worst = (ratio, i, j, false);
+        // Accumulation in pair order, whichever way the pairs were evaluated: the sums, and so
+        // the results, are bit-identical serial and parallel.
+        let mut accumulate =
+            |sim: &mut Self,
+             (i, j, f, h, c, ratio): (u32, u32, ContactForce, History, DVec3, f64),
+             out: &mut StepContacts| {
+                let (iu, ju) = (i as usize, j as usize);
+                sim.force[iu] += f.force_on_i;
+                sim.force[ju] -= f.force_on_i;
+                sim.torque[iu] += (c - sim.pos[iu]).cross(f.tangential_on_i) + f.couple_on_i;
+                sim.torque[ju] -= (c - sim.pos[ju]).cross(f.tangential_on_i) + f.couple_on_i;
+                out.add(&f, ratio);
+                sim.records.push(Record::new(iu, Some(ju), c, &f));
+                if ratio > worst.0 {
+                    worst = (ratio, i, j, false);
+                }
+                new_pp[iu].push((j, h));
+            };
+        if self.cfg.solver.parallel {
+            let pp: Vec<_> = self
+                .pairs
+                .par_iter()
+                .map(|p| self.pair_contact(&law, ns, dt, *p))
+                .collect();
+            for x in pp.into_iter().flatten() {
+                accumulate(self, x, &mut out);
             }
-            new_pp[iu].push((j, h));
+        } else {
+            // One pass, no buffer of results (the buffer's writes were a twentieth of the step).
+            let pairs = std::mem::take(&mut self.pairs);
+            for p in &pairs {
+                if let Some(x) = self.pair_contact(&law, ns, dt, *p) {
+                    accumulate(self, x, &mut out);
+                }
+            }
+            self.pairs = pairs;
         }
         self.pp_hist_spare = std::mem::replace(&mut self.pp_hist, new_pp);
 
@@ -144,6 +133,43 @@ impl Simulation {
         }
         out.torque = t_p;
         Ok(out)
+    }
+
+    /// One particle–particle contact of the candidate pair (i, j) at the current state (pure:
+    /// reads the state and the old history), or `None` when the pair does not touch.
+    fn pair_contact(
+        &self,
+        law: &ContactLaw,
+        ns: usize,
+        dt: f64,
+        (i, j): (u32, u32),
+    ) -> Option<(u32, u32, ContactForce, History, DVec3, f64)> {
+        let (iu, ju) = (i as usize, j as usize);
+        let d = self.pos[ju] - self.pos[iu];
+        let dist = d.length();
+        let overlap = self.radius[iu] + self.radius[ju] - dist;
+        if overlap <= 0.0 || dist <= 0.0 {
+            return None;
+        }
+        let nrm = d / dist;
+        let c = self.pos[iu] + nrm * (self.radius[iu] - 0.5 * overlap);
+        let v_rel = (self.vel[iu] + self.omg[iu].cross(c - self.pos[iu]))
+            - (self.vel[ju] + self.omg[ju].cross(c - self.pos[ju]));
+        let props = &self.pp_props[self.species[iu] as usize * ns + self.species[ju] as usize];
+        let mut h = self.pp_hist[iu]
+            .iter()
+            .find(|e| e.0 == j)
+            .map(|e| e.1)
+            .unwrap_or_default();
+        let k = Kinematics {
+            overlap_m: overlap,
+            normal: nrm,
+            v_rel,
+            w_rel: self.omg[iu] - self.omg[ju],
+        };
+        let f = contact::evaluate(law, props, &k, dt, &mut h);
+        let ratio = overlap / self.radius[iu].min(self.radius[ju]);
+        Some((i, j, f, h, c, ratio))
     }
 
     /// The contacts of particle i with the cavity walls (pure: reads the state and the old
