@@ -1,20 +1,19 @@
-//! The stepping loop. rapier owns the bodies, the integration (`PhysicsPipeline::step` with one
-//! solver iteration = symplectic Euler) and the broad phase (its BVH of the particle balls,
-//! queried for a Verlet candidate list); this module owns the overlaps (recomputed from current
-//! positions), the contact law and its history, the analytic walls, the torque on the flywheel
-//! and the structure/screw equations, integrated with the same scheme (docs/dem.md §5).
+//! The stepping loop. rapier owns the bodies and the integration (`PhysicsPipeline::step` with
+//! one solver iteration = symplectic Euler); this module owns the overlaps (recomputed from
+//! current positions), the candidate list, the contact law and its history, the analytic walls,
+//! the torque on the flywheel and the structure/screw equations, integrated with the same
+//! scheme (docs/dem.md §5).
 //!
-//! Candidate pairs: docs/dem.md §5 used rapier's sensor intersection graph, refreshed by the narrow
-//! phase every step. On the dense 1000-particle bed that narrow phase was 60 % of rapier's step
-//! (0.26 of 0.41 ms), so the balls take part in no rapier pair (empty collision types) and the
-//! candidates come from rapier's BVH instead, rebuilt only when a particle has moved by half the
-//! skin since the last rebuild (the Verlet-list criterion: no pair outside the list can touch).
-
+//! Candidate pairs: the particles have no rapier colliders (rapier's broad and narrow phase were
+//! a fifth to a half of the step for pairs the contact law recomputes anyway); a Verlet list
+//! comes from a BVH of the particles built at each rebuild, rebuilt only when a particle has
+//! moved by half the skin since the last one (no pair outside the list can touch before then).
+//!
 //! Files by stage, as rapier splits its pipeline: [`bridge`] (the rapier world, reading the
-//! state back, integrating), [`candidates`] (the Verlet list on rapier's BVH), [`forces`] (the
-//! contact loop and the analytic walls), [`drive`] (prescribed kinematics and the coupled
-//! structure/screw update), [`audit`] (the energy terms), [`derive`] (contact properties, time
-//! step) and [`sample`] (what a step reports).
+//! state back, integrating), [`candidates`] (the Verlet list), [`forces`] (the contact loop and
+//! the analytic walls), [`drive`] (prescribed kinematics and the coupled structure/screw
+//! update), [`audit`] (the energy terms), [`derive`] (contact properties, time step) and
+//! [`sample`] (what a step reports).
 
 mod audit;
 mod bridge;
