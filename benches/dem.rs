@@ -1,6 +1,8 @@
-//! DEM speed on the annulus scene (200, 1000, 4000 particles, θ = 0.5 sin(2π·2t)),
-//! serial and with rayon. Criterion reports the time of one step; particle-steps/s = N / time.
-//! Side by side with LIGGGHTS: `benches/liggghts/compare.sh`.
+//! DEM speed on the annulus benchmark scene (θ = 0.5 sin(2π·2t)): the tall-cavity series (200,
+//! 1000, 4000 particles of 4 mm), serial and with rayon, and the size axis (the 20 mm cavity at
+//! 16 % filling: 4, 2, 1 mm spheres, 200 / 1600 / 12 800 particles). Criterion reports the time
+//! of one step; particle-steps/s = N / time. Side by side with LIGGGHTS:
+//! `benches/liggghts/compare.sh`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use pidlab_dem::{Simulation, bench_scene};
@@ -16,6 +18,16 @@ fn dem(c: &mut Criterion) {
             let name = format!("{n}_{}", if parallel { "rayon" } else { "serial" });
             g.bench_function(name, |b| b.iter(|| sim.step().expect("step")));
         }
+    }
+    g.finish();
+    let mut g = c.benchmark_group("dem_annulus_riggle_step_by_radius");
+    g.sample_size(10).measurement_time(Duration::from_secs(8));
+    for r in [0.004, 0.002, 0.001] {
+        let cfg = bench_scene::annulus_riggle_at_radius(r, false);
+        let mut sim = Simulation::new(cfg).expect("scene");
+        sim.settle(0.02).expect("settle");
+        let name = format!("r{}mm_{}", r * 1e3, bench_scene::count_at_radius(r));
+        g.bench_function(name, |b| b.iter(|| sim.step().expect("step")));
     }
     g.finish();
 }
