@@ -125,6 +125,14 @@ fn pose(x: f64, y: f64, z: f64, q: Quaternion) -> Option<Pose> {
     })
 }
 
+/// `path` with `.partial` appended (`run.mcap` → `run.mcap.partial`): the name a log (and every
+/// other output of a run) is written under until its run completes.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
 /// Topics of the flat JSON time series, each with its schema built from the field names.
 pub const JSON_TOPICS: [&str; 4] = ["/sdof/state", "/damper/state", "/energy", "/run/info"];
 
@@ -137,10 +145,7 @@ impl RunLog {
         particles_as: ParticlesAs,
         json_fields: &[(&'static str, Vec<String>)],
     ) -> Result<Self> {
-        let partial = path.with_extension(match path.extension().and_then(|e| e.to_str()) {
-            Some(e) => format!("{e}.partial"),
-            None => "partial".to_string(),
-        });
+        let partial = partial_path(path);
         let ctx = Context::new();
         let options =
             foxglove::McapWriteOptions::new().compression(Some(foxglove::McapCompression::Zstd));

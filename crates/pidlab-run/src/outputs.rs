@@ -4,13 +4,8 @@
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
-/// `path` with `.partial` appended (`run.mcap` → `run.mcap.partial`): the name a file is
-/// written under until its run completes.
-pub fn partial_path(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".partial");
-    PathBuf::from(s)
-}
+/// The name an output is written under until its run completes: the one the log uses.
+pub use pidlab_log::partial_path;
 
 /// The inputs and outputs of one run, named as the user gave them (`--out`, `scene`).
 #[derive(Debug, Default, Clone)]
