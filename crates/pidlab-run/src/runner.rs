@@ -193,8 +193,10 @@ impl<'a> Runner<'a> {
         (self.valid.duration_s / self.sim.derived().dt_s).round() as u64
     }
 
-    /// Settles, runs `duration_s`, feeds `observers` and returns the summary. Observer errors
-    /// are collected, not fatal: the simulation result is never lost to a full disk.
+    /// Settles, runs `duration_s`, feeds `observers` and returns the summary. An observer that
+    /// cannot start (an output that cannot be created) stops the run before its first step;
+    /// later observer errors are collected, not fatal: the simulation result is never lost to a
+    /// full disk.
     pub fn run(&mut self, observers: &mut [&mut dyn Observer]) -> Outcome {
         let mut observer_errors = Vec::new();
         let info = RunInfo {
@@ -206,6 +208,9 @@ impl<'a> Runner<'a> {
                 observer_errors.push(e);
             }
         }
+        // An output that cannot even be opened (a missing folder) stops the run before the
+        // first step, rather than after hours of stepping.
+        let opened = observer_errors.is_empty();
         let dt = self.sim.derived().dt_s;
         let n_particles = self.sim.particle_count();
         let out = &self.scene.scene.output;
@@ -216,12 +221,18 @@ impl<'a> Runner<'a> {
             |s: &Option<Arc<AtomicBool>>| s.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
 
         let t_settle = Instant::now();
-        let mut result = self.sim.settle(self.valid.settle_s);
+        let mut result = if opened {
+            self.sim.settle(self.valid.settle_s)
+        } else {
+            Ok(())
+        };
         let settle_wall = t_settle.elapsed().as_secs_f64();
         let mut stats = Stats::default();
         let mut status = Status::Completed;
         let run_start = Instant::now();
-        if result.is_ok() {
+        if !opened {
+            status = Status::Failed;
+        } else if result.is_ok() {
             for k in 0..steps_total {
                 if stopped(&self.stop) {
                     status = Status::Interrupted;
@@ -267,6 +278,11 @@ impl<'a> Runner<'a> {
         if error.is_some() {
             status = Status::Failed;
         }
+        let error_text = match (&error, observer_errors.first()) {
+            (Some(e), _) => Some(e.to_string()),
+            (None, Some(e)) if !opened => Some(format!("opening the outputs: {e}")),
+            _ => None,
+        };
         let last = *self.sim.sample();
         let e = last.energy;
         let scene = &self.scene.scene;
@@ -274,7 +290,7 @@ impl<'a> Runner<'a> {
             scene: scene.name.clone(),
             scene_hash: self.scene.hash(),
             status,
-            error: error.as_ref().map(|e| e.to_string()),
+            error: error_text,
             seed: scene.seed,
             duration_s: last.t_s,
             steps: stats.n,
@@ -366,6 +382,22 @@ mod tests {
         assert_eq!(rec.samples.len(), 200);
         assert_eq!(rec.samples[0].t_s, 0.0);
         assert!(s.energy_closure_error < 1e-3, "{}", s.energy_closure_error);
+    }
+
+    #[test]
+    fn an_output_that_cannot_be_opened_stops_the_run_before_the_first_step() {
+        let scene = impact();
+        let valid = scene.validate().unwrap();
+        let mut log = crate::McapLog::new(std::path::Path::new("/nonexistent-dir/x/run.mcap"));
+        let out = Runner::new(&scene, &valid).unwrap().run(&mut [&mut log]);
+        assert_eq!(out.summary.status, Status::Failed);
+        assert_eq!(out.summary.steps, 0);
+        assert_eq!(out.observer_errors.len(), 1);
+        assert!(
+            out.summary
+                .error
+                .is_some_and(|e| e.contains("opening the outputs"))
+        );
     }
 
     #[test]
