@@ -24,4 +24,4 @@ pub use config::{
 };
 pub use energy::EnergyTerms;
 pub use error::{Error, Result};
-pub use sim::{Derived, ParticleState, Sample, Simulation};
+pub use sim::{Bed, BedParticle, Derived, ParticleState, Sample, Simulation};

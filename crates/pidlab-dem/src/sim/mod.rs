@@ -16,6 +16,7 @@
 //! [`sample`] (what a step reports).
 
 mod audit;
+mod bed;
 mod bridge;
 mod candidates;
 mod derive;
@@ -25,6 +26,7 @@ mod sample;
 #[cfg(test)]
 mod tests;
 
+pub use bed::{Bed, BedParticle};
 pub use sample::{Derived, ParticleState, Sample};
 
 use crate::cavity::{Cavity, FeatureId};
@@ -306,6 +308,12 @@ impl Simulation {
         for _ in 0..n {
             self.step()?;
         }
+        self.start_run()
+    }
+
+    /// The end of settling, whether the bed was settled here or loaded ([`Simulation::from_bed`]):
+    /// the run clock and the energy audit restart at zero from the current state.
+    fn start_run(&mut self) -> Result<()> {
         self.phase = Phase::Running;
         self.time_s = 0.0;
         self.theta_prev = self.theta;

@@ -81,3 +81,24 @@ fn broad_phase_candidates_contain_every_touching_pair() {
     }
     assert!(checked > 1000, "only {checked} touching pairs seen");
 }
+
+#[test]
+fn a_run_from_a_saved_bed_continues_bit_for_bit() {
+    // Settle once, save the bed (through JSON, as a file would), start a second simulation from
+    // it: both then step identically to the bit (state hash), which is what lets a sweep settle
+    // each distinct bed once.
+    let cfg = crate::bench_scene::annulus_riggle(120, false);
+    let mut a = Simulation::new(cfg.clone()).unwrap();
+    a.settle(0.05).unwrap();
+    let text = serde_json::to_string(&a.bed()).unwrap();
+    let bed: Bed = serde_json::from_str(&text).unwrap();
+    assert!(!bed.pair_history.is_empty() && !bed.wall_history.is_empty());
+    let mut b = Simulation::from_bed(cfg, &bed).unwrap();
+    assert_eq!(a.state_hash(), b.state_hash());
+    for _ in 0..2000 {
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    assert_eq!(a.state_hash(), b.state_hash());
+    assert_eq!(a.sample(), b.sample());
+}

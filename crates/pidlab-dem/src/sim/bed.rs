@@ -1,0 +1,153 @@
+//! Settled beds: the particle state at the end of settling, saved once and reused as the start of
+//! runs (a sweep, a benchmark). A run from a bed continues exactly as the run that settled it
+//! would have: the positions, velocities, spins, orientations and contact histories are kept to
+//! the bit (a JSON round trip of f64 is exact with serde_json's `float_roundtrip`).
+
+use super::Simulation;
+use crate::config::{InitialParticle, Placement, SimConfig};
+use crate::contact::History;
+use crate::{Error, Result};
+use rapier3d_f64::glamx::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// One particle of a bed, in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BedParticle {
+    /// Species index.
+    pub species: u16,
+    /// Position. m.
+    pub position_m: [f64; 3],
+    /// Velocity. m/s.
+    pub velocity_m_per_s: [f64; 3],
+    /// Angular velocity. rad/s.
+    pub angular_velocity_rad_per_s: [f64; 3],
+    /// Orientation as a unit quaternion (x, y, z, w).
+    pub orientation: [f64; 4],
+}
+
+/// The state of a settled bed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Bed {
+    /// Particles in id order.
+    pub particles: Vec<BedParticle>,
+    /// Particle–particle histories (i, j, [ξ_t (m), M_roll (N m), u_t (J), u_r (J)]).
+    pub pair_history: Vec<(u32, u32, [f64; 8])>,
+    /// Particle–wall histories (i, wall feature, the same eight numbers).
+    pub wall_history: Vec<(u32, u16, [f64; 8])>,
+    /// Flywheel angle at the end of settling. rad.
+    pub theta_rad: f64,
+}
+
+fn pack(h: &History) -> [f64; 8] {
+    let (x, m) = (h.xi_t.to_array(), h.m_roll.to_array());
+    [x[0], x[1], x[2], m[0], m[1], m[2], h.u_t, h.u_r]
+}
+
+fn unpack(v: &[f64; 8]) -> History {
+    History {
+        xi_t: DVec3::new(v[0], v[1], v[2]),
+        m_roll: DVec3::new(v[3], v[4], v[5]),
+        u_t: v[6],
+        u_r: v[7],
+    }
+}
+
+impl Simulation {
+    /// The bed as it stands (call after [`Simulation::settle`]).
+    pub fn bed(&self) -> Bed {
+        let fly = self.flywheel;
+        let particles = self
+            .world
+            .bodies
+            .iter()
+            .filter(|(h, _)| *h != fly)
+            .zip(&self.species)
+            .map(|((_, b), &species)| {
+                let q = b.rotation();
+                BedParticle {
+                    species,
+                    position_m: b.translation().to_array(),
+                    velocity_m_per_s: b.linvel().to_array(),
+                    angular_velocity_rad_per_s: b.angvel().to_array(),
+                    orientation: [q.x, q.y, q.z, q.w],
+                }
+            })
+            .collect();
+        let mut pair_history = Vec::new();
+        for (i, list) in self.pp_hist.iter().enumerate() {
+            for (j, h) in list {
+                pair_history.push((i as u32, *j, pack(h)));
+            }
+        }
+        let mut wall_history = Vec::new();
+        for (i, list) in self.pw_hist.iter().enumerate() {
+            for (f, h) in list {
+                wall_history.push((i as u32, *f, pack(h)));
+            }
+        }
+        Bed {
+            particles,
+            pair_history,
+            wall_history,
+            theta_rad: self.theta,
+        }
+    }
+
+    /// A simulation of `cfg` that starts from `bed` instead of placing and settling particles:
+    /// the run clock and the energy audit start at zero, as after [`Simulation::settle`]. The
+    /// bed's species must exist in `cfg` and its particles fit its cavity (checked as explicit
+    /// placement is).
+    pub fn from_bed(mut cfg: SimConfig, bed: &Bed) -> Result<Self> {
+        let ns = cfg.species.len();
+        if let Some(p) = bed.particles.iter().find(|p| usize::from(p.species) >= ns) {
+            return Err(Error::config(
+                "bed.particles.species",
+                p.species,
+                format!("< {ns} (the species of the scene)"),
+            ));
+        }
+        cfg.placement = Placement::Explicit {
+            particles: bed
+                .particles
+                .iter()
+                .map(|p| InitialParticle {
+                    species: usize::from(p.species),
+                    position_m: p.position_m,
+                    velocity_m_per_s: p.velocity_m_per_s,
+                    angular_velocity_rad_per_s: p.angular_velocity_rad_per_s,
+                })
+                .collect(),
+        };
+        let mut sim = Simulation::new(cfg)?;
+        let n = sim.radius.len();
+        let fly = sim.flywheel;
+        let particles = sim.world.bodies.iter_mut().filter(|(h, _)| *h != fly);
+        for ((_, b), p) in particles.zip(&bed.particles) {
+            let [x, y, z, w] = p.orientation;
+            b.set_rotation(DQuat::from_xyzw(x, y, z, w), false);
+        }
+        sim.pp_hist.iter_mut().for_each(Vec::clear);
+        sim.pw_hist.iter_mut().for_each(Vec::clear);
+        for (i, j, h) in &bed.pair_history {
+            let (i, j) = (*i as usize, *j as usize);
+            if i >= n || j >= n {
+                return Err(Error::config(
+                    "bed.pair_history",
+                    i.max(j),
+                    format!("< {n}"),
+                ));
+            }
+            sim.pp_hist[i].push((j as u32, unpack(h)));
+        }
+        for (i, f, h) in &bed.wall_history {
+            let i = *i as usize;
+            if i >= n {
+                return Err(Error::config("bed.wall_history", i, format!("< {n}")));
+            }
+            sim.pw_hist[i].push((*f, unpack(h)));
+        }
+        sim.theta = bed.theta_rad;
+        sim.start_run()?;
+        Ok(sim)
+    }
+}
