@@ -38,6 +38,10 @@ pub struct DemArgs {
     /// Evaluate contacts with rayon on the global pool (same as --threads = all cores).
     #[arg(long)]
     parallel: bool,
+    /// Start from the settled bed in FILE (made once: if FILE does not exist, the scene is
+    /// settled and its bed written there; a bed of another configuration is refused).
+    #[arg(long, value_name = "FILE")]
+    bed: Option<PathBuf>,
     /// Also write the same scene (initial positions, mesh, input script) for LIGGGHTS into DIR.
     #[arg(long, value_name = "DIR")]
     export_liggghts: Option<PathBuf>,
@@ -78,7 +82,26 @@ pub fn run(c: BenchCommand) -> Result<()> {
         None => bench_scene::annulus_riggle(a.particles, parallel),
     };
     let particles = cfg.species.iter().map(|s| s.count).sum::<u32>();
-    let mut sim = Simulation::new(cfg).context("building the benchmark scene")?;
+    let loaded = match &a.bed {
+        Some(p) if p.exists() => {
+            let text = std::fs::read(p).with_context(|| format!("--bed {}", p.display()))?;
+            let bed: pidlab_dem::Bed = serde_json::from_slice(&text)
+                .with_context(|| format!("--bed {}: not a bed file", p.display()))?;
+            Some(
+                Simulation::from_bed(cfg.clone(), &bed)
+                    .with_context(|| format!("--bed {}", p.display()))?,
+            )
+        }
+        _ => None,
+    };
+    if loaded.is_some() && a.export_liggghts.is_some() {
+        anyhow::bail!("--export-liggghts needs the unsettled start: give it without --bed");
+    }
+    let from_bed = loaded.is_some();
+    let mut sim = match loaded {
+        Some(s) => s,
+        None => Simulation::new(cfg).context("building the benchmark scene")?,
+    };
     if let Some(dir) = &a.export_liggghts {
         pidlab_dem::liggghts::export(dir, &sim, a.settle_s, a.steps)
             .with_context(|| format!("--export-liggghts {}", dir.display()))?;
@@ -91,8 +114,16 @@ pub fn run(c: BenchCommand) -> Result<()> {
         })
         .build()
         .context("building the thread pool")?;
+    if !from_bed {
+        pool.install(|| sim.settle(a.settle_s))
+            .context("settling")?;
+        if let Some(p) = &a.bed {
+            std::fs::write(p, serde_json::to_vec(&sim.bed())?)
+                .with_context(|| format!("writing --bed {}", p.display()))?;
+        }
+    }
     let m = pool
-        .install(|| bench_scene::measure(&mut sim, a.settle_s, a.steps))
+        .install(|| bench_scene::measure(&mut sim, 0.0, a.steps))
         .context("timing the DEM")?;
     let o = Out {
         particles,

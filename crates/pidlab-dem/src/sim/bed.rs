@@ -36,6 +36,23 @@ pub struct Bed {
     pub wall_history: Vec<(u32, u16, [f64; 8])>,
     /// Flywheel angle at the end of settling. rad.
     pub theta_rad: f64,
+    /// Fingerprint of what the bed depends on (seed, gravity, cavity, species, walls, contact
+    /// law, time step): a bed is refused by a configuration it was not settled for.
+    pub fingerprint: String,
+}
+
+/// FNV-1a of the configuration a bed depends on (hex).
+fn fingerprint(cfg: &SimConfig, dt_s: f64) -> String {
+    let text = format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        cfg.seed, cfg.gravity_m_per_s2, cfg.cavity, cfg.species, cfg.wall, cfg.contact, dt_s
+    );
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }
 
 fn pack(h: &History) -> [f64; 8] {
@@ -90,6 +107,7 @@ impl Simulation {
             pair_history,
             wall_history,
             theta_rad: self.theta,
+            fingerprint: fingerprint(&self.cfg, self.derived.dt_s),
         }
     }
 
@@ -98,6 +116,17 @@ impl Simulation {
     /// bed's species must exist in `cfg` and its particles fit its cavity (checked as explicit
     /// placement is).
     pub fn from_bed(mut cfg: SimConfig, bed: &Bed) -> Result<Self> {
+        let own = fingerprint(&cfg, Simulation::derive(&cfg)?.dt_s);
+        if bed.fingerprint != own {
+            return Err(Error::config(
+                "bed",
+                format!("fingerprint {}", bed.fingerprint),
+                format!(
+                    "a bed settled for this configuration (fingerprint {own}): seed, gravity, \
+                     cavity, particles, walls, contact law and time step must be the same"
+                ),
+            ));
+        }
         let ns = cfg.species.len();
         if let Some(p) = bed.particles.iter().find(|p| usize::from(p.species) >= ns) {
             return Err(Error::config(

@@ -101,4 +101,9 @@ fn a_run_from_a_saved_bed_continues_bit_for_bit() {
     }
     assert_eq!(a.state_hash(), b.state_hash());
     assert_eq!(a.sample(), b.sample());
+    // A bed is refused by a scene it was not settled for.
+    let mut other = crate::bench_scene::annulus_riggle(120, false);
+    other.contact.restitution = 0.6;
+    let e = Simulation::from_bed(other, &bed).err().unwrap().to_string();
+    assert!(e.contains("fingerprint"), "{e}");
 }
