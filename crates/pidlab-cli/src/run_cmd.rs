@@ -82,7 +82,11 @@ pub struct InspectArgs {
 }
 
 /// Reads, parses and validates a scene (once: the run uses what this returns).
-fn load(scene: &Path, sets: &[String], force: bool) -> Result<(LoadedScene, ValidScene)> {
+pub(crate) fn load(
+    scene: &Path,
+    sets: &[String],
+    force: bool,
+) -> Result<(LoadedScene, ValidScene)> {
     let loaded = LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))?;
     let valid = loaded
         .validate_with(&ValidateOptions { force })

@@ -41,10 +41,9 @@ pub struct ValidateArgs {
     sets: Vec<String>,
 }
 
+/// Reads and validates a scene as `pidlab run` does (no `--force` here).
 fn load(scene: &Path, sets: &[String]) -> Result<(LoadedScene, pidlab_scene::ValidScene)> {
-    let loaded = LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let valid = loaded.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok((loaded, valid))
+    crate::run_cmd::load(scene, sets, false)
 }
 
 pub fn run(a: ValidateArgs) -> Result<()> {

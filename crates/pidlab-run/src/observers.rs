@@ -205,11 +205,6 @@ impl McapLog {
         self.live_port = Some(port);
         self
     }
-
-    /// The open log (after `start`), for a live view.
-    pub fn log_mut(&mut self) -> Option<&mut RunLog> {
-        self.log.as_mut()
-    }
 }
 
 impl Observer for McapLog {
