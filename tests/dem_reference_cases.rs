@@ -28,7 +28,7 @@ fn law(e: f64, mu: f64, mu_r: f64, variant: RestitutionVariant) -> ContactLaw {
 /// The benchmark annulus scene with `n` particles, `baffles` baffles and the given height,
 /// flywheel held, seed 11.
 fn base(n: u32, baffles: u32, height: f64) -> SimConfig {
-    let mut cfg = pidlab_dem::bench_scene::annulus_riggle(n, false);
+    let mut cfg = pidlab_dem::bench_scene::annulus_riggle(n, pidlab_dem::Threads::Fixed(1));
     cfg.seed = 11;
     cfg.cavity.baffles = baffles;
     cfg.cavity.height_m = height;
@@ -444,14 +444,14 @@ fn coupled_system_without_particles_equals_linear_sdof_inerter() {
     );
 }
 
-fn hash_after(parallel: bool, steps: usize) -> u64 {
+fn hash_after(threads: usize, steps: usize) -> u64 {
     let mut cfg = base(200, 8, 0.02);
     cfg.drive = Drive::Rotation {
         amplitude_rad: 0.5,
         frequency_hz: 2.0,
         ramp_cycles: 0.0,
     };
-    cfg.solver.parallel = parallel;
+    cfg.solver.threads = pidlab_dem::Threads::Fixed(threads);
     let mut sim = Simulation::new(cfg).unwrap();
     sim.settle(0.01).unwrap();
     for _ in 0..steps {
@@ -461,18 +461,53 @@ fn hash_after(parallel: bool, steps: usize) -> u64 {
 }
 
 #[test]
-fn same_seed_same_state_with_and_without_rayon() {
-    let a = hash_after(false, 600);
-    let b = hash_after(false, 600);
-    let c = hash_after(true, 600);
+fn same_seed_same_state_on_any_thread_count() {
+    // The parallel loop gathers each particle's forces in the serial pass's order: the state
+    // must be the same to the last bit on 1, 2 and 3 threads, and from run to run.
+    let a = hash_after(1, 600);
+    let b = hash_after(1, 600);
     assert_eq!(a, b, "two serial runs differ");
-    assert_eq!(a, c, "rayon changes the result");
+    for threads in [2, 3] {
+        assert_eq!(
+            a,
+            hash_after(threads, 600),
+            "{threads} threads change the result"
+        );
+        assert_eq!(
+            a,
+            hash_after(threads, 600),
+            "two runs on {threads} threads differ"
+        );
+    }
     // A different seed gives a different state (the hash is not trivially constant).
     let mut cfg = base(200, 8, 0.02);
     cfg.seed = 12;
     let mut sim = Simulation::new(cfg).unwrap();
     sim.settle(0.01).unwrap();
     assert_ne!(sim.state_hash(), a);
+}
+
+#[test]
+fn automatic_thread_choice_changes_nothing_but_speed() {
+    // 1000 particles: "auto" times one thread against the pool over its first steps and keeps
+    // the faster; whichever it keeps, the state is the serial loop's to the last bit.
+    let run = |threads| {
+        let mut cfg = pidlab_dem::bench_scene::annulus_riggle(1000, threads);
+        cfg.seed = 5;
+        let mut sim = Simulation::new(cfg).unwrap();
+        for _ in 0..(2 * pidlab_dem::config::AUTO_TRIAL_STEPS + 40) {
+            sim.step().unwrap();
+        }
+        (sim.state_hash(), sim.threads())
+    };
+    let (serial, one) = run(pidlab_dem::Threads::Fixed(1));
+    let (auto, chosen) = run(pidlab_dem::Threads::Auto);
+    assert_eq!(one, 1);
+    assert!(chosen >= 1);
+    assert_eq!(
+        serial, auto,
+        "the automatic choice ({chosen} threads) changed the result"
+    );
 }
 
 #[test]

@@ -259,7 +259,7 @@ fn an_unsorted_grid_is_sorted_before_the_runs() {
 #[test]
 fn rolling_friction_without_motion_is_an_error_not_zero() {
     use pidlab_validate::runs::{Error, rolling_friction};
-    let cfg = pidlab_dem::bench_scene::annulus_riggle(8, false);
+    let cfg = pidlab_dem::bench_scene::annulus_riggle(8, pidlab_dem::Threads::Fixed(1));
     // A floor that does not move: ẍ_d ≡ 0, so m_add and F_r cannot be separated.
     match rolling_friction(&cfg, 0.0, 3.0) {
         Err(Error::Singular { .. }) => {}

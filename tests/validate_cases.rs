@@ -10,7 +10,7 @@ const R: f64 = 0.004;
 /// The benchmark annulus scene (steel-like spheres, E = 1e8 Pa, e = 0.5, μ_s = 0.3,
 /// μ_r = 0.01, 8 baffles) with 50 particles and the flywheel held.
 fn base() -> SimConfig {
-    let mut cfg = pidlab_dem::bench_scene::annulus_riggle(50, false);
+    let mut cfg = pidlab_dem::bench_scene::annulus_riggle(50, pidlab_dem::Threads::Fixed(1));
     cfg.seed = 5;
     cfg.drive = Drive::Fixed;
     cfg

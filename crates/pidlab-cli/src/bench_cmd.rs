@@ -5,7 +5,7 @@
 use crate::output::print_json;
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
-use pidlab_dem::{Simulation, bench_scene};
+use pidlab_dem::{Simulation, Threads, bench_scene};
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -26,18 +26,16 @@ pub struct DemArgs {
     /// (200 × (4 mm/R)³ particles: 1600 at 2 mm, 12800 at 1 mm), m.
     #[arg(long, value_name = "R", value_parser = crate::args::finite)]
     radius_m: Option<f64>,
-    /// Threads of the contact loop (1 = serial; > 1 runs the parallel loop on that many).
-    #[arg(long, default_value_t = 1)]
-    threads: usize,
+    /// Threads of the contact loop: "auto" (one below 1200 particles, else one per 600
+    /// particles up to the cores) or a count (1 = the serial loop). Results are bit-identical.
+    #[arg(long, default_value = "auto", value_parser = parse_threads)]
+    threads: Threads,
     /// Timed steps after settling.
     #[arg(long, default_value_t = 20_000)]
     steps: u64,
     /// Settling time before the timed steps, s (not timed).
     #[arg(long, default_value_t = 0.2)]
     settle_s: f64,
-    /// Evaluate contacts with rayon on the global pool (same as --threads = all cores).
-    #[arg(long)]
-    parallel: bool,
     /// Start from the settled bed in FILE (made once: if FILE does not exist, the scene is
     /// settled and its bed written there; a bed of another configuration is refused).
     #[arg(long, value_name = "FILE")]
@@ -58,9 +56,35 @@ struct Out {
     dt_s: f64,
     wall_time_s: f64,
     particle_steps_per_s: f64,
-    parallel: bool,
     mean_contacts: f64,
     candidate_rebuilds: u64,
+    /// Wall time of each stage over the timed steps.
+    stages: pidlab_dem::StageTimes,
+    /// Peak resident memory of the process (Linux: VmHWM; `null` elsewhere). bytes.
+    peak_rss_bytes: Option<u64>,
+    /// `peak_rss_bytes` over the particles. bytes.
+    bytes_per_particle: Option<f64>,
+}
+
+/// "auto" or a thread count ≥ 1.
+fn parse_threads(s: &str) -> std::result::Result<Threads, String> {
+    if s == "auto" {
+        return Ok(Threads::Auto);
+    }
+    match s.parse::<usize>() {
+        Ok(n) if (1..=1024).contains(&n) => Ok(Threads::Fixed(n)),
+        _ => Err(format!(
+            "{s:?} is out of range: allowed \"auto\" or 1..=1024"
+        )),
+    }
+}
+
+/// Peak resident set of this process, from /proc/self/status (Linux). bytes.
+fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 pub fn run(c: BenchCommand) -> Result<()> {
@@ -72,14 +96,10 @@ pub fn run(c: BenchCommand) -> Result<()> {
             a.steps
         );
     }
-    if a.threads == 0 {
-        anyhow::bail!("--threads = 0 is out of range: allowed >= 1");
-    }
-    let parallel = a.parallel || a.threads > 1;
     let cfg = match a.radius_m {
-        Some(r) if r > 0.0 && r <= 0.004 => bench_scene::annulus_riggle_at_radius(r, parallel),
+        Some(r) if r > 0.0 && r <= 0.004 => bench_scene::annulus_riggle_at_radius(r, a.threads),
         Some(r) => anyhow::bail!("--radius-m = {r} is out of range: allowed (0, 0.004]"),
-        None => bench_scene::annulus_riggle(a.particles, parallel),
+        None => bench_scene::annulus_riggle(a.particles, a.threads),
     };
     let particles = cfg.species.iter().map(|s| s.count).sum::<u32>();
     let loaded = match &a.bed {
@@ -106,53 +126,66 @@ pub fn run(c: BenchCommand) -> Result<()> {
         pidlab_dem::liggghts::export(dir, &sim, a.settle_s, a.steps)
             .with_context(|| format!("--export-liggghts {}", dir.display()))?;
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(if a.parallel && a.threads == 1 {
-            0
-        } else {
-            a.threads
-        })
-        .build()
-        .context("building the thread pool")?;
     if !from_bed {
-        pool.install(|| sim.settle(a.settle_s))
-            .context("settling")?;
+        sim.settle(a.settle_s).context("settling")?;
         if let Some(p) = &a.bed {
             std::fs::write(p, serde_json::to_vec(&sim.bed())?)
                 .with_context(|| format!("writing --bed {}", p.display()))?;
         }
     }
-    let m = pool
-        .install(|| bench_scene::measure(&mut sim, 0.0, a.steps))
-        .context("timing the DEM")?;
+    let m = bench_scene::measure(&mut sim, 0.0, a.steps).context("timing the DEM")?;
+    let peak = peak_rss_bytes();
     let o = Out {
         particles,
-        threads: pool.current_num_threads(),
+        threads: m.threads,
         steps: m.steps,
         dt_s: m.dt_s,
         wall_time_s: m.wall_time_s,
         particle_steps_per_s: m.particle_steps_per_s,
-        parallel,
         mean_contacts: m.mean_contacts,
         candidate_rebuilds: m.candidate_rebuilds,
+        stages: m.stages,
+        peak_rss_bytes: peak,
+        bytes_per_particle: peak.map(|b| b as f64 / f64::from(particles.max(1))),
     };
     if a.json {
         return print_json(&o);
     }
     println!(
-        "pidlab DEM: {} particles, {} steps of {:.3e} s in {:.2} s: {:.3} M particle-steps/s ({}; {:.0} contacts on average, candidate list rebuilt {} times)",
+        "pidlab DEM: {} particles, {} steps of {:.3e} s in {:.2} s: {:.3} M particle-steps/s ({} thread{}; {:.0} contacts on average, candidate list rebuilt {} times)",
         o.particles,
         o.steps,
         o.dt_s,
         o.wall_time_s,
         o.particle_steps_per_s / 1e6,
-        if o.parallel {
-            format!("{} threads", o.threads)
-        } else {
-            "one thread".to_string()
-        },
+        o.threads,
+        if o.threads == 1 { "" } else { "s" },
         o.mean_contacts,
         o.candidate_rebuilds
     );
+    let st = &o.stages;
+    let total = st.total_s().max(1e-12);
+    let per_step = |x: f64| 1e6 * x / st.steps.max(1) as f64;
+    println!("  stage            µs/step   share");
+    for (name, x) in [
+        ("read state", st.read_state_s),
+        ("candidates", st.candidates_s),
+        ("contacts", st.contacts_s),
+        ("drive, audit", st.drive_audit_s),
+        ("rapier", st.rapier_s),
+    ] {
+        println!(
+            "  {name:<14} {:>9.2} {:>6.1} %",
+            per_step(x),
+            100.0 * x / total
+        );
+    }
+    if let (Some(b), Some(bp)) = (o.peak_rss_bytes, o.bytes_per_particle) {
+        println!(
+            "  peak RSS {:.1} MB: {:.1} kB per particle",
+            b as f64 / 1e6,
+            bp / 1e3
+        );
+    }
     Ok(())
 }

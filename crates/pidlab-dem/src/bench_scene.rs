@@ -6,7 +6,9 @@
 //! floor up, because soft spheres (E = 1e8 Pa) dropped at random from 0.4 m hit at 2.8 m/s and
 //! pass the 5 % overlap guard.
 
-use crate::config::{CavityConfig, Drive, Material, Placement, SimConfig, SolverConfig, Species};
+use crate::config::{
+    CavityConfig, Drive, Material, Placement, SimConfig, SolverConfig, Species, Threads,
+};
 use crate::contact::{ContactLaw, DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
 
 /// The free volume of the benchmark cavity (R_in 30 mm, R_out 80 mm, 20 mm tall, 8 baffles of
@@ -23,8 +25,8 @@ pub fn count_at_radius(radius_m: f64) -> u32 {
 
 /// The size axis of the speed benchmark: the device kept (the 20 mm cavity), the shot shrunk to
 /// `radius_m` at the same filling ([`count_at_radius`]), seeded random placement.
-pub fn annulus_riggle_at_radius(radius_m: f64, parallel: bool) -> SimConfig {
-    let mut cfg = annulus_riggle(200, parallel);
+pub fn annulus_riggle_at_radius(radius_m: f64, threads: Threads) -> SimConfig {
+    let mut cfg = annulus_riggle(200, threads);
     let n = count_at_radius(radius_m);
     cfg.species[0].radius_m = radius_m;
     cfg.species[0].count = n;
@@ -32,8 +34,8 @@ pub fn annulus_riggle_at_radius(radius_m: f64, parallel: bool) -> SimConfig {
     cfg
 }
 
-/// The benchmark scene with `particles` spheres (rotation drive; `parallel` selects rayon).
-pub fn annulus_riggle(particles: u32, parallel: bool) -> SimConfig {
+/// The benchmark scene with `particles` spheres (rotation drive; `threads` of the contact loop).
+pub fn annulus_riggle(particles: u32, threads: Threads) -> SimConfig {
     let mat = Material {
         youngs_modulus_pa: 1.0e8,
         poisson_ratio: 0.3,
@@ -79,7 +81,7 @@ pub fn annulus_riggle(particles: u32, parallel: bool) -> SimConfig {
             ramp_cycles: 0.0,
         },
         solver: SolverConfig {
-            parallel,
+            threads,
             ..Default::default()
         },
     }
@@ -102,6 +104,10 @@ pub struct Measurement {
     pub mean_contacts: f64,
     /// Candidate-list rebuilds during the timed steps.
     pub candidate_rebuilds: u64,
+    /// Threads of the contact loop.
+    pub threads: usize,
+    /// Wall time of each stage over the timed steps.
+    pub stages: crate::StageTimes,
 }
 
 /// Settles `sim` for `settle_s` (not timed), then times `steps` steps.
@@ -111,6 +117,7 @@ pub fn measure(
     steps: u64,
 ) -> crate::Result<Measurement> {
     sim.settle(settle_s)?;
+    sim.time_stages();
     let rebuilds0 = sim.candidate_rebuilds();
     let t0 = std::time::Instant::now();
     let mut contacts = 0u64;
@@ -127,5 +134,7 @@ pub fn measure(
         particle_steps_per_s: sim.particle_count() as f64 * steps as f64 / wall.max(1e-12),
         mean_contacts: contacts as f64 / steps.max(1) as f64,
         candidate_rebuilds: sim.candidate_rebuilds() - rebuilds0,
+        threads: sim.threads(),
+        stages: sim.stage_times().unwrap_or_default(),
     })
 }

@@ -213,6 +213,48 @@ pub enum TimeStep {
     },
 }
 
+/// Beds smaller than this run the contact loop on one thread under [`Threads::Auto`]: the two
+/// passes of the parallel loop cost two hand-offs between threads a step, which a smaller bed's
+/// contact work cannot repay (docs/dem.md, "Threads").
+pub const AUTO_PARALLEL_MIN_PARTICLES: usize = 1000;
+
+/// Particles per thread under [`Threads::Auto`]: no more threads than the bed can give a
+/// useful share.
+pub const AUTO_PARTICLES_PER_THREAD: usize = 500;
+
+/// Steps the automatic choice times on each side (one thread, several) before it settles on
+/// the faster.
+pub const AUTO_TRIAL_STEPS: u32 = 24;
+
+/// How many threads evaluate the contacts. Whatever the count, the forces are summed in the
+/// same order, so results are bit-identical, and a choice made by timing changes nothing but
+/// the speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Threads {
+    /// Chosen by measurement: one thread below [`AUTO_PARALLEL_MIN_PARTICLES`] particles or on
+    /// one core; otherwise the first 2 × [`AUTO_TRIAL_STEPS`] steps alternate, in blocks, one
+    /// thread and `min(cores, N / AUTO_PARTICLES_PER_THREAD)` threads (cores: what rayon sees,
+    /// `RAYON_NUM_THREADS` or the machine's), and the run keeps the faster by the median step.
+    #[default]
+    Auto,
+    /// Exactly this many (1: the serial loop, no thread pool).
+    Fixed(usize),
+}
+
+impl Threads {
+    /// The most threads this setting may use on a bed of `particles` (≥ 1): the count itself,
+    /// or for `Auto` the candidate its trial compares with one thread.
+    pub fn resolve(self, particles: usize) -> usize {
+        match self {
+            Threads::Fixed(n) => n.max(1),
+            Threads::Auto if particles < AUTO_PARALLEL_MIN_PARTICLES => 1,
+            Threads::Auto => rayon::current_num_threads()
+                .min(particles / AUTO_PARTICLES_PER_THREAD)
+                .max(1),
+        }
+    }
+}
+
 /// Solver settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SolverConfig {
@@ -220,8 +262,8 @@ pub struct SolverConfig {
     pub time_step: TimeStep,
     /// Abort when an overlap exceeds this fraction of the radius (default 0.05).
     pub max_overlap_ratio: f64,
-    /// Evaluate contacts with rayon (results are bit-identical either way).
-    pub parallel: bool,
+    /// Threads of the contact loop (results are bit-identical whatever the count).
+    pub threads: Threads,
     /// Largest impact speed the auto step must resolve; `None` = estimated from the drive. m/s.
     pub impact_speed_m_per_s: Option<f64>,
 }
@@ -233,7 +275,7 @@ impl Default for SolverConfig {
                 safety: crate::timestep::DEFAULT_SAFETY,
             },
             max_overlap_ratio: 0.05,
-            parallel: false,
+            threads: Threads::Auto,
             impact_speed_m_per_s: None,
         }
     }
@@ -468,6 +510,11 @@ impl SimConfig {
                 "(0, 0.5]",
             ));
         }
+        if let Threads::Fixed(n) = self.solver.threads {
+            if !(1..=1024).contains(&n) {
+                return Err(Error::config("solver.threads", n, "\"auto\" or 1..=1024"));
+            }
+        }
         if let Some(v) = self.solver.impact_speed_m_per_s {
             positive("solver.impact_speed_m_per_s", v)?;
         }
@@ -544,7 +591,7 @@ mod tests {
 
     #[test]
     fn validate_refuses_a_zero_spacing_and_a_non_finite_sample() {
-        let mut cfg = crate::bench_scene::annulus_riggle(10, false);
+        let mut cfg = crate::bench_scene::annulus_riggle(10, crate::Threads::Fixed(1));
         let coupled = |ground| Drive::Coupled {
             structure: Structure {
                 mass_kg: 1.2e6,

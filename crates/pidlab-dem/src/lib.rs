@@ -20,8 +20,8 @@ pub mod timestep;
 
 pub use config::{
     CavityConfig, Drive, GroundAcceleration, InitialParticle, Material, Placement, SimConfig,
-    SolverConfig, Species, TimeStep,
+    SolverConfig, Species, Threads, TimeStep,
 };
 pub use energy::EnergyTerms;
 pub use error::{Error, Result};
-pub use sim::{Bed, BedParticle, Derived, ParticleState, Sample, Simulation};
+pub use sim::{Bed, BedParticle, Derived, ParticleState, Sample, Simulation, StageTimes};

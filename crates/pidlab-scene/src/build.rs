@@ -6,7 +6,7 @@ use crate::{DerivedQuantities, SceneError};
 use pidlab_dem::contact::{ContactLaw, DampingLaw, NormalLaw, RestitutionVariant, RollingLaw};
 use pidlab_dem::{
     CavityConfig, Drive, GroundAcceleration, InitialParticle, Material, Placement, SimConfig,
-    SolverConfig, Species, TimeStep,
+    SolverConfig, Species, Threads, TimeStep,
 };
 use pidlab_model::ground::{self, Envelope, Record};
 use pidlab_model::history::Structure;
@@ -192,7 +192,11 @@ impl Scene {
             solver: SolverConfig {
                 time_step,
                 max_overlap_ratio: self.solver.max_overlap_ratio,
-                parallel: self.solver.parallel,
+                threads: match (&self.solver.threads, self.solver.parallel) {
+                    (Some(ThreadsSetting::Count(n)), _) => Threads::Fixed((*n).max(1) as usize),
+                    (None, Some(false)) => Threads::Fixed(1),
+                    _ => Threads::Auto,
+                },
                 impact_speed_m_per_s: None,
             },
         })

@@ -348,6 +348,22 @@ impl Scene {
             DtSetting::Seconds(v) => c.positive("solver.dt_s", *v),
             _ => {}
         }
+        match (&s.threads, s.parallel) {
+            (Some(_), Some(_)) => c.push(
+                "solver.parallel",
+                "given with solver.threads",
+                "one of them (solver.parallel is the older spelling of solver.threads)",
+            ),
+            (Some(ThreadsSetting::Auto(a)), None) if a != "auto" => c.push(
+                "solver.threads",
+                format!("\"{a}\""),
+                "\"auto\" or a count 1..=1024",
+            ),
+            (Some(ThreadsSetting::Count(n)), None) if !(1..=1024).contains(n) => {
+                c.push("solver.threads", n, "\"auto\" or a count 1..=1024")
+            }
+            _ => {}
+        }
         c.range("solver.safety", s.safety, 0.0, 1.0, true, false);
         c.range(
             "solver.max_overlap_ratio",

@@ -391,9 +391,22 @@ pub struct SolverSec {
     /// Abort above this overlap/R. Default 0.05.
     #[serde(default = "default_overlap")]
     pub max_overlap_ratio: f64,
-    /// Evaluate contacts with rayon (addition; bit-identical). Default false.
+    /// Threads of the contact loop: "auto" or a count. Default "auto".
     #[serde(default)]
-    pub parallel: bool,
+    pub threads: Option<ThreadsSetting>,
+    /// Older spelling: `true` = `threads = "auto"`, `false` = `threads = 1`.
+    #[serde(default)]
+    pub parallel: Option<bool>,
+}
+
+/// `solver.threads`: `"auto"` or a count.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum ThreadsSetting {
+    /// A thread count.
+    Count(i64),
+    /// `"auto"`.
+    Auto(String),
 }
 
 fn auto() -> DtSetting {
@@ -412,7 +425,8 @@ impl Default for SolverSec {
             dt_s: auto(),
             safety: default_safety(),
             max_overlap_ratio: default_overlap(),
-            parallel: false,
+            threads: None,
+            parallel: None,
         }
     }
 }

@@ -105,9 +105,9 @@ impl Simulation {
             }
         };
         // Evaluate with a zero step so that no history or dissipation advances.
-        let saved = (self.pp_hist.clone(), self.pw_hist.clone());
+        let saved = (self.pair_hist.clone(), self.pw_hist.clone());
         let sc = self.contacts(theta, theta_dot, 0.0)?;
-        (self.pp_hist, self.pw_hist) = saved;
+        (self.pair_hist, self.pw_hist) = saved;
         let mut s = self.last;
         s.t_s = self.time_s;
         s.theta_rad = theta;

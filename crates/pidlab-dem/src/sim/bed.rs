@@ -90,12 +90,12 @@ impl Simulation {
                 }
             })
             .collect();
-        let mut pair_history = Vec::new();
-        for (i, list) in self.pp_hist.iter().enumerate() {
-            for (j, h) in list {
-                pair_history.push((i as u32, *j, pack(h)));
-            }
-        }
+        let pair_history = self
+            .pairs
+            .iter()
+            .zip(&self.pair_hist)
+            .filter_map(|(&(i, j), h)| h.as_ref().map(|h| (i, j, pack(h))))
+            .collect();
         let mut wall_history = Vec::new();
         for (i, list) in self.pw_hist.iter().enumerate() {
             for (f, h) in list {
@@ -155,8 +155,10 @@ impl Simulation {
             let [x, y, z, w] = p.orientation;
             b.set_rotation(DQuat::from_xyzw(x, y, z, w), false);
         }
-        sim.pp_hist.iter_mut().for_each(Vec::clear);
         sim.pw_hist.iter_mut().for_each(Vec::clear);
+        // The bed's pairs and histories become the candidate list, marked stale: the next
+        // rebuild (at the start of the run) carries the histories over to the fresh list.
+        let mut pairs = Vec::with_capacity(bed.pair_history.len());
         for (i, j, h) in &bed.pair_history {
             let (i, j) = (*i as usize, *j as usize);
             if i >= n || j >= n {
@@ -166,8 +168,11 @@ impl Simulation {
                     format!("< {n}"),
                 ));
             }
-            sim.pp_hist[i].push((j as u32, unpack(h)));
+            pairs.push(((i as u32, j as u32), unpack(h)));
         }
+        pairs.sort_by_key(|p| p.0);
+        (sim.pairs, sim.pair_hist) = pairs.into_iter().map(|(p, h)| (p, Some(h))).unzip();
+        sim.verlet_ref.clear();
         for (i, f, h) in &bed.wall_history {
             let i = *i as usize;
             if i >= n {

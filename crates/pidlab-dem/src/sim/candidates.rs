@@ -22,7 +22,8 @@ impl Simulation {
         if !stale {
             return;
         }
-        self.pairs.clear();
+        let old_pairs = std::mem::take(&mut self.pairs);
+        let old_hist = std::mem::take(&mut self.pair_hist);
         // Leaves: each ball's box at the current positions. A query box of half-width
         // R_i + skin around particle i meets every leaf j with |x_j − x_i|∞ < R_i + R_j + skin,
         // a superset of the pairs the exact test below keeps.
@@ -47,8 +48,50 @@ impl Simulation {
             }
         }
         self.pairs.sort_unstable();
+        // Histories move to the new list (both are sorted: one merge). A pair touching now was
+        // a candidate of the old list, so no history is lost.
+        let mut k = 0;
+        self.pair_hist = self
+            .pairs
+            .iter()
+            .map(|p| {
+                while k < old_pairs.len() && old_pairs[k] < *p {
+                    k += 1;
+                }
+                if k < old_pairs.len() && old_pairs[k] == *p {
+                    old_hist.get(k).copied().flatten()
+                } else {
+                    None
+                }
+            })
+            .collect();
+        self.build_adjacency();
         self.verlet_ref.clone_from(&self.pos);
         self.rebuilds += 1;
+    }
+
+    /// Per particle, the pairs it is in, in pair order (counting sort over the sorted list).
+    fn build_adjacency(&mut self) {
+        let n = self.radius.len();
+        let mut start = vec![0u32; n + 1];
+        for &(i, j) in &self.pairs {
+            start[i as usize + 1] += 1;
+            start[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut next = start.clone();
+        self.adjacency.clear();
+        self.adjacency.resize(2 * self.pairs.len(), (0, false));
+        for (p, &(i, j)) in self.pairs.iter().enumerate() {
+            for (k, is_i) in [(i, true), (j, false)] {
+                let slot = &mut next[k as usize];
+                self.adjacency[*slot as usize] = (p as u32, is_i);
+                *slot += 1;
+            }
+        }
+        self.adjacency_start = start;
     }
 
     /// Candidate-list rebuilds so far.

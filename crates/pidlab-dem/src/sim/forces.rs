@@ -1,6 +1,14 @@
-//! The force loop: particle–particle contacts over the candidate list (in parallel if asked,
-//! accumulated in pair order so the result is bit-identical), particle–wall contacts against
-//! the analytic cavity in the flywheel frame, the torque T_p on the flywheel, the overlap guard.
+//! The force loop: particle–particle contacts over the candidate list, particle–wall contacts
+//! against the analytic cavity in the flywheel frame, the torque T_p on the flywheel, the
+//! overlap guard.
+//!
+//! One thread: one pass over the pairs accumulating straight into the forces, then one over the
+//! particles for the walls. Several threads (docs/dem.md, "Threads"): the pairs are evaluated
+//! in parallel into a buffer kept from step to step, the walls in parallel per particle, and
+//! each particle then gathers its own contributions in pair order, walls last. That is the
+//! order in which the single pass adds them, so the forces, and every result, are
+//! bit-identical whatever the thread count; nothing is allocated in the step once the buffers
+//! have grown.
 
 use super::Simulation;
 use super::bridge::quat_z;
@@ -8,115 +16,41 @@ use crate::cavity::{FeatureId, WallHit};
 use crate::contact::{self, ContactForce, ContactLaw, History, Kinematics};
 use crate::{Error, Result};
 use rapier3d_f64::glamx::{DQuat, DVec3};
-use rayon::prelude::*;
+
+/// One candidate pair at this step (the parallel loop's buffer, aligned with the pairs).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct PairContact {
+    force: ContactForce,
+    /// Contact point. m.
+    c: DVec3,
+    /// Overlap over the smaller radius.
+    ratio: f64,
+}
 
 impl Simulation {
     /// Computes every contact force at the current state. Returns the torque T_p of the
     /// particles on the flywheel, the stored contact energy and the dissipation of this step,
     /// the contact count and the largest overlap ratio.
     pub(super) fn contacts(&mut self, theta: f64, theta_dot: f64, dt: f64) -> Result<StepContacts> {
-        let n = self.radius.len();
-        for i in 0..n {
-            self.force[i] = self.mass[i] * self.gravity;
-            self.torque[i] = DVec3::ZERO;
-        }
-        let mut out = StepContacts::default();
-        self.records.clear();
-        let law = self.law;
-        let ns = self.cfg.species.len();
-        // Particle–particle: evaluate (in parallel if asked), then accumulate in pair order.
-        // New histories go to the spare buffers (capacity kept), then the buffers swap.
-        let mut new_pp = std::mem::take(&mut self.pp_hist_spare);
-        new_pp.resize_with(n, Vec::new);
-        for v in new_pp.iter_mut() {
-            v.clear();
-        }
-        // The largest overlap ratio and where it occurred: (ratio, i, j or feature, is_wall).
-        let mut worst: (f64, u32, u32, bool) = (0.0, 0, 0, false);
-        // Accumulation in pair order, whichever way the pairs were evaluated: the sums, and so
-        // the results, are bit-identical serial and parallel.
-        let mut accumulate =
-            |sim: &mut Self,
-             (i, j, f, h, c, ratio): (u32, u32, ContactForce, History, DVec3, f64),
-             out: &mut StepContacts| {
-                let (iu, ju) = (i as usize, j as usize);
-                sim.force[iu] += f.force_on_i;
-                sim.force[ju] -= f.force_on_i;
-                sim.torque[iu] += (c - sim.pos[iu]).cross(f.tangential_on_i) + f.couple_on_i;
-                sim.torque[ju] -= (c - sim.pos[ju]).cross(f.tangential_on_i) + f.couple_on_i;
-                out.add(&f, ratio);
-                sim.records.push(Record::new(iu, Some(ju), c, &f));
-                if ratio > worst.0 {
-                    worst = (ratio, i, j, false);
-                }
-                new_pp[iu].push((j, h));
-            };
-        if self.cfg.solver.parallel {
-            let pp: Vec<_> = self
-                .pairs
-                .par_iter()
-                .map(|p| self.pair_contact(&law, ns, dt, *p))
-                .collect();
-            for x in pp.into_iter().flatten() {
-                accumulate(self, x, &mut out);
-            }
-        } else {
-            // One pass, no buffer of results (the buffer's writes were a twentieth of the step).
-            let pairs = std::mem::take(&mut self.pairs);
-            for p in &pairs {
-                if let Some(x) = self.pair_contact(&law, ns, dt, *p) {
-                    accumulate(self, x, &mut out);
-                }
-            }
-            self.pairs = pairs;
-        }
-        self.pp_hist_spare = std::mem::replace(&mut self.pp_hist, new_pp);
-
-        // Particle–wall, analytic in the flywheel frame.
         let (rot, rot_inv) = (quat_z(theta), quat_z(-theta));
-        let w_wall = DVec3::new(0.0, 0.0, theta_dot);
         let frame = WallFrame {
             rot,
             rot_inv,
-            w_wall,
+            w_wall: DVec3::new(0.0, 0.0, theta_dot),
             dt,
-            law,
+            law: self.law,
         };
-        let mut t_p = 0.0;
-        let mut apply = |sim: &mut Self, i: usize, list: &[WallContact], out: &mut StepContacts| {
-            sim.pw_hist[i].clear();
-            for &(feature, f, h, c, ratio) in list {
-                sim.force[i] += f.force_on_i;
-                sim.torque[i] += (c - sim.pos[i]).cross(f.tangential_on_i) + f.couple_on_i;
-                // The wall feels −F at c and −couple.
-                t_p += c.cross(-f.force_on_i).z - f.couple_on_i.z;
-                out.add(&f, ratio);
-                sim.records.push(Record::new(i, None, c, &f));
-                if ratio > worst.0 {
-                    worst = (ratio, i as u32, u32::from(feature), true);
-                }
-                sim.pw_hist[i].push((feature, h));
+        self.records.clear();
+        let mut out = StepContacts::default();
+        // The largest overlap ratio and where it occurred: (ratio, i, j or feature, is_wall).
+        let mut worst: (f64, u32, u32, bool) = (0.0, 0, 0, false);
+        match self.pool.take() {
+            Some(pool) => {
+                self.contacts_parallel(&pool, &frame);
+                self.pool = Some(pool);
+                self.tally(&mut out, &mut worst);
             }
-        };
-        if self.cfg.solver.parallel {
-            let lists: Vec<Vec<WallContact>> = (0..n)
-                .into_par_iter()
-                .map(|i| {
-                    let (mut hits, mut list) = (Vec::new(), Vec::new());
-                    self.wall_contacts(i, &frame, &mut hits, &mut list);
-                    list
-                })
-                .collect();
-            for (i, list) in lists.iter().enumerate() {
-                apply(self, i, list, &mut out);
-            }
-        } else {
-            let (mut hits, mut list) = (Vec::with_capacity(8), Vec::with_capacity(8));
-            for i in 0..n {
-                list.clear();
-                self.wall_contacts(i, &frame, &mut hits, &mut list);
-                apply(self, i, &list, &mut out);
-            }
+            None => self.contacts_serial(&frame, &mut out, &mut worst),
         }
         if worst.0 > self.cfg.solver.max_overlap_ratio {
             let what = if worst.3 {
@@ -131,19 +65,216 @@ impl Simulation {
                 what,
             });
         }
-        out.torque = t_p;
         Ok(out)
     }
 
+    /// The single pass: pairs in order, accumulated as they come, then the walls particle by
+    /// particle.
+    fn contacts_serial(
+        &mut self,
+        fr: &WallFrame,
+        out: &mut StepContacts,
+        worst: &mut (f64, u32, u32, bool),
+    ) {
+        let n = self.radius.len();
+        for i in 0..n {
+            self.force[i] = self.mass[i] * self.gravity;
+            self.torque[i] = DVec3::ZERO;
+        }
+        let ns = self.cfg.species.len();
+        let pairs = std::mem::take(&mut self.pairs);
+        let mut hist = std::mem::take(&mut self.pair_hist);
+        for (p, &(i, j)) in pairs.iter().enumerate() {
+            let Some((f, h, c, ratio)) = self.pair_contact(ns, fr, (i, j), hist[p]) else {
+                hist[p] = None;
+                continue;
+            };
+            hist[p] = Some(h);
+            let (iu, ju) = (i as usize, j as usize);
+            self.force[iu] += f.force_on_i;
+            self.force[ju] -= f.force_on_i;
+            self.torque[iu] += (c - self.pos[iu]).cross(f.tangential_on_i) + f.couple_on_i;
+            self.torque[ju] -= (c - self.pos[ju]).cross(f.tangential_on_i) + f.couple_on_i;
+            out.add(&f, ratio);
+            self.records.push(Record::new(iu, Some(ju), c, &f));
+            if ratio > worst.0 {
+                *worst = (ratio, i, j, false);
+            }
+        }
+        self.pairs = pairs;
+        self.pair_hist = hist;
+
+        let mut hist = std::mem::take(&mut self.pw_hist);
+        let (mut hits, mut list) = (Vec::with_capacity(8), Vec::with_capacity(8));
+        for (i, h) in hist.iter_mut().enumerate() {
+            list.clear();
+            self.wall_contacts(i, fr, h, &mut hits, &mut list);
+            for &(feature, f, _, c, ratio) in &list {
+                self.force[i] += f.force_on_i;
+                self.torque[i] += (c - self.pos[i]).cross(f.tangential_on_i) + f.couple_on_i;
+                out.add_wall(&f, c);
+                out.add(&f, ratio);
+                self.records.push(Record::new(i, None, c, &f));
+                if ratio > worst.0 {
+                    *worst = (ratio, i as u32, u32::from(feature), true);
+                }
+            }
+        }
+        self.pw_hist = hist;
+    }
+
+    /// The parallel loop, two passes over `pool` and the calling thread: the pairs into the
+    /// buffer (only touching pairs write their slot), then per particle its wall contacts and
+    /// the gather of its forces, pairs in order, walls last. The calling thread takes the first
+    /// share of each pass itself (`in_place_scope`), so no step waits on a hand-off to the
+    /// pool and back.
+    fn contacts_parallel(&mut self, pool: &rayon::ThreadPool, fr: &WallFrame) {
+        let ns = self.cfg.species.len();
+        let np = self.pairs.len();
+        let n = self.radius.len();
+        let shares = pool.current_num_threads() + 1;
+        let mut buf = std::mem::take(&mut self.pair_buf);
+        let mut active = std::mem::take(&mut self.pair_active);
+        let mut hist = std::mem::take(&mut self.pair_hist);
+        buf.resize(np, PairContact::default());
+        active.resize(np, false);
+        {
+            let this = &*self;
+            let len = np.div_ceil(shares).max(1);
+            let pass = |(((buf, active), hist), pairs): PairShare| {
+                for (((slot, on), h), &pair) in buf.iter_mut().zip(active).zip(hist).zip(pairs) {
+                    match this.pair_contact(ns, fr, pair, *h) {
+                        Some((force, new, c, ratio)) => {
+                            *h = Some(new);
+                            *on = true;
+                            *slot = PairContact { force, c, ratio };
+                        }
+                        None => {
+                            *h = None;
+                            *on = false;
+                        }
+                    }
+                }
+            };
+            let mut chunks = buf
+                .chunks_mut(len)
+                .zip(active.chunks_mut(len))
+                .zip(hist.chunks_mut(len))
+                .zip(this.pairs.chunks(len));
+            let first = chunks.next();
+            pool.in_place_scope(|s| {
+                for c in chunks {
+                    s.spawn(move |_| pass(c));
+                }
+                if let Some(c) = first {
+                    pass(c);
+                }
+            });
+        }
+        let mut wall_hist = std::mem::take(&mut self.pw_hist);
+        let mut walls = std::mem::take(&mut self.wall_buf);
+        walls.resize_with(n, Vec::new);
+        let mut force = std::mem::take(&mut self.force);
+        let mut torque = std::mem::take(&mut self.torque);
+        {
+            let this = &*self;
+            let (buf, active) = (&buf, &active);
+            let len = n.div_ceil(shares).max(1);
+            let pass = |(k0, (((force, torque), wall_hist), walls)): ParticleShare| {
+                let mut hits = Vec::with_capacity(8);
+                let each = force.iter_mut().zip(torque).zip(wall_hist).zip(walls);
+                for (dk, (((f_k, t_k), wh), list)) in each.enumerate() {
+                    let k = k0 + dk;
+                    let x = this.pos[k];
+                    let mut f = this.mass[k] * this.gravity;
+                    let mut t = DVec3::ZERO;
+                    let (a, b) = (this.adjacency_start[k], this.adjacency_start[k + 1]);
+                    for &(p, is_i) in &this.adjacency[a as usize..b as usize] {
+                        if !active[p as usize] {
+                            continue;
+                        }
+                        let s = &buf[p as usize];
+                        let arm = (s.c - x).cross(s.force.tangential_on_i) + s.force.couple_on_i;
+                        if is_i {
+                            f += s.force.force_on_i;
+                            t += arm;
+                        } else {
+                            f -= s.force.force_on_i;
+                            t -= arm;
+                        }
+                    }
+                    list.clear();
+                    this.wall_contacts(k, fr, wh, &mut hits, list);
+                    for (_, wf, _, c, _) in list.iter() {
+                        f += wf.force_on_i;
+                        t += (*c - x).cross(wf.tangential_on_i) + wf.couple_on_i;
+                    }
+                    *f_k = f;
+                    *t_k = t;
+                }
+            };
+            let mut chunks = force
+                .chunks_mut(len)
+                .zip(torque.chunks_mut(len))
+                .zip(wall_hist.chunks_mut(len))
+                .zip(walls.chunks_mut(len))
+                .enumerate()
+                .map(|(c, x)| (c * len, x));
+            let first = chunks.next();
+            pool.in_place_scope(|s| {
+                for c in chunks {
+                    s.spawn(move |_| pass(c));
+                }
+                if let Some(c) = first {
+                    pass(c);
+                }
+            });
+        }
+        self.force = force;
+        self.torque = torque;
+        self.pair_buf = buf;
+        self.pair_active = active;
+        self.pair_hist = hist;
+        self.pw_hist = wall_hist;
+        self.wall_buf = walls;
+    }
+
+    /// After the parallel loop: the sums over contacts (energies, torque on the flywheel, the
+    /// worst overlap) and the audit's records, in the single pass's order.
+    fn tally(&mut self, out: &mut StepContacts, worst: &mut (f64, u32, u32, bool)) {
+        for ((s, &on), &(i, j)) in self.pair_buf.iter().zip(&self.pair_active).zip(&self.pairs) {
+            if !on {
+                continue;
+            }
+            out.add(&s.force, s.ratio);
+            self.records
+                .push(Record::new(i as usize, Some(j as usize), s.c, &s.force));
+            if s.ratio > worst.0 {
+                *worst = (s.ratio, i, j, false);
+            }
+        }
+        for (i, list) in self.wall_buf.iter().enumerate() {
+            for &(feature, f, _, c, ratio) in list {
+                out.add_wall(&f, c);
+                out.add(&f, ratio);
+                self.records.push(Record::new(i, None, c, &f));
+                if ratio > worst.0 {
+                    *worst = (ratio, i as u32, u32::from(feature), true);
+                }
+            }
+        }
+    }
+
     /// One particle–particle contact of the candidate pair (i, j) at the current state (pure:
-    /// reads the state and the old history), or `None` when the pair does not touch.
+    /// reads the state; `old` is the pair's history), or `None` when the pair does not touch.
+    /// Returns the force, the new history, the contact point and the overlap ratio.
     fn pair_contact(
         &self,
-        law: &ContactLaw,
         ns: usize,
-        dt: f64,
+        fr: &WallFrame,
         (i, j): (u32, u32),
-    ) -> Option<(u32, u32, ContactForce, History, DVec3, f64)> {
+        old: Option<History>,
+    ) -> Option<(ContactForce, History, DVec3, f64)> {
         let (iu, ju) = (i as usize, j as usize);
         let d = self.pos[ju] - self.pos[iu];
         let dist = d.length();
@@ -156,28 +287,25 @@ impl Simulation {
         let v_rel = (self.vel[iu] + self.omg[iu].cross(c - self.pos[iu]))
             - (self.vel[ju] + self.omg[ju].cross(c - self.pos[ju]));
         let props = &self.pp_props[self.species[iu] as usize * ns + self.species[ju] as usize];
-        let mut h = self.pp_hist[iu]
-            .iter()
-            .find(|e| e.0 == j)
-            .map(|e| e.1)
-            .unwrap_or_default();
+        let mut h = old.unwrap_or_default();
         let k = Kinematics {
             overlap_m: overlap,
             normal: nrm,
             v_rel,
             w_rel: self.omg[iu] - self.omg[ju],
         };
-        let f = contact::evaluate(law, props, &k, dt, &mut h);
+        let f = contact::evaluate(&fr.law, props, &k, fr.dt, &mut h);
         let ratio = overlap / self.radius[iu].min(self.radius[ju]);
-        Some((i, j, f, h, c, ratio))
+        Some((f, h, c, ratio))
     }
 
-    /// The contacts of particle i with the cavity walls (pure: reads the state and the old
-    /// history), appended to `list`; `hits` is scratch space.
+    /// The contacts of particle i with the cavity walls (reads the state), appended to `list`;
+    /// `hist` is the particle's wall history, replaced by the new one; `hits` is scratch space.
     fn wall_contacts(
         &self,
         i: usize,
         fr: &WallFrame,
+        hist: &mut Vec<(FeatureId, History)>,
         hits: &mut Vec<WallHit>,
         list: &mut Vec<WallContact>,
     ) {
@@ -185,12 +313,13 @@ impl Simulation {
         self.cavity
             .hits(fr.rot_inv * self.pos[i], self.radius[i], hits);
         let props = &self.pw_props[self.species[i] as usize];
+        let first = list.len();
         for hit in hits.iter() {
             let nrm = fr.rot * hit.normal;
             let c = self.pos[i] + nrm * (self.radius[i] - hit.overlap_m);
             let v_wall = fr.w_wall.cross(c);
             let v_rel = self.vel[i] + self.omg[i].cross(c - self.pos[i]) - v_wall;
-            let mut h = self.pw_hist[i]
+            let mut h = hist
                 .iter()
                 .find(|e| e.0 == hit.feature)
                 .map(|e| e.1)
@@ -204,8 +333,32 @@ impl Simulation {
             let f = contact::evaluate(&fr.law, props, &k, fr.dt, &mut h);
             list.push((hit.feature, f, h, c, hit.overlap_m / self.radius[i]));
         }
+        hist.clear();
+        hist.extend(list[first..].iter().map(|w| (w.0, w.2)));
     }
 }
+
+/// One thread's share of the pair pass: slots, touching flags, histories, pairs.
+type PairShare<'a> = (
+    (
+        (&'a mut [PairContact], &'a mut [bool]),
+        &'a mut [Option<History>],
+    ),
+    &'a [(u32, u32)],
+);
+
+/// One thread's share of the particle pass: its first id, forces, torques, wall histories and
+/// this step's wall contacts.
+type ParticleShare<'a> = (
+    usize,
+    (
+        (
+            (&'a mut [DVec3], &'a mut [DVec3]),
+            &'a mut [Vec<(FeatureId, History)>],
+        ),
+        &'a mut [Vec<WallContact>],
+    ),
+);
 
 /// The flywheel frame of one step, for the wall contacts.
 pub(super) struct WallFrame {
@@ -261,6 +414,11 @@ pub(super) struct StepContacts {
 }
 
 impl StepContacts {
+    /// The wall feels −F at c and −couple: its part of T_p.
+    fn add_wall(&mut self, f: &ContactForce, c: DVec3) {
+        self.torque += c.cross(-f.force_on_i).z - f.couple_on_i.z;
+    }
+
     pub(super) fn add(&mut self, f: &ContactForce, ratio: f64) {
         self.stored += f.u_normal_j + f.u_tangential_j + f.u_rolling_j;
         self.diss_normal += f.diss_normal_j;

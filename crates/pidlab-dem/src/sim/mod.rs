@@ -27,7 +27,7 @@ mod sample;
 mod tests;
 
 pub use bed::{Bed, BedParticle};
-pub use sample::{Derived, ParticleState, Sample};
+pub use sample::{Derived, ParticleState, Sample, StageTimes};
 
 use crate::cavity::{Cavity, FeatureId};
 use crate::config::{Drive, Placement, SimConfig};
@@ -37,7 +37,7 @@ use crate::packing;
 use crate::{Error, Result};
 use bridge::build_world;
 use derive::{contact_props, derive};
-use forces::Record;
+use forces::{PairContact, Record, WallContact};
 use rapier3d_f64::glamx::DVec3;
 use rapier3d_f64::prelude::*;
 
@@ -49,6 +49,44 @@ const SKIN: f64 = 0.25;
 enum Phase {
     Settling,
     Running,
+}
+
+/// The trial of the automatic thread choice: step times on each side, alternating in blocks.
+#[derive(Debug, Default)]
+struct ThreadTrial {
+    serial_s: Vec<f64>,
+    pooled_s: Vec<f64>,
+}
+
+impl ThreadTrial {
+    /// Steps per block: long enough that a block is not all rebuilds or all quiet steps.
+    const BLOCK: usize = 4;
+
+    fn serial_turn(&self) -> bool {
+        ((self.serial_s.len() + self.pooled_s.len()) / Self::BLOCK) % 2 == 0
+    }
+
+    fn record(&mut self, serial: bool, dt_s: f64) {
+        if serial {
+            self.serial_s.push(dt_s);
+        } else {
+            self.pooled_s.push(dt_s);
+        }
+    }
+
+    /// `Some(true)`: keep the pool; `Some(false)`: one thread; `None`: still trying.
+    fn verdict(&self) -> Option<bool> {
+        let n = crate::config::AUTO_TRIAL_STEPS as usize;
+        if self.serial_s.len() < n || self.pooled_s.len() < n {
+            return None;
+        }
+        let median = |v: &[f64]| {
+            let mut v = v.to_vec();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        Some(median(&self.pooled_s) < median(&self.serial_s))
+    }
 }
 
 /// A DEM simulation of one PID (and, if coupled, of the structure).
@@ -80,11 +118,27 @@ pub struct Simulation {
     skin_m: f64,
     /// Rebuilds so far.
     rebuilds: u64,
+    /// Per particle, the pairs it is in (index into `pairs`, and whether it is the pair's i),
+    /// in pair order: `adjacency[adjacency_start[k]..adjacency_start[k + 1]]`. Built with the
+    /// list; the parallel loop gathers each particle's forces through it.
+    adjacency_start: Vec<u32>,
+    adjacency: Vec<(u32, bool)>,
     records: Vec<Record>,
-    pp_hist: Vec<Vec<(u32, History)>>,
-    /// Spare buffers for the next step's particle–particle histories.
-    pp_hist_spare: Vec<Vec<(u32, History)>>,
+    /// History of each candidate pair (aligned with `pairs`; `None`: not touching).
+    pair_hist: Vec<Option<History>>,
+    /// Per particle, the histories of its wall contacts.
     pw_hist: Vec<Vec<(FeatureId, History)>>,
+    /// The parallel loop's buffers (kept from step to step).
+    pair_buf: Vec<PairContact>,
+    pair_active: Vec<bool>,
+    wall_buf: Vec<Vec<WallContact>>,
+    /// The contact loop's other threads when more than one (`None`: the serial loop; the
+    /// calling thread works beside the pool's).
+    pool: Option<rayon::ThreadPool>,
+    /// The trial of [`crate::Threads::Auto`] while it runs: step times (one thread, several).
+    trial: Option<ThreadTrial>,
+    /// Stage timing, when asked for ([`Simulation::time_stages`]).
+    stages: Option<StageTimes>,
     gravity: DVec3,
     // Time and the flywheel / structure state.
     phase: Phase,
@@ -185,6 +239,18 @@ impl Simulation {
         let radius_max = radius.iter().fold(0.0_f64, |m, r| m.max(*r));
 
         let g = DVec3::from_array(cfg.gravity_m_per_s2);
+        let threads = cfg.solver.threads.resolve(n);
+        let pool = if threads > 1 {
+            Some(
+                // The calling thread is the last of the `threads`.
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads - 1)
+                    .build()
+                    .map_err(|e| Error::config("solver.threads", threads, e.to_string()))?,
+            )
+        } else {
+            None
+        };
         let mut sim = Self {
             derived,
             world,
@@ -207,10 +273,18 @@ impl Simulation {
             verlet_ref: Vec::new(),
             skin_m: SKIN * radius_max,
             rebuilds: 0,
+            adjacency_start: Vec::new(),
+            adjacency: Vec::new(),
             records: Vec::new(),
-            pp_hist: vec![Vec::new(); n],
-            pp_hist_spare: vec![Vec::new(); n],
+            pair_hist: Vec::new(),
             pw_hist: vec![Vec::new(); n],
+            pair_buf: Vec::new(),
+            pair_active: Vec::new(),
+            wall_buf: Vec::new(),
+            trial: (pool.is_some() && matches!(cfg.solver.threads, crate::Threads::Auto))
+                .then(ThreadTrial::default),
+            pool,
+            stages: None,
             gravity: g,
             phase: Phase::Running,
             time_s: 0.0,
@@ -278,6 +352,13 @@ impl Simulation {
         &self.last
     }
 
+    /// Threads of the contact loop (1: the serial loop), as [`crate::Threads::resolve`] chose.
+    pub fn threads(&self) -> usize {
+        self.pool
+            .as_ref()
+            .map_or(1, |p| p.current_num_threads() + 1)
+    }
+
     /// Number of particles.
     pub fn particle_count(&self) -> usize {
         self.radius.len()
@@ -324,13 +405,64 @@ impl Simulation {
         Ok(())
     }
 
+    /// Starts timing the stages of each step from zero (a clock read between stages, tens of
+    /// nanoseconds a step); [`Simulation::stage_times`] reads the sums.
+    pub fn time_stages(&mut self) {
+        self.stages = Some(StageTimes::default());
+    }
+
+    /// The stage times summed since [`Simulation::time_stages`] (`None` if it was not called).
+    pub fn stage_times(&self) -> Option<StageTimes> {
+        self.stages
+    }
+
     /// Advances one step.
     pub fn step(&mut self) -> Result<()> {
+        if self.trial.is_none() {
+            return self.step_inner();
+        }
+        // The automatic thread choice (docs/dem.md, "Threads"): blocks of steps alternate
+        // between the serial loop and the pool; results do not depend on which runs.
+        let mut trial = self.trial.take().expect("checked");
+        let serial = trial.serial_turn();
+        let pool = if serial { self.pool.take() } else { None };
+        let t0 = std::time::Instant::now();
+        let r = self.step_inner();
+        let dt = t0.elapsed().as_secs_f64();
+        if let Some(p) = pool {
+            self.pool = Some(p);
+        }
+        trial.record(serial, dt);
+        match trial.verdict() {
+            None => self.trial = Some(trial),
+            Some(keep_pool) => {
+                if !keep_pool {
+                    self.pool = None;
+                }
+            }
+        }
+        r
+    }
+
+    fn step_inner(&mut self) -> Result<()> {
+        let clock = self.stages.map(|_| std::time::Instant::now());
+        let lap = |sim: &mut Self,
+                   since: &mut Option<std::time::Instant>,
+                   slot: fn(&mut StageTimes) -> &mut f64| {
+            if let (Some(t0), Some(st)) = (since.as_mut(), sim.stages.as_mut()) {
+                let now = std::time::Instant::now();
+                *slot(st) += (now - *t0).as_secs_f64();
+                *t0 = now;
+            }
+        };
+        let mut clock = clock;
         let dt = self.derived.dt_s;
         let t = self.time_s;
         self.read_state();
         self.check_finite()?;
+        lap(self, &mut clock, |s| &mut s.read_state_s);
         self.collect_pairs();
+        lap(self, &mut clock, |s| &mut s.candidates_s);
         // Flywheel kinematics at t.
         let coupled = matches!(
             (&self.phase, &self.cfg.drive),
@@ -342,6 +474,7 @@ impl Simulation {
             self.prescribed(t)
         };
         let sc = self.contacts(theta, theta_dot, dt)?;
+        lap(self, &mut clock, |s| &mut s.contacts_s);
         // Structure and screw (coupled), same symplectic Euler as rapier's.
         let mut s = Sample {
             t_s: t,
@@ -375,9 +508,14 @@ impl Simulation {
         };
         self.last = s;
         self.energy = e;
+        lap(self, &mut clock, |s| &mut s.drive_audit_s);
 
         // Hand the forces to rapier and integrate.
         self.integrate();
+        lap(self, &mut clock, |s| &mut s.rapier_s);
+        if let Some(st) = self.stages.as_mut() {
+            st.steps += 1;
+        }
         self.time_s += dt;
         self.steps += 1;
         Ok(())

@@ -81,3 +81,29 @@ pub struct ParticleState {
     /// Angular velocity. rad/s.
     pub angular_velocity_rad_per_s: [f64; 3],
 }
+
+/// Wall time of each stage of the step, summed over the steps since
+/// [`crate::Simulation::time_stages`] was called (docs/dem.md, "Where the time goes").
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct StageTimes {
+    /// Steps timed.
+    pub steps: u64,
+    /// Reading positions, velocities and spins back from rapier's bodies, and the finiteness
+    /// check. s.
+    pub read_state_s: f64,
+    /// The candidate list: the staleness test and the rebuilds (BVH, pairs, adjacency). s.
+    pub candidates_s: f64,
+    /// The contact loop: particle–particle and particle–wall forces and torques. s.
+    pub contacts_s: f64,
+    /// The drive (prescribed or coupled) and the energy audit. s.
+    pub drive_audit_s: f64,
+    /// rapier: handing the forces to the bodies and `PhysicsPipeline::step`. s.
+    pub rapier_s: f64,
+}
+
+impl StageTimes {
+    /// Total of the stages. s.
+    pub fn total_s(&self) -> f64 {
+        self.read_state_s + self.candidates_s + self.contacts_s + self.drive_audit_s + self.rapier_s
+    }
+}

@@ -87,7 +87,7 @@ fn a_run_from_a_saved_bed_continues_bit_for_bit() {
     // Settle once, save the bed (through JSON, as a file would), start a second simulation from
     // it: both then step identically to the bit (state hash), which is what lets a sweep settle
     // each distinct bed once.
-    let cfg = crate::bench_scene::annulus_riggle(120, false);
+    let cfg = crate::bench_scene::annulus_riggle(120, crate::Threads::Fixed(1));
     let mut a = Simulation::new(cfg.clone()).unwrap();
     a.settle(0.05).unwrap();
     let text = serde_json::to_string(&a.bed()).unwrap();
@@ -102,7 +102,7 @@ fn a_run_from_a_saved_bed_continues_bit_for_bit() {
     assert_eq!(a.state_hash(), b.state_hash());
     assert_eq!(a.sample(), b.sample());
     // A bed is refused by a scene it was not settled for.
-    let mut other = crate::bench_scene::annulus_riggle(120, false);
+    let mut other = crate::bench_scene::annulus_riggle(120, crate::Threads::Fixed(1));
     other.contact.restitution = 0.6;
     let e = Simulation::from_bed(other, &bed).err().unwrap().to_string();
     assert!(e.contains("fingerprint"), "{e}");
