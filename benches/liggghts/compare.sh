@@ -26,6 +26,9 @@ cargo build --release -q --manifest-path "$root/Cargo.toml" -p pidlab-cli
 out=$(taskset -c "$cores" "$root/target/release/pidlab" bench dem "${scene[@]}" --steps "$steps" \
   --threads "$threads" --export-liggghts "$work" --json)
 ours=$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_s"])')
+# rapier's part of pidlab's step (handing over the forces and PhysicsPipeline::step). µs.
+rapier=$(echo "$out" | python3 -c 'import json,sys; s=json.load(sys.stdin)["stages"]; print(1e6*s["rapier_s"]/s["steps"])')
+share=$(echo "$out" | python3 -c 'import json,sys; s=json.load(sys.stdin)["stages"]; print(100*s["rapier_s"]/sum(s[k] for k in s if k.endswith("_s")))')
 n=$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particles"])')
 if [ "$threads" -gt 1 ]; then
   command -v mpirun >/dev/null || { echo "mpirun not found" >&2; exit 2; }
@@ -36,13 +39,17 @@ else
 fi
 loop=$(grep "Loop time" "$work/log.txt" | tail -1 | awk '{print $4}')
 theirs=$(python3 -c "print($n * $steps / $loop)")
-python3 - "$n" "$steps" "$threads" "$ours" "$theirs" <<'PY'
+python3 - "$n" "$steps" "$threads" "$ours" "$theirs" "$rapier" "$share" <<'PY'
 import sys
 n, steps, threads = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 ours, theirs = float(sys.argv[4]), float(sys.argv[5])
+rapier, share = float(sys.argv[6]), float(sys.argv[7])
 how = "one core each" if threads == 1 else f"{threads} threads vs {threads} MPI ranks"
 print(f"annulus scene, {n} particles, {steps} steps after settling, {how}")
 print(f"  pidlab   {ours / 1e6:7.3f} M particle-steps/s")
 print(f"  LIGGGHTS {theirs / 1e6:7.3f} M particle-steps/s")
 print(f"  ratio    {ours / theirs:7.2f}x")
+# The floor: rapier's part of our step against LIGGGHTS' whole step (1e6 n / rate µs).
+step_theirs = 1e6 * n / theirs
+print(f"  rapier   {rapier:7.1f} us/step ({share:.0f} % of pidlab's step; LIGGGHTS' whole step {step_theirs:.1f} us)")
 PY

@@ -19,10 +19,14 @@ for t in $threads; do
     r=$("$root/benches/liggghts/compare.sh" "$s" "$steps" "$t")
     echo "$r" >&2
     n=$(echo "$r" | sed -n 's/^annulus scene, \([0-9]*\) particles.*/\1/p')
-    ours=$(echo "$r" | awk '/pidlab/ {print $2}')
-    theirs=$(echo "$r" | awk '/LIGGGHTS/ {print $2}')
-    ratio=$(echo "$r" | awk '/ratio/ {print $2}')
-    echo "| $s | $n | $t | $ours | $theirs | $ratio |" >> "$rows"
+    ours=$(echo "$r" | awk '$1 == "pidlab" {print $2}')
+    theirs=$(echo "$r" | awk '$1 == "LIGGGHTS" {print $2}')
+    ratio=$(echo "$r" | awk '$1 == "ratio" {print $2}')
+    rapier=$(echo "$r" | awk '$1 == "rapier" {print $2}')
+    share=$(echo "$r" | sed -n 's/.*(\([0-9]*\) % of.*/\1/p')
+    # rapier's part alone against LIGGGHTS' whole step: the best ratio pidlab could reach.
+    bound=$(python3 -c "print(f'{1e6 * $n / $theirs / 1e6 / $rapier:.2f}x')" 2>/dev/null || echo '?')
+    echo "| $s | $n | $t | $ours | $theirs | $ratio | $rapier ($share %) | $bound |" >> "$rows"
   done
 done
 {
@@ -38,8 +42,12 @@ done
   echo "  \`rR\` the 20 mm cavity with spheres of radius R m at 16 % filling"
   echo "- threads: pidlab \`--threads T\` against LIGGGHTS \`mpirun -np T\`, pinned to the first T cores"
   echo
-  echo "| size | particles | threads | pidlab (M particle-steps/s) | LIGGGHTS (M particle-steps/s) | ratio |"
-  echo "|---|---|---|---|---|---|"
+  echo "- rapier: its part of pidlab's step (forces handed to the bodies and \`PhysicsPipeline::step\`),"
+  echo "  µs per step and share; bound: LIGGGHTS' whole step over rapier's part alone, the ratio pidlab"
+  echo "  would reach if everything of its own took no time"
+  echo
+  echo "| size | particles | threads | pidlab (M particle-steps/s) | LIGGGHTS (M particle-steps/s) | ratio | rapier µs/step (share) | bound |"
+  echo "|---|---|---|---|---|---|---|---|"
   cat "$rows"
 } > "$out"
 echo "wrote $out" >&2
