@@ -8,6 +8,7 @@ mod model_cmd;
 mod optimize_cmd;
 mod output;
 mod run_cmd;
+mod sweep_cmd;
 mod table2_cmd;
 mod validate_cmd;
 
@@ -47,6 +48,12 @@ enum Command {
     Compare(validate_cmd::CompareArgs),
     /// What an MCAP log holds: channels, duration, run status.
     Inspect(run_cmd::InspectArgs),
+    /// Settle a scene's particle bed once and write it (a scene starts from it with
+    /// [particles] from = "BED").
+    Settle(sweep_cmd::SettleArgs),
+    /// Sweeps and ensembles: plan, run (locally, a shard, resumable), collect, Slurm, Kubernetes.
+    #[command(subcommand)]
+    Sweep(sweep_cmd::SweepCommand),
     /// Speed measurements (particle-steps per second of the DEM).
     #[command(subcommand)]
     Bench(bench_cmd::BenchCommand),
@@ -81,6 +88,8 @@ fn main() -> ExitCode {
         Command::Inspect(a) => run_cmd::inspect(a),
         Command::Validate(a) => validate_cmd::run(a),
         Command::Compare(a) => validate_cmd::compare(a),
+        Command::Settle(a) => sweep_cmd::settle(a),
+        Command::Sweep(c) => sweep_cmd::run(c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -86,8 +86,10 @@ pub struct Summary {
     pub youngs_modulus_pa: f64,
     /// Wall time of the steps after settling. s.
     pub wall_time_s: f64,
-    /// Wall time of settling. s.
+    /// Wall time of settling (0 for a run from a bed). s.
     pub settle_wall_time_s: f64,
+    /// The fingerprint of the settled bed the run started from, if it did.
+    pub bed: Option<String>,
     /// Particle-steps per second after settling.
     pub particle_steps_per_s: f64,
 }
@@ -151,24 +153,61 @@ pub struct Runner<'a> {
     scene: &'a LoadedScene,
     valid: &'a ValidScene,
     sim: Simulation,
+    /// Whether `run` settles first (not when the run starts from a bed).
+    settles: bool,
+    bed_fingerprint: Option<String>,
     stop: Option<Arc<AtomicBool>>,
     progress: Option<Box<dyn FnMut(Progress) + 'a>>,
 }
 
 impl<'a> Runner<'a> {
-    /// Builds the simulation of a validated scene (places the particles; nothing is stepped).
+    /// Builds the simulation of a validated scene (places the particles, or takes the bed of
+    /// `particles.from`; nothing is stepped).
     pub fn new(scene: &'a LoadedScene, valid: &'a ValidScene) -> Result<Self> {
-        let sim = Simulation::new(valid.sim.clone()).map_err(|source| Error::Dem {
+        Self::with_bed(scene, valid, valid.bed.as_deref())
+    }
+
+    /// [`Runner::new`] starting from `bed` (settled for this configuration: a sweep settles
+    /// each distinct bed once) instead of settling; `None` places and settles as the scene says.
+    pub fn with_bed(
+        scene: &'a LoadedScene,
+        valid: &'a ValidScene,
+        bed: Option<&pidlab_dem::Bed>,
+    ) -> Result<Self> {
+        let dem = |source| Error::Dem {
             file: scene.file.clone(),
             source,
-        })?;
+        };
+        let sim = match bed {
+            Some(b) => Simulation::from_bed(valid.sim.clone(), b).map_err(dem)?,
+            None => Simulation::new(valid.sim.clone()).map_err(dem)?,
+        };
+        let settles = bed.is_none();
+        let bed_fingerprint = bed.map(|b| b.fingerprint.clone());
         Ok(Self {
             scene,
             valid,
             sim,
+            settles,
+            bed_fingerprint,
             stop: None,
             progress: None,
         })
+    }
+
+    /// Settles the bed as the scene says and returns it, without running (`pidlab settle`, a
+    /// sweep's shared beds).
+    pub fn settle_bed(&mut self) -> Result<pidlab_dem::Bed> {
+        if self.settles {
+            self.sim
+                .settle(self.valid.settle_s)
+                .map_err(|source| Error::Dem {
+                    file: self.scene.file.clone(),
+                    source,
+                })?;
+            self.settles = false;
+        }
+        Ok(self.sim.bed())
     }
 
     /// Stops the run cleanly when `flag` turns true (Ctrl-C).
@@ -221,7 +260,8 @@ impl<'a> Runner<'a> {
             |s: &Option<Arc<AtomicBool>>| s.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
 
         let t_settle = Instant::now();
-        let mut result = if opened {
+        // A run from a bed does not settle again.
+        let mut result = if opened && self.settles {
             self.sim.settle(self.valid.settle_s)
         } else {
             Ok(())
@@ -313,6 +353,7 @@ impl<'a> Runner<'a> {
             youngs_modulus_pa: scene.particles.youngs_modulus_pa,
             wall_time_s: wall,
             settle_wall_time_s: settle_wall,
+            bed: self.bed_fingerprint.clone(),
             particle_steps_per_s: stats.n as f64 * n_particles as f64 / wall.max(1e-9),
         };
         for o in observers.iter_mut() {

@@ -29,8 +29,11 @@ pub struct ValidScene {
     pub sim: SimConfig,
     /// The ground acceleration record of a coupled run.
     pub record: Option<Record>,
-    /// Settling time before the drive. s.
+    /// Settling time before the drive (0 when the run starts from a bed). s.
     pub settle_s: f64,
+    /// The settled bed the run starts from (`particles.from`), checked against the
+    /// configuration.
+    pub bed: Option<Arc<pidlab_dem::Bed>>,
     /// Duration of the run after settling. s.
     pub duration_s: f64,
     /// Derived quantities (the time step the run uses).
@@ -262,16 +265,60 @@ impl Scene {
                 ));
             }
         }
-        let derived = DerivedQuantities::new(self, &sim, &dem, dt_auto_s);
+        let bed = match &self.particles.from {
+            None => None,
+            Some(f) => Some(Arc::new(read_bed(&base.join(f), &sim)?)),
+        };
+        let settle_s = if bed.is_some() {
+            0.0
+        } else {
+            self.particles.settle_s
+        };
+        let mut derived = DerivedQuantities::new(self, &sim, &dem, dt_auto_s);
+        if bed.is_some() {
+            derived.steps = (self.duration_s / dem.dt_s).ceil();
+            derived.particle_steps = derived.steps * f64::from(derived.particles);
+        }
         Ok(ValidScene {
             sim,
             record,
-            settle_s: self.particles.settle_s,
+            bed,
+            settle_s,
             duration_s: self.duration_s,
             derived,
             warnings,
         })
     }
+}
+
+/// Reads the bed of `particles.from` and checks that it was settled for `sim`.
+fn read_bed(path: &Path, sim: &SimConfig) -> Result<pidlab_dem::Bed, SceneError> {
+    let issue = |value: String, allowed: String| {
+        SceneError::one("", "particles.from", value, allowed, None)
+    };
+    let text = std::fs::read(path).map_err(|e| {
+        issue(
+            path.display().to_string(),
+            format!("a readable bed file (pidlab settle): {e}"),
+        )
+    })?;
+    let bed: pidlab_dem::Bed = serde_json::from_slice(&text).map_err(|e| {
+        issue(
+            path.display().to_string(),
+            format!("a bed written by pidlab settle: {e}"),
+        )
+    })?;
+    let own = pidlab_dem::Bed::fingerprint_of(sim).map_err(dem_issue)?;
+    if bed.fingerprint != own {
+        return Err(issue(
+            format!("{} (bed fingerprint {})", path.display(), bed.fingerprint),
+            format!(
+                "a bed settled for this scene (fingerprint {own}): seed, gravity, cavity, \
+                 particles, walls, contact law, placement and time step must be the same"
+            ),
+        ));
+    }
+    Ok(bed)
 }
 
 pub(crate) fn dem_issue(e: pidlab_dem::Error) -> SceneError {

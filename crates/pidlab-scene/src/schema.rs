@@ -182,6 +182,9 @@ pub struct ParticlesSec {
     /// Explicit initial states (placement = "explicit").
     #[serde(default)]
     pub initial: Vec<InitialSec>,
+    /// Start from this settled bed (`pidlab settle`), relative to the scene file, instead of
+    /// placing and settling: `placement` and `settle_s` are then the bed's.
+    pub from: Option<String>,
 }
 
 fn default_settle() -> f64 {

@@ -78,20 +78,58 @@ pub fn drive(
     amplitude_m: f64,
     cycles: usize,
 ) -> Result<DriveRun, Error> {
-    let err = |error| Error::Dem {
+    drive_from(
+        base,
+        Start::Settle(settle_s),
         frequency_hz,
         amplitude_m,
-        error,
-    };
+        cycles,
+    )
+}
+
+/// How a driven run starts.
+#[derive(Debug, Clone, Copy)]
+pub enum Start<'a> {
+    /// Place the particles and settle them for this long. s.
+    Settle(f64),
+    /// From a bed settled for the configuration (every point of a grid shares one).
+    Bed(&'a pidlab_dem::Bed),
+}
+
+/// The configuration of one driven run: `base` under x_d = X sin(2πft), one-cycle ramp.
+pub fn driven(base: &SimConfig, frequency_hz: f64, amplitude_m: f64) -> SimConfig {
     let mut cfg = base.clone();
     cfg.drive = Drive::ScrewDisplacement {
         amplitude_m,
         frequency_hz,
         ramp_cycles: 1.0,
     };
+    cfg
+}
+
+/// [`drive`] from a settled bed or a fresh placement.
+pub fn drive_from(
+    base: &SimConfig,
+    start: Start<'_>,
+    frequency_hz: f64,
+    amplitude_m: f64,
+    cycles: usize,
+) -> Result<DriveRun, Error> {
+    let err = |error| Error::Dem {
+        frequency_hz,
+        amplitude_m,
+        error,
+    };
+    let cfg = driven(base, frequency_hz, amplitude_m);
     let k2 = 2.0 * PI / cfg.screw_lead_m;
-    let mut sim = Simulation::new(cfg).map_err(err)?;
-    sim.settle(settle_s).map_err(err)?;
+    let mut sim = match start {
+        Start::Settle(settle_s) => {
+            let mut sim = Simulation::new(cfg).map_err(err)?;
+            sim.settle(settle_s).map_err(err)?;
+            sim
+        }
+        Start::Bed(bed) => Simulation::from_bed(cfg, bed).map_err(err)?,
+    };
     let dt = sim.derived().dt_s;
     let steps = ((cycles as f64 + 1.0) / frequency_hz / dt).round() as usize;
     let mut r = DriveRun {
@@ -258,10 +296,11 @@ pub fn coefficients(
         .iter()
         .flat_map(|&x| frequencies_hz.iter().map(move |&f| (f, x)))
         .collect();
+    let (grid, bed) = shared_bed(base, settle_s, &points)?;
     let done: Vec<(HarmonicIdentification, ForceLoop)> = points
         .par_iter()
         .map(|&(f, x)| {
-            let r = drive(base, settle_s, f, x, cycles)?;
+            let r = drive_from(&grid, Start::Bed(&bed), f, x, cycles)?;
             let id = identify_run(&r, &r.force_particles, 1)?;
             progress();
             Ok((id, last_cycle(&r)))
@@ -299,6 +338,40 @@ pub fn coefficients(
         }
     }
     Ok((rows, loops))
+}
+
+/// One settled bed for every point of a grid: the automatic step is taken at the grid's most
+/// demanding point (the smallest of the points' automatic steps) for all of them, so that the
+/// bed, which depends on the step, is the same; it is settled once. Returns the grid's
+/// configuration (that step fixed) and the bed.
+pub fn shared_bed(
+    base: &SimConfig,
+    settle_s: f64,
+    points: &[(f64, f64)],
+) -> Result<(SimConfig, pidlab_dem::Bed), Error> {
+    let first = points.first().copied().unwrap_or((1.0, 0.0));
+    let err = |(f, x): (f64, f64)| {
+        move |error| Error::Dem {
+            frequency_hz: f,
+            amplitude_m: x,
+            error,
+        }
+    };
+    let mut grid = base.clone();
+    if let pidlab_dem::TimeStep::Auto { .. } = base.solver.time_step {
+        let mut dt = f64::INFINITY;
+        for &(f, x) in points {
+            dt = dt.min(
+                Simulation::derive(&driven(base, f, x))
+                    .map_err(err((f, x)))?
+                    .dt_s,
+            );
+        }
+        grid.solver.time_step = pidlab_dem::TimeStep::Fixed { dt_s: dt };
+    }
+    let mut sim = Simulation::new(driven(&grid, first.0, first.1)).map_err(err(first))?;
+    sim.settle(settle_s).map_err(err(first))?;
+    Ok((grid, sim.bed()))
 }
 
 /// Time series of a coupled DEM run (V4), one sample per step.

@@ -37,15 +37,33 @@ pub struct Bed {
     /// Flywheel angle at the end of settling. rad.
     pub theta_rad: f64,
     /// Fingerprint of what the bed depends on (seed, gravity, cavity, species, walls, contact
-    /// law, time step): a bed is refused by a configuration it was not settled for.
+    /// law, placement, time step): a bed is refused by a configuration it was not settled for.
     pub fingerprint: String,
+    /// How long it was settled under gravity with the flywheel held. s.
+    #[serde(default)]
+    pub settled_s: f64,
+}
+
+impl Bed {
+    /// The fingerprint a bed of `cfg` carries: two configurations with the same fingerprint
+    /// settle the same bed (the drive, the structure and the excitation do not enter).
+    pub fn fingerprint_of(cfg: &SimConfig) -> Result<String> {
+        Ok(fingerprint(cfg, Simulation::derive(cfg)?.dt_s))
+    }
 }
 
 /// FNV-1a of the configuration a bed depends on (hex).
 fn fingerprint(cfg: &SimConfig, dt_s: f64) -> String {
     let text = format!(
-        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-        cfg.seed, cfg.gravity_m_per_s2, cfg.cavity, cfg.species, cfg.wall, cfg.contact, dt_s
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        cfg.seed,
+        cfg.gravity_m_per_s2,
+        cfg.cavity,
+        cfg.species,
+        cfg.wall,
+        cfg.contact,
+        cfg.placement,
+        dt_s
     );
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
@@ -107,7 +125,11 @@ impl Simulation {
             pair_history,
             wall_history,
             theta_rad: self.theta,
-            fingerprint: fingerprint(&self.cfg, self.derived.dt_s),
+            fingerprint: self
+                .bed_fingerprint
+                .clone()
+                .unwrap_or_else(|| fingerprint(&self.cfg, self.derived.dt_s)),
+            settled_s: self.settled_s,
         }
     }
 
@@ -181,6 +203,8 @@ impl Simulation {
             sim.pw_hist[i].push((*f, unpack(h)));
         }
         sim.theta = bed.theta_rad;
+        sim.settled_s = bed.settled_s;
+        sim.bed_fingerprint = Some(own);
         sim.start_run()?;
         Ok(sim)
     }

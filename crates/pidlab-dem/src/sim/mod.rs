@@ -142,6 +142,11 @@ pub struct Simulation {
     gravity: DVec3,
     // Time and the flywheel / structure state.
     phase: Phase,
+    /// Settling time so far. s.
+    settled_s: f64,
+    /// The fingerprint of the bed this simulation started from (its own placement is then the
+    /// bed's explicit list).
+    bed_fingerprint: Option<String>,
     time_s: f64,
     steps: u64,
     theta: f64,
@@ -287,6 +292,8 @@ impl Simulation {
             stages: None,
             gravity: g,
             phase: Phase::Running,
+            settled_s: 0.0,
+            bed_fingerprint: None,
             time_s: 0.0,
             steps: 0,
             theta: 0.0,
@@ -389,6 +396,7 @@ impl Simulation {
         for _ in 0..n {
             self.step()?;
         }
+        self.settled_s += duration_s;
         self.start_run()
     }
 

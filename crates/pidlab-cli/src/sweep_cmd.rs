@@ -1,0 +1,422 @@
+//! `pidlab sweep …` and `pidlab settle`: arguments, progress and tables; the sweep itself is
+//! `pidlab_sweep`.
+
+use crate::output::{print_json, table};
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand};
+use pidlab_sweep::{Plan, RunOptions, Selection, Spec};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// `pidlab sweep …`.
+#[derive(Debug, Subcommand)]
+pub enum SweepCommand {
+    /// Print the tasks of a sweep file: id, overrides, cost (particle-steps).
+    Plan(PlanArgs),
+    /// Run the tasks (all, a shard or one) into DIR; finished tasks are skipped, so running the
+    /// same command again resumes an interrupted or failed sweep.
+    Run(SweepRunArgs),
+    /// Merge the summaries under DIR into results.csv (axes as columns) and plots/*.svg.
+    Collect(CollectArgs),
+    /// Write a Slurm job array of shards and a collect job after it; print the sbatch command.
+    Slurm(SlurmArgs),
+    /// Write a Kubernetes Indexed Job of shards and a collect Job.
+    K8s(K8sArgs),
+}
+
+/// Arguments of `pidlab sweep plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The sweep file (TOML, docs/sweeps.md).
+    sweep: PathBuf,
+    /// Only the tasks of shard i/n (0-based).
+    #[arg(long, value_name = "i/n")]
+    shard: Option<String>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `pidlab sweep run`.
+#[derive(Debug, Args)]
+pub struct SweepRunArgs {
+    /// The sweep file.
+    sweep: PathBuf,
+    /// Output folder (tasks/ID/summary.json, beds/, plan.json).
+    #[arg(long)]
+    out: PathBuf,
+    /// Only shard i of n (0-based), balanced by the cost estimate.
+    #[arg(long, value_name = "i/n", conflicts_with = "task")]
+    shard: Option<String>,
+    /// Only the task with this id.
+    #[arg(long, value_name = "ID")]
+    task: Option<String>,
+    /// Tasks at once (default: one per core).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Arguments of `pidlab sweep collect`.
+#[derive(Debug, Args)]
+pub struct CollectArgs {
+    /// The output folder of `pidlab sweep run`.
+    dir: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `pidlab sweep slurm`.
+#[derive(Debug, Args)]
+pub struct SlurmArgs {
+    /// The sweep file.
+    sweep: PathBuf,
+    /// Output folder, on a file system the nodes share.
+    #[arg(long)]
+    out: PathBuf,
+    /// Array tasks (default: one per task, at most 1000).
+    #[arg(long)]
+    shards: Option<usize>,
+    /// Slurm partition.
+    #[arg(long)]
+    partition: Option<String>,
+    /// Time limit of one shard (Slurm's format: 30, 2:00:00, 1-00:00:00).
+    #[arg(long)]
+    time: Option<String>,
+    /// CPUs of one shard (the tasks it runs at once).
+    #[arg(long, default_value_t = 1)]
+    cpus_per_task: usize,
+}
+
+/// Arguments of `pidlab sweep k8s`.
+#[derive(Debug, Args)]
+pub struct K8sArgs {
+    /// The sweep file (on this machine: it is planned here to count the shards).
+    sweep: PathBuf,
+    /// Where the YAML goes.
+    #[arg(long)]
+    out: PathBuf,
+    /// Container image with pidlab on its PATH.
+    #[arg(long)]
+    image: String,
+    /// PersistentVolumeClaim holding the sweep, its scene and the results.
+    #[arg(long)]
+    claim: String,
+    /// Where the claim is mounted in the containers.
+    #[arg(long, default_value = "/data")]
+    mount: String,
+    /// The sweep file as the containers see it (default: MOUNT/<file name>).
+    #[arg(long)]
+    sweep_in_pod: Option<String>,
+    /// The results folder as the containers see it (default: MOUNT/results).
+    #[arg(long)]
+    out_in_pod: Option<String>,
+    /// Shards (default: one per task, at most 1000).
+    #[arg(long)]
+    shards: Option<usize>,
+    /// Shards at once.
+    #[arg(long, default_value_t = 8)]
+    parallelism: usize,
+    /// CPUs of one shard.
+    #[arg(long, default_value_t = 1)]
+    cpus_per_task: usize,
+    /// Name of the Job.
+    #[arg(long, default_value = "pidlab-sweep")]
+    name: String,
+}
+
+/// Arguments of `pidlab settle`.
+#[derive(Debug, Args)]
+pub struct SettleArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// Write the settled bed (JSON) here; a scene starts from it with [particles] from = "BED".
+    #[arg(long)]
+    out: PathBuf,
+    /// Override a scene key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// No progress line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn load(path: &Path) -> Result<(Spec, Plan)> {
+    let spec = Spec::load(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let plan = Plan::new(&spec).map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok((spec, plan))
+}
+
+fn shards_for(plan: &Plan, shards: Option<usize>) -> Result<usize> {
+    match shards {
+        Some(0) => anyhow::bail!("--shards = 0 is out of range: allowed >= 1"),
+        Some(n) => Ok(n.min(plan.tasks.len().max(1))),
+        None => Ok(plan.tasks.len().clamp(1, 1000)),
+    }
+}
+
+pub fn run(c: SweepCommand) -> Result<()> {
+    match c {
+        SweepCommand::Plan(a) => plan(a),
+        SweepCommand::Run(a) => sweep_run(a),
+        SweepCommand::Collect(a) => collect(a),
+        SweepCommand::Slurm(a) => slurm(a),
+        SweepCommand::K8s(a) => k8s(a),
+    }
+}
+
+fn plan(a: PlanArgs) -> Result<()> {
+    let (_, plan) = load(&a.sweep)?;
+    let tasks: Vec<&pidlab_sweep::Task> = match &a.shard {
+        Some(s) => match Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))? {
+            Selection::Shard { index, count } => plan.shard(index, count),
+            _ => unreachable!("shard parses to a shard"),
+        },
+        None => plan.tasks.iter().collect(),
+    };
+    if a.json {
+        #[derive(serde::Serialize)]
+        struct Out<'a> {
+            tasks: &'a [&'a pidlab_sweep::Task],
+            particle_steps: f64,
+            beds: usize,
+        }
+        let beds: std::collections::BTreeSet<&str> = tasks.iter().map(|t| t.bed.as_str()).collect();
+        return print_json(&Out {
+            particle_steps: tasks.iter().map(|t| t.particle_steps).sum(),
+            beds: beds.len(),
+            tasks: &tasks,
+        });
+    }
+    let mut t = table(&["#", "id", "overrides", "particle-steps"]);
+    for task in &tasks {
+        t.add_row(vec![
+            task.index.to_string(),
+            task.id.clone(),
+            task.sets.join(" "),
+            format!("{:.3e}", task.particle_steps),
+        ]);
+    }
+    println!("{t}");
+    let beds: std::collections::BTreeSet<&str> = tasks.iter().map(|t| t.bed.as_str()).collect();
+    println!(
+        "{} tasks, {} distinct beds (each settled once), {:.3e} particle-steps",
+        tasks.len(),
+        beds.len(),
+        tasks.iter().map(|t| t.particle_steps).sum::<f64>()
+    );
+    Ok(())
+}
+
+fn sweep_run(a: SweepRunArgs) -> Result<()> {
+    let (_, plan) = load(&a.sweep)?;
+    let selection = match (&a.shard, &a.task) {
+        (Some(s), _) => Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
+        (None, Some(id)) => Selection::Task(id.clone()),
+        (None, None) => Selection::All,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let bar = if a.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{bar:40}] {pos}/{len} tasks {msg} ETA {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    };
+    let opts = RunOptions {
+        jobs: a.jobs,
+        stop: Some(stop.clone()),
+    };
+    let report = pidlab_sweep::run(&plan, &a.out, &selection, &opts, &|p| {
+        bar.set_length((p.selected - p.skipped) as u64);
+        bar.set_position(p.finished as u64);
+        bar.set_message(format!("({} failed)", p.failed));
+    })
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    bar.finish_and_clear();
+    if !a.quiet {
+        eprintln!(
+            "{}: {} tasks selected, {} already complete, {} completed now, {} failed, {} interrupted; {} beds settled",
+            a.sweep.display(),
+            report.selected,
+            report.skipped,
+            report.completed,
+            report.failed.len(),
+            report.interrupted,
+            report.beds_settled
+        );
+        for (id, e) in &report.failed {
+            eprintln!("  failed {id}: {e}");
+        }
+    }
+    if stop.load(Ordering::SeqCst) || report.interrupted > 0 {
+        anyhow::bail!(
+            "interrupted: {} tasks not finished (run the same command again to resume)",
+            report.interrupted
+        );
+    }
+    if !report.failed.is_empty() {
+        anyhow::bail!(
+            "{} of {} tasks failed (their summaries in {}/tasks/ID/summary.json say why)",
+            report.failed.len(),
+            report.selected,
+            a.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn collect(a: CollectArgs) -> Result<()> {
+    let c = pidlab_sweep::collect(&a.dir).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if a.json {
+        #[derive(serde::Serialize)]
+        struct Out<'a> {
+            tasks: usize,
+            completed: usize,
+            missing: &'a [String],
+            failed: &'a [(String, String)],
+            results_csv: &'a Path,
+            timing_csv: &'a Path,
+            plots: &'a [PathBuf],
+        }
+        return print_json(&Out {
+            tasks: c.tasks,
+            completed: c.completed,
+            missing: &c.missing,
+            failed: &c.failed,
+            results_csv: &c.results_csv,
+            timing_csv: &c.timing_csv,
+            plots: &c.plots,
+        });
+    }
+    println!(
+        "{}: {} of {} tasks completed, {} missing, {} failed",
+        a.dir.display(),
+        c.completed,
+        c.tasks,
+        c.missing.len(),
+        c.failed.len()
+    );
+    for id in &c.missing {
+        println!("  missing {id}");
+    }
+    for (id, e) in &c.failed {
+        println!("  failed {id}: {e}");
+    }
+    println!(
+        "wrote {} and {}",
+        c.results_csv.display(),
+        c.timing_csv.display()
+    );
+    for p in &c.plots {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn absolute(p: &Path) -> Result<PathBuf> {
+    std::path::absolute(p).with_context(|| format!("{}", p.display()))
+}
+
+fn slurm(a: SlurmArgs) -> Result<()> {
+    let (_, plan) = load(&a.sweep)?;
+    if a.cpus_per_task == 0 {
+        anyhow::bail!("--cpus-per-task = 0 is out of range: allowed >= 1");
+    }
+    let s = pidlab_sweep::scheduler::Slurm {
+        pidlab: std::env::current_exe().context("locating the pidlab executable")?,
+        sweep: absolute(&a.sweep)?,
+        out: absolute(&a.out)?,
+        shards: shards_for(&plan, a.shards)?,
+        partition: a.partition,
+        time: a.time,
+        cpus_per_task: a.cpus_per_task,
+    };
+    let w = s.write().map_err(|e| anyhow::anyhow!("{e}"))?;
+    for f in &w.files {
+        println!("wrote {}", f.display());
+    }
+    println!("submit: {}", w.submit);
+    println!("resubmit one shard: {}", w.resubmit);
+    Ok(())
+}
+
+fn k8s(a: K8sArgs) -> Result<()> {
+    let (_, plan) = load(&a.sweep)?;
+    let name = a
+        .sweep
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let mount = a.mount.trim_end_matches('/').to_string();
+    let k = pidlab_sweep::scheduler::Kubernetes {
+        image: a.image,
+        sweep: a.sweep_in_pod.unwrap_or_else(|| format!("{mount}/{name}")),
+        out: a.out_in_pod.unwrap_or_else(|| format!("{mount}/results")),
+        claim: a.claim,
+        mount,
+        shards: shards_for(&plan, a.shards)?,
+        parallelism: a.parallelism,
+        cpus_per_task: a.cpus_per_task,
+        name: a.name,
+    };
+    let w = k.write(&a.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+    for f in &w.files {
+        println!("wrote {}", f.display());
+    }
+    println!("submit: {}", w.submit);
+    Ok(())
+}
+
+pub fn settle(a: SettleArgs) -> Result<()> {
+    let (loaded, valid) = crate::run_cmd::load(&a.scene, &a.sets, false)?;
+    if valid.bed.is_some() {
+        anyhow::bail!(
+            "{}: particles.from is set: this scene starts from a bed already",
+            a.scene.display()
+        );
+    }
+    pidlab_run::OutputPaths::new()
+        .input("scene", &a.scene)
+        .output("--out", Some(&a.out))
+        .check()?;
+    if !a.quiet {
+        eprintln!(
+            "settling {} particles of {} for {} s…",
+            valid.derived.particles,
+            a.scene.display(),
+            valid.settle_s
+        );
+    }
+    let t0 = std::time::Instant::now();
+    let mut runner = pidlab_run::Runner::new(&loaded, &valid)?;
+    let bed = runner.settle_bed()?;
+    let bytes = serde_json::to_vec(&bed)?;
+    let tmp = pidlab_run::partial_path(&a.out);
+    std::fs::write(&tmp, &bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    if !a.quiet {
+        eprintln!(
+            "wrote {} ({} particles, fingerprint {}, {:.1} s); start a scene from it with [particles] from = \"{}\"",
+            a.out.display(),
+            bed.particles.len(),
+            bed.fingerprint,
+            t0.elapsed().as_secs_f64(),
+            a.out.display()
+        );
+    }
+    Ok(())
+}
