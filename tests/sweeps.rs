@@ -326,3 +326,98 @@ fn settle_writes_a_bed_that_a_scene_starts_from_and_a_foreign_one_is_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn the_v3_grid_in_shards_equals_the_grid_in_one_go() {
+    // Two shards into one folder, then the run that finds every point: the rows must be those
+    // of runs::coefficients to the bit, and the bed is settled once.
+    let scene = root().join("scenes/annulus-riggle.toml");
+    let sets = ["particles.count=30".to_string()];
+    let loaded = pidlab_scene::LoadedScene::load(&scene, &sets).unwrap();
+    let valid = loaded.validate().unwrap();
+    let grid = pidlab_validate::report::Grid::new(vec![1.0, 2.0], vec![0.0002, 0.0004], 3).unwrap();
+    let d = tmp("v3");
+    use pidlab_sweep::grid::{V3, v3};
+    for i in 0..2 {
+        let s = Selection::Shard { index: i, count: 3 };
+        match v3(&d, &loaded, &valid, &grid, &s, 2, &|| {}).unwrap() {
+            V3::Partial { done, total } => assert!(done < total),
+            V3::Complete(..) => panic!("two of three shards cannot complete the grid"),
+        }
+    }
+    let V3::Complete(rows, _) = v3(&d, &loaded, &valid, &grid, &Selection::All, 2, &|| {}).unwrap()
+    else {
+        panic!("the last run completes the grid");
+    };
+    assert_eq!(
+        std::fs::read_dir(d.join("beds")).unwrap().count(),
+        1,
+        "one bed for the grid"
+    );
+    let (direct, _) = pidlab_validate::runs::coefficients(
+        &valid.sim,
+        valid.settle_s,
+        &grid.frequencies_hz,
+        &grid.amplitudes_m,
+        grid.cycles,
+        &|| {},
+    )
+    .unwrap();
+    assert_eq!(rows, direct);
+}
+
+#[test]
+fn records_are_swept_at_every_intensity() {
+    // Two PEER records at two intensities: four tasks, each a record run scaled to its peak.
+    let d = tmp("records");
+    std::fs::create_dir_all(d.join("records")).unwrap();
+    for (name, k) in [("a.AT2", 1.0), ("b.AT2", -0.5)] {
+        let mut text = String::from(
+            "PEER NGA STRONG MOTION DATABASE RECORD\nTEST 1999, STATION, 0\nACCELERATION TIME SERIES IN UNITS OF G\nNPTS=   40, DT=   .0050 SEC\n",
+        );
+        for i in 0..40 {
+            text += &format!("  {:.4E}\n", k * 0.01 * (i as f64 * 0.7).sin());
+        }
+        std::fs::write(d.join("records").join(name), text).unwrap();
+    }
+    let p = d.join("s.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "scene = {:?}\n[set]\nduration_s = 0.02\n\"particles.count\" = 20\n\"particles.settle_s\" = 0.005\n\n[records]\nfolder = \"records\"\nintensities_m_per_s2 = [0.5, 1.0]\n",
+            root().join("scenes/quickstart.toml").display().to_string()
+        ),
+    )
+    .unwrap();
+    let plan = Plan::new(&Spec::load(&p).unwrap()).unwrap();
+    assert_eq!(plan.tasks.len(), 4);
+    let names: Vec<_> = plan
+        .tasks
+        .iter()
+        .map(|t| (t.record.clone().unwrap(), t.intensity_m_per_s2.unwrap()))
+        .collect();
+    assert_eq!(names[0], ("a.AT2".to_string(), 0.5));
+    assert_eq!(names[3], ("b.AT2".to_string(), 1.0));
+    let out = d.join("out");
+    let r = pidlab_sweep::run(
+        &plan,
+        &out,
+        &Selection::All,
+        &RunOptions::default(),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(r.completed, 4, "{:?}", r.failed);
+    // All four share one bed: the excitation does not enter it.
+    assert_eq!(r.beds_settled, 1);
+    let c = pidlab_sweep::collect(&out).unwrap();
+    let table = std::fs::read_to_string(c.results_csv).unwrap();
+    assert!(
+        table
+            .lines()
+            .nth(1)
+            .unwrap()
+            .contains("a.AT2,0.5,completed"),
+        "{table}"
+    );
+}

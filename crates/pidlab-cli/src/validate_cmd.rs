@@ -39,6 +39,18 @@ pub struct ValidateArgs {
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// Keep the V3 runs in DIR (DIR/points/ID.json, one settled bed in DIR/beds): finished
+    /// points are not run again, so an interrupted validation resumes, and shards of a job
+    /// array share the work (docs/sweeps.md).
+    #[arg(long, value_name = "DIR")]
+    tasks: Option<PathBuf>,
+    /// With --tasks: run only shard i of n (0-based) of the V3 grid; the run that finds every
+    /// point done writes the report.
+    #[arg(long, value_name = "i/n", requires = "tasks")]
+    shard: Option<String>,
+    /// V3 runs at once (default: one per core).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
 }
 
 /// Reads and validates a scene as `pidlab run` does (no `--force` here).
@@ -62,8 +74,43 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let (report, extras) =
-        report::validate(&loaded, &valid, &grid, &|| bar.inc(1)).context("validation")?;
+    let (report, extras) = match &a.tasks {
+        None => report::validate(&loaded, &valid, &grid, &|| bar.inc(1)).context("validation")?,
+        Some(dir) => {
+            let t0 = std::time::Instant::now();
+            let selection = match &a.shard {
+                Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
+                None => pidlab_sweep::Selection::All,
+            };
+            let jobs = if a.jobs == 0 {
+                std::thread::available_parallelism().map_or(1, |n| n.get())
+            } else {
+                a.jobs
+            };
+            match pidlab_sweep::grid::v3(dir, &loaded, &valid, &grid, &selection, jobs, &|| {
+                bar.inc(1)
+            })
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            {
+                pidlab_sweep::grid::V3::Partial { done, total } => {
+                    bar.finish_and_clear();
+                    eprintln!(
+                        "{}: {done} of {total} V3 points done in {}; the run that finds them all \
+                         (pidlab validate {} --tasks {}) writes the report",
+                        a.scene.display(),
+                        dir.display(),
+                        a.scene.display(),
+                        dir.display()
+                    );
+                    return Ok(());
+                }
+                pidlab_sweep::grid::V3::Complete(rows, loops) => {
+                    report::validate_given(&loaded, &valid, &grid, rows, loops, t0, &|| bar.inc(1))
+                        .context("validation")?
+                }
+            }
+        }
+    };
     bar.finish_and_clear();
     if let Some(dir) = &a.report {
         write_report(dir, &report, &extras.loops)?;
@@ -410,6 +457,13 @@ pub struct CompareArgs {
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// Keep the stepped-sine runs in DIR (DIR/points/ID.json): finished points are not run
+    /// again, and shards share the work (docs/sweeps.md).
+    #[arg(long, value_name = "DIR")]
+    tasks: Option<PathBuf>,
+    /// With --tasks: run only shard i of n (0-based) of the stepped sine.
+    #[arg(long, value_name = "i/n", requires = "tasks")]
+    shard: Option<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -464,6 +518,29 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     let f_s = st.frequency_hz();
     let alphas = coupled::stepped_sine_alphas(a.sweep)
         .map_err(|e| anyhow::anyhow!("--sweep = {}: {e}", a.sweep))?;
+    // A shard of the stepped sine runs only its points (the comparison is written by the run
+    // that finds them all).
+    if let (Some(dir), Some(shard)) = (&a.tasks, &a.shard) {
+        let selection =
+            pidlab_sweep::Selection::shard(shard).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let r = pidlab_sweep::grid::stepped_sine(dir, &base, &alphas, &selection, jobs, &|| {})
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let (done, total) = match r {
+            pidlab_sweep::grid::SteppedSine::Complete(t) => (t.len(), t.len()),
+            pidlab_sweep::grid::SteppedSine::Partial { done, total } => (done, total),
+        };
+        eprintln!(
+            "{}: {done} of {total} stepped-sine points done in {}; pidlab compare {} --sweep {} \
+             --tasks {} (no --shard) writes the comparison",
+            a.scene.display(),
+            dir.display(),
+            a.scene.display(),
+            a.sweep,
+            dir.display()
+        );
+        return Ok(());
+    }
     let mut variants = vec![Excitation::Scene];
     if a.all_excitations {
         let own = base.scene.excitation.as_ref().map(|e| e.kind);
@@ -491,7 +568,27 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         }
         coupled.push(row);
     }
-    let transfer = coupled::stepped_sine(&base, &alphas)?;
+    let transfer = match &a.tasks {
+        None => coupled::stepped_sine(&base, &alphas)?,
+        Some(dir) => {
+            let selection = match &a.shard {
+                Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
+                None => pidlab_sweep::Selection::All,
+            };
+            let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+            match pidlab_sweep::grid::stepped_sine(dir, &base, &alphas, &selection, jobs, &|| {})
+                .map_err(|e| anyhow::anyhow!("{e}"))?
+            {
+                pidlab_sweep::grid::SteppedSine::Complete(t) => t,
+                pidlab_sweep::grid::SteppedSine::Partial { done, total } => {
+                    anyhow::bail!(
+                        "{done} of {total} stepped-sine points done in {}",
+                        dir.display()
+                    )
+                }
+            }
+        }
+    };
     if let Some(dir) = &a.plot
         && !transfer.is_empty()
     {

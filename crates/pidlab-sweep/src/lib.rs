@@ -1,7 +1,8 @@
 //! Sweeps and ensembles (docs/sweeps.md): a sweep file ([`spec`]) is expanded into tasks with
 //! stable ids ([`plan`]), run resumably, a shard at a time or all at once, with each distinct
 //! particle bed settled once ([`run`]), collected into one table with plots ([`collect`]), and
-//! handed to a cluster's scheduler as a job array ([`scheduler`]).
+//! handed to a cluster's scheduler as a job array ([`scheduler`]); the validator's V3 grid runs
+//! through the same store and shards ([`grid`]).
 //!
 //! The layout of an output folder `DIR`:
 //! - `DIR/plan.json`: the tasks (id, overrides, axis values, cost), written by every run;
@@ -13,6 +14,7 @@
 #![warn(missing_docs)]
 
 pub mod collect;
+pub mod grid;
 pub mod plan;
 pub mod run;
 pub mod scheduler;

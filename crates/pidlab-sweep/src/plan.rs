@@ -221,31 +221,38 @@ impl Plan {
     /// costliest task first, each to the shard with the least cost so far (ties: the lower
     /// shard), then in plan order within a shard. The same plan gives the same shards.
     pub fn shard(&self, index: usize, count: usize) -> Vec<&Task> {
-        let mut order: Vec<&Task> = self.tasks.iter().collect();
-        order.sort_by(|a, b| {
-            b.particle_steps
-                .total_cmp(&a.particle_steps)
-                .then(a.index.cmp(&b.index))
-        });
-        let mut load = vec![0.0_f64; count.max(1)];
-        let mut mine = Vec::new();
-        for t in order {
-            let k = (0..load.len())
-                .min_by(|&a, &b| load[a].total_cmp(&load[b]).then(a.cmp(&b)))
-                .unwrap_or(0);
-            load[k] += t.particle_steps.max(1.0);
-            if k == index {
-                mine.push(t);
-            }
-        }
-        mine.sort_by_key(|t| t.index);
-        mine
+        let costs: Vec<f64> = self.tasks.iter().map(|t| t.particle_steps).collect();
+        balance(&costs, index, count)
+            .into_iter()
+            .map(|i| &self.tasks[i])
+            .collect()
     }
 
     /// Total cost. particle-steps.
     pub fn particle_steps(&self) -> f64 {
         self.tasks.iter().map(|t| t.particle_steps).sum()
     }
+}
+
+/// The items of shard `index` of `count`, balanced by `costs`: the costliest first, each to
+/// the shard with the least cost so far (ties: the lower shard), returned in index order. The
+/// same costs always give the same shards, and the shards together are every item once.
+pub fn balance(costs: &[f64], index: usize, count: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+    let mut load = vec![0.0_f64; count.max(1)];
+    let mut mine = Vec::new();
+    for i in order {
+        let k = (0..load.len())
+            .min_by(|&a, &b| load[a].total_cmp(&load[b]).then(a.cmp(&b)))
+            .unwrap_or(0);
+        load[k] += costs[i].max(1.0);
+        if k == index {
+            mine.push(i);
+        }
+    }
+    mine.sort_unstable();
+    mine
 }
 
 /// A TOML basic string.

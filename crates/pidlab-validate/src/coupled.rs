@@ -7,6 +7,7 @@ use crate::references::{self, References};
 use crate::runs::{self, Error};
 use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
 use pidlab_scene::{ExcitationKind, LoadedScene, ValidScene};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Where the identified coefficients of V4 come from.
@@ -88,7 +89,7 @@ pub struct CoupledSeries {
 }
 
 /// One point of a stepped sine.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct TransferPoint {
     /// α = f/f_s.
     pub alpha: f64,
@@ -314,22 +315,24 @@ pub fn stepped_sine_alphas(n: usize) -> Result<Vec<f64>, Error> {
 /// The stepped sine: one harmonic coupled run per α, |H_U| = steady |u| / peak |a_g| of the
 /// record that ran (the scene's `peak_m_per_s2`, or the record's own peak when it sets none).
 pub fn stepped_sine(loaded: &LoadedScene, alphas: &[f64]) -> Result<Vec<TransferPoint>, Error> {
+    alphas
+        .par_iter()
+        .map(|&alpha| stepped_sine_point(loaded, alpha))
+        .collect()
+}
+
+/// One point of the stepped sine: the coupled run under a harmonic ground motion at α f_s.
+pub fn stepped_sine_point(loaded: &LoadedScene, alpha: f64) -> Result<TransferPoint, Error> {
     let Some(st) = &loaded.scene.structure else {
         return Err(Error::NotCoupled);
     };
-    let f_s = st.frequency_hz();
-    alphas
-        .iter()
-        .map(|&alpha| {
-            let (l, v) = with_excitation(loaded, Excitation::Harmonic(alpha * f_s))?;
-            let (r, _) = compare(&l, &v, Identified::No)?;
-            let a = r.ag_peak_m_per_s2.max(f64::MIN_POSITIVE);
-            Ok(TransferPoint {
-                alpha,
-                h_u_dem: r.u_steady_dem_m / a,
-                h_u_linear_paper: r.u_steady_linear_paper_m / a,
-                h_u_linear_inertance_only: r.u_steady_linear_inertance_only_m / a,
-            })
-        })
-        .collect()
+    let (l, v) = with_excitation(loaded, Excitation::Harmonic(alpha * st.frequency_hz()))?;
+    let (r, _) = compare(&l, &v, Identified::No)?;
+    let a = r.ag_peak_m_per_s2.max(f64::MIN_POSITIVE);
+    Ok(TransferPoint {
+        alpha,
+        h_u_dem: r.u_steady_dem_m / a,
+        h_u_linear_paper: r.u_steady_linear_paper_m / a,
+        h_u_linear_inertance_only: r.u_steady_linear_inertance_only_m / a,
+    })
 }

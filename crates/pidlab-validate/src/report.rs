@@ -130,10 +130,6 @@ pub fn validate(
     progress: &(dyn Fn() + Sync),
 ) -> Result<(Report, Extras), Error> {
     let t0 = std::time::Instant::now();
-    let scene = &loaded.scene;
-    let v1 = runs::inertance(&valid.sim, grid.amplitudes_m[0])?;
-    let v2 = runs::rolling_friction(&valid.sim, 0.0002, 3.0)?;
-    progress();
     let (rows, loops) = runs::coefficients(
         &valid.sim,
         valid.settle_s,
@@ -142,6 +138,24 @@ pub fn validate(
         grid.cycles,
         progress,
     )?;
+    validate_given(loaded, valid, grid, rows, loops, t0, progress)
+}
+
+/// [`validate`] with the V3 rows and loops already computed (a sharded grid, `pidlab_sweep`):
+/// V1, V2, V4, the references and the verdicts. `t0` starts the wall time.
+pub fn validate_given(
+    loaded: &LoadedScene,
+    valid: &ValidScene,
+    grid: &Grid,
+    rows: Vec<CoefficientRow>,
+    loops: Vec<ForceLoop>,
+    t0: std::time::Instant,
+    progress: &(dyn Fn() + Sync),
+) -> Result<(Report, Extras), Error> {
+    let scene = &loaded.scene;
+    let v1 = runs::inertance(&valid.sim, grid.amplitudes_m[0])?;
+    let v2 = runs::rolling_friction(&valid.sim, 0.0002, 3.0)?;
+    progress();
     let mut coupled = Vec::new();
     let mut coupled_series = Vec::new();
     if let (Some(st), Some(_), pidlab_dem::Drive::Coupled { .. }) =

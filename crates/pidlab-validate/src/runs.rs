@@ -4,7 +4,7 @@
 use crate::identify::{self, Estimate, HarmonicIdentification};
 use pidlab_dem::{Drive, SimConfig, Simulation};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Errors of a validation run.
@@ -251,7 +251,7 @@ pub struct CoefficientRow {
 }
 
 /// The last steady cycle of one V3 run: the force–displacement loop of the particles.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ForceLoop {
     /// Drive frequency. Hz.
     pub frequency_hz: f64,
@@ -279,8 +279,41 @@ fn last_cycle(r: &DriveRun) -> ForceLoop {
     }
 }
 
-/// V3 over the grid (runs in parallel; `progress` is called once per finished run). Returns
-/// the rows and the force–displacement loop of each run.
+/// The grid's points, amplitude-major, frequency-minor: (f, X).
+pub fn grid_points(frequencies_hz: &[f64], amplitudes_m: &[f64]) -> Vec<(f64, f64)> {
+    amplitudes_m
+        .iter()
+        .flat_map(|&x| frequencies_hz.iter().map(move |&f| (f, x)))
+        .collect()
+}
+
+/// What one V3 run yields: the identification at (f, X) and its last steady cycle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointResult {
+    /// The harmonic identification of the particles' force.
+    pub identification: HarmonicIdentification,
+    /// The last steady cycle.
+    pub cycle: ForceLoop,
+}
+
+/// One V3 run at (f, X) from the grid's shared bed ([`shared_bed`]).
+pub fn run_point(
+    grid: &SimConfig,
+    bed: &pidlab_dem::Bed,
+    frequency_hz: f64,
+    amplitude_m: f64,
+    cycles: usize,
+) -> Result<PointResult, Error> {
+    let r = drive_from(grid, Start::Bed(bed), frequency_hz, amplitude_m, cycles)?;
+    let identification = identify_run(&r, &r.force_particles, 1)?;
+    Ok(PointResult {
+        identification,
+        cycle: last_cycle(&r),
+    })
+}
+
+/// V3 over the grid (runs in parallel from one settled bed; `progress` is called once per
+/// finished run). Returns the rows and the force–displacement loop of each run.
 pub fn coefficients(
     base: &SimConfig,
     settle_s: f64,
@@ -292,21 +325,40 @@ pub fn coefficients(
     if frequencies_hz.len() < 2 {
         return Err(Error::Grid);
     }
-    let points: Vec<(f64, f64)> = amplitudes_m
-        .iter()
-        .flat_map(|&x| frequencies_hz.iter().map(move |&f| (f, x)))
-        .collect();
+    let points = grid_points(frequencies_hz, amplitudes_m);
     let (grid, bed) = shared_bed(base, settle_s, &points)?;
-    let done: Vec<(HarmonicIdentification, ForceLoop)> = points
+    let done: Vec<PointResult> = points
         .par_iter()
         .map(|&(f, x)| {
-            let r = drive_from(&grid, Start::Bed(&bed), f, x, cycles)?;
-            let id = identify_run(&r, &r.force_particles, 1)?;
+            let r = run_point(&grid, &bed, f, x, cycles)?;
             progress();
-            Ok((id, last_cycle(&r)))
+            Ok(r)
         })
         .collect::<Result<_, Error>>()?;
-    let (ids, loops): (Vec<HarmonicIdentification>, Vec<ForceLoop>) = done.into_iter().unzip();
+    assemble(frequencies_hz, amplitudes_m, done)
+}
+
+/// The V3 rows from the runs of every grid point (in [`grid_points`] order): m_eq and k_eq
+/// from the frequency split at each amplitude, c_eq and the energy per point.
+pub fn assemble(
+    frequencies_hz: &[f64],
+    amplitudes_m: &[f64],
+    done: Vec<PointResult>,
+) -> Result<(Vec<CoefficientRow>, Vec<ForceLoop>), Error> {
+    if frequencies_hz.len() < 2 {
+        return Err(Error::Grid);
+    }
+    if done.len() != frequencies_hz.len() * amplitudes_m.len() {
+        return Err(Error::Config(format!(
+            "{} V3 runs for a grid of {} points",
+            done.len(),
+            frequencies_hz.len() * amplitudes_m.len()
+        )));
+    }
+    let (ids, loops): (Vec<HarmonicIdentification>, Vec<ForceLoop>) = done
+        .into_iter()
+        .map(|p| (p.identification, p.cycle))
+        .unzip();
     let mut rows = Vec::with_capacity(ids.len());
     for (j, &x) in amplitudes_m.iter().enumerate() {
         let at: Vec<&HarmonicIdentification> = ids
@@ -340,6 +392,26 @@ pub fn coefficients(
     Ok((rows, loops))
 }
 
+/// The grid's configuration: the automatic step taken at its most demanding point (the
+/// smallest of the points' automatic steps) and fixed for all, so that every point starts from
+/// the same bed.
+pub fn grid_config(base: &SimConfig, points: &[(f64, f64)]) -> Result<SimConfig, Error> {
+    let mut grid = base.clone();
+    if let pidlab_dem::TimeStep::Auto { .. } = base.solver.time_step {
+        let mut dt = f64::INFINITY;
+        for &(f, x) in points {
+            let d = Simulation::derive(&driven(base, f, x)).map_err(|error| Error::Dem {
+                frequency_hz: f,
+                amplitude_m: x,
+                error,
+            })?;
+            dt = dt.min(d.dt_s);
+        }
+        grid.solver.time_step = pidlab_dem::TimeStep::Fixed { dt_s: dt };
+    }
+    Ok(grid)
+}
+
 /// One settled bed for every point of a grid: the automatic step is taken at the grid's most
 /// demanding point (the smallest of the points' automatic steps) for all of them, so that the
 /// bed, which depends on the step, is the same; it is settled once. Returns the grid's
@@ -349,28 +421,15 @@ pub fn shared_bed(
     settle_s: f64,
     points: &[(f64, f64)],
 ) -> Result<(SimConfig, pidlab_dem::Bed), Error> {
-    let first = points.first().copied().unwrap_or((1.0, 0.0));
-    let err = |(f, x): (f64, f64)| {
-        move |error| Error::Dem {
-            frequency_hz: f,
-            amplitude_m: x,
-            error,
-        }
+    let (f, x) = points.first().copied().unwrap_or((1.0, 0.0));
+    let err = |error| Error::Dem {
+        frequency_hz: f,
+        amplitude_m: x,
+        error,
     };
-    let mut grid = base.clone();
-    if let pidlab_dem::TimeStep::Auto { .. } = base.solver.time_step {
-        let mut dt = f64::INFINITY;
-        for &(f, x) in points {
-            dt = dt.min(
-                Simulation::derive(&driven(base, f, x))
-                    .map_err(err((f, x)))?
-                    .dt_s,
-            );
-        }
-        grid.solver.time_step = pidlab_dem::TimeStep::Fixed { dt_s: dt };
-    }
-    let mut sim = Simulation::new(driven(&grid, first.0, first.1)).map_err(err(first))?;
-    sim.settle(settle_s).map_err(err(first))?;
+    let grid = grid_config(base, points)?;
+    let mut sim = Simulation::new(driven(&grid, f, x)).map_err(err)?;
+    sim.settle(settle_s).map_err(err)?;
     Ok((grid, sim.bed()))
 }
 
