@@ -289,6 +289,7 @@ fn collect(a: CollectArgs) -> Result<()> {
             missing: &'a [String],
             failed: &'a [(String, String)],
             results_csv: &'a Path,
+            results_arrow: &'a Path,
             timing_csv: &'a Path,
             plots: &'a [PathBuf],
         }
@@ -298,6 +299,7 @@ fn collect(a: CollectArgs) -> Result<()> {
             missing: &c.missing,
             failed: &c.failed,
             results_csv: &c.results_csv,
+            results_arrow: &c.results_arrow,
             timing_csv: &c.timing_csv,
             plots: &c.plots,
         });

@@ -51,6 +51,8 @@ pub struct Collected {
     pub results_csv: PathBuf,
     /// The wall-time table.
     pub timing_csv: PathBuf,
+    /// The results table as an Arrow IPC file (typed columns).
+    pub results_arrow: PathBuf,
     /// The plots written.
     pub plots: Vec<PathBuf>,
 }
@@ -88,6 +90,7 @@ pub fn collect(out: &Path) -> Result<Collected> {
         tasks: plan.tasks.len(),
         results_csv: out.join("results.csv"),
         timing_csv: out.join("timing.csv"),
+        results_arrow: out.join("results.arrow"),
         ..Default::default()
     };
     let mut header = vec!["task".to_string(), "index".to_string()];
@@ -103,6 +106,7 @@ pub fn collect(out: &Path) -> Result<Collected> {
         + "\n";
     let mut timing = "task,wall_time_s,settle_wall_time_s,particle_steps_per_s,bed\n".to_string();
     let mut rows: Vec<(usize, serde_json::Value)> = Vec::new();
+    let mut table: Vec<Vec<String>> = Vec::new();
     for t in &plan.tasks {
         let p = task_dir(out, &t.id).join("summary.json");
         let s: Option<serde_json::Value> = std::fs::read(&p)
@@ -135,6 +139,7 @@ pub fn collect(out: &Path) -> Result<Collected> {
             .collect::<Vec<_>>()
             .join(",")
             + "\n");
+        table.push(row);
         timing += &format!(
             "{},{},{},{},{}\n",
             t.id,
@@ -149,8 +154,58 @@ pub fn collect(out: &Path) -> Result<Collected> {
     }
     write_atomic(&c.results_csv, results.as_bytes())?;
     write_atomic(&c.timing_csv, timing.as_bytes())?;
+    write_atomic(
+        &c.results_arrow,
+        &arrow_table(&header, &table).map_err(|e| io_err(&c.results_arrow, e))?,
+    )?;
     c.plots = plots(out, &plan, &rows)?;
     Ok(c)
+}
+
+/// The results table as an Arrow IPC file: a column is Int64 if every cell is an integer,
+/// Float64 if every cell is a number, otherwise Utf8; empty cells are nulls.
+fn arrow_table(header: &[String], rows: &[Vec<String>]) -> Result<Vec<u8>, String> {
+    use arrow_array::{ArrayRef, Float64Array, Int64Array, RecordBatch, StringArray};
+    use arrow_schema::{DataType, Field, Schema};
+    use std::sync::Arc;
+    let mut fields = Vec::new();
+    let mut columns: Vec<ArrayRef> = Vec::new();
+    for (k, name) in header.iter().enumerate() {
+        let cells: Vec<Option<&str>> = rows
+            .iter()
+            .map(|r| r.get(k).map(String::as_str).filter(|c| !c.is_empty()))
+            .collect();
+        let present = || cells.iter().flatten();
+        let (ty, col): (DataType, ArrayRef) =
+            if present().count() > 0 && present().all(|c| c.parse::<i64>().is_ok()) {
+                let v: Int64Array = cells
+                    .iter()
+                    .map(|c| c.and_then(|c| c.parse().ok()))
+                    .collect();
+                (DataType::Int64, Arc::new(v))
+            } else if present().count() > 0 && present().all(|c| c.parse::<f64>().is_ok()) {
+                let v: Float64Array = cells
+                    .iter()
+                    .map(|c| c.and_then(|c| c.parse().ok()))
+                    .collect();
+                (DataType::Float64, Arc::new(v))
+            } else {
+                let v: StringArray = cells.iter().copied().collect();
+                (DataType::Utf8, Arc::new(v))
+            };
+        fields.push(Field::new(name, ty, true));
+        columns.push(col);
+    }
+    let schema = Arc::new(Schema::new(fields));
+    let batch = RecordBatch::try_new(schema.clone(), columns).map_err(|e| e.to_string())?;
+    let mut bytes = Vec::new();
+    {
+        let mut w = arrow_ipc::writer::FileWriter::try_new(&mut bytes, &schema)
+            .map_err(|e| e.to_string())?;
+        w.write(&batch).map_err(|e| e.to_string())?;
+        w.finish().map_err(|e| e.to_string())?;
+    }
+    Ok(bytes)
 }
 
 /// For each numeric axis and each plotted response: one series per combination of the other
