@@ -8,7 +8,7 @@ use crate::run::Selection;
 use crate::{Error, Result, io_err, write_atomic};
 use pidlab_scene::{LoadedScene, ValidScene};
 use pidlab_validate::report::Grid;
-use pidlab_validate::runs::{self, CoefficientRow, ForceLoop, PointResult};
+use pidlab_validate::runs::{self, CoefficientRow, ForceLoop};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -60,11 +60,78 @@ pub fn v3(
         .iter()
         .map(|&(f, x)| point_id(loaded, dt, f, x, grid.cycles))
         .collect();
+    // The grid's bed: settled once, whichever shard needs it first (and only if a point of
+    // this selection still has to run).
+    let bed = std::sync::OnceLock::new();
+    let bed_of = || -> Result<&pidlab_dem::Bed> {
+        if let Some(b) = bed.get() {
+            return Ok(b);
+        }
+        let fp = pidlab_dem::Bed::fingerprint_of(&cfg)
+            .map_err(|e| Error::Task(format!("{}: {e}", loaded.file)))?;
+        let path = dir.join("beds").join(format!(
+            "{fp}-{}.json",
+            crate::fnv(&[format!("{:?}", valid.settle_s).as_bytes()])
+        ));
+        let b = match std::fs::read(&path) {
+            Ok(b) => serde_json::from_slice(&b).map_err(|e| io_err(&path, e))?,
+            Err(_) => {
+                let (_, b) = runs::shared_bed(&valid.sim, valid.settle_s, &points).map_err(task)?;
+                write_atomic(
+                    &path,
+                    &serde_json::to_vec(&b).map_err(|e| io_err(&path, e))?,
+                )?;
+                b
+            }
+        };
+        Ok(bed.get_or_init(|| b))
+    };
+    // One thread settles the bed; the others wait for it.
+    let settling = std::sync::Mutex::new(());
+    let done = stored(dir, &ids, selection, jobs, progress, |i| {
+        let b = {
+            let _one = settling.lock().expect("bed lock");
+            bed_of()?
+        };
+        let (f, x) = points[i];
+        runs::run_point(&cfg, b, f, x, grid.cycles).map_err(task)
+    })?;
+    Ok(match done {
+        Stored::Complete(done) => {
+            let (rows, loops) =
+                runs::assemble(&grid.frequencies_hz, &grid.amplitudes_m, done).map_err(task)?;
+            V3::Complete(rows, loops)
+        }
+        Stored::Partial { done, total } => V3::Partial { done, total },
+    })
+}
+
+/// The results of a store's points, or how many are done.
+enum Stored<T> {
+    Complete(Vec<T>),
+    Partial { done: usize, total: usize },
+}
+
+/// The store behind the grid and the stepped sine: the selected points whose
+/// `DIR/points/ID.json` is missing are run (`jobs` at once) and written atomically; then, if every
+/// point is there, all results in order.
+fn stored<T, F>(
+    dir: &Path,
+    ids: &[String],
+    selection: &Selection,
+    jobs: usize,
+    progress: &(dyn Fn() + Sync),
+    run: F,
+) -> Result<Stored<T>>
+where
+    T: serde::Serialize + serde::de::DeserializeOwned + Send,
+    F: Fn(usize) -> Result<T> + Sync,
+{
     let selected: Vec<usize> =
         match selection {
-            Selection::All => (0..points.len()).collect(),
+            Selection::All => (0..ids.len()).collect(),
             Selection::Shard { index, count } => {
-                crate::plan::balance(&vec![1.0; points.len()], *index, *count)
+                crate::plan::balance(&vec![1.0; ids.len()], *index, *count)
             }
             Selection::Task(id) => vec![ids.iter().position(|i| i == id).ok_or_else(|| {
                 Error::Selection(format!("--task {id}: not a point of this grid"))
@@ -75,33 +142,13 @@ pub fn v3(
         .filter(|&i| !point_path(dir, &ids[i]).exists())
         .collect();
     if !pending.is_empty() {
-        // The grid's bed: settled once, whichever shard needs it first.
-        let fp = pidlab_dem::Bed::fingerprint_of(&cfg)
-            .map_err(|e| Error::Task(format!("{}: {e}", loaded.file)))?;
-        let bed_path = dir.join("beds").join(format!(
-            "{fp}-{}.json",
-            crate::fnv(&[format!("{:?}", valid.settle_s).as_bytes()])
-        ));
-        let bed = match std::fs::read(&bed_path) {
-            Ok(b) => serde_json::from_slice(&b).map_err(|e| io_err(&bed_path, e))?,
-            Err(_) => {
-                let (_, bed) =
-                    runs::shared_bed(&valid.sim, valid.settle_s, &points).map_err(task)?;
-                write_atomic(
-                    &bed_path,
-                    &serde_json::to_vec(&bed).map_err(|e| io_err(&bed_path, e))?,
-                )?;
-                bed
-            }
-        };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(jobs)
             .build()
             .map_err(|e| Error::Selection(format!("--jobs {jobs}: {e}")))?;
         pool.install(|| {
             pending.par_iter().try_for_each(|&i| -> Result<()> {
-                let (f, x) = points[i];
-                let r = runs::run_point(&cfg, &bed, f, x, grid.cycles).map_err(task)?;
+                let r = run(i)?;
                 let path = point_path(dir, &ids[i]);
                 write_atomic(
                     &path,
@@ -113,23 +160,19 @@ pub fn v3(
         })?;
     }
     let mut done = Vec::new();
-    for id in &ids {
+    for id in ids {
         let path = point_path(dir, id);
         match std::fs::read(&path) {
-            Ok(b) => {
-                done.push(serde_json::from_slice::<PointResult>(&b).map_err(|e| io_err(&path, e))?)
-            }
+            Ok(b) => done.push(serde_json::from_slice::<T>(&b).map_err(|e| io_err(&path, e))?),
             Err(_) => {
-                return Ok(V3::Partial {
+                return Ok(Stored::Partial {
                     done: ids.iter().filter(|i| point_path(dir, i).exists()).count(),
                     total: ids.len(),
                 });
             }
         }
     }
-    let (rows, loops) =
-        runs::assemble(&grid.frequencies_hz, &grid.amplitudes_m, done).map_err(task)?;
-    Ok(V3::Complete(rows, loops))
+    Ok(Stored::Complete(done))
 }
 
 /// What a sharded stepped sine found.
@@ -165,48 +208,12 @@ pub fn stepped_sine(
             ])
         })
         .collect();
-    let selected: Vec<usize> = match selection {
-        Selection::All => (0..alphas.len()).collect(),
-        Selection::Shard { index, count } => {
-            crate::plan::balance(&vec![1.0; alphas.len()], *index, *count)
-        }
-        Selection::Task(id) => vec![ids.iter().position(|i| i == id).ok_or_else(|| {
-            Error::Selection(format!("--task {id}: not a point of this stepped sine"))
-        })?],
-    };
-    let pending: Vec<usize> = selected
-        .into_iter()
-        .filter(|&i| !point_path(dir, &ids[i]).exists())
-        .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| Error::Selection(format!("--jobs {jobs}: {e}")))?;
-    pool.install(|| {
-        pending.par_iter().try_for_each(|&i| -> Result<()> {
-            let p = pidlab_validate::coupled::stepped_sine_point(loaded, alphas[i])
-                .map_err(|e| Error::Task(format!("{}: {e}", loaded.file)))?;
-            let path = point_path(dir, &ids[i]);
-            write_atomic(
-                &path,
-                &serde_json::to_vec(&p).map_err(|e| io_err(&path, e))?,
-            )?;
-            progress();
-            Ok(())
-        })
+    let done = stored(dir, &ids, selection, jobs, progress, |i| {
+        pidlab_validate::coupled::stepped_sine_point(loaded, alphas[i])
+            .map_err(|e| Error::Task(format!("{}: {e}", loaded.file)))
     })?;
-    let mut done = Vec::new();
-    for id in &ids {
-        let path = point_path(dir, id);
-        match std::fs::read(&path) {
-            Ok(b) => done.push(serde_json::from_slice(&b).map_err(|e| io_err(&path, e))?),
-            Err(_) => {
-                return Ok(SteppedSine::Partial {
-                    done: ids.iter().filter(|i| point_path(dir, i).exists()).count(),
-                    total: ids.len(),
-                });
-            }
-        }
-    }
-    Ok(SteppedSine::Complete(done))
+    Ok(match done {
+        Stored::Complete(t) => SteppedSine::Complete(t),
+        Stored::Partial { done, total } => SteppedSine::Partial { done, total },
+    })
 }

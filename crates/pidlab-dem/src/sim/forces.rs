@@ -156,20 +156,12 @@ impl Simulation {
                     }
                 }
             };
-            let mut chunks = buf
+            let chunks = buf
                 .chunks_mut(len)
                 .zip(active.chunks_mut(len))
                 .zip(hist.chunks_mut(len))
                 .zip(this.pairs.chunks(len));
-            let first = chunks.next();
-            pool.in_place_scope(|s| {
-                for c in chunks {
-                    s.spawn(move |_| pass(c));
-                }
-                if let Some(c) = first {
-                    pass(c);
-                }
-            });
+            run_shares(pool, chunks, &pass);
         }
         let mut wall_hist = std::mem::take(&mut self.pw_hist);
         let mut walls = std::mem::take(&mut self.wall_buf);
@@ -213,22 +205,14 @@ impl Simulation {
                     *t_k = t;
                 }
             };
-            let mut chunks = force
+            let chunks = force
                 .chunks_mut(len)
                 .zip(torque.chunks_mut(len))
                 .zip(wall_hist.chunks_mut(len))
                 .zip(walls.chunks_mut(len))
                 .enumerate()
                 .map(|(c, x)| (c * len, x));
-            let first = chunks.next();
-            pool.in_place_scope(|s| {
-                for c in chunks {
-                    s.spawn(move |_| pass(c));
-                }
-                if let Some(c) = first {
-                    pass(c);
-                }
-            });
+            run_shares(pool, chunks, &pass);
         }
         self.force = force;
         self.torque = torque;
@@ -336,6 +320,24 @@ impl Simulation {
         hist.clear();
         hist.extend(list[first..].iter().map(|w| (w.0, w.2)));
     }
+}
+
+/// Runs `pass` on every share: the first on the calling thread, the others on `pool`
+/// (`in_place_scope`: the caller works beside the pool and returns when all are done).
+fn run_shares<C: Send>(
+    pool: &rayon::ThreadPool,
+    mut chunks: impl Iterator<Item = C>,
+    pass: &(impl Fn(C) + Sync),
+) {
+    let first = chunks.next();
+    pool.in_place_scope(|s| {
+        for c in chunks {
+            s.spawn(move |_| pass(c));
+        }
+        if let Some(c) = first {
+            pass(c);
+        }
+    });
 }
 
 /// One thread's share of the pair pass: slots, touching flags, histories, pairs.
