@@ -328,12 +328,16 @@ fn validate_writes_the_report_with_stable_keys() {
         "m_eq_kg",
         "c_eq_n_s_per_m",
         "k_eq_n_per_m",
-        "m_eq_ci95_kg",
         "c_eq_ci95_n_s_per_m",
         "energy_per_cycle_j",
     ] {
         assert!(rows[0][k].is_number(), "key {k}");
     }
+    // Two frequencies fix m_eq and k_eq exactly: their intervals are absent (null), never ±0.
+    for k in ["m_eq_ci95_kg", "k_eq_ci95_n_per_m"] {
+        assert!(rows[0][k].is_null(), "key {k}: {}", rows[0][k]);
+    }
+    assert!(rows[0]["c_eq_ci95_n_s_per_m"].as_f64().unwrap() > 0.0);
     assert!(v["rolling_friction"]["ratio"].is_number());
     for f in [
         "report.md",

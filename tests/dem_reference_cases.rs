@@ -395,6 +395,7 @@ fn coupled_system_without_particles_equals_linear_sdof_inerter() {
             count,
             series_stiffness_n_per_m: ks,
             ground: GroundAcceleration::Function(Arc::new(ag)),
+            housing: pidlab_dem::Housing::default(),
         };
         cfg.solver.time_step = TimeStep::Fixed { dt_s: dt };
         let m_in = cfg.inertance_kg();
@@ -554,4 +555,75 @@ fn overlap_guard_stops_a_run_with_a_clear_error() {
     cfg.solver.time_step = TimeStep::Fixed { dt_s: 1e-3 };
     let e = Simulation::new(cfg).err().expect("dt refused").to_string();
     assert!(e.contains("solver.dt_s"), "{e}");
+}
+
+/// A free sphere in a housing with mount `mount`, under a constant ground acceleration a0 along
+/// +y: returns the sphere's y after each of `n` steps and the last sample.
+fn free_sphere_in_housing(
+    mount: pidlab_dem::HousingMount,
+    a0: f64,
+    n: usize,
+) -> (Vec<f64>, pidlab_dem::Sample) {
+    let mut cfg = base(1, 0, 0.02);
+    cfg.gravity_m_per_s2 = [0.0; 3];
+    cfg.placement = explicit(&[([0.055, 0.0, 0.01], [0.0; 3])]);
+    cfg.solver.time_step = TimeStep::Fixed { dt_s: 1e-5 };
+    cfg.drive = Drive::Coupled {
+        structure: Structure::PAPER_SEC33,
+        count: 1,
+        series_stiffness_n_per_m: 1e6,
+        ground: GroundAcceleration::Function(Arc::new(move |_| a0)),
+        housing: pidlab_dem::Housing {
+            mount,
+            direction: [0.0, 2.0], // normalised in use
+        },
+    };
+    let mut sim = Simulation::new(cfg).unwrap();
+    let mut y = Vec::new();
+    for _ in 0..n {
+        sim.step().unwrap();
+        y.push(sim.particles()[0].position_m[1]);
+    }
+    (y, *sim.sample())
+}
+
+#[test]
+fn a_free_sphere_in_an_accelerating_housing_follows_the_closed_form() {
+    // In the housing's frame the sphere feels −m a0 ŷ: symplectic Euler gives
+    // y_n = −a0 dt² n(n+1)/2 exactly (to round-off), as gravity does; an inertial housing leaves
+    // it at rest. The frame force's work is booked as input: the sphere's kinetic energy equals
+    // the difference of the input between the two mounts (the structure's share is the same).
+    let (a0, dt, n) = (3.0, 1e-5, 300);
+    let (y, ground) = free_sphere_in_housing(pidlab_dem::HousingMount::Ground, a0, n);
+    for (k, yk) in y.iter().enumerate().skip(1) {
+        // particles() after k + 1 steps is the state at the start of the last one: x_k.
+        let kf = k as f64;
+        let exact = -a0 * dt * dt * kf * (kf + 1.0) / 2.0;
+        assert!((yk - exact).abs() < 1e-15, "step {k}: {yk} vs {exact}");
+    }
+    let (y_in, inertial) = free_sphere_in_housing(pidlab_dem::HousingMount::Inertial, a0, n);
+    assert!(y_in.iter().all(|y| *y == 0.0));
+    let frame_work = ground.energy.input_j - inertial.energy.input_j;
+    let ke = ground.energy.ke_particles_j;
+    // The audit's books at the sample of step N (t_N): the work of steps 0..N−1, each force over
+    // the half steps around it, against the discrete ½ m v_{N−½}·v_{N+½}; for a constant force
+    // from rest these differ by exactly half of the last step's work, ½ m a0² dt² N.
+    let big_n = (n - 1) as f64;
+    let half_step = 0.5 * mass() * a0 * a0 * dt * dt * big_n;
+    assert!(ke > 0.0, "the sphere moved");
+    // The frame work is the difference of two inputs dominated by the structure's (~1e9 times
+    // larger): round-off of that subtraction, 1e-13 of the input, bounds the comparison.
+    let tol = 1e-9 * ke + 1e-13 * inertial.energy.input_j.abs();
+    assert!(
+        (ke - frame_work - half_step).abs() < tol,
+        "work {frame_work} + {half_step} vs kinetic {ke} (tolerance {tol:e})"
+    );
+    // The frame force leaves nothing unaccounted: the closure is the inertial housing's (whose
+    // 1/N is the books' half step under a monotonic drive, the structure's, not the frame's).
+    assert!(
+        (ground.energy_closure_error - inertial.energy_closure_error).abs() < 1e-9,
+        "closure {} with the frame force, {} without",
+        ground.energy_closure_error,
+        inertial.energy_closure_error
+    );
 }

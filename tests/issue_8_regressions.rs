@@ -253,7 +253,9 @@ fn an_unsorted_grid_is_sorted_before_the_runs() {
     assert_eq!(g.frequencies_hz, vec![1.0, 2.0, 3.0]);
     assert_eq!(g.amplitudes_m, vec![0.0002, 0.0008]);
     assert!(Grid::new(vec![2.0, 2.0], vec![0.001], 4).is_err());
-    assert!(Grid::new(vec![1.0, 2.0], vec![0.001], 2).is_err());
+    // One steady cycle has no interval (issue 11): refused; two are the fewest.
+    assert!(Grid::new(vec![1.0, 2.0], vec![0.001], 1).is_err());
+    assert!(Grid::new(vec![1.0, 2.0], vec![0.001], 2).is_ok());
 }
 
 #[test]

@@ -363,7 +363,8 @@ fn the_v3_grid_in_shards_equals_the_grid_in_one_go() {
         &|| {},
     )
     .unwrap();
-    assert_eq!(rows, direct);
+    // Debug text compares NaN (no interval, two frequencies) as equal, bit for bit otherwise.
+    assert_eq!(format!("{rows:?}"), format!("{direct:?}"));
 }
 
 #[test]

@@ -33,8 +33,9 @@ pub struct ValidateArgs {
     /// the flywheel by 0.13, 0.25 and 0.5 rad).
     #[arg(long, value_delimiter = ',', default_values_t = [0.0002, 0.0004, 0.0008], value_parser = finite)]
     amplitudes_m: Vec<f64>,
-    /// Drive cycles per run (the first is the ramp, the second is discarded).
-    #[arg(long, default_value_t = 4)]
+    /// Steady cycles identified per run, exactly (each run adds a ramp cycle and a discarded
+    /// one before them); at least 2, since one cycle has no interval.
+    #[arg(long, default_value_t = 3)]
     cycles: usize,
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -51,6 +52,16 @@ pub struct ValidateArgs {
     /// V3 runs at once (default: one per core).
     #[arg(long, default_value_t = 0)]
     jobs: usize,
+}
+
+/// " ± half-width" of a 95 % interval, or " (no interval)" where there is none (two frequencies
+/// fix m_eq and k_eq exactly): a zero width is never printed as an interval.
+fn pm(ci95: f64) -> String {
+    if ci95.is_finite() {
+        format!(" ± {}", sig(ci95, 2))
+    } else {
+        " (no interval)".to_string()
+    }
 }
 
 /// Reads and validates a scene as `pidlab run` does (no `--force` here).
@@ -198,19 +209,19 @@ fn markdown(r: &Report) -> String {
     for w in &r.coefficients {
         let _ = writeln!(
             s,
-            "| {} | {} | {} ± {} | {} ± {} | {} | {} | {} ± {} | {} ± {} | {:.3} |",
+            "| {} | {} | {}{} | {}{} | {} | {} | {}{} | {}{} | {:.3} |",
             w.frequency_hz,
             w.amplitude_m,
             sig(w.m_eq_kg, 4),
-            sig(w.m_eq_ci95_kg, 2),
+            pm(w.m_eq_ci95_kg),
             sig(w.c_eq_n_s_per_m, 4),
-            sig(w.c_eq_ci95_n_s_per_m, 2),
+            pm(w.c_eq_ci95_n_s_per_m),
             sig(w.c_eq_first_harmonic_n_s_per_m, 4),
             sig(w.c_eq_energy_n_s_per_m, 4),
             sig(w.k_eq_n_per_m, 4),
-            sig(w.k_eq_ci95_n_per_m, 2),
+            pm(w.k_eq_ci95_n_per_m),
             sig(w.energy_per_cycle_j, 4),
-            sig(w.energy_per_cycle_ci95_j, 2),
+            pm(w.energy_per_cycle_ci95_j),
             w.residual_ratio
         );
     }

@@ -194,7 +194,50 @@ pub enum Drive {
         series_stiffness_n_per_m: f64,
         /// Ground acceleration.
         ground: GroundAcceleration,
+        /// Where the damper's housing is fixed: its acceleration reaches the particles as a
+        /// frame force (docs/dem.md §2, "The housing's frame").
+        housing: Housing,
     },
+}
+
+/// What the housing (the cavity's frame, in which the DEM runs) is fixed to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum HousingMount {
+    /// The ground: the housing accelerates with a_g.
+    #[default]
+    Ground,
+    /// The structure: the housing accelerates with a_g + ü.
+    Structure,
+    /// An inertial frame (no frame force: the particles feel gravity only).
+    Inertial,
+}
+
+/// The housing's mount and the direction of its motion in the cavity plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Housing {
+    /// What the housing is fixed to.
+    pub mount: HousingMount,
+    /// Direction of the horizontal motion in the cavity plane (world x, y; normalised in use).
+    pub direction: [f64; 2],
+}
+
+impl Default for Housing {
+    fn default() -> Self {
+        Self {
+            mount: HousingMount::Ground,
+            direction: [1.0, 0.0],
+        }
+    }
+}
+
+impl Housing {
+    /// The unit vector of the motion (world frame).
+    pub fn unit(&self) -> [f64; 2] {
+        let [x, y] = self.direction;
+        let n = x.hypot(y);
+        [x / n, y / n]
+    }
 }
 
 /// Time step choice.
@@ -454,7 +497,16 @@ impl SimConfig {
                 count,
                 series_stiffness_n_per_m,
                 ground,
+                housing,
             } => {
+                let [hx, hy] = housing.direction;
+                if !(hx.is_finite() && hy.is_finite() && hx.hypot(hy) > 0.0) {
+                    return Err(Error::config(
+                        "damper.housing_direction",
+                        format!("[{hx}, {hy}]"),
+                        "a finite, non-zero vector in the cavity plane",
+                    ));
+                }
                 positive("structure.mass_kg", structure.mass_kg)?;
                 positive("structure.stiffness_n_per_m", structure.stiffness_n_per_m)?;
                 if !(structure.damping_ratio >= 0.0 && structure.damping_ratio.is_finite()) {
@@ -601,6 +653,7 @@ mod tests {
             count: 1,
             series_stiffness_n_per_m: 1e6,
             ground,
+            housing: Housing::default(),
         };
         cfg.drive = coupled(sampled(0.0, &[1.0]));
         let e = cfg.validate().unwrap_err().to_string();

@@ -19,8 +19,8 @@ mod sim;
 pub mod timestep;
 
 pub use config::{
-    CavityConfig, Drive, GroundAcceleration, InitialParticle, Material, Placement, SimConfig,
-    SolverConfig, Species, Threads, TimeStep,
+    CavityConfig, Drive, GroundAcceleration, Housing, HousingMount, InitialParticle, Material,
+    Placement, SimConfig, SolverConfig, Species, Threads, TimeStep,
 };
 pub use energy::EnergyTerms;
 pub use error::{Error, Result};

@@ -99,7 +99,7 @@ impl Scene {
         };
         let rolling = match ct.rolling {
             RollingKind::Cdt => RollingLaw::Cdt,
-            RollingKind::Epsd => RollingLaw::Epsd,
+            RollingKind::EpsdAi => RollingLaw::EpsdAi,
             RollingKind::None => RollingLaw::None,
         };
         let placement = match p.placement {
@@ -154,6 +154,14 @@ impl Scene {
                         "damper.series_stiffness_n_per_m",
                     )?,
                     ground,
+                    housing: pidlab_dem::Housing {
+                        mount: match self.damper.housing {
+                            HousingKind::Ground => pidlab_dem::HousingMount::Ground,
+                            HousingKind::Structure => pidlab_dem::HousingMount::Structure,
+                            HousingKind::Inertial => pidlab_dem::HousingMount::Inertial,
+                        },
+                        direction: self.damper.housing_direction,
+                    },
                 }
             }
         };

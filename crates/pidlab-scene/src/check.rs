@@ -124,6 +124,14 @@ impl Scene {
             c.push("damper.count", 0, ">= 1");
         }
         c.positive("damper.screw_lead_m", d.screw_lead_m);
+        let [hx, hy] = d.housing_direction;
+        if !(hx.is_finite() && hy.is_finite() && hx.hypot(hy) > 0.0) {
+            c.push(
+                "damper.housing_direction",
+                format!("[{hx}, {hy}]"),
+                "a finite, non-zero vector (x, y) in the cavity plane",
+            );
+        }
         c.positive("damper.screw_radius_m", d.screw_radius_m);
         c.positive("damper.flywheel_mass_kg", d.flywheel_mass_kg);
         if !(d.flywheel_radius_m.is_finite() && d.flywheel_radius_m > d.screw_radius_m) {

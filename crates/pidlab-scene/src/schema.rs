@@ -100,12 +100,36 @@ pub struct DamperSec {
     pub flywheel_radius_m: f64,
     /// Overrides ½ m0 (r0² + r²). kg m².
     pub flywheel_inertia_kg_m2: Option<f64>,
+    /// What the housing is fixed to (coupled runs): its acceleration reaches the particles as
+    /// a frame force. Default "ground".
+    #[serde(default)]
+    pub housing: HousingKind,
+    /// Direction of the housing's motion in the cavity plane (x, y). Default [1, 0].
+    #[serde(default = "x_axis")]
+    pub housing_direction: [f64; 2],
     /// The cavity.
     pub cavity: CavitySec,
 }
 
 fn one() -> u32 {
     1
+}
+
+fn x_axis() -> [f64; 2] {
+    [1.0, 0.0]
+}
+
+/// `damper.housing`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum HousingKind {
+    /// Fixed to the ground: accelerates with a_g.
+    #[default]
+    Ground,
+    /// Fixed to the structure: accelerates with a_g + ü.
+    Structure,
+    /// Inertial: no frame force.
+    Inertial,
 }
 
 /// `[damper.cavity]`: annulus in the flywheel frame, floor at z = 0.
@@ -241,8 +265,11 @@ pub enum RollingKind {
     /// Constant directional torque (default).
     #[default]
     Cdt,
-    /// Elastic–plastic spring.
-    Epsd,
+    /// Elastic–plastic rolling spring with the stiffness of Ai et al. (2011),
+    /// k_r = 2.25 S_n μ_r² R*² (`"epsd-ai"`; `"epsd"` is the older name). Not LIGGGHTS' `epsd2`,
+    /// whose stiffness is k_t R*².
+    #[serde(alias = "epsd")]
+    EpsdAi,
     /// None.
     None,
 }

@@ -183,7 +183,7 @@ impl Kubernetes {
              spec:\n  completionMode: Indexed\n  completions: {n}\n  parallelism: {par}\n  backoffLimitPerIndex: 2\n  template:\n    spec:\n      restartPolicy: Never\n      containers:\n        - name: shard\n          image: {image}\n          command: [\"/bin/sh\", \"-c\"]\n          args:\n            - {command}\n          resources:\n            requests:\n              cpu: \"{cpus}\"\n{mounts}{volume}",
             name = yaml_str(&self.name),
             n = self.shards.max(1),
-            par = self.parallelism.max(1),
+            par = self.parallelism.clamp(1, self.shards.max(1)),
             image = yaml_str(&self.image),
             command = yaml_str(&format!(
                 "exec pidlab sweep run {} --out {} --shard \"$JOB_COMPLETION_INDEX/{}\" --jobs {} --quiet",
@@ -220,5 +220,87 @@ impl Kubernetes {
             resubmit: "a failed index is retried by the Job (backoffLimitPerIndex); to rerun it by hand, run its shard: pidlab sweep run SWEEP --out DIR --shard I/N".to_string(),
             files,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("pidlab-sched-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    #[test]
+    fn the_slurm_array_runs_one_shard_per_task_and_collect_waits_for_all() {
+        let out = tmp("slurm");
+        let w = Slurm {
+            pidlab: "/opt/pidlab/bin/pidlab".into(),
+            sweep: "/shared/my sweep.toml".into(),
+            out: out.clone(),
+            shards: 6,
+            partition: Some("batch".into()),
+            time: Some("2:00:00".into()),
+            cpus_per_task: 4,
+        }
+        .write()
+        .unwrap();
+        let array = std::fs::read_to_string(&w.files[0]).unwrap();
+        assert!(array.contains("#SBATCH --array=0-5"), "{array}");
+        assert!(
+            array.contains("#SBATCH --cpus-per-task=4")
+                && array.contains("#SBATCH --partition=batch")
+        );
+        assert!(array.contains("#SBATCH --time=2:00:00"));
+        // The path with a space is quoted; the shard index comes from Slurm.
+        assert!(array.contains("'/shared/my sweep.toml'"), "{array}");
+        assert!(
+            array.contains("--shard \"${SLURM_ARRAY_TASK_ID}/6\""),
+            "{array}"
+        );
+        let submit = std::fs::read_to_string(&w.files[2]).unwrap();
+        assert!(
+            submit.contains("--dependency=afterok:\"$array\"")
+                && submit.contains("--kill-on-invalid-dep=yes")
+        );
+        assert!(w.resubmit.contains("--array=K"));
+        let collect = std::fs::read_to_string(&w.files[1]).unwrap();
+        assert!(collect.contains("sweep collect"));
+    }
+
+    #[test]
+    fn the_kubernetes_job_is_indexed_with_one_shard_per_completion() {
+        let local = tmp("k8s");
+        let w = Kubernetes {
+            image: "registry/pidlab:0.1".into(),
+            sweep: "/data/grid.toml".into(),
+            out: "/data/results".into(),
+            claim: "pidlab-data".into(),
+            mount: "/data".into(),
+            shards: 3,
+            parallelism: 8,
+            cpus_per_task: 2,
+            name: "grid".into(),
+        }
+        .write(&local)
+        .unwrap();
+        let job = std::fs::read_to_string(&w.files[0]).unwrap();
+        for needle in [
+            "completionMode: Indexed",
+            "completions: 3",
+            "parallelism: 3",
+            "claimName: \"pidlab-data\"",
+            "--shard \\\"$JOB_COMPLETION_INDEX/3\\\" --jobs 2",
+        ] {
+            assert!(job.contains(needle), "{needle} not in\n{job}");
+        }
+        let collect = std::fs::read_to_string(&w.files[1]).unwrap();
+        assert!(
+            collect.contains("[\"pidlab\", \"sweep\", \"collect\", \"/data/results\"]"),
+            "{collect}"
+        );
+        assert!(w.submit.contains("kubectl wait --for=condition=complete"));
     }
 }

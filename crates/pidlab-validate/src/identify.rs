@@ -42,9 +42,10 @@ fn estimate(xs: &[f64]) -> Estimate {
     let n = xs.len();
     let mean = xs.iter().sum::<f64>() / n.max(1) as f64;
     if n < 2 {
+        // One value has no interval: NaN (null in JSON), never a zero width.
         return Estimate {
             value: mean,
-            ci95: 0.0,
+            ci95: f64::NAN,
         };
     }
     let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
@@ -149,9 +150,30 @@ pub struct HarmonicIdentification {
     pub residual_ratio: f64,
 }
 
+/// Fewest steady cycles an identification accepts: one cycle has no interval.
+pub const MIN_CYCLES: usize = 2;
+
+/// Whole cycles of period `per` samples in `n` samples from t = 0: cycle c spans sample
+/// indices round(c·per) ..= round((c + 1)·per), so it is whole when its last index exists.
+pub fn whole_cycles(n: usize, per: f64) -> usize {
+    if n < 2 || per <= 0.0 {
+        return 0;
+    }
+    let mut c = ((n - 1) as f64 / per).floor() as usize;
+    // Guard the rounding at the boundary both ways.
+    while c > 0 && ((c as f64 * per).round() as usize) > n - 1 {
+        c -= 1;
+    }
+    while (((c + 1) as f64 * per).round() as usize) < n {
+        c += 1;
+    }
+    c
+}
+
 /// Identifies F from a harmonic drive x = X sin(ωt) sampled every `dt_s` from t = 0, over the
-/// whole cycles after `skip_cycles` (transients, the start-up jump). `v` and `a` are the
-/// drive's velocity and acceleration.
+/// whole cycles after `skip_cycles` (transients, the start-up jump): every whole cycle counts and
+/// no partial one does; fewer than [`MIN_CYCLES`] gives `None`. `v` and `a` are the drive's
+/// velocity and acceleration.
 #[allow(clippy::too_many_arguments)]
 pub fn identify_harmonic(
     omega_rad_per_s: f64,
@@ -166,15 +188,15 @@ pub fn identify_harmonic(
     let w = omega_rad_per_s;
     let per = 2.0 * PI / w / dt_s; // samples per cycle (not necessarily whole)
     let n = x.len().min(v.len()).min(a.len()).min(f.len());
-    let total = (n as f64 / per).floor() as usize;
-    if total <= skip_cycles {
+    let total = whole_cycles(n, per);
+    if total < skip_cycles + MIN_CYCLES {
         return None;
     }
     let (mut ls_k, mut ls_c, mut fh_k, mut fh_c, mut en, mut en_c) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
     for cyc in skip_cycles..total {
         let i0 = (cyc as f64 * per).round() as usize;
-        let i1 = (((cyc + 1) as f64 * per).round() as usize).min(n - 1);
+        let i1 = ((cyc + 1) as f64 * per).round() as usize;
         if i1 <= i0 + 4 {
             continue;
         }
@@ -200,11 +222,11 @@ pub fn identify_harmonic(
         en_c.push(e / (PI * w * amplitude_m * amplitude_m));
     }
     let used = ls_k.len();
-    if used == 0 {
+    if used < MIN_CYCLES {
         return None;
     }
     let i0 = (skip_cycles as f64 * per).round() as usize;
-    let i1 = ((total as f64 * per).round() as usize).min(n);
+    let i1 = ((total as f64 * per).round() as usize + 1).min(n);
     let whole = least_squares(&x[i0..i1], &v[i0..i1], &a[i0..i1], &f[i0..i1]);
     Some(HarmonicIdentification {
         omega_rad_per_s: w,
@@ -250,9 +272,10 @@ pub fn split_mass_stiffness(points: &[(f64, f64)]) -> Option<(Estimate, Estimate
             (s2 * (1.0 / n as f64 + mx * mx / sxx)).sqrt(),
         )
     } else {
-        (0.0, 0.0)
+        // Two frequencies fix the line exactly: no interval (NaN, null in JSON).
+        (f64::NAN, f64::NAN)
     };
-    let t = if n > 2 { t95(n - 2) } else { 0.0 };
+    let t = if n > 2 { t95(n - 2) } else { f64::NAN };
     Some((
         Estimate {
             value: -slope,
@@ -368,5 +391,68 @@ mod tests {
         assert!(fit.separable);
         assert!((fit.mass_kg - 2.0).abs() < 1e-9 && (fit.damping_n_s_per_m - 5.0).abs() < 1e-9);
         assert!((fit.stiffness_n_per_m - 700.0).abs() < 1e-7 && (fit.offset_n - 0.3).abs() < 1e-9);
+    }
+}
+
+#[cfg(test)]
+mod cycle_count {
+    use super::*;
+
+    #[test]
+    fn every_requested_steady_cycle_is_identified_whatever_the_duration() {
+        // Over a grid of frequencies and steps (periods of 73.3 to 2000 samples, whole and not),
+        // a run of runs::steps_for(cycles) samples gives exactly `cycles` steady cycles after the
+        // ramp and the discarded one.
+        for f in [0.7, 1.0, 1.3, 2.0, 3.7, 4.0, 9.1] {
+            for dt in [1e-4, 2.9e-4, 5e-4, 1.3e-3] {
+                for cycles in 2..7 {
+                    let n = crate::runs::steps_for(cycles, f, dt);
+                    let w = 2.0 * PI * f;
+                    let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+                    let x: Vec<f64> = t.iter().map(|t| 1e-3 * (w * t).sin()).collect();
+                    let v: Vec<f64> = t.iter().map(|t| 1e-3 * w * (w * t).cos()).collect();
+                    let a: Vec<f64> = x.iter().map(|x| -w * w * x).collect();
+                    let force: Vec<f64> = (0..n)
+                        .map(|i| 3.0 * a[i] + 50.0 * v[i] + 900.0 * x[i])
+                        .collect();
+                    let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &force, 2)
+                        .unwrap_or_else(|| panic!("f {f}, dt {dt}, {cycles} cycles: none"));
+                    assert_eq!(id.cycles, cycles, "f {f} Hz, dt {dt} s");
+                    // Fewer samples than that: one cycle short, never a partial one.
+                    let short = identify_harmonic(
+                        w,
+                        1e-3,
+                        dt,
+                        &x[..n - 2],
+                        &v[..n - 2],
+                        &a[..n - 2],
+                        &force[..n - 2],
+                        2,
+                    );
+                    assert_eq!(
+                        short.map_or(cycles - 1, |s| s.cycles),
+                        cycles - 1,
+                        "f {f}, dt {dt}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn one_cycle_is_refused_and_no_interval_is_zero_wide() {
+        let (f, dt) = (2.0, 1e-3);
+        let n = crate::runs::steps_for(1, f, dt);
+        let w = 2.0 * PI * f;
+        let x: Vec<f64> = (0..n).map(|i| (w * i as f64 * dt).sin()).collect();
+        let v: Vec<f64> = (0..n).map(|i| w * (w * i as f64 * dt).cos()).collect();
+        let a: Vec<f64> = x.iter().map(|x| -w * w * x).collect();
+        assert!(identify_harmonic(w, 1.0, dt, &x, &v, &a, &x, 2).is_none());
+        assert!(estimate(&[1.0]).ci95.is_nan());
+        // Two frequencies determine m and k exactly: no interval rather than ±0.
+        let (m, k) = split_mass_stiffness(&[(1.0, 5.0), (2.0, 2.0)]).unwrap();
+        assert!(m.ci95.is_nan() && k.ci95.is_nan());
+        let (m, _) = split_mass_stiffness(&[(1.0, 5.0), (2.0, 2.0), (3.0, -3.2)]).unwrap();
+        assert!(m.ci95.is_finite() && m.ci95 > 0.0);
     }
 }

@@ -21,14 +21,14 @@ pub struct Grid {
     pub frequencies_hz: Vec<f64>,
     /// Drive amplitudes x_d, ascending, distinct. m.
     pub amplitudes_m: Vec<f64>,
-    /// Cycles per run (the first is the ramp, the second discarded).
+    /// Steady cycles identified per run (each run adds a ramp cycle and a discarded one first).
     pub cycles: usize,
 }
 
 impl Grid {
     /// A grid from values in any order: sorted and deduplicated (the rows of the report are
     /// then amplitude-major, frequency-minor, both ascending). Refuses fewer than two
-    /// frequencies, no amplitude, values ≤ 0 and fewer than 3 cycles.
+    /// frequencies, no amplitude, values ≤ 0 and fewer than 2 steady cycles (one has no interval).
     pub fn new(
         mut frequencies_hz: Vec<f64>,
         mut amplitudes_m: Vec<f64>,
@@ -50,9 +50,11 @@ impl Grid {
                 "--amplitudes-m = {amplitudes_m:?}: allowed one or more amplitudes > 0"
             )));
         }
-        if cycles < 3 {
+        if cycles < crate::identify::MIN_CYCLES {
             return Err(Error::Config(format!(
-                "--cycles = {cycles}: allowed >= 3 (ramp, discarded, steady)"
+                "--cycles = {cycles}: allowed >= {} steady cycles (one cycle has no interval; each \
+                 run adds a ramp cycle and a discarded one)",
+                crate::identify::MIN_CYCLES
             )));
         }
         Ok(Self {

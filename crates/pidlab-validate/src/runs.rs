@@ -21,8 +21,11 @@ pub enum Error {
         /// The DEM's error.
         error: pidlab_dem::Error,
     },
-    /// Too few steady cycles to identify anything.
-    #[error("no steady cycles to identify at f = {frequency_hz} Hz (raise cycles)")]
+    /// Too few steady cycles for an interval.
+    #[error(
+        "fewer than {} whole steady cycles to identify at f = {frequency_hz} Hz (raise cycles)",
+        crate::identify::MIN_CYCLES
+    )]
     NoCycles {
         /// Drive frequency. Hz.
         frequency_hz: f64,
@@ -69,8 +72,8 @@ pub struct DriveRun {
     pub force_particles: Vec<f64>,
 }
 
-/// Runs `base` (its particles and cavity) under x_d = X sin(2πft) with a one-cycle ramp, for
-/// `cycles` cycles after `settle_s` of settling.
+/// Runs `base` (its particles and cavity) under x_d = X sin(2πft) with a one-cycle ramp, a
+/// discarded cycle and `cycles` steady cycles, after `settle_s` of settling.
 pub fn drive(
     base: &SimConfig,
     settle_s: f64,
@@ -85,6 +88,15 @@ pub fn drive(
         amplitude_m,
         cycles,
     )
+}
+
+/// Steps of a driven run with `cycles` steady cycles: a ramp cycle, a discarded one, then the
+/// steady ones, the samples (one per step, from t = 0) reaching the end of the last one, so the
+/// identification sees exactly `cycles` whole steady cycles ([`crate::identify::whole_cycles`]).
+pub fn steps_for(cycles: usize, frequency_hz: f64, dt_s: f64) -> usize {
+    let per = 1.0 / frequency_hz / dt_s;
+    // Sample index (cycles + 2)·per must exist: one more sample than the span.
+    ((cycles as f64 + 2.0) * per).ceil() as usize + 1
 }
 
 /// How a driven run starts.
@@ -131,7 +143,7 @@ pub fn drive_from(
         Start::Bed(bed) => Simulation::from_bed(cfg, bed).map_err(err)?,
     };
     let dt = sim.derived().dt_s;
-    let steps = ((cycles as f64 + 1.0) / frequency_hz / dt).round() as usize;
+    let steps = steps_for(cycles, frequency_hz, dt);
     let mut r = DriveRun {
         frequency_hz,
         amplitude_m,

@@ -1,7 +1,7 @@
 //! Contact laws as swappable sub-models (docs/dem.md, contact law), one file each as in LAMMPS'
 //! GRANULAR package: [`normal`] (Hertz, linear), [`damping`] (restitution-based as LIGGGHTS
 //! `model hertz`, optionally clipped at zero force; the paper's linear dashpot), [`tangential`]
-//! (Mindlin history with the Coulomb cap) and [`rolling`] (CDT, EPSD). A contact is a pure
+//! (Mindlin history with the Coulomb cap) and [`rolling`] (CDT, the Ai et al. elastic–plastic spring). A contact is a pure
 //! function of the overlap, the relative motion and its history; [`evaluate`] composes the
 //! sub-models.
 
@@ -66,9 +66,11 @@ pub enum RollingLaw {
     /// Constant directional torque M_r = −μ_r R* |F_n| ω̂_rel (LIGGGHTS `rolling_friction cdt`),
     /// limited so that it cannot reverse ω_rel within one step.
     Cdt,
-    /// Elastic–plastic spring–dashpot without the dashpot (EPSD2): k_r = 2.25 S_n μ_r² R*²,
-    /// |M_r| ≤ μ_r R* |F_n|.
-    Epsd,
+    /// Elastic–plastic rolling spring with the stiffness of Ai et al. (2011, Powder Technol.
+    /// 206), k_r = 2.25 S_n μ_r² R*², |M_r| ≤ μ_r R* |F_n|, no dashpot. Not LIGGGHTS' `epsd2`,
+    /// whose stiffness is k_t R*² (serialised `"epsd-ai"`; `"epsd"` reads as the older name).
+    #[serde(alias = "epsd")]
+    EpsdAi,
 }
 
 /// The complete contact model for one material pair.
@@ -238,7 +240,9 @@ pub fn evaluate(
         let r = match law.rolling {
             RollingLaw::None => rolling::Couple::default(),
             RollingLaw::Cdt => rolling::cdt(p, w_t, m_max, dt),
-            RollingLaw::Epsd => rolling::epsd(law, p, el.stiffness_n_per_m, w_t, n, m_max, dt, h),
+            RollingLaw::EpsdAi => {
+                rolling::epsd_ai(law, p, el.stiffness_n_per_m, w_t, n, m_max, dt, h)
+            }
         };
         out.couple_on_i = r.couple_n_m;
         out.diss_rolling_j = r.dissipated_j;

@@ -35,9 +35,10 @@ pub fn cdt(p: &PairProps, w_t: DVec3, m_max: f64, dt: f64) -> Couple {
     }
 }
 
-/// EPSD: a rolling spring k_r = 2.25 S_n μ_r² R*² (updates `h.m_roll`, `h.u_r`).
+/// The elastic–plastic rolling spring of Ai et al. (2011): k_r = 2.25 S_n μ_r² R*², capped at
+/// μ_r R* |F_n| (updates `h.m_roll`, `h.u_r`).
 #[allow(clippy::too_many_arguments)]
-pub fn epsd(
+pub fn epsd_ai(
     law: &ContactLaw,
     p: &PairProps,
     s_n: f64,

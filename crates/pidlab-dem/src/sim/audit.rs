@@ -42,6 +42,20 @@ impl Simulation {
         (dn, dtg, dr)
     }
 
+    /// Work of the housing's frame force −m_i a over this step, on the half steps around t_n
+    /// (as the dissipation is taken, so that the discrete kinetic energy balances it). J.
+    pub(super) fn frame_work(&self, dt: f64) -> f64 {
+        if self.frame_acc == DVec3::ZERO {
+            return 0.0;
+        }
+        (0..self.radius.len())
+            .map(|i| {
+                let v_next = self.vel[i] + self.force[i] * (dt / self.mass[i]);
+                -self.mass[i] * self.frame_acc.dot(0.5 * (self.vel[i] + v_next)) * dt
+            })
+            .sum()
+    }
+
     /// Stored energy terms at the current (cached) state, with the accumulators of `acc`.
     ///
     /// Symplectic Euler keeps positions at whole steps and velocities, in effect, at half steps

@@ -70,7 +70,7 @@ pub(super) fn contact_props(cfg: &SimConfig) -> Result<(f64, Vec<PairProps>, Vec
 pub(super) fn derive(
     cfg: &SimConfig,
     cavity: &Cavity,
-    pw: &[PairProps],
+    (pp, pw): (&[PairProps], &[PairProps]),
     beta: f64,
     mass: &[f64],
 ) -> Result<Derived> {
@@ -117,10 +117,28 @@ pub(super) fn derive(
         .solver
         .impact_speed_m_per_s
         .unwrap_or(drive_speed.max(fall).max(0.1));
+    // The Hertz time of every pair that can occur: particle–wall per species and
+    // particle–particle per pair of species present (with one material a pair contact is
+    // 2^(−1/5) of the wall's: half the reduced mass and radius, the same E*).
+    let ns = cfg.species.len();
+    let present: Vec<bool> = cfg
+        .species
+        .iter()
+        .map(|s| s.count > 0 || matches!(cfg.placement, Placement::Explicit { .. }))
+        .collect();
     let hertz = if mass.is_empty() {
         f64::INFINITY
     } else {
-        pw.iter()
+        let walls = pw
+            .iter()
+            .zip(&present)
+            .filter(|(_, here)| **here)
+            .map(|(p, _)| p);
+        let pairs = (0..ns * ns)
+            .filter(|k| present[k / ns] && present[k % ns] && mass.len() > 1)
+            .map(|k| &pp[k]);
+        walls
+            .chain(pairs)
             .map(|p| timestep::hertz_time_s(p.m_star, p.r_star, p.e_star, v))
             .fold(f64::INFINITY, f64::min)
     };

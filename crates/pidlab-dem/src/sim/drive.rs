@@ -3,8 +3,9 @@
 
 use super::forces::StepContacts;
 use super::{Phase, Sample, Simulation};
-use crate::config::Drive;
+use crate::config::{Drive, HousingMount};
 use crate::energy::EnergyTerms;
+use rapier3d_f64::glamx::DVec3;
 use std::f64::consts::PI;
 
 impl Simulation {
@@ -60,6 +61,53 @@ impl Simulation {
         }
     }
 
+    /// The ground's acceleration a_g and the structure's relative acceleration ü at `t`, from the
+    /// state at `t` (a coupled run after settling; `None` otherwise).
+    pub(super) fn structure_acceleration(&self, t: f64) -> Option<(f64, f64)> {
+        let (
+            Phase::Running,
+            Drive::Coupled {
+                structure,
+                count,
+                series_stiffness_n_per_m: ks,
+                ground,
+                ..
+            },
+        ) = (&self.phase, &self.cfg.drive)
+        else {
+            return None;
+        };
+        let (m, k, c) = (
+            structure.mass_kg,
+            structure.stiffness_n_per_m,
+            structure.damping_n_s_per_m(),
+        );
+        let ag = ground.at(t);
+        let f_is = ks * (self.u - self.xd);
+        Some((
+            ag,
+            (-c * self.v - k * self.u - f64::from(*count) * f_is) / m - ag,
+        ))
+    }
+
+    /// The housing's acceleration at `t` (world frame; docs/dem.md §2): a_g ê on the ground,
+    /// (a_g + ü) ê on the structure, zero when inertial, before the run and in other drives.
+    pub(super) fn frame_acceleration(&self, t: f64) -> DVec3 {
+        let Drive::Coupled { housing, .. } = &self.cfg.drive else {
+            return DVec3::ZERO;
+        };
+        let Some((ag, a_rel)) = self.structure_acceleration(t) else {
+            return DVec3::ZERO;
+        };
+        let a = match housing.mount {
+            HousingMount::Ground => ag,
+            HousingMount::Structure => ag + a_rel,
+            HousingMount::Inertial => return DVec3::ZERO,
+        };
+        let [ex, ey] = housing.unit();
+        DVec3::new(a * ex, a * ey, 0.0)
+    }
+
     /// The flywheel and structure over one step, after the contact forces: the coupled
     /// structure/screw equations (symplectic Euler, as rapier integrates the particles) or the
     /// prescribed kinematics, with their sample fields and their work on the energy audit.
@@ -80,20 +128,13 @@ impl Simulation {
                 Phase::Running,
                 Drive::Coupled {
                     structure,
-                    count,
                     series_stiffness_n_per_m: ks,
-                    ground,
+                    ..
                 },
             ) => {
-                let nn = f64::from(*count);
-                let (m, k, c) = (
-                    structure.mass_kg,
-                    structure.stiffness_n_per_m,
-                    structure.damping_n_s_per_m(),
-                );
-                let ag = ground.at(t);
+                let (m, c) = (structure.mass_kg, structure.damping_n_s_per_m());
+                let (ag, a) = self.structure_acceleration(t).unwrap_or_default();
                 let f_is = ks * (self.u - self.xd);
-                let a = (-c * self.v - k * self.u - nn * f_is) / m - ag;
                 let ad = (f_is + k2 * sc.torque) / m_in;
                 // Stored energies from the state at t, accumulators up to t.
                 s.energy = self.stored_energy(self.energy, sc.stored, dt, (a, ad));

@@ -78,7 +78,7 @@ impl Simulation {
     ) {
         let n = self.radius.len();
         for i in 0..n {
-            self.force[i] = self.mass[i] * self.gravity;
+            self.force[i] = self.mass[i] * self.body_acc;
             self.torque[i] = DVec3::ZERO;
         }
         let ns = self.cfg.species.len();
@@ -178,7 +178,7 @@ impl Simulation {
                 for (dk, (((f_k, t_k), wh), list)) in each.enumerate() {
                     let k = k0 + dk;
                     let x = this.pos[k];
-                    let mut f = this.mass[k] * this.gravity;
+                    let mut f = this.mass[k] * this.body_acc;
                     let mut t = DVec3::ZERO;
                     let (a, b) = (this.adjacency_start[k], this.adjacency_start[k + 1]);
                     for &(p, is_i) in &this.adjacency[a as usize..b as usize] {

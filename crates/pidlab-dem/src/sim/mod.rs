@@ -140,6 +140,11 @@ pub struct Simulation {
     /// Stage timing, when asked for ([`Simulation::time_stages`]).
     stages: Option<StageTimes>,
     gravity: DVec3,
+    /// Acceleration every particle feels this step: gravity less the housing's acceleration
+    /// (docs/dem.md §2). m/s².
+    body_acc: DVec3,
+    /// The housing's acceleration this step (world frame). m/s².
+    frame_acc: DVec3,
     // Time and the flywheel / structure state.
     phase: Phase,
     /// Settling time so far. s.
@@ -189,7 +194,7 @@ impl Simulation {
         let (beta, pp_props, pw_props) = contact_props(&cfg)?;
 
         // Time step (docs/dem.md §4).
-        let derived = derive(&cfg, &cavity, &pw_props, beta, &mass)?;
+        let derived = derive(&cfg, &cavity, (&pp_props, &pw_props), beta, &mass)?;
 
         // Placement.
         let (positions, velocities, spins): (Vec<DVec3>, Vec<DVec3>, Vec<DVec3>) =
@@ -291,6 +296,8 @@ impl Simulation {
             pool,
             stages: None,
             gravity: g,
+            body_acc: g,
+            frame_acc: DVec3::ZERO,
             phase: Phase::Running,
             settled_s: 0.0,
             bed_fingerprint: None,
@@ -318,7 +325,7 @@ impl Simulation {
     /// what `pidlab scene check` prints and what the time-step checks use.
     pub fn derive(cfg: &SimConfig) -> Result<Derived> {
         cfg.validate()?;
-        let (beta, _, pw) = contact_props(cfg)?;
+        let (beta, pp, pw) = contact_props(cfg)?;
         let mass: Vec<f64> = match &cfg.placement {
             Placement::Explicit { particles } => particles
                 .iter()
@@ -330,7 +337,7 @@ impl Simulation {
                 .flat_map(|s| std::iter::repeat_n(s.mass_kg(), s.count as usize))
                 .collect(),
         };
-        derive(cfg, &Cavity::new(cfg.cavity), &pw, beta, &mass)
+        derive(cfg, &Cavity::new(cfg.cavity), (&pp, &pw), beta, &mass)
     }
 
     /// Derived quantities (time step, critical times, inertance, masses).
@@ -481,6 +488,9 @@ impl Simulation {
         } else {
             self.prescribed(t)
         };
+        // The housing's frame force (coupled runs): −m_i a_housing on every particle.
+        self.frame_acc = self.frame_acceleration(t);
+        self.body_acc = self.gravity - self.frame_acc;
         let sc = self.contacts(theta, theta_dot, dt)?;
         lap(self, &mut clock, |s| &mut s.contacts_s);
         // Structure and screw (coupled), same symplectic Euler as rapier's.
@@ -505,6 +515,7 @@ impl Simulation {
         let (dn, dtg, dr) =
             self.half_step_dissipation(dt, (self.theta - self.theta_prev) / (2.0 * dt));
         self.theta_prev = theta;
+        e.input_j += nn * self.frame_work(dt);
         e.diss_normal_j += nn * dn;
         e.diss_tangential_j += nn * dtg;
         e.diss_rolling_j += nn * dr;

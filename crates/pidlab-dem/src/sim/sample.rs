@@ -10,7 +10,8 @@ pub struct Derived {
     pub dt_s: f64,
     /// Rayleigh time of the smallest species. s.
     pub rayleigh_time_s: f64,
-    /// Hertz contact time (particle–wall, the stiffest pair) at the impact speed below. s.
+    /// Hertz contact time of the shortest pair (particle–particle or particle–wall) at the
+    /// impact speed below. s.
     pub hertz_time_s: f64,
     /// Impact speed used for the Hertz time. m/s.
     pub impact_speed_m_per_s: f64,
