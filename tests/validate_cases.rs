@@ -136,3 +136,24 @@ fn v2_rolling_friction_against_the_paper_term() {
         "{v2:?}"
     );
 }
+
+#[test]
+fn the_ensemble_over_seeds_puts_the_packings_scatter_in_the_interval() {
+    // Three seeds, three packings: each point's mean over the seeds with a finite, non-zero
+    // interval, and the seeds are the scene's + 0, 1, 2.
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/annulus-riggle.toml");
+    let loaded =
+        pidlab_scene::LoadedScene::load(&scene, &["particles.count=30".to_string()]).unwrap();
+    let valid = loaded.validate().unwrap();
+    let grid = pidlab_validate::report::Grid::new(vec![1.0, 2.0], vec![0.0004], 2).unwrap();
+    let seeds: Vec<u64> = (0..3).map(|k| valid.sim.seed + k).collect();
+    let rows = pidlab_validate::report::ensemble(&valid.sim, valid.settle_s, &grid, &seeds, &|| {})
+        .unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        assert_eq!(r.seeds, seeds);
+        let c = r.c_eq_n_s_per_m;
+        assert!(c.value > 0.0 && c.ci95.is_finite() && c.ci95 > 0.0, "{c:?}");
+        assert!(r.scatter_over_cycle_interval.is_finite());
+    }
+}

@@ -52,6 +52,10 @@ pub struct ValidateArgs {
     /// V3 runs at once (default: one per core).
     #[arg(long, default_value_t = 0)]
     jobs: usize,
+    /// Also run the V3 grid over N seeds (the scene's seed + 0..N, each its own packing and
+    /// bed) and report each coefficient's mean over the seeds with its interval (N ≥ 2).
+    #[arg(long, value_name = "N")]
+    seeds: Option<u64>,
 }
 
 /// " ± half-width" of a 95 % interval, or " (no interval)" where there is none (two frequencies
@@ -123,6 +127,18 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         }
     };
     bar.finish_and_clear();
+    let mut report = report;
+    if let Some(n) = a.seeds {
+        if n < 2 {
+            anyhow::bail!("--seeds = {n} is out of range: allowed >= 2 (one seed has no scatter)");
+        }
+        let seeds: Vec<u64> = (0..n).map(|k| valid.sim.seed.wrapping_add(k)).collect();
+        let bar = indicatif::ProgressBar::new(n * grid.len() as u64);
+        report.ensemble =
+            report::ensemble(&valid.sim, valid.settle_s, &grid, &seeds, &|| bar.inc(1))
+                .context("the ensemble over seeds")?;
+        bar.finish_and_clear();
+    }
     if let Some(dir) = &a.report {
         write_report(dir, &report, &extras.loops)?;
         if let Some(s) = extras.coupled_series.first() {
@@ -224,6 +240,38 @@ fn markdown(r: &Report) -> String {
             pm(w.energy_per_cycle_ci95_j),
             w.residual_ratio
         );
+    }
+    if !r.ensemble.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Over an ensemble of {} seeds (packings)\n\nMean over the seeds ± the 95 % \
+             interval of that mean; the last column is the largest distance of one seed's c_eq \
+             from the mean in units of its own cycle interval (above ~2, packings scatter more \
+             than cycles).\n",
+            r.ensemble[0].seeds.len()
+        );
+        let _ = writeln!(
+            s,
+            "| f (Hz) | X (m) | c_eq (N s/m) | m_eq (kg) | k_eq (N/m) | E/cycle (J) | seed scatter / cycle interval |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        for e in &r.ensemble {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {}{} | {}{} | {}{} | {}{} | {:.2} |",
+                e.frequency_hz,
+                e.amplitude_m,
+                sig(e.c_eq_n_s_per_m.value, 4),
+                pm(e.c_eq_n_s_per_m.ci95),
+                sig(e.m_eq_kg.value, 4),
+                pm(e.m_eq_kg.ci95),
+                sig(e.k_eq_n_per_m.value, 4),
+                pm(e.k_eq_n_per_m.ci95),
+                sig(e.energy_per_cycle_j.value, 4),
+                pm(e.energy_per_cycle_j.ci95),
+                e.scatter_over_cycle_interval
+            );
+        }
     }
     let f = &r.references;
     let _ = writeln!(s, "\n## Against the analytical forms (first row)\n");

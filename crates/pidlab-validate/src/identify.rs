@@ -19,12 +19,13 @@ use std::f64::consts::PI;
 pub struct Estimate {
     /// Mean over the cycles.
     pub value: f64,
-    /// Half-width of the 95 % interval of the mean (Student t over the cycles); 0 for one cycle.
+    /// Half-width of the 95 % interval of the mean (Student t over the cycles); NaN (no
+    /// interval) for one cycle.
     pub ci95: f64,
 }
 
 /// Two-sided 95 % Student t quantile for `dof` degrees of freedom.
-fn t95(dof: usize) -> f64 {
+pub fn t95(dof: usize) -> f64 {
     const T: [f64; 30] = [
         12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
         2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
@@ -148,6 +149,11 @@ pub struct HarmonicIdentification {
     pub energy_damping_n_s_per_m: Estimate,
     /// Residual ratio of the least-squares fit over all cycles used.
     pub residual_ratio: f64,
+}
+
+/// The mean of `xs` with its 95 % Student-t half-width (NaN for fewer than two values).
+pub fn mean_ci95(xs: &[f64]) -> Estimate {
+    estimate(xs)
 }
 
 /// Fewest steady cycles an identification accepts: one cycle has no interval.

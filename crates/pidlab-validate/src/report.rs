@@ -3,6 +3,7 @@
 //! `report.json`.
 
 use crate::coupled::{self, CoupledRow, CoupledSeries, Identified};
+use crate::identify::Estimate;
 use crate::references::{self, References, Verdict};
 use crate::runs::{self, CoefficientRow, Error, ForceLoop, Inertance, RollingFriction};
 use pidlab_dem::contact::ContactLaw;
@@ -110,8 +111,84 @@ pub struct Report {
     pub agreement_range: (f64, f64),
     /// V4 (coupled scenes only), with the V3 coefficients nearest the structure frequency.
     pub coupled: Vec<CoupledRow>,
+    /// The V3 grid over an ensemble of seeds (packings), when asked: the run-to-run scatter.
+    pub ensemble: Vec<EnsembleRow>,
     /// Wall time. s.
     pub wall_time_s: f64,
+}
+
+/// One grid point over an ensemble of seeds: each coefficient's mean over the seeds with the
+/// 95 % Student-t half-width of that mean (the packings' scatter, not the cycles').
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnsembleRow {
+    /// Drive frequency. Hz.
+    pub frequency_hz: f64,
+    /// Drive amplitude. m.
+    pub amplitude_m: f64,
+    /// The seeds.
+    pub seeds: Vec<u64>,
+    /// c_eq over the seeds. N s/m.
+    pub c_eq_n_s_per_m: Estimate,
+    /// m_eq over the seeds. kg.
+    pub m_eq_kg: Estimate,
+    /// k_eq over the seeds. N/m.
+    pub k_eq_n_per_m: Estimate,
+    /// Energy per cycle over the seeds. J.
+    pub energy_per_cycle_j: Estimate,
+    /// Largest |c_eq of a seed − mean| over the mean's cycle interval half-width of that seed:
+    /// above ~2, packings scatter more than cycles do.
+    pub scatter_over_cycle_interval: f64,
+}
+
+/// The V3 grid for `seeds` (each its own packing and bed), then per point the mean over the
+/// seeds and its interval. `rows_of` runs the grid for one seed's configuration.
+pub fn ensemble(
+    base: &pidlab_dem::SimConfig,
+    settle_s: f64,
+    grid: &Grid,
+    seeds: &[u64],
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<EnsembleRow>, Error> {
+    use crate::identify::mean_ci95;
+    let mut per_seed = Vec::new();
+    for &seed in seeds {
+        let mut cfg = base.clone();
+        cfg.seed = seed;
+        let (rows, _) = runs::coefficients(
+            &cfg,
+            settle_s,
+            &grid.frequencies_hz,
+            &grid.amplitudes_m,
+            grid.cycles,
+            progress,
+        )?;
+        per_seed.push(rows);
+    }
+    let n_points = per_seed.first().map_or(0, Vec::len);
+    let mut out = Vec::with_capacity(n_points);
+    for p in 0..n_points {
+        let col = |f: &dyn Fn(&CoefficientRow) -> f64| -> Vec<f64> {
+            per_seed.iter().map(|rows| f(&rows[p])).collect()
+        };
+        let c = mean_ci95(&col(&|w| w.c_eq_n_s_per_m));
+        let ci = col(&|w| w.c_eq_ci95_n_s_per_m);
+        let scatter = per_seed
+            .iter()
+            .zip(&ci)
+            .map(|(rows, h)| (rows[p].c_eq_n_s_per_m - c.value).abs() / h.max(f64::MIN_POSITIVE))
+            .fold(0.0_f64, f64::max);
+        out.push(EnsembleRow {
+            frequency_hz: per_seed[0][p].frequency_hz,
+            amplitude_m: per_seed[0][p].amplitude_m,
+            seeds: seeds.to_vec(),
+            c_eq_n_s_per_m: c,
+            m_eq_kg: mean_ci95(&col(&|w| w.m_eq_kg)),
+            k_eq_n_per_m: mean_ci95(&col(&|w| w.k_eq_n_per_m)),
+            energy_per_cycle_j: mean_ci95(&col(&|w| w.energy_per_cycle_j)),
+            scatter_over_cycle_interval: scatter,
+        });
+    }
+    Ok(out)
 }
 
 /// What a validation produced besides the report: the loops and the V4 time histories.
@@ -202,6 +279,7 @@ pub fn validate_given(
         verdicts,
         agreement_range: references::AGREEMENT,
         coupled,
+        ensemble: Vec::new(),
         wall_time_s: t0.elapsed().as_secs_f64(),
     };
     Ok((
