@@ -219,13 +219,13 @@ fn markdown(r: &Report) -> String {
     );
     let _ = writeln!(
         s,
-        "| f (Hz) | X (m) | m_eq (kg) | c_eq LS (N s/m) | c_eq 1st harm. | c_eq energy | k_eq (N/m) | E/cycle (J) | residual |"
+        "| f (Hz) | X (m) | m_eq (kg) | c_eq LS (N s/m) | c_eq 1st harm. | c_eq energy | k_eq (N/m) | E/cycle (J) | residual | F3/F1 | c_eq drift |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for w in &r.coefficients {
         let _ = writeln!(
             s,
-            "| {} | {} | {}{} | {}{} | {} | {} | {}{} | {}{} | {:.3} |",
+            "| {} | {} | {}{} | {}{} | {} | {} | {}{} | {}{} | {:.3} | {:.3} | {:+.3} |",
             w.frequency_hz,
             w.amplitude_m,
             sig(w.m_eq_kg, 4),
@@ -238,7 +238,9 @@ fn markdown(r: &Report) -> String {
             pm(w.k_eq_ci95_n_per_m),
             sig(w.energy_per_cycle_j, 4),
             pm(w.energy_per_cycle_ci95_j),
-            w.residual_ratio
+            w.residual_ratio,
+            w.third_harmonic_ratio,
+            w.c_eq_drift
         );
     }
     if !r.ensemble.is_empty() {

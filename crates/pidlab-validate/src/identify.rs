@@ -126,6 +126,10 @@ pub fn least_squares(x: &[f64], v: &[f64], a: &[f64], f: &[f64]) -> Fit {
     }
 }
 
+fn nan() -> f64 {
+    f64::NAN
+}
+
 /// The identification at one drive point (ω, X).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HarmonicIdentification {
@@ -147,6 +151,15 @@ pub struct HarmonicIdentification {
     pub energy_per_cycle_j: Estimate,
     /// c_eq = E/(π ω X²). N s/m.
     pub energy_damping_n_s_per_m: Estimate,
+    /// Stationarity: c_eq of the second half of the steady cycles less that of the first half,
+    /// over their mean (an odd count splits at the middle cycle, which goes to neither); NaN
+    /// with fewer than two cycles.
+    #[serde(default = "nan")]
+    pub c_eq_drift: f64,
+    /// Non-linearity: amplitude of the force's third harmonic over its first, over the steady
+    /// cycles (0 for a linear force; the Coulomb square wave gives 1/3).
+    #[serde(default = "nan")]
+    pub third_harmonic_ratio: f64,
     /// Residual ratio of the least-squares fit over all cycles used.
     pub residual_ratio: f64,
 }
@@ -234,6 +247,26 @@ pub fn identify_harmonic(
     let i0 = (skip_cycles as f64 * per).round() as usize;
     let i1 = ((total as f64 * per).round() as usize + 1).min(n);
     let whole = least_squares(&x[i0..i1], &v[i0..i1], &a[i0..i1], &f[i0..i1]);
+    // Stationarity: the halves of the steady cycles.
+    let half = used / 2;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let (first, second) = (&ls_c[..half], &ls_c[used - half..]);
+    let c_eq_drift = if half >= 1 {
+        (mean(second) - mean(first)) / mean(&ls_c).abs().max(f64::MIN_POSITIVE)
+    } else {
+        f64::NAN
+    };
+    // Harmonics 1 and 3 of the force over the steady cycles (trapezoid on the sample grid).
+    let harmonic = |k: f64| {
+        let (mut s1, mut c1) = (0.0, 0.0);
+        for i in i0..i1.saturating_sub(1) {
+            let (t0, t1) = (i as f64 * dt_s, (i + 1) as f64 * dt_s);
+            s1 += 0.5 * (f[i] * (k * w * t0).sin() + f[i + 1] * (k * w * t1).sin()) * dt_s;
+            c1 += 0.5 * (f[i] * (k * w * t0).cos() + f[i + 1] * (k * w * t1).cos()) * dt_s;
+        }
+        s1.hypot(c1)
+    };
+    let third_harmonic_ratio = harmonic(3.0) / harmonic(1.0).max(f64::MIN_POSITIVE);
     Some(HarmonicIdentification {
         omega_rad_per_s: w,
         amplitude_m,
@@ -244,6 +277,8 @@ pub fn identify_harmonic(
         fh_damping_n_s_per_m: estimate(&fh_c),
         energy_per_cycle_j: estimate(&en),
         energy_damping_n_s_per_m: estimate(&en_c),
+        c_eq_drift,
+        third_harmonic_ratio,
         residual_ratio: whole.residual_ratio,
     })
 }
@@ -443,6 +478,39 @@ mod cycle_count {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_linear_force_has_no_third_harmonic_and_coulomb_friction_has_a_third() {
+        let (f, dt, cycles) = (2.0, 1e-4, 4);
+        let n = crate::runs::steps_for(cycles, f, dt);
+        let w = 2.0 * PI * f;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        let x: Vec<f64> = t.iter().map(|t| 1e-3 * (w * t).sin()).collect();
+        let v: Vec<f64> = t.iter().map(|t| 1e-3 * w * (w * t).cos()).collect();
+        let a: Vec<f64> = x.iter().map(|x| -w * w * x).collect();
+        let linear: Vec<f64> = (0..n)
+            .map(|i| 2.0 * a[i] + 40.0 * v[i] + 500.0 * x[i])
+            .collect();
+        let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &linear, 2).unwrap();
+        assert!(
+            id.third_harmonic_ratio < 1e-3,
+            "{}",
+            id.third_harmonic_ratio
+        );
+        assert!(id.c_eq_drift.abs() < 1e-9, "{}", id.c_eq_drift);
+        // F = F_r sign(ẋ): a square wave, whose third harmonic is 1/3 of the first.
+        let coulomb: Vec<f64> = v.iter().map(|v| 3.0 * v.signum()).collect();
+        let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &coulomb, 2).unwrap();
+        assert!(
+            (id.third_harmonic_ratio - 1.0 / 3.0).abs() < 0.01,
+            "{}",
+            id.third_harmonic_ratio
+        );
+        // A damping that grows over the run shows as a positive drift.
+        let growing: Vec<f64> = (0..n).map(|i| 40.0 * (1.0 + t[i]) * v[i]).collect();
+        let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &growing, 2).unwrap();
+        assert!(id.c_eq_drift > 0.1, "{}", id.c_eq_drift);
     }
 
     #[test]

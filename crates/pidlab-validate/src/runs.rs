@@ -260,6 +260,11 @@ pub struct CoefficientRow {
     pub energy_per_cycle_ci95_j: f64,
     /// Residual RMS / fitted RMS of the least squares (non-linearity).
     pub residual_ratio: f64,
+    /// Third harmonic of the force over its first (non-linearity; 1/3 for Coulomb friction).
+    pub third_harmonic_ratio: f64,
+    /// c_eq of the second half of the steady cycles less the first's, over the mean
+    /// (stationarity; NaN, null in JSON, with fewer than two cycles).
+    pub c_eq_drift: f64,
 }
 
 /// The last steady cycle of one V3 run: the force–displacement loop of the particles.
@@ -398,6 +403,8 @@ pub fn assemble(
                 energy_per_cycle_j: id.energy_per_cycle_j.value,
                 energy_per_cycle_ci95_j: id.energy_per_cycle_j.ci95,
                 residual_ratio: id.residual_ratio,
+                third_harmonic_ratio: id.third_harmonic_ratio,
+                c_eq_drift: id.c_eq_drift,
             });
         }
     }
