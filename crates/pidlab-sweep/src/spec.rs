@@ -101,6 +101,68 @@ pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// Positions in the sweep text, and problems at them.
+struct At<'a> {
+    text: &'a str,
+    file: &'a Path,
+}
+
+impl At<'_> {
+    fn item(&self, item: &Item) -> (usize, usize) {
+        item.span().map_or((1, 1), |s| line_col(self.text, s.start))
+    }
+
+    fn value(&self, v: &Value) -> (usize, usize) {
+        v.span().map_or((1, 1), |s| line_col(self.text, s.start))
+    }
+
+    fn key(&self, table: &toml_edit::Table, key: &str) -> (usize, usize) {
+        table
+            .key(key)
+            .and_then(|k| k.span())
+            .map_or((1, 1), |s| line_col(self.text, s.start))
+    }
+
+    fn err(
+        &self,
+        at: (usize, usize),
+        key: &str,
+        value: &dyn std::fmt::Display,
+        allowed: &str,
+    ) -> Error {
+        spec_error(self.file, at, key, value, allowed)
+    }
+
+    /// The entries of table `[name]` (`[set]`, `[axes]`) as axes: `entry` checks one and gives
+    /// its values (it is told the key, its position and the `name."key"` it is reported as).
+    fn keyed(
+        &self,
+        root: &toml_edit::Table,
+        name: &str,
+        shape: &str,
+        entry: impl Fn(&str, (usize, usize), &str, &Item) -> Result<Vec<String>>,
+    ) -> Result<Vec<Axis>> {
+        let Some(item) = root.get(name) else {
+            return Ok(Vec::new());
+        };
+        let Some(t) = item.as_table_like() else {
+            return Err(self.err(self.item(item), name, &"(not a table)", shape));
+        };
+        let table = item.as_table();
+        let mut out = Vec::new();
+        for (key, v) in t.iter() {
+            let at = table.map_or((1, 1), |t| self.key(t, key));
+            let values = entry(key, at, &format!("{name}.\"{key}\""), v)?;
+            out.push(Axis {
+                key: key.to_string(),
+                values,
+                at,
+            });
+        }
+        Ok(out)
+    }
+}
+
 /// Largest number of tasks a sweep may expand to (a typo such as `steps = 1e6` is refused,
 /// not expanded).
 pub const MAX_TASKS: usize = 100_000;
@@ -126,6 +188,7 @@ impl Spec {
     /// Parses sweep text (`path` names it in messages and anchors relative paths).
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
         let file = path.to_path_buf();
+        let c = At { text, file: &file };
         let doc = Document::parse(text.to_string()).map_err(|e| {
             let at = e.span().map_or((1, 1), |s| line_col(text, s.start));
             spec_error(
@@ -136,16 +199,6 @@ impl Spec {
                 format!("valid TOML: {}", e.message()),
             )
         })?;
-        let pos = |item: &Item| item.span().map_or((1, 1), |s| line_col(text, s.start));
-        let key_pos = |table: &toml_edit::Table, key: &str| {
-            table
-                .key(key)
-                .and_then(|k| k.span())
-                .map_or((1, 1), |s| line_col(text, s.start))
-        };
-        let err = |at, key: &str, value: &dyn std::fmt::Display, allowed: &str| {
-            spec_error(&file, at, key, value, allowed)
-        };
         let root = doc.as_table();
         for (k, _) in root.iter() {
             if ![
@@ -153,8 +206,8 @@ impl Spec {
             ]
             .contains(&k)
             {
-                return Err(err(
-                    key_pos(root, k),
+                return Err(c.err(
+                    c.key(root, k),
                     k,
                     &"(unknown key)",
                     "one of scene, combine, seeds, outputs, [set], [axes], [records]",
@@ -165,21 +218,21 @@ impl Spec {
         let scene = match root.get("scene") {
             Some(Item::Value(Value::String(s))) => base.join(s.value()),
             Some(other) => {
-                return Err(err(
-                    pos(other),
+                return Err(c.err(
+                    c.item(other),
                     "scene",
                     &other,
                     "the base scene file (a string)",
                 ));
             }
-            None => return Err(err((1, 1), "scene", &"missing", "the base scene file")),
+            None => return Err(c.err((1, 1), "scene", &"missing", "the base scene file")),
         };
         let combine = match root.get("combine") {
             None => Combine::Product,
             Some(Item::Value(Value::String(s))) if s.value() == "product" => Combine::Product,
             Some(Item::Value(Value::String(s))) if s.value() == "zip" => Combine::Zip,
             Some(other) => {
-                return Err(err(pos(other), "combine", &other, "\"product\" or \"zip\""));
+                return Err(c.err(c.item(other), "combine", &other, "\"product\" or \"zip\""));
             }
         };
         let seeds = match root.get("seeds") {
@@ -187,8 +240,8 @@ impl Spec {
             Some(item @ Item::Value(Value::Integer(n))) => {
                 let n = *n.value();
                 if !(1..=10_000).contains(&n) {
-                    return Err(err(
-                        pos(item),
+                    return Err(c.err(
+                        c.item(item),
                         "seeds",
                         &n,
                         "a count 1..=10000 or a list of seeds",
@@ -202,18 +255,23 @@ impl Spec {
                     match x.as_integer() {
                         Some(s) if s >= 0 => v.push(s as u64),
                         _ => {
-                            return Err(err(pos(item), "seeds", &x, "seeds are integers >= 0"));
+                            return Err(c.err(
+                                c.item(item),
+                                "seeds",
+                                &x,
+                                "seeds are integers >= 0",
+                            ));
                         }
                     }
                 }
                 if v.is_empty() {
-                    return Err(err(pos(item), "seeds", &"[]", "at least one seed"));
+                    return Err(c.err(c.item(item), "seeds", &"[]", "at least one seed"));
                 }
                 Some(Seeds::List(v))
             }
             Some(other) => {
-                return Err(err(
-                    pos(other),
+                return Err(c.err(
+                    c.item(other),
                     "seeds",
                     &other,
                     "a count 1..=10000 or a list of seeds",
@@ -231,26 +289,11 @@ impl Spec {
         root: &toml_edit::Table,
         seeds: Option<Seeds>,
     ) -> Result<Self> {
-        let pos = |item: &Item| item.span().map_or((1, 1), |s| line_col(text, s.start));
-        let val_pos = |v: &Value| v.span().map_or((1, 1), |s| line_col(text, s.start));
-        let key_pos = |table: &toml_edit::Table, key: &str| {
-            table
-                .key(key)
-                .and_then(|k| k.span())
-                .map_or((1, 1), |s| line_col(text, s.start))
-        };
-        let err = |at, key: &str, value: &dyn std::fmt::Display, allowed: &str| {
-            spec_error(&file, at, key, value, allowed)
-        };
+        let c = At { text, file: &file };
         let (mut mcap, mut csv) = (false, false);
         if let Some(item) = root.get("outputs") {
             let Some(a) = item.as_array() else {
-                return Err(err(
-                    pos(item),
-                    "outputs",
-                    item,
-                    "a list of \"mcap\", \"csv\"",
-                ));
+                return Err(c.err(c.item(item), "outputs", item, "a list of \"mcap\", \"csv\""));
             };
             for v in a.iter() {
                 match v.as_str() {
@@ -258,8 +301,8 @@ impl Spec {
                     Some("csv") => csv = true,
                     Some("summary") => {}
                     _ => {
-                        return Err(err(
-                            val_pos(v),
+                        return Err(c.err(
+                            c.value(v),
                             "outputs",
                             v,
                             "\"summary\" (always written), \"mcap\", \"csv\"",
@@ -268,72 +311,35 @@ impl Spec {
                 }
             }
         }
-        let mut fixed = Vec::new();
-        if let Some(item) = root.get("set") {
-            let Some(t) = item.as_table_like() else {
-                return Err(err(
-                    pos(item),
-                    "set",
-                    &"(not a table)",
-                    "[set] with key = value",
-                ));
+        let fixed = c.keyed(root, "set", "[set] with key = value", |key, at, name, v| {
+            let Some(value) = v.as_value() else {
+                return Err(c.err(at, name, v, "a value (number, string, bool, array)"));
             };
-            let table = item.as_table();
-            for (key, v) in t.iter() {
-                let at = table.map_or((1, 1), |t| key_pos(t, key));
-                let name = format!("set.\"{key}\"");
-                let Some(value) = v.as_value() else {
-                    return Err(err(at, &name, v, "a value (number, string, bool, array)"));
-                };
-                if key.split('.').any(str::is_empty) {
-                    return Err(err(
-                        at,
-                        &name,
-                        &key,
-                        "a dotted scene key such as duration_s",
-                    ));
-                }
-                fixed.push(Axis {
-                    key: key.to_string(),
-                    values: vec![value.to_string().trim().to_string()],
-                    at,
-                });
+            if key.split('.').any(str::is_empty) {
+                return Err(c.err(at, name, &key, "a dotted scene key such as duration_s"));
             }
-        }
-        let mut axes = Vec::new();
-        if let Some(item) = root.get("axes") {
-            let Some(t) = item.as_table_like() else {
-                return Err(err(
-                    pos(item),
-                    "axes",
-                    &"(not a table)",
-                    "[axes] with key = values",
-                ));
-            };
-            let table = item.as_table();
-            for (key, v) in t.iter() {
-                let at = table.map_or((1, 1), |t| key_pos(t, key));
-                let name = format!("axes.\"{key}\"");
+            Ok(vec![value.to_string().trim().to_string()])
+        })?;
+        let axes = c.keyed(
+            root,
+            "axes",
+            "[axes] with key = values",
+            |key, at, name, v| {
                 if key.split('.').any(str::is_empty) || key == "seed" {
-                    return Err(err(
+                    return Err(c.err(
                         at,
-                        &name,
+                        name,
                         &key,
                         "a dotted scene key such as particles.count (seeds go in `seeds`)",
                     ));
                 }
-                let values = axis_values(v).map_err(|allowed| err(at, &name, v, &allowed))?;
-                axes.push(Axis {
-                    key: key.to_string(),
-                    values,
-                    at,
-                });
-            }
-        }
+                axis_values(v).map_err(|allowed| c.err(at, name, v, &allowed))
+            },
+        )?;
         if combine == Combine::Zip
             && let Some(a) = axes.iter().find(|a| a.values.len() != axes[0].values.len())
         {
-            return Err(err(
+            return Err(c.err(
                 a.at,
                 &format!("axes.\"{}\"", a.key),
                 &format!("{} values", a.values.len()),
@@ -362,7 +368,7 @@ impl Spec {
         };
         let n = spec.task_count();
         if n > MAX_TASKS {
-            return Err(err(
+            return Err(c.err(
                 (1, 1),
                 "<sweep>",
                 &format!("{n} tasks"),
