@@ -4,7 +4,7 @@
 use crate::output::{print_json, sig, table};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
-use pidlab_run::{CsvSeries, McapLog, Observer, OutputPaths, Runner, Status};
+use pidlab_run::{CsvSeries, McapLog, OutputPaths, Runner, Status};
 use pidlab_scene::{ExcitationKind, LoadedScene, ValidScene, ValidateOptions};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -268,14 +268,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             d.particles, valid.settle_s
         );
     }
-    let mut observers: Vec<&mut dyn Observer> = Vec::new();
-    if let Some(m) = mcap.as_mut() {
-        observers.push(m);
-    }
-    if let Some(c) = csv.as_mut() {
-        observers.push(c);
-    }
-    let outcome = runner.run(&mut observers);
+    let outcome = runner.run(&mut pidlab_run::observers(&mut mcap, &mut csv));
     bar.finish_and_clear();
     let summary = &outcome.summary;
     if let Some(p) = &a.summary {

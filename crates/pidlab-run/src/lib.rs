@@ -20,6 +20,22 @@ pub use observers::{CsvSeries, McapLog, Recorder};
 pub use outputs::{OutputPaths, partial_path};
 pub use runner::{Observer, Outcome, Progress, Runner, Status, Summary};
 
+/// The observers of a run that writes an MCAP log and a CSV series, either of which may be
+/// absent (`pidlab run`, a sweep's task).
+pub fn observers<'a>(
+    mcap: &'a mut Option<McapLog>,
+    csv: &'a mut Option<CsvSeries>,
+) -> Vec<&'a mut dyn Observer> {
+    let mut v: Vec<&'a mut dyn Observer> = Vec::new();
+    if let Some(m) = mcap.as_mut() {
+        v.push(m);
+    }
+    if let Some(c) = csv.as_mut() {
+        v.push(c);
+    }
+    v
+}
+
 /// What can go wrong around a run (a failure of the simulation itself is an [`Outcome`]).
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

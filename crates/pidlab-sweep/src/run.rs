@@ -5,7 +5,7 @@
 
 use crate::plan::{Plan, Task};
 use crate::{Error, Result, io_err, write_atomic};
-use pidlab_run::{CsvSeries, McapLog, Observer, Runner, Status};
+use pidlab_run::{CsvSeries, McapLog, Runner, Status};
 use pidlab_scene::LoadedScene;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -209,14 +209,9 @@ pub fn run(
             };
             let mut g = state.lock().expect("progress");
             match result {
-                Ok(Status::Completed) => g.1.completed += 1,
-                Ok(Status::Interrupted) => g.1.interrupted += 1,
-                Ok(Status::Failed) => {
-                    let err = std::fs::read(task_dir(out, &t.id).join("summary.json"))
-                        .ok()
-                        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-                        .and_then(|v| v.get("error").and_then(|e| e.as_str()).map(str::to_string))
-                        .unwrap_or_default();
+                Ok(Ended::Completed) => g.1.completed += 1,
+                Ok(Ended::Interrupted) => g.1.interrupted += 1,
+                Ok(Ended::Failed(err)) => {
                     g.1.failed.push((t.id.clone(), err));
                     g.0.failed += 1;
                 }
@@ -248,17 +243,24 @@ fn settle(plan: &Plan, t: &Task) -> Result<pidlab_dem::Bed> {
     runner.settle_bed().map_err(|e| Error::Task(e.to_string()))
 }
 
+/// How one task ended (a failure with the error its summary records).
+enum Ended {
+    Completed,
+    Interrupted,
+    Failed(String),
+}
+
 /// Records a task that could not run as failed, with its error.
-fn fail(out: &Path, t: &Task, error: &str) -> Result<Status> {
+fn fail(out: &Path, t: &Task, error: &str) -> Result<Ended> {
     let v = serde_json::json!({ "status": "failed", "error": error, "task": t.id });
     write_atomic(
         &task_dir(out, &t.id).join("summary.json"),
         &serde_json::to_vec_pretty(&v).unwrap_or_default(),
     )?;
-    Ok(Status::Failed)
+    Ok(Ended::Failed(error.to_string()))
 }
 
-fn run_task(plan: &Plan, out: &Path, t: &Task, stop: Option<Arc<AtomicBool>>) -> Result<Status> {
+fn run_task(plan: &Plan, out: &Path, t: &Task, stop: Option<Arc<AtomicBool>>) -> Result<Ended> {
     let dir = task_dir(out, &t.id);
     std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
     // A summary of an earlier failed attempt is not kept (the task runs again).
@@ -286,14 +288,7 @@ fn run_task(plan: &Plan, out: &Path, t: &Task, stop: Option<Arc<AtomicBool>>) ->
     } else {
         None
     };
-    let mut observers: Vec<&mut dyn Observer> = Vec::new();
-    if let Some(m) = mcap.as_mut() {
-        observers.push(m);
-    }
-    if let Some(c) = csv.as_mut() {
-        observers.push(c);
-    }
-    let outcome = runner.run(&mut observers);
+    let outcome = runner.run(&mut pidlab_run::observers(&mut mcap, &mut csv));
     let mut summary = outcome.summary;
     if let Some(e) = outcome.observer_errors.first()
         && summary.status == Status::Completed
@@ -303,7 +298,7 @@ fn run_task(plan: &Plan, out: &Path, t: &Task, stop: Option<Arc<AtomicBool>>) ->
     }
     if summary.status == Status::Interrupted {
         // Not complete: nothing is written, the next run does it again.
-        return Ok(Status::Interrupted);
+        return Ok(Ended::Interrupted);
     }
     let mut v = serde_json::to_value(&summary).map_err(|e| io_err(&dir, e))?;
     v["task"] = serde_json::Value::from(t.id.clone());
@@ -311,5 +306,9 @@ fn run_task(plan: &Plan, out: &Path, t: &Task, stop: Option<Arc<AtomicBool>>) ->
         &dir.join("summary.json"),
         &serde_json::to_vec_pretty(&v).map_err(|e| io_err(&dir, e))?,
     )?;
-    Ok(summary.status)
+    Ok(match summary.status {
+        Status::Completed => Ended::Completed,
+        Status::Interrupted => Ended::Interrupted,
+        Status::Failed => Ended::Failed(summary.error.unwrap_or_default()),
+    })
 }

@@ -439,6 +439,17 @@ mod tests {
 mod cycle_count {
     use super::*;
 
+    /// x = X sin ωt with its velocity and acceleration at n samples from t = 0: (ω, t, x, v, a).
+    #[allow(clippy::type_complexity)]
+    fn drive(f: f64, dt: f64, n: usize, amp: f64) -> (f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let w = 2.0 * PI * f;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        let x: Vec<f64> = t.iter().map(|t| amp * (w * t).sin()).collect();
+        let v: Vec<f64> = t.iter().map(|t| amp * w * (w * t).cos()).collect();
+        let a: Vec<f64> = x.iter().map(|x| -w * w * x).collect();
+        (w, t, x, v, a)
+    }
+
     #[test]
     fn every_requested_steady_cycle_is_identified_whatever_the_duration() {
         // Over a grid of frequencies and steps (periods of 73.3 to 2000 samples, whole and not),
@@ -448,11 +459,7 @@ mod cycle_count {
             for dt in [1e-4, 2.9e-4, 5e-4, 1.3e-3] {
                 for cycles in 2..7 {
                     let n = crate::runs::steps_for(cycles, f, dt);
-                    let w = 2.0 * PI * f;
-                    let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
-                    let x: Vec<f64> = t.iter().map(|t| 1e-3 * (w * t).sin()).collect();
-                    let v: Vec<f64> = t.iter().map(|t| 1e-3 * w * (w * t).cos()).collect();
-                    let a: Vec<f64> = x.iter().map(|x| -w * w * x).collect();
+                    let (w, _, x, v, a) = drive(f, dt, n, 1e-3);
                     let force: Vec<f64> = (0..n)
                         .map(|i| 3.0 * a[i] + 50.0 * v[i] + 900.0 * x[i])
                         .collect();
@@ -484,11 +491,7 @@ mod cycle_count {
     fn a_linear_force_has_no_third_harmonic_and_coulomb_friction_has_a_third() {
         let (f, dt, cycles) = (2.0, 1e-4, 4);
         let n = crate::runs::steps_for(cycles, f, dt);
-        let w = 2.0 * PI * f;
-        let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
-        let x: Vec<f64> = t.iter().map(|t| 1e-3 * (w * t).sin()).collect();
-        let v: Vec<f64> = t.iter().map(|t| 1e-3 * w * (w * t).cos()).collect();
-        let a: Vec<f64> = x.iter().map(|x| -w * w * x).collect();
+        let (w, t, x, v, a) = drive(f, dt, n, 1e-3);
         let linear: Vec<f64> = (0..n)
             .map(|i| 2.0 * a[i] + 40.0 * v[i] + 500.0 * x[i])
             .collect();
@@ -517,10 +520,7 @@ mod cycle_count {
     fn one_cycle_is_refused_and_no_interval_is_zero_wide() {
         let (f, dt) = (2.0, 1e-3);
         let n = crate::runs::steps_for(1, f, dt);
-        let w = 2.0 * PI * f;
-        let x: Vec<f64> = (0..n).map(|i| (w * i as f64 * dt).sin()).collect();
-        let v: Vec<f64> = (0..n).map(|i| w * (w * i as f64 * dt).cos()).collect();
-        let a: Vec<f64> = x.iter().map(|x| -w * w * x).collect();
+        let (w, _, x, v, a) = drive(f, dt, n, 1.0);
         assert!(identify_harmonic(w, 1.0, dt, &x, &v, &a, &x, 2).is_none());
         assert!(estimate(&[1.0]).ci95.is_nan());
         // Two frequencies determine m and k exactly: no interval rather than ±0.
