@@ -25,6 +25,21 @@ fn v1_identifies_the_inertance_of_the_empty_cavity() {
     assert!(v1.damping_n_s_per_m.abs() < 1e-6 * v1.expected_kg * 2.0 * PI);
 }
 
+#[test]
+fn v1_coupled_follows_the_exact_solution_of_the_sdof_with_an_inerter() {
+    // The empty cavity force-driven through its series spring by a structure under a harmonic
+    // ground motion: the DEM's u and x_d follow the matrix-exponential solution of the linear
+    // SDOF + inerter within runs::COUPLED_TOLERANCE (1e-3 of the peak; 3.2e-4 measured at
+    // dt = 2.5e-4 s, ω dt = 3e-3), and F_IS = m_in ẍ_d gives m_in to 1e-6.
+    let v = runs::inertance_coupled(&base()).unwrap();
+    eprintln!("{v:?}");
+    assert!(v.u_error < runs::COUPLED_TOLERANCE, "{v:?}");
+    assert!(v.xd_error < runs::COUPLED_TOLERANCE, "{v:?}");
+    assert!(v.relative_error < 1e-6, "{v:?}");
+    // The screw moves: the spring is not rigid (x_d differs from u), so the inerter is loaded.
+    assert!(v.xd_peak_m > 0.2 * v.u_peak_m && v.u_peak_m > 1e-4, "{v:?}");
+}
+
 /// One frictionless sphere per sector wedged between its two baffles (1 µm preload each)
 /// against the outer cylinder. Returns the configuration, the count and the centre radius.
 fn wedged() -> (SimConfig, u32, f64) {

@@ -162,6 +162,10 @@ pub struct HarmonicIdentification {
     pub third_harmonic_ratio: f64,
     /// Residual ratio of the least-squares fit over all cycles used.
     pub residual_ratio: f64,
+    /// The shape of the mean steady loop: E / (4 X F_d,max), with F_d the force less its
+    /// in-phase (stiffness and mass) part: π/4 = 0.785 for a viscous ellipse, 1 for a Coulomb
+    /// rectangle, below π/4 for a loop pinched at the ends (impacts). See [`loop_fill`].
+    pub loop_fill: f64,
 }
 
 /// The mean of `xs` with its 95 % Student-t half-width (NaN for fewer than two values).
@@ -267,6 +271,13 @@ pub fn identify_harmonic(
         s1.hypot(c1)
     };
     let third_harmonic_ratio = harmonic(3.0) / harmonic(1.0).max(f64::MIN_POSITIVE);
+    let mean = mean_cycle(dt_s, w, &x[i0..i1], &f[i0..i1], i0, MEAN_CYCLE_BINS);
+    let loop_fill = loop_fill(
+        &mean,
+        whole.stiffness_n_per_m - whole.mass_kg * w * w,
+        whole.offset_n,
+        amplitude_m,
+    );
     Some(HarmonicIdentification {
         omega_rad_per_s: w,
         amplitude_m,
@@ -280,7 +291,66 @@ pub fn identify_harmonic(
         c_eq_drift,
         third_harmonic_ratio,
         residual_ratio: whole.residual_ratio,
+        loop_fill,
     })
+}
+
+/// Phase bins of the mean steady cycle ([`mean_cycle`]).
+pub const MEAN_CYCLE_BINS: usize = 100;
+
+/// The mean cycle of a harmonic drive x = X sin(ωt): the samples `x`, `f` (the first at step
+/// `first_step`, one every `dt_s` from t = 0) averaged by phase into `bins` equal bins, in phase
+/// order from 0 to 2π. Bins that no sample falls in are left out. Returns (x̄, f̄) per bin.
+pub fn mean_cycle(
+    dt_s: f64,
+    omega_rad_per_s: f64,
+    x: &[f64],
+    f: &[f64],
+    first_step: usize,
+    bins: usize,
+) -> Vec<(f64, f64)> {
+    let bins = bins.max(1);
+    let mut sum = vec![(0.0, 0.0, 0usize); bins];
+    for (k, (xi, fi)) in x.iter().zip(f).enumerate() {
+        let phase = ((first_step + k) as f64 * dt_s * omega_rad_per_s).rem_euclid(2.0 * PI);
+        let b = ((phase / (2.0 * PI) * bins as f64) as usize).min(bins - 1);
+        sum[b].0 += xi;
+        sum[b].1 += fi;
+        sum[b].2 += 1;
+    }
+    sum.into_iter()
+        .filter(|s| s.2 > 0)
+        .map(|(sx, sf, n)| (sx / n as f64, sf / n as f64))
+        .collect()
+}
+
+/// The shape of a loop (the mean cycle, [`mean_cycle`]): E / (4 X F_d,max), where E = ∮F dx is
+/// the loop's area and F_d = F − K x − f0 the force less its in-phase part (dynamic stiffness
+/// K, offset f0). An ellipse (viscous) gives π/4 and a rectangle (Coulomb) 1, whatever the
+/// coefficients: unlike the three c_eq estimates, which are one projection of the force on ẋ
+/// over whole cycles and agree for any periodic force, this tells the shape. NaN when the loop
+/// is degenerate.
+pub fn loop_fill(mean: &[(f64, f64)], dynamic_stiffness: f64, offset: f64, amplitude_m: f64) -> f64 {
+    let n = mean.len();
+    if n < 3 || amplitude_m <= 0.0 {
+        return f64::NAN;
+    }
+    // The area by the shoelace over the closed polygon, counted positive for a dissipative
+    // loop (F dx > 0 going round).
+    let mut area = 0.0;
+    for k in 0..n {
+        let (x0, f0) = mean[k];
+        let (x1, f1) = mean[(k + 1) % n];
+        area += 0.5 * (f0 + f1) * (x1 - x0);
+    }
+    let fd_max = mean
+        .iter()
+        .map(|(x, f)| (f - dynamic_stiffness * x - offset).abs())
+        .fold(0.0, f64::max);
+    if fd_max <= 0.0 {
+        return f64::NAN;
+    }
+    area / (4.0 * amplitude_m * fd_max)
 }
 
 /// m_eq and k_eq from dynamic stiffnesses K_i = k − m ω_i² at several frequencies (a straight
@@ -514,6 +584,34 @@ mod cycle_count {
         let growing: Vec<f64> = (0..n).map(|i| 40.0 * (1.0 + t[i]) * v[i]).collect();
         let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &growing, 2).unwrap();
         assert!(id.c_eq_drift > 0.1, "{}", id.c_eq_drift);
+    }
+
+    #[test]
+    fn the_loop_fill_tells_an_ellipse_from_a_rectangle_whatever_the_stiffness() {
+        // Viscous (an ellipse, with mass and stiffness in phase): E/(4 X F_d,max) = π/4 exactly
+        // in the limit; 100 phase bins leave a bin-width error under 1e-3. Coulomb (a
+        // rectangle): 1, less the two bins in which the force switches (≤ 2/100).
+        let (f, dt, cycles) = (2.0, 1e-4, 4);
+        let n = crate::runs::steps_for(cycles, f, dt);
+        let (w, _, x, v, a) = drive(f, dt, n, 1e-3);
+        let viscous: Vec<f64> = (0..n)
+            .map(|i| 2.0 * a[i] + 40.0 * v[i] + 500.0 * x[i] + 0.3)
+            .collect();
+        let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &viscous, 2).unwrap();
+        assert!((id.loop_fill - PI / 4.0).abs() < 1e-3, "{}", id.loop_fill);
+        let coulomb: Vec<f64> = (0..n)
+            .map(|i| 3.0 * v[i].signum() + 800.0 * x[i])
+            .collect();
+        let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &coulomb, 2).unwrap();
+        assert!(
+            id.loop_fill > 0.98 && id.loop_fill <= 1.0 + 1e-9,
+            "{}",
+            id.loop_fill
+        );
+        // The three c_eq estimates agree for both (one projection on ẋ): agreement says
+        // nothing of linearity; the fill does.
+        let (ls, fh) = (id.ls_damping_n_s_per_m.value, id.fh_damping_n_s_per_m.value);
+        assert!((ls / fh - 1.0).abs() < 0.01, "{ls} {fh}");
     }
 
     #[test]

@@ -99,6 +99,12 @@ pub struct Report {
     pub inertance_pass: bool,
     /// The tolerance V1 was judged by.
     pub inertance_tolerance: f64,
+    /// V1 coupled: the empty cavity's PID force-driven between a structure and the ground,
+    /// against the exact linear solution.
+    pub inertance_coupled: runs::CoupledInertance,
+    /// V1 coupled within [`runs::COUPLED_TOLERANCE`] (u and x_d) and its identified m_in within
+    /// [`INERTANCE_TOLERANCE`].
+    pub inertance_coupled_pass: bool,
     /// V2.
     pub rolling_friction: RollingFriction,
     /// V3 rows, amplitude-major, frequency-minor, ascending.
@@ -233,6 +239,7 @@ pub fn validate_given(
 ) -> Result<(Report, Extras), Error> {
     let scene = &loaded.scene;
     let v1 = runs::inertance(&valid.sim, grid.amplitudes_m[0])?;
+    let v1c = runs::inertance_coupled(&valid.sim)?;
     let v2 = runs::rolling_friction(&valid.sim, 0.0002, 3.0)?;
     progress();
     let mut coupled = Vec::new();
@@ -273,6 +280,10 @@ pub fn validate_given(
         inertance_pass: v1.relative_error < INERTANCE_TOLERANCE,
         inertance_tolerance: INERTANCE_TOLERANCE,
         inertance: v1,
+        inertance_coupled_pass: v1c.u_error < runs::COUPLED_TOLERANCE
+            && v1c.xd_error < runs::COUPLED_TOLERANCE
+            && v1c.relative_error < INERTANCE_TOLERANCE,
+        inertance_coupled: v1c,
         rolling_friction: v2,
         coefficients: rows,
         references,

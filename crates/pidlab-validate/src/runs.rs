@@ -209,6 +209,181 @@ pub fn inertance(base: &SimConfig, amplitude_m: f64) -> Result<Inertance, Error>
     })
 }
 
+/// V1 coupled: the empty cavity's PID between a structure and the ground under a harmonic
+/// ground motion, integrated by the DEM (force-driven: the screw follows the series spring, so
+/// the flywheel and screw integration are tested, not only the identification), against the
+/// exact linear solution of the same SDOF with an inerter of (2π/P)² J_s in series with the
+/// spring (pidlab-model's matrix-exponential history).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CoupledInertance {
+    /// Structure mass. kg.
+    pub structure_mass_kg: f64,
+    /// Structure frequency. Hz.
+    pub structure_frequency_hz: f64,
+    /// Structure damping ratio.
+    pub structure_damping_ratio: f64,
+    /// PIDs in parallel.
+    pub count: u32,
+    /// Series stiffness of one PID. N/m.
+    pub series_stiffness_n_per_m: f64,
+    /// Ground motion a_g = A sin(2π f t): f. Hz.
+    pub ground_frequency_hz: f64,
+    /// A. m/s².
+    pub ground_amplitude_m_per_s2: f64,
+    /// Simulated time. s.
+    pub duration_s: f64,
+    /// Time step. s.
+    pub dt_s: f64,
+    /// Peak |u| of the exact solution. m.
+    pub u_peak_m: f64,
+    /// Peak |x_d| of the exact solution. m.
+    pub xd_peak_m: f64,
+    /// max |u_DEM − u_exact| / peak |u_exact|.
+    pub u_error: f64,
+    /// max |x_d,DEM − x_d,exact| / peak |x_d,exact|.
+    pub xd_error: f64,
+    /// m_in identified from the DEM's F_IS against ẍ_d over the run (broadband: transient and
+    /// forced response together, so mass and stiffness separate in one fit). kg.
+    pub identified_kg: f64,
+    /// (2π/P)² J_s. kg.
+    pub expected_kg: f64,
+    /// |identified/expected − 1|.
+    pub relative_error: f64,
+}
+
+/// The tolerance of V1 coupled on u and x_d against the exact solution: the DEM's coupled
+/// integration is a one-step scheme whose phase error grows with ω dt; on the annulus scene's
+/// empty cavity (dt = 2.5e-4 s, ω dt = 3e-3, four periods) it is 3.2e-4 of the peak. 1e-3 keeps
+/// a factor 3 over that and stays far below the effect the particles have on the response
+/// (4e-2 in the quickstart).
+pub const COUPLED_TOLERANCE: f64 = 1e-3;
+
+/// V1 coupled ([`CoupledInertance`]): on the scene's structure and series stiffness when it is
+/// coupled; otherwise on a structure of 20 m_in at 2 Hz, ξ = 0.02, with the series spring
+/// tuned to 1.5 × that frequency. Ground motion at 0.9 f_s with a static response of 1 mm, for
+/// four structure periods from rest.
+pub fn inertance_coupled(base: &SimConfig) -> Result<CoupledInertance, Error> {
+    use pidlab_model::history::{Control, LinearModel, PidDevice};
+    let mut cfg = base.clone();
+    for s in &mut cfg.species {
+        s.count = 0;
+    }
+    cfg.placement = pidlab_dem::Placement::Random;
+    let m_in = cfg.inertance_kg();
+    let (structure, count, ks, housing) = match &base.drive {
+        Drive::Coupled {
+            structure,
+            count,
+            series_stiffness_n_per_m,
+            housing,
+            ..
+        } => (*structure, *count, *series_stiffness_n_per_m, *housing),
+        _ => {
+            let w = 2.0 * PI * 2.0;
+            let m = 20.0 * m_in;
+            (
+                pidlab_model::history::Structure {
+                    mass_kg: m,
+                    stiffness_n_per_m: m * w * w,
+                    damping_ratio: 0.02,
+                },
+                1,
+                m_in * (1.5 * w).powi(2),
+                pidlab_dem::Housing::default(),
+            )
+        }
+    };
+    let ws = structure.omega_rad_per_s();
+    let wg = 0.9 * ws;
+    let amp = 1e-3 * ws * ws;
+    cfg.drive = Drive::Coupled {
+        structure,
+        count,
+        series_stiffness_n_per_m: ks,
+        ground: pidlab_dem::GroundAcceleration::Function(std::sync::Arc::new(move |t| {
+            amp * (wg * t).sin()
+        })),
+        housing,
+    };
+    let err = |error| Error::Dem {
+        frequency_hz: wg / (2.0 * PI),
+        amplitude_m: 0.0,
+        error,
+    };
+    let mut sim = Simulation::new(cfg).map_err(err)?;
+    let dt = sim.derived().dt_s;
+    let duration = 4.0 * 2.0 * PI / ws;
+    let steps = (duration / dt).round() as usize;
+    let (mut u, mut xd, mut vd, mut ad, mut fis, mut ag) = (
+        Vec::with_capacity(steps),
+        Vec::with_capacity(steps),
+        Vec::with_capacity(steps),
+        Vec::with_capacity(steps),
+        Vec::with_capacity(steps),
+        Vec::with_capacity(steps),
+    );
+    for _ in 0..steps {
+        sim.step().map_err(err)?;
+        let s = sim.sample();
+        u.push(s.u_m);
+        xd.push(s.xd_m);
+        vd.push(s.vd_m_per_s);
+        ad.push(s.ad_m_per_s2);
+        fis.push(s.force_is_n);
+        ag.push(s.ag_m_per_s2);
+    }
+    let model_err = |e: pidlab_model::Error| Error::Config(format!("linear model: {e}"));
+    let dev = PidDevice {
+        count,
+        inertance_kg: m_in,
+        damping_n_s_per_m: 0.0,
+        stiffness_n_per_m: 0.0,
+        series_stiffness_n_per_m: ks,
+    };
+    let h = LinearModel::new(&structure, &Control::Pid(dev))
+        .map_err(model_err)?
+        .simulate(dt, &ag)
+        .map_err(model_err)?;
+    let col = |name: &str| -> Result<&[f64], Error> {
+        h.column(name)
+            .ok_or_else(|| Error::Config(format!("linear model has no column {name}")))
+    };
+    let peak = |v: &[f64]| v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let rel = |dem: &[f64], exact: &[f64]| {
+        dem.iter()
+            .zip(exact)
+            .fold(0.0_f64, |m, (p, q)| m.max((p - q).abs()))
+            / peak(exact).max(f64::MIN_POSITIVE)
+    };
+    let (u_x, xd_x) = (col("u")?, col("xd")?);
+    let fit = identify::least_squares(&xd, &vd, &ad, &fis);
+    if !fit.separable {
+        return Err(Error::Config(
+            "V1 coupled: x_d and its acceleration stayed collinear; mass and stiffness do not \
+             separate"
+                .into(),
+        ));
+    }
+    Ok(CoupledInertance {
+        structure_mass_kg: structure.mass_kg,
+        structure_frequency_hz: ws / (2.0 * PI),
+        structure_damping_ratio: structure.damping_ratio,
+        count,
+        series_stiffness_n_per_m: ks,
+        ground_frequency_hz: wg / (2.0 * PI),
+        ground_amplitude_m_per_s2: amp,
+        duration_s: steps as f64 * dt,
+        dt_s: dt,
+        u_peak_m: peak(u_x),
+        xd_peak_m: peak(xd_x),
+        u_error: rel(&u, u_x),
+        xd_error: rel(&xd, xd_x),
+        identified_kg: fit.mass_kg,
+        expected_kg: m_in,
+        relative_error: (fit.mass_kg / m_in - 1.0).abs(),
+    })
+}
+
 fn identify_run(
     r: &DriveRun,
     force: &[f64],
@@ -265,34 +440,61 @@ pub struct CoefficientRow {
     /// c_eq of the second half of the steady cycles less the first's, over the mean
     /// (stationarity; NaN, null in JSON, with fewer than two cycles).
     pub c_eq_drift: f64,
+    /// The mean loop's shape E / (4 X F_d,max): π/4 viscous, 1 Coulomb
+    /// ([`identify::loop_fill`]).
+    pub loop_fill: f64,
 }
 
-/// The last steady cycle of one V3 run: the force–displacement loop of the particles.
+/// The steady cycles of one V3 run: the force–displacement loop of the particles, raw and as
+/// the mean cycle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ForceLoop {
     /// Drive frequency. Hz.
     pub frequency_hz: f64,
     /// Drive amplitude. m.
     pub amplitude_m: f64,
-    /// Time within the cycle. s.
+    /// Time from the start of the steady cycles (at most 400 samples a cycle). s.
     pub t_s: Vec<f64>,
     /// x_d. m.
     pub x_m: Vec<f64>,
     /// The particles' force −(2π/P) T_p. N.
     pub force_n: Vec<f64>,
+    /// The mean steady cycle by phase ([`identify::mean_cycle`], closed: the first point
+    /// repeated at the end): x_d. m.
+    pub mean_x_m: Vec<f64>,
+    /// The mean steady cycle: the particles' force. N.
+    pub mean_force_n: Vec<f64>,
 }
 
-fn last_cycle(r: &DriveRun) -> ForceLoop {
-    let per = ((1.0 / r.frequency_hz / r.dt_s).round() as usize).max(1);
-    let start = r.x.len().saturating_sub(per);
-    let stride = (per / 400).max(1);
-    let idx: Vec<usize> = (start..r.x.len()).step_by(stride).collect();
+/// The steady cycles of a run (the ramp and the discarded cycle left out, as the
+/// identification does).
+fn steady_loop(r: &DriveRun) -> ForceLoop {
+    let per = 1.0 / r.frequency_hz / r.dt_s;
+    let whole = identify::whole_cycles(r.x.len(), per);
+    let start = ((2.0 * per).round() as usize).min(r.x.len());
+    let end = (((whole as f64) * per).round() as usize + 1).min(r.x.len());
+    let stride = ((per / 400.0) as usize).max(1);
+    let idx: Vec<usize> = (start..end).step_by(stride).collect();
+    let w = 2.0 * PI * r.frequency_hz;
+    let mut mean = identify::mean_cycle(
+        r.dt_s,
+        w,
+        &r.x[start..end],
+        &r.force_particles[start..end],
+        start,
+        identify::MEAN_CYCLE_BINS,
+    );
+    if let Some(&first) = mean.first() {
+        mean.push(first);
+    }
     ForceLoop {
         frequency_hz: r.frequency_hz,
         amplitude_m: r.amplitude_m,
         t_s: idx.iter().map(|&i| (i - start) as f64 * r.dt_s).collect(),
         x_m: idx.iter().map(|&i| r.x[i]).collect(),
         force_n: idx.iter().map(|&i| r.force_particles[i]).collect(),
+        mean_x_m: mean.iter().map(|p| p.0).collect(),
+        mean_force_n: mean.iter().map(|p| p.1).collect(),
     }
 }
 
@@ -304,12 +506,12 @@ pub fn grid_points(frequencies_hz: &[f64], amplitudes_m: &[f64]) -> Vec<(f64, f6
         .collect()
 }
 
-/// What one V3 run yields: the identification at (f, X) and its last steady cycle.
+/// What one V3 run yields: the identification at (f, X) and its steady cycles.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointResult {
     /// The harmonic identification of the particles' force.
     pub identification: HarmonicIdentification,
-    /// The last steady cycle.
+    /// The steady cycles, raw and mean.
     pub cycle: ForceLoop,
 }
 
@@ -325,7 +527,7 @@ pub fn run_point(
     let identification = identify_run(&r, &r.force_particles, 1)?;
     Ok(PointResult {
         identification,
-        cycle: last_cycle(&r),
+        cycle: steady_loop(&r),
     })
 }
 
@@ -405,6 +607,7 @@ pub fn assemble(
                 residual_ratio: id.residual_ratio,
                 third_harmonic_ratio: id.third_harmonic_ratio,
                 c_eq_drift: id.c_eq_drift,
+                loop_fill: id.loop_fill,
             });
         }
     }
