@@ -339,8 +339,32 @@ fn validate_writes_the_report_with_stable_keys() {
     }
     assert!(rows[0]["c_eq_ci95_n_s_per_m"].as_f64().unwrap() > 0.0);
     assert!(v["rolling_friction"]["ratio"].is_number());
+    // The error budget: the scene, dt/2, and the two moduli that are not the scene's 1e8 Pa.
+    let budget = &v["budget"];
+    let variants: Vec<&str> = budget["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["variant"].as_str().unwrap())
+        .collect();
+    assert_eq!(variants, ["scene", "dt/2", "E = 1e9 Pa", "E = 1e10 Pa"]);
+    assert!(budget["dt_c_eq_change"].is_number() && budget["steel_c_eq_change"].is_number());
+    assert!(
+        budget["rows"][1]["dt_s"].as_f64().unwrap() * 2.0
+            == budget["rows"][0]["dt_s"].as_f64().unwrap()
+    );
+    // V1 coupled ran and passed; every row carries its loop fill (between 0 and 1 for any
+    // dissipative loop).
+    assert_eq!(
+        v["inertance_coupled_pass"], true,
+        "{}",
+        v["inertance_coupled"]
+    );
+    let fill = rows[0]["loop_fill"].as_f64().unwrap();
+    assert!(fill > 0.0 && fill <= 1.0, "{fill}");
     for f in [
         "report.md",
+        "report.html",
         "c_eq.svg",
         "m_eq.svg",
         "loops_0.svg",
@@ -355,4 +379,45 @@ fn validate_writes_the_report_with_stable_keys() {
         &["--strict", "--require-topic", "/validate/loop"],
     );
     assert!(ok, "{text}");
+    report_renders_in_a_headless_browser(&d);
+}
+
+/// report.html is one self-contained page: no reference outside it, and in a real headless
+/// Chromium it renders with no console message, every table and every figure drawn (the page's
+/// own load check sets data-rendered="ok" only when every inline SVG has a non-empty box). A
+/// page with a figure that draws nothing must fail the same check: it can fail.
+fn report_renders_in_a_headless_browser(d: &std::path::Path) {
+    let page = std::fs::read_to_string(d.join("report.html")).unwrap();
+    for external in ["src=\"http", "href=\"http", "<link", "src=\"/", "url(http"] {
+        assert!(
+            !page.contains(external),
+            "report.html refers outside itself: {external}"
+        );
+    }
+    let figures = page.matches("<figure").count();
+    // c_eq, energy, m_eq, the two maps and the one amplitude's loops.
+    assert_eq!(figures, 6, "figures inline");
+    assert!(page.contains("<table>") && page.contains("Systematic-error budget"));
+    let Some(browser) = common::chromium() else {
+        return;
+    };
+    let (dom, console) = common::render_in_browser(&browser, &d.join("report.html"));
+    assert!(console.is_empty(), "console messages: {console:#?}");
+    assert!(
+        dom.contains("data-rendered=\"ok\""),
+        "not rendered: {}",
+        &dom[..dom.len().min(400)]
+    );
+    assert!(dom.contains(&format!("data-figures=\"{figures}\"")));
+    // The negative control: the first figure emptied.
+    let i = page.find("<svg").unwrap();
+    let j = page[i..].find("</svg>").unwrap() + i + "</svg>".len();
+    let broken = format!("{}<svg></svg>{}", &page[..i], &page[j..]);
+    std::fs::write(d.join("broken.html"), broken).unwrap();
+    let (dom, console) = common::render_in_browser(&browser, &d.join("broken.html"));
+    assert!(
+        console.iter().any(|l| l.contains("figure 1 drew nothing")),
+        "the check missed an empty figure: {console:#?}"
+    );
+    assert!(dom.contains("data-rendered=\"failed\""));
 }

@@ -2,6 +2,7 @@
 
 use pidlab_log::check::{Requirements, check_file};
 use std::path::Path;
+use std::process::Command;
 
 /// Reads a log back with `pidlab_log::check` (the `mcap` crate, the foxglove crate's schema
 /// types, JSON Schema validation, timestamps, frames, closure): (passed, report).
@@ -27,4 +28,75 @@ pub fn mcap_check(path: &Path, args: &[&str]) -> (bool, String) {
     }
     let report = check_file(path, &req);
     (report.ok(), report.to_string())
+}
+
+/// A headless Chromium for the report's browser check: `PIDLAB_CHROMIUM`, else `chromium`,
+/// `chromium-browser` or `google-chrome` on the PATH. None (the caller skips, saying so) when
+/// there is none, unless `PIDLAB_REQUIRE_BROWSER=1` (as `.ci/run` sets after installing Debian's
+/// Chromium), where a missing browser fails the test.
+#[allow(dead_code)]
+pub fn chromium() -> Option<std::path::PathBuf> {
+    let candidates: Vec<std::path::PathBuf> = match std::env::var_os("PIDLAB_CHROMIUM") {
+        Some(p) => vec![p.into()],
+        None => ["chromium", "chromium-browser", "google-chrome"]
+            .iter()
+            .filter_map(|n| {
+                std::env::var_os("PATH").and_then(|path| {
+                    std::env::split_paths(&path)
+                        .map(|d| d.join(n))
+                        .find(|p| p.is_file())
+                })
+            })
+            .collect(),
+    };
+    let found = candidates.into_iter().next();
+    if found.is_none() {
+        assert!(
+            std::env::var("PIDLAB_REQUIRE_BROWSER").as_deref() != Ok("1"),
+            "PIDLAB_REQUIRE_BROWSER=1 but no Chromium found (set PIDLAB_CHROMIUM or install \
+             Debian's chromium)"
+        );
+        eprintln!(
+            "skipped: no headless Chromium (chromium, chromium-browser, google-chrome or \
+             PIDLAB_CHROMIUM); .ci/run installs Debian's chromium and runs this check"
+        );
+    }
+    found
+}
+
+/// Renders `page` in headless Chromium and returns (the DOM after the load handlers ran, every
+/// console message the page logged).
+#[allow(dead_code)]
+pub fn render_in_browser(browser: &Path, page: &Path) -> (String, Vec<String>) {
+    let profile = std::env::temp_dir().join(format!(
+        "pidlab-chromium-{}-{}",
+        std::process::id(),
+        page.display().to_string().len()
+    ));
+    let o = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--virtual-time-budget=5000",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg("--dump-dom")
+        .arg(format!(
+            "file://{}",
+            page.canonicalize().expect("page exists").display()
+        ))
+        .output()
+        .expect("running chromium");
+    let _ = std::fs::remove_dir_all(&profile);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let console = stderr
+        .lines()
+        .filter(|l| l.contains(":CONSOLE"))
+        .map(str::to_string)
+        .collect();
+    (String::from_utf8_lossy(&o.stdout).into_owned(), console)
 }

@@ -635,6 +635,7 @@ fn map_cmd(a: MapArgs) -> Result<()> {
                     xs: v.clone(),
                     ys: v.clone(),
                     values,
+                    labels: Vec::new(),
                 }
             })
             .collect();

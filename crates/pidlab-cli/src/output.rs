@@ -65,16 +65,5 @@ pub fn table(header: &[&str]) -> Table {
     t
 }
 
-/// Formats a number with `digits` significant digits.
-pub fn sig(v: f64, digits: usize) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let e = v.abs().log10().floor() as i32;
-    if (-3..6).contains(&e) {
-        let dec = (digits as i32 - 1 - e).max(0) as usize;
-        format!("{v:.dec$}")
-    } else {
-        format!("{v:.prec$e}", prec = digits.saturating_sub(1))
-    }
-}
+/// Formats a number with `digits` significant digits (shared with the reports).
+pub use pidlab_plot::sig;

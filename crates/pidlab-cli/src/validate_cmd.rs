@@ -6,13 +6,9 @@ use crate::output::{print_json, sig};
 use anyhow::{Context, Result};
 use clap::Args;
 use pidlab_scene::LoadedScene;
-use pidlab_validate::coupled::{
-    self, CoupledRow, CoupledSeries, Excitation, Identified, TransferPoint,
-};
-use pidlab_validate::report::{self, Grid, Report};
-use pidlab_validate::runs::{CoefficientRow, ForceLoop};
+use pidlab_validate::coupled::{self, CoupledRow, Excitation, Identified, TransferPoint};
+use pidlab_validate::report::{self, Grid};
 use serde::Serialize;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `pidlab validate`.
@@ -56,16 +52,10 @@ pub struct ValidateArgs {
     /// bed) and report each coefficient's mean over the seeds with its interval (N ≥ 2).
     #[arg(long, value_name = "N")]
     seeds: Option<u64>,
-}
-
-/// " ± half-width" of a 95 % interval, or " (no interval)" where there is none (two frequencies
-/// fix m_eq and k_eq exactly): a zero width is never printed as an interval.
-fn pm(ci95: f64) -> String {
-    if ci95.is_finite() {
-        format!(" ± {}", sig(ci95, 2))
-    } else {
-        " (no interval)".to_string()
-    }
+    /// Leave out the systematic-error budget (the coefficients at dt/2 and at E = 1e8, 1e9,
+    /// 1e10 Pa: six to eight more runs, the stiffest the longest).
+    #[arg(long)]
+    no_budget: bool,
 }
 
 /// Reads and validates a scene as `pidlab run` does (no `--force` here).
@@ -139,357 +129,29 @@ pub fn run(a: ValidateArgs) -> Result<()> {
                 .context("the ensemble over seeds")?;
         bar.finish_and_clear();
     }
+    if !a.no_budget {
+        let bar = indicatif::ProgressBar::new(report::budget_runs(&valid.sim) as u64);
+        report.budget = Some(
+            report::budget(&valid.sim, valid.settle_s, &grid, &|| bar.inc(1))
+                .context("the error budget (dt/2; E = 1e8, 1e9, 1e10 Pa)")?,
+        );
+        bar.finish_and_clear();
+    }
     if let Some(dir) = &a.report {
-        write_report(dir, &report, &extras.loops)?;
-        if let Some(s) = extras.coupled_series.first() {
-            plot_time_history(dir, &loaded.scene.name, &report.coupled[0], s)?;
-        }
+        let figures = pidlab_validate::render::write(dir, &report, &extras)
+            .with_context(|| format!("--report {}", dir.display()))?;
         eprintln!(
-            "wrote {}: report.md, report.json, runs.mcap and SVG plots",
-            dir.display()
+            "wrote {}: report.md, report.html, report.json, runs.mcap and {} figures",
+            dir.display(),
+            figures.len()
         );
     }
     if a.json {
         return print_json(&report);
     }
     if a.report.is_none() {
-        println!("{}", markdown(&report));
+        println!("{}", pidlab_validate::render::markdown(&report));
     }
-    Ok(())
-}
-
-fn markdown(r: &Report) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "# Validation of `{}`\n", r.scene);
-    let _ = writeln!(
-        s,
-        "Scene `{}` (hash {}), seed {}, dt = {:.3e} s, E = {:.3e} Pa (softening is the scene's choice), contact law `{}`. Wall time {:.1} s.\n",
-        r.scene_file,
-        r.scene_hash,
-        r.seed,
-        r.dt_s,
-        r.youngs_modulus_pa,
-        serde_json::to_string(&r.contact_law).unwrap_or_default(),
-        r.wall_time_s
-    );
-    let v = &r.inertance;
-    let _ = writeln!(s, "## V1: inertance, empty cavity\n");
-    let _ = writeln!(
-        s,
-        "| identified m_in (kg) | (2π/P)² J_s (kg) | relative error | k (N/m) | c (N s/m) | verdict ({:.0e}) |",
-        r.inertance_tolerance
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|");
-    let _ = writeln!(
-        s,
-        "| {} | {} | {:.2e} | {:.2e} | {:.2e} | {} |\n",
-        sig(v.identified_kg, 9),
-        sig(v.expected_kg, 9),
-        v.relative_error,
-        v.stiffness_n_per_m,
-        v.damping_n_s_per_m,
-        if r.inertance_pass { "pass" } else { "FAIL" }
-    );
-    let w2 = &r.rolling_friction;
-    let _ = writeln!(s, "## V2: rolling friction, no collisions\n");
-    let _ = writeln!(
-        s,
-        "{} spheres rolling on the floor (x_d = 0.2 mm at 3 Hz, no wall reached). A rolling sphere passes 5/7 of its rolling resistance to the floor.\n",
-        w2.particles
-    );
-    let _ = writeln!(
-        s,
-        "| friction force DEM (N) | paper m_i0 g, Eq. 7 (N) | ratio | expected ratio (rolling) | added inertance DEM (kg) | (2/7) Σ m ρ² (2π/P)² (kg) |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|");
-    let _ = writeln!(
-        s,
-        "| {} | {} | {:.3} | {:.3} | {} | {} |\n",
-        sig(w2.identified_offset_n, 4),
-        sig(w2.paper_offset_n, 4),
-        w2.ratio,
-        5.0 / 7.0,
-        sig(w2.added_inertance_kg, 4),
-        sig(w2.rolling_inertance_kg, 4)
-    );
-    let _ = writeln!(s, "## V3: equivalent coefficients of the particles\n");
-    let _ = writeln!(
-        s,
-        "m_eq and k_eq come from the straight line of the dynamic stiffness k − m ω² over the frequencies at each amplitude (one frequency cannot separate them); c_eq three ways. ± are 95 % intervals from the cycle-to-cycle scatter.\n"
-    );
-    let _ = writeln!(
-        s,
-        "| f (Hz) | X (m) | m_eq (kg) | c_eq LS (N s/m) | c_eq 1st harm. | c_eq energy | k_eq (N/m) | E/cycle (J) | residual | F3/F1 | c_eq drift |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
-    for w in &r.coefficients {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {}{} | {}{} | {} | {} | {}{} | {}{} | {:.3} | {:.3} | {:+.3} |",
-            w.frequency_hz,
-            w.amplitude_m,
-            sig(w.m_eq_kg, 4),
-            pm(w.m_eq_ci95_kg),
-            sig(w.c_eq_n_s_per_m, 4),
-            pm(w.c_eq_ci95_n_s_per_m),
-            sig(w.c_eq_first_harmonic_n_s_per_m, 4),
-            sig(w.c_eq_energy_n_s_per_m, 4),
-            sig(w.k_eq_n_per_m, 4),
-            pm(w.k_eq_ci95_n_per_m),
-            sig(w.energy_per_cycle_j, 4),
-            pm(w.energy_per_cycle_ci95_j),
-            w.residual_ratio,
-            w.third_harmonic_ratio,
-            w.c_eq_drift
-        );
-    }
-    if !r.ensemble.is_empty() {
-        let _ = writeln!(
-            s,
-            "\n## Over an ensemble of {} seeds (packings)\n\nMean over the seeds ± the 95 % \
-             interval of that mean; the last column is the largest distance of one seed's c_eq \
-             from the mean in units of its own cycle interval (above ~2, packings scatter more \
-             than cycles).\n",
-            r.ensemble[0].seeds.len()
-        );
-        let _ = writeln!(
-            s,
-            "| f (Hz) | X (m) | c_eq (N s/m) | m_eq (kg) | k_eq (N/m) | E/cycle (J) | seed scatter / cycle interval |"
-        );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-        for e in &r.ensemble {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {}{} | {}{} | {}{} | {}{} | {:.2} |",
-                e.frequency_hz,
-                e.amplitude_m,
-                sig(e.c_eq_n_s_per_m.value, 4),
-                pm(e.c_eq_n_s_per_m.ci95),
-                sig(e.m_eq_kg.value, 4),
-                pm(e.m_eq_kg.ci95),
-                sig(e.k_eq_n_per_m.value, 4),
-                pm(e.k_eq_n_per_m.ci95),
-                sig(e.energy_per_cycle_j.value, 4),
-                pm(e.energy_per_cycle_j.ci95),
-                e.scatter_over_cycle_interval
-            );
-        }
-    }
-    let f = &r.references;
-    let _ = writeln!(s, "\n## Against the analytical forms (first row)\n");
-    let _ = writeln!(
-        s,
-        "A form agrees when DEM/form lies in [{}, {}] (±25 %, the spread the grid itself shows).\n",
-        r.agreement_range.0, r.agreement_range.1
-    );
-    let _ = writeln!(
-        s,
-        "| form | quantity | form value | DEM | DEM/form | verdict |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|");
-    for v in &r.verdicts {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {:.3e} | {} |",
-            v.form,
-            v.quantity,
-            sig(v.form_value, 4),
-            sig(v.dem, 4),
-            v.ratio,
-            if v.agrees {
-                "agrees".to_string()
-            } else {
-                format!("off ({:.2e}×)", v.ratio)
-            }
-        );
-    }
-    let _ = writeln!(s, "\nBasis of the analytical forms: {}.", f.basis);
-    if !r.coupled.is_empty() {
-        let _ = writeln!(
-            s,
-            "\n## V4: coupled structure, DEM against the linear SDOF-PID\n"
-        );
-        let _ = writeln!(
-            s,
-            "| excitation | u_rms DEM (m) | paper (m) | identified (m) | inertance only (m) | uncontrolled (m) | u_peak DEM (m) | paper (m) | F_rms DEM (N) | paper (N) |"
-        );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
-        for c in &r.coupled {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                c.excitation,
-                sig(c.u_rms_dem_m, 4),
-                sig(c.u_rms_linear_paper_m, 4),
-                c.u_rms_linear_identified_m
-                    .map_or("–".into(), |v| sig(v, 4)),
-                sig(c.u_rms_linear_inertance_only_m, 4),
-                sig(c.u_rms_uncontrolled_m, 4),
-                sig(c.u_peak_dem_m, 4),
-                sig(c.u_peak_linear_paper_m, 4),
-                sig(c.force_rms_dem_n, 4),
-                sig(c.force_rms_linear_paper_n, 4)
-            );
-        }
-    }
-    s
-}
-
-fn write_report(dir: &std::path::Path, r: &Report, loops: &[ForceLoop]) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating --report {}", dir.display()))?;
-    std::fs::write(dir.join("report.md"), markdown(r))?;
-    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(r)?)?;
-    let mut amps: Vec<f64> = r.coefficients.iter().map(|w| w.amplitude_m).collect();
-    amps.sort_by(f64::total_cmp);
-    amps.dedup();
-    let series = |val: &dyn Fn(&CoefficientRow) -> f64| -> Vec<pidlab_plot::Series> {
-        amps.iter()
-            .map(|&x| pidlab_plot::Series {
-                label: format!("X = {x} m"),
-                points: r
-                    .coefficients
-                    .iter()
-                    .filter(|w| w.amplitude_m == x)
-                    .map(|w| (w.frequency_hz, val(w)))
-                    .collect(),
-            })
-            .collect()
-    };
-    let axes = |title: &str, y: &str| pidlab_plot::Axes {
-        title: title.into(),
-        x_label: "f (Hz)".into(),
-        y_label: y.into(),
-        log_x: false,
-        log_y: false,
-    };
-    pidlab_plot::lines(
-        &dir.join("c_eq.svg"),
-        &axes(
-            "Equivalent damping of the particles (least squares)",
-            "c_eq (N s/m)",
-        ),
-        &series(&|w| w.c_eq_n_s_per_m),
-    )?;
-    pidlab_plot::lines(
-        &dir.join("energy_per_cycle.svg"),
-        &axes("Energy dissipated per cycle", "E (J)"),
-        &series(&|w| w.energy_per_cycle_j),
-    )?;
-    pidlab_plot::lines(
-        &dir.join("m_eq.svg"),
-        &axes("Added inertance of the particles", "m_eq (kg)"),
-        &series(&|w| w.m_eq_kg),
-    )?;
-    // Maps over amplitude × frequency (rows are amplitude-major, frequency-minor).
-    let mut freqs: Vec<f64> = r.coefficients.iter().map(|w| w.frequency_hz).collect();
-    freqs.sort_by(f64::total_cmp);
-    freqs.dedup();
-    if freqs.len() * amps.len() == r.coefficients.len() {
-        // Each value goes to the cell of its own (frequency, amplitude), whatever the order of
-        // the rows (regression: an unsorted --frequencies-hz put values under wrong columns).
-        let panel = |title: &str, g: &dyn Fn(&CoefficientRow) -> f64| {
-            let mut values = vec![f64::NAN; freqs.len() * amps.len()];
-            for w in &r.coefficients {
-                let i = freqs.iter().position(|f| *f == w.frequency_hz);
-                let j = amps.iter().position(|x| *x == w.amplitude_m);
-                if let (Some(i), Some(j)) = (i, j) {
-                    values[j * freqs.len() + i] = g(w);
-                }
-            }
-            pidlab_plot::Panel {
-                title: title.to_string(),
-                xs: freqs.clone(),
-                ys: amps.clone(),
-                values,
-            }
-        };
-        let axes = pidlab_plot::Axes {
-            title: "Equivalent damping of the particles over the drive grid".into(),
-            x_label: "f (Hz)".into(),
-            y_label: "X (m)".into(),
-            log_x: false,
-            log_y: false,
-        };
-        pidlab_plot::heatmaps(
-            &dir.join("c_eq_map.svg"),
-            &axes,
-            "c_eq (N s/m)",
-            &[panel("c_eq (least squares)", &|w| w.c_eq_n_s_per_m)],
-        )?;
-        let axes = pidlab_plot::Axes {
-            title: "Dynamic stiffness k - m w^2 of the particles over the drive grid".into(),
-            ..axes
-        };
-        pidlab_plot::heatmaps(
-            &dir.join("dynamic_stiffness_map.svg"),
-            &axes,
-            "N/m",
-            &[panel("k_eq - m_eq w^2", &|w| {
-                w.dynamic_stiffness_n_per_m.value
-            })],
-        )?;
-    }
-    // Force–displacement loops of the particles, one plot per amplitude.
-    for (k, &x) in amps.iter().enumerate() {
-        let ss: Vec<pidlab_plot::Series> = loops
-            .iter()
-            .filter(|l| l.amplitude_m == x)
-            .map(|l| pidlab_plot::Series {
-                label: format!("f = {} Hz", l.frequency_hz),
-                points: l
-                    .x_m
-                    .iter()
-                    .zip(&l.force_n)
-                    .map(|(a, b)| (*a, *b))
-                    .collect(),
-            })
-            .collect();
-        pidlab_plot::lines(
-            &dir.join(format!("loops_{k}.svg")),
-            &pidlab_plot::Axes {
-                title: format!("Force-displacement loops of the particles, X = {x} m (last cycle)"),
-                x_label: "x_d (m)".into(),
-                y_label: "-(2 pi/P) T_p (N)".into(),
-                log_x: false,
-                log_y: false,
-            },
-            &ss,
-        )?;
-    }
-    // The runs as an MCAP: each run's last cycle on /validate/loop, one run after another in
-    // time, with the report attached.
-    let fields: Vec<String> = ["t", "x_m", "force_n", "frequency_hz", "amplitude_m"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let mut log = pidlab_log::RunLog::create(
-        &dir.join("runs.mcap"),
-        pidlab_log::ParticlesAs::Points,
-        &[("/validate/loop", fields)],
-    )?;
-    log.attach(
-        "report.json",
-        "application/json",
-        serde_json::to_string_pretty(r)?.as_bytes(),
-    )?;
-    let mut t0 = 0.0;
-    for l in loops {
-        for i in 0..l.t_s.len() {
-            let t = t0 + l.t_s[i];
-            log.json(
-                "/validate/loop",
-                t,
-                &serde_json::json!({"t": t, "x_m": l.x_m[i], "force_n": l.force_n[i], "frequency_hz": l.frequency_hz, "amplitude_m": l.amplitude_m}),
-            )?;
-        }
-        t0 += l.t_s.last().copied().unwrap_or(0.0) + 0.1;
-    }
-    log.json(
-        "/run/info",
-        t0,
-        &serde_json::json!({"status": "completed", "scene": r.scene, "runs": loops.len()}),
-    )?;
-    log.finish()?;
     Ok(())
 }
 
@@ -533,39 +195,6 @@ struct CompareReport {
     scene_hash: String,
     coupled: Vec<CoupledRow>,
     transfer: Vec<TransferPoint>,
-}
-
-/// The DEM, the linear model with the paper's coefficients, the inertance alone and the
-/// uncontrolled structure under one excitation (SVG).
-fn plot_time_history(dir: &Path, scene: &str, row: &CoupledRow, s: &CoupledSeries) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let stride = (s.dem_m.len() / 4000).max(1);
-    let series = |label: &str, u: &[f64]| pidlab_plot::Series {
-        label: label.to_string(),
-        points: u
-            .iter()
-            .enumerate()
-            .step_by(stride)
-            .map(|(k, v)| (k as f64 * s.dt_s, *v))
-            .collect(),
-    };
-    pidlab_plot::lines(
-        &dir.join(format!("time_history_{}.svg", row.excitation)),
-        &pidlab_plot::Axes {
-            title: format!("{scene}: structure displacement under {}", row.excitation),
-            x_label: "t (s)".into(),
-            y_label: "u (m)".into(),
-            log_x: false,
-            log_y: false,
-        },
-        &[
-            series("DEM", &s.dem_m),
-            series("linear, paper coefficients", &s.paper_m),
-            series("linear, inertance only", &s.inertance_only_m),
-            series("uncontrolled", &s.uncontrolled_m),
-        ],
-    )?;
-    Ok(())
 }
 
 pub fn compare(a: CompareArgs) -> Result<()> {
@@ -625,7 +254,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         let (l, valid) = coupled::with_excitation(&base, v)?;
         let (row, series) = coupled::compare(&l, &valid, identify)?;
         if let Some(dir) = &a.plot {
-            plot_time_history(dir, &base.scene.name, &row, &series)?;
+            pidlab_validate::render::time_history(dir, &base.scene.name, &row, &series)?;
         }
         coupled.push(row);
     }

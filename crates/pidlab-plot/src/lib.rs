@@ -3,6 +3,7 @@
 #![warn(missing_docs)]
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 /// Plotting or writing failed.
@@ -35,8 +36,9 @@ pub enum Error {
     },
 }
 
-/// One heat-map panel: `values[j * xs.len() + i]` is the value at (`xs[i]`, `ys[j]`).
-#[derive(Debug, Clone)]
+/// One heat-map panel: `values[j * xs.len() + i]` is the value at (`xs[i]`, `ys[j]`). The
+/// axes are ticked at the cell centres (the grid's own values).
+#[derive(Debug, Clone, Default)]
 pub struct Panel {
     /// Panel title.
     pub title: String,
@@ -46,6 +48,8 @@ pub struct Panel {
     pub ys: Vec<f64>,
     /// Values, row by row (y outer, x inner).
     pub values: Vec<f64>,
+    /// Text written in each cell, in the order of `values` (empty: none).
+    pub labels: Vec<String>,
 }
 
 /// A curve of a line plot.
@@ -121,6 +125,35 @@ fn edges(c: &[f64], log: bool) -> Vec<f64> {
     e
 }
 
+/// Formats a number with `digits` significant digits (fixed notation from 1e-3 to 1e6,
+/// scientific outside it), for tables and labels.
+pub fn sig(v: f64, digits: usize) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let e = v.abs().log10().floor() as i32;
+    if (-3..6).contains(&e) {
+        let dec = (digits as i32 - 1 - e).max(0) as usize;
+        format!("{v:.dec$}")
+    } else {
+        format!("{v:.prec$e}", prec = digits.saturating_sub(1))
+    }
+}
+
+/// A tick label: the shortest of `{}` and three significant digits.
+fn short(v: f64) -> String {
+    let plain = format!("{v}");
+    let sig = format!("{:.3}", v);
+    let sig = sig.trim_end_matches('0').trim_end_matches('.').to_string();
+    if plain.len() <= sig.len() || v == 0.0 {
+        plain
+    } else if (v.abs() >= 1e-3 && v.abs() < 1e5) || v == 0.0 {
+        sig
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
 /// Heat-map panels side by side on one colour scale (shared range of all panels), written as
 /// SVG. `axes.log_x/log_y` apply to every panel.
 pub fn heatmaps(
@@ -137,6 +170,9 @@ pub fn heatmaps(
     for p in panels {
         if p.values.len() != p.xs.len() * p.ys.len() || p.xs.is_empty() || p.ys.is_empty() {
             return Err(data_err(path, "panel values do not match its axes"));
+        }
+        if !p.labels.is_empty() && p.labels.len() != p.values.len() {
+            return Err(data_err(path, "panel labels do not match its values"));
         }
         for v in &p.values {
             if !v.is_finite() {
@@ -169,9 +205,9 @@ pub fn heatmaps(
             let ey = edges(&p.ys, axes.log_y);
             let mut b = ChartBuilder::on(area);
             b.caption(&p.title, ("sans-serif", 13))
-                .margin(6)
-                .x_label_area_size(32)
-                .y_label_area_size(44);
+                .margin(8)
+                .x_label_area_size(40)
+                .y_label_area_size(58);
             let (x0, x1) = (ex[0], ex[ex.len() - 1]);
             let (y0, y1) = (ey[0], ey[ey.len() - 1]);
             let rects = p.ys.iter().enumerate().flat_map(|(j, _)| {
@@ -182,6 +218,20 @@ pub fn heatmaps(
                     Rectangle::new([(ex[i], ey[j]), (ex[i + 1], ey[j + 1])], c.filled())
                 })
             });
+            // Each cell's text, white on the dark end of the scale and black on the light end.
+            let texts = p.labels.iter().enumerate().map(|(k, t)| {
+                let (i, j) = (k % p.xs.len(), k / p.xs.len());
+                let u = ((p.values[k] - lo) / (hi - lo)) as f32;
+                let colour = if u < 0.55 { WHITE } else { BLACK };
+                let style = ("sans-serif", 12)
+                    .into_font()
+                    .color(&colour)
+                    .pos(Pos::new(HPos::Center, VPos::Center));
+                Text::new(t.clone(), (p.xs[i], p.ys[j]), style)
+            });
+            // Ticks at the cell centres (the grid's own values), drawn by hand: plotters'
+            // key-point override has no label formatter for f64 axes.
+            let mut ticks: Vec<(String, (i32, i32), Pos)> = Vec::new();
             macro_rules! draw {
                 ($xr:expr, $yr:expr) => {{
                     let mut ch = b
@@ -189,13 +239,23 @@ pub fn heatmaps(
                         .map_err(|e| draw_err(path, e))?;
                     ch.configure_mesh()
                         .disable_mesh()
+                        .x_labels(0)
+                        .y_labels(0)
                         .x_desc(&axes.x_label)
                         .y_desc(&axes.y_label)
-                        .x_labels(4)
-                        .y_labels(4)
+                        .axis_desc_style(("sans-serif", 13))
                         .draw()
                         .map_err(|e| draw_err(path, e))?;
                     ch.draw_series(rects).map_err(|e| draw_err(path, e))?;
+                    ch.draw_series(texts).map_err(|e| draw_err(path, e))?;
+                    for &x in &p.xs {
+                        let (px, py) = ch.backend_coord(&(x, y0));
+                        ticks.push((short(x), (px, py + 6), Pos::new(HPos::Center, VPos::Top)));
+                    }
+                    for &y in &p.ys {
+                        let (px, py) = ch.backend_coord(&(x0, y));
+                        ticks.push((short(y), (px - 6, py), Pos::new(HPos::Right, VPos::Center)));
+                    }
                 }};
             }
             match (axes.log_x, axes.log_y) {
@@ -203,6 +263,14 @@ pub fn heatmaps(
                 (true, false) => draw!((x0..x1).log_scale(), y0..y1),
                 (false, true) => draw!(x0..x1, (y0..y1).log_scale()),
                 (false, false) => draw!(x0..x1, y0..y1),
+            }
+            for (t, at, pos) in ticks {
+                root.draw(&Text::new(
+                    t,
+                    at,
+                    ("sans-serif", 12).into_font().color(&BLACK).pos(pos),
+                ))
+                .map_err(|e| draw_err(path, e))?;
             }
         }
         // Colour bar.
@@ -235,22 +303,105 @@ pub fn heatmaps(
 
 /// A line plot of one or more series, written as SVG.
 pub fn lines(path: &Path, axes: &Axes, series: &[Series]) -> Result<(), Error> {
-    let pts = series.iter().flat_map(|s| s.points.iter());
+    let styled: Vec<Styled<'_>> = series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| Styled {
+            series: s,
+            ci95: None,
+            faint: false,
+            colour: k,
+        })
+        .collect();
+    draw_lines(path, axes, &styled)
+}
+
+/// [`lines`] with a 95 % interval at every point (`ci95[k][i]` the half-width at point i of
+/// series k; NaN: no interval there), drawn as error bars.
+pub fn lines_with_intervals(
+    path: &Path,
+    axes: &Axes,
+    series: &[Series],
+    ci95: &[Vec<f64>],
+) -> Result<(), Error> {
+    if ci95.len() != series.len()
+        || series
+            .iter()
+            .zip(ci95)
+            .any(|(s, c)| s.points.len() != c.len())
+    {
+        return Err(data_err(path, "intervals do not match the series"));
+    }
+    let styled: Vec<Styled<'_>> = series
+        .iter()
+        .zip(ci95)
+        .enumerate()
+        .map(|(k, (s, c))| Styled {
+            series: s,
+            ci95: Some(c),
+            faint: false,
+            colour: k,
+        })
+        .collect();
+    draw_lines(path, axes, &styled)
+}
+
+/// Loops (or any curves with their raw data): each `mean[k]` drawn bold over `raw[k]` drawn
+/// faint in the same colour (the raw traces carry no legend entry).
+pub fn loops(path: &Path, axes: &Axes, mean: &[Series], raw: &[Series]) -> Result<(), Error> {
+    if mean.len() != raw.len() {
+        return Err(data_err(path, "one raw trace per mean curve"));
+    }
+    let mut styled: Vec<Styled<'_>> = raw
+        .iter()
+        .enumerate()
+        .map(|(k, s)| Styled {
+            series: s,
+            ci95: None,
+            faint: true,
+            colour: k,
+        })
+        .collect();
+    styled.extend(mean.iter().enumerate().map(|(k, s)| Styled {
+        series: s,
+        ci95: None,
+        faint: false,
+        colour: k,
+    }));
+    draw_lines(path, axes, &styled)
+}
+
+/// A series with how it is drawn.
+struct Styled<'a> {
+    series: &'a Series,
+    ci95: Option<&'a [f64]>,
+    faint: bool,
+    colour: usize,
+}
+
+fn draw_lines(path: &Path, axes: &Axes, series: &[Styled<'_>]) -> Result<(), Error> {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
-    for &(x, y) in pts {
-        if !(x.is_finite() && y.is_finite()) || (axes.log_x && x <= 0.0) || (axes.log_y && y <= 0.0)
-        {
-            continue;
+    for st in series {
+        for (i, &(x, y)) in st.series.points.iter().enumerate() {
+            if !(x.is_finite() && y.is_finite())
+                || (axes.log_x && x <= 0.0)
+                || (axes.log_y && y <= 0.0)
+            {
+                continue;
+            }
+            let h = st
+                .ci95
+                .map_or(0.0, |c| if c[i].is_finite() { c[i] } else { 0.0 });
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(if axes.log_y { y } else { y - h });
+            y1 = y1.max(y + h);
         }
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
     }
     if !(x0.is_finite() && y0.is_finite()) {
         return Err(data_err(path, "no finite points to plot"));
@@ -281,8 +432,8 @@ pub fn lines(path: &Path, axes: &Axes, series: &[Series]) -> Result<(), Error> {
         let mut b = ChartBuilder::on(&root);
         b.caption(&axes.title, ("sans-serif", 18))
             .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70);
+            .x_label_area_size(44)
+            .y_label_area_size(76);
         macro_rules! draw {
             ($xr:expr, $yr:expr) => {{
                 let mut ch = b
@@ -291,29 +442,62 @@ pub fn lines(path: &Path, axes: &Axes, series: &[Series]) -> Result<(), Error> {
                 ch.configure_mesh()
                     .x_desc(&axes.x_label)
                     .y_desc(&axes.y_label)
+                    .label_style(("sans-serif", 12))
+                    .axis_desc_style(("sans-serif", 14))
                     .draw()
                     .map_err(|e| draw_err(path, e))?;
-                for (k, s) in series.iter().enumerate() {
-                    let c = palette[k % palette.len()];
+                for st in series {
+                    let c = palette[st.colour % palette.len()];
                     let keep = |&&(x, y): &&(f64, f64)| {
                         x.is_finite()
                             && y.is_finite()
                             && !(axes.log_x && x <= 0.0)
                             && !(axes.log_y && y <= 0.0)
                     };
-                    ch.draw_series(LineSeries::new(
-                        s.points.iter().filter(keep).copied(),
-                        c.stroke_width(2),
-                    ))
-                    .map_err(|e| draw_err(path, e))?
-                    .label(s.label.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                    });
+                    let style = if st.faint {
+                        c.mix(0.22).stroke_width(1)
+                    } else {
+                        c.stroke_width(2)
+                    };
+                    let drawn = ch
+                        .draw_series(LineSeries::new(
+                            st.series.points.iter().filter(keep).copied(),
+                            style,
+                        ))
+                        .map_err(|e| draw_err(path, e))?;
+                    if !st.faint {
+                        drawn.label(st.series.label.clone()).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                        });
+                    }
+                    if let Some(ci) = st.ci95 {
+                        ch.draw_series(st.series.points.iter().zip(ci).filter_map(
+                            |(&(x, y), &h)| {
+                                (x.is_finite() && y.is_finite() && h.is_finite() && h > 0.0).then(
+                                    || {
+                                        ErrorBar::new_vertical(
+                                            x,
+                                            if axes.log_y {
+                                                y.min(y - h).max(y * 1e-3)
+                                            } else {
+                                                y - h
+                                            },
+                                            y,
+                                            y + h,
+                                            c.stroke_width(1),
+                                            8,
+                                        )
+                                    },
+                                )
+                            },
+                        ))
+                        .map_err(|e| draw_err(path, e))?;
+                    }
                 }
                 ch.configure_series_labels()
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK)
+                    .label_font(("sans-serif", 13))
                     .draw()
                     .map_err(|e| draw_err(path, e))?;
             }};
@@ -350,10 +534,19 @@ mod tests {
             xs: xs.clone(),
             ys: xs.clone(),
             values: (0..9).map(f64::from).collect(),
+            labels: (0..9).map(|k| format!("v{k}")).collect(),
         };
         heatmaps(&dir.join("h.svg"), &axes, "v", &[panel.clone(), panel]).unwrap();
         let s = std::fs::read_to_string(dir.join("h.svg")).unwrap();
         assert!(s.starts_with("<svg") && s.contains("<rect"));
+        // Every cell carries its value, and the axes are ticked at the cell centres.
+        for k in 0..9 {
+            assert!(s.contains(&format!(">\nv{k}\n<")), "cell label v{k}");
+        }
+        assert!(
+            s.contains(">\n0.01\n<") && s.contains(">\n0.1\n<"),
+            "ticks at the centres"
+        );
         lines(
             &dir.join("l.svg"),
             &axes,
@@ -368,6 +561,6 @@ mod tests {
                 .unwrap()
                 .contains("<polyline")
         );
-        std::fs::remove_dir_all(&dir).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

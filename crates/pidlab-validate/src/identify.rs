@@ -330,7 +330,12 @@ pub fn mean_cycle(
 /// coefficients: unlike the three c_eq estimates, which are one projection of the force on ẋ
 /// over whole cycles and agree for any periodic force, this tells the shape. NaN when the loop
 /// is degenerate.
-pub fn loop_fill(mean: &[(f64, f64)], dynamic_stiffness: f64, offset: f64, amplitude_m: f64) -> f64 {
+pub fn loop_fill(
+    mean: &[(f64, f64)],
+    dynamic_stiffness: f64,
+    offset: f64,
+    amplitude_m: f64,
+) -> f64 {
     let n = mean.len();
     if n < 3 || amplitude_m <= 0.0 {
         return f64::NAN;
@@ -599,9 +604,7 @@ mod cycle_count {
             .collect();
         let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &viscous, 2).unwrap();
         assert!((id.loop_fill - PI / 4.0).abs() < 1e-3, "{}", id.loop_fill);
-        let coulomb: Vec<f64> = (0..n)
-            .map(|i| 3.0 * v[i].signum() + 800.0 * x[i])
-            .collect();
+        let coulomb: Vec<f64> = (0..n).map(|i| 3.0 * v[i].signum() + 800.0 * x[i]).collect();
         let id = identify_harmonic(w, 1e-3, dt, &x, &v, &a, &coulomb, 2).unwrap();
         assert!(
             id.loop_fill > 0.98 && id.loop_fill <= 1.0 + 1e-9,

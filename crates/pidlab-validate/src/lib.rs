@@ -9,11 +9,14 @@
 //! - [`references`]: the analytical forms (rigid lock, exact linear particle, paper, consistent)
 //!   and the verdicts;
 //! - [`coupled`]: V4, the coupled DEM against the linear SDOF-PID, and the stepped sine;
-//! - [`report`]: all of it for one scene, as `report.json`.
+//! - [`report`]: all of it for one scene, as `report.json`, with the ensemble over seeds and the
+//!   systematic-error budget;
+//! - [`render`]: the report as a reader gets it: report.md, figures, runs.mcap, report.html.
 #![warn(missing_docs)]
 
 pub mod coupled;
 pub mod identify;
 pub mod references;
+pub mod render;
 pub mod report;
 pub mod runs;

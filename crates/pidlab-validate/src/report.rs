@@ -119,6 +119,8 @@ pub struct Report {
     pub coupled: Vec<CoupledRow>,
     /// The V3 grid over an ensemble of seeds (packings), when asked: the run-to-run scatter.
     pub ensemble: Vec<EnsembleRow>,
+    /// The systematic-error budget (dt, E), when run.
+    pub budget: Option<Budget>,
     /// Wall time. s.
     pub wall_time_s: f64,
 }
@@ -195,6 +197,263 @@ pub fn ensemble(
         });
     }
     Ok(out)
+}
+
+/// Young's moduli of the error budget. Pa.
+pub const BUDGET_YOUNGS_MODULI_PA: [f64; 3] = [1e8, 1e9, 1e10];
+
+/// Young's modulus of steel, the material the softened scenes stand for. Pa.
+pub const STEEL_YOUNGS_MODULUS_PA: f64 = 2.0e11;
+
+/// One run pair of the error budget: c_eq at the budget's two frequencies, m_eq and k_eq from
+/// their split, under one variant of the time step or the stiffness.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BudgetRow {
+    /// What changed: `scene`, `dt/2` or `E = … Pa`.
+    pub variant: String,
+    /// Time step. s.
+    pub dt_s: f64,
+    /// Young's modulus of the particles and walls. Pa.
+    pub youngs_modulus_pa: f64,
+    /// c_eq at each of the budget's frequencies, with its cycle interval. N s/m.
+    pub c_eq_n_s_per_m: Vec<Estimate>,
+    /// m_eq from the two frequencies. kg.
+    pub m_eq_kg: f64,
+    /// k_eq from the two frequencies. N/m.
+    pub k_eq_n_per_m: f64,
+    /// Largest |c_eq / c_eq,scene − 1| over the frequencies.
+    pub c_eq_change: f64,
+    /// m_eq / m_eq,scene − 1.
+    pub m_eq_change: f64,
+}
+
+/// The systematic-error budget: how far the V3 coefficients move when the time step is halved
+/// and when the particles' stiffness spans 1e8–1e10 Pa, at one amplitude (the grid's middle one)
+/// and the grid's lowest and highest frequencies; and the softened result's distance from steel,
+/// extrapolated linearly in log E from the three moduli.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Budget {
+    /// Drive amplitude. m.
+    pub amplitude_m: f64,
+    /// Drive frequencies. Hz.
+    pub frequencies_hz: Vec<f64>,
+    /// The scene, dt/2 and the three moduli.
+    pub rows: Vec<BudgetRow>,
+    /// Largest |Δc_eq|/c_eq from halving dt.
+    pub dt_c_eq_change: f64,
+    /// |Δm_eq|/m_eq from halving dt.
+    pub dt_m_eq_change: f64,
+    /// Largest |Δc_eq|/c_eq between any two of the three moduli.
+    pub youngs_c_eq_spread: f64,
+    /// Largest |Δm_eq|/m_eq between any two of the three moduli.
+    pub youngs_m_eq_spread: f64,
+    /// c_eq at steel (the lowest frequency), extrapolated in log E, over the scene's − 1.
+    pub steel_c_eq_change: f64,
+    /// m_eq at steel, extrapolated in log E, over the scene's − 1.
+    pub steel_m_eq_change: f64,
+    /// The budget in one sentence, for the report.
+    pub statement: String,
+}
+
+fn with_youngs_modulus(base: &pidlab_dem::SimConfig, dt0: f64, e: f64) -> pidlab_dem::SimConfig {
+    let mut cfg = base.clone();
+    let e0 = base
+        .species
+        .first()
+        .map_or(e, |s| s.material.youngs_modulus_pa);
+    for s in &mut cfg.species {
+        s.material.youngs_modulus_pa = e;
+    }
+    cfg.wall.youngs_modulus_pa = e;
+    // A stiffer contact is shorter (Hertz time ∝ E^(−2/5)): the step shrinks with it, and is
+    // kept where the contact is softer, so that only the stiffness changes.
+    cfg.solver.time_step = pidlab_dem::TimeStep::Fixed {
+        dt_s: dt0 * (e0 / e).powf(0.4).min(1.0),
+    };
+    cfg
+}
+
+/// Least-squares line y = a + b log10(E) through the points, evaluated at `at`.
+fn log_line(points: &[(f64, f64)], at: f64) -> f64 {
+    let n = points.len() as f64;
+    let xs: Vec<f64> = points.iter().map(|p| p.0.log10()).collect();
+    let mx = xs.iter().sum::<f64>() / n;
+    let my = points.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    let sxy: f64 = xs
+        .iter()
+        .zip(points)
+        .map(|(x, p)| (x - mx) * (p.1 - my))
+        .sum();
+    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    my + b * (at.log10() - mx)
+}
+
+/// The error budget ([`Budget`]) of the grid's coefficients on `base`.
+pub fn budget(
+    base: &pidlab_dem::SimConfig,
+    settle_s: f64,
+    grid: &Grid,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Budget, Error> {
+    let amplitude = grid.amplitudes_m[grid.amplitudes_m.len() / 2];
+    let freqs = vec![
+        grid.frequencies_hz[0],
+        grid.frequencies_hz[grid.frequencies_hz.len() - 1],
+    ];
+    let points = runs::grid_points(&freqs, &[amplitude]);
+    let scene_cfg = runs::grid_config(base, &points)?;
+    let pidlab_dem::TimeStep::Fixed { dt_s: dt0 } = scene_cfg.solver.time_step else {
+        return Err(Error::Config("the grid's step is not fixed".into()));
+    };
+    let e0 = base
+        .species
+        .first()
+        .map_or(f64::NAN, |s| s.material.youngs_modulus_pa);
+    let mut variants = vec![("scene".to_string(), scene_cfg.clone())];
+    let mut half = scene_cfg.clone();
+    half.solver.time_step = pidlab_dem::TimeStep::Fixed { dt_s: 0.5 * dt0 };
+    variants.push(("dt/2".to_string(), half));
+    for e in BUDGET_YOUNGS_MODULI_PA {
+        if (e / e0 - 1.0).abs() > 1e-9 {
+            variants.push((
+                format!("E = {e:.0e} Pa"),
+                with_youngs_modulus(&scene_cfg, dt0, e),
+            ));
+        }
+    }
+    let mut rows: Vec<BudgetRow> = Vec::with_capacity(variants.len());
+    for (name, cfg) in variants {
+        let (r, _) =
+            runs::coefficients(&cfg, settle_s, &freqs, &[amplitude], grid.cycles, progress)?;
+        let dt = match cfg.solver.time_step {
+            pidlab_dem::TimeStep::Fixed { dt_s } => dt_s,
+            pidlab_dem::TimeStep::Auto { .. } => dt0,
+        };
+        rows.push(BudgetRow {
+            variant: name,
+            dt_s: dt,
+            youngs_modulus_pa: cfg
+                .species
+                .first()
+                .map_or(e0, |s| s.material.youngs_modulus_pa),
+            c_eq_n_s_per_m: r
+                .iter()
+                .map(|w| Estimate {
+                    value: w.c_eq_n_s_per_m,
+                    ci95: w.c_eq_ci95_n_s_per_m,
+                })
+                .collect(),
+            m_eq_kg: r[0].m_eq_kg,
+            k_eq_n_per_m: r[0].k_eq_n_per_m,
+            c_eq_change: 0.0,
+            m_eq_change: 0.0,
+        });
+    }
+    let (c0, m0) = (
+        rows[0]
+            .c_eq_n_s_per_m
+            .iter()
+            .map(|e| e.value)
+            .collect::<Vec<_>>(),
+        rows[0].m_eq_kg,
+    );
+    for row in &mut rows {
+        row.c_eq_change = row
+            .c_eq_n_s_per_m
+            .iter()
+            .zip(&c0)
+            .map(|(e, c)| (e.value / c - 1.0).abs())
+            .fold(0.0, f64::max);
+        row.m_eq_change = row.m_eq_kg / m0 - 1.0;
+    }
+    // The three moduli: the scene's row stands for the one it equals.
+    let at_e: Vec<&BudgetRow> = BUDGET_YOUNGS_MODULI_PA
+        .iter()
+        .filter_map(|&e| {
+            rows.iter()
+                .find(|r| r.variant != "dt/2" && (r.youngs_modulus_pa / e - 1.0).abs() < 1e-9)
+        })
+        .collect();
+    let spread = |g: &dyn Fn(&BudgetRow) -> f64, reference: f64| {
+        let (lo, hi) = at_e
+            .iter()
+            .map(|r| g(r))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+        (hi - lo) / reference.abs().max(f64::MIN_POSITIVE)
+    };
+    let youngs_c_eq_spread = spread(&|r| r.c_eq_n_s_per_m[0].value, c0[0]);
+    let youngs_m_eq_spread = spread(&|r| r.m_eq_kg, m0);
+    let line = |g: &dyn Fn(&BudgetRow) -> f64| {
+        let pts: Vec<(f64, f64)> = at_e.iter().map(|r| (r.youngs_modulus_pa, g(r))).collect();
+        log_line(&pts, STEEL_YOUNGS_MODULUS_PA)
+    };
+    let steel_c_eq_change = line(&|r| r.c_eq_n_s_per_m[0].value) / c0[0] - 1.0;
+    let steel_m_eq_change = line(&|r| r.m_eq_kg) / m0 - 1.0;
+    let dt_row = &rows[1];
+    // Whether a change is resolved: beyond the two runs' cycle intervals combined (lowest
+    // frequency; NaN intervals count as unresolved).
+    let resolved = |r: &BudgetRow| {
+        let (a, b) = (r.c_eq_n_s_per_m[0], rows[0].c_eq_n_s_per_m[0]);
+        (a.value - b.value).abs() > a.ci95.hypot(b.ci95)
+    };
+    let unresolved: Vec<&str> = rows[1..]
+        .iter()
+        .filter(|r| !resolved(r))
+        .map(|r| r.variant.as_str())
+        .collect();
+    let resolution = if unresolved.is_empty() {
+        "Every change exceeds the two runs' cycle intervals combined.".to_string()
+    } else {
+        format!(
+            "At {} Hz the change of {} lies within the two runs' cycle intervals combined: there \
+             the budget is bounded by the cycle scatter, not resolved (run more --cycles).",
+            freqs[0],
+            unresolved.join(", ")
+        )
+    };
+    let statement = format!(
+        "Halving dt moves c_eq by {:.1} % and m_eq by {:.1} %; over E = 1e8–1e10 Pa c_eq spans {:.1} % \
+         and m_eq {:.1} % of the scene's values; extrapolated linearly in log E to steel \
+         ({:.0e} Pa, {:.1} decades beyond the last run), c_eq would differ from the scene's by \
+         {:+.0} % and m_eq by {:+.0} % (an extrapolation, not a run). {}",
+        100.0 * dt_row.c_eq_change,
+        100.0 * dt_row.m_eq_change.abs(),
+        100.0 * youngs_c_eq_spread,
+        100.0 * youngs_m_eq_spread,
+        STEEL_YOUNGS_MODULUS_PA,
+        (STEEL_YOUNGS_MODULUS_PA / 1e10).log10(),
+        100.0 * steel_c_eq_change,
+        100.0 * steel_m_eq_change,
+        resolution,
+    );
+    Ok(Budget {
+        amplitude_m: amplitude,
+        frequencies_hz: freqs,
+        dt_c_eq_change: dt_row.c_eq_change,
+        dt_m_eq_change: dt_row.m_eq_change.abs(),
+        youngs_c_eq_spread,
+        youngs_m_eq_spread,
+        steel_c_eq_change,
+        steel_m_eq_change,
+        statement,
+        rows,
+    })
+}
+
+/// The runs [`budget`] makes (for a progress bar): two frequencies for the scene, dt/2 and each
+/// modulus that is not the scene's.
+pub fn budget_runs(base: &pidlab_dem::SimConfig) -> usize {
+    let e0 = base
+        .species
+        .first()
+        .map_or(f64::NAN, |s| s.material.youngs_modulus_pa);
+    2 * (2 + BUDGET_YOUNGS_MODULI_PA
+        .iter()
+        .filter(|&&e| (e / e0 - 1.0).abs() > 1e-9)
+        .count())
 }
 
 /// What a validation produced besides the report: the loops and the V4 time histories.
@@ -291,6 +550,7 @@ pub fn validate_given(
         agreement_range: references::AGREEMENT,
         coupled,
         ensemble: Vec::new(),
+        budget: None,
         wall_time_s: t0.elapsed().as_secs_f64(),
     };
     Ok((
