@@ -348,7 +348,12 @@ fn validate_writes_the_report_with_stable_keys() {
         .map(|r| r["variant"].as_str().unwrap())
         .collect();
     assert_eq!(variants, ["scene", "dt/2", "E = 1e9 Pa", "E = 1e10 Pa"]);
-    assert!(budget["dt_c_eq_change"].is_number() && budget["steel_c_eq_change"].is_number());
+    assert!(budget["dt_c_eq_change"].is_number());
+    assert_eq!(
+        budget["steel_c_eq_change"].as_array().unwrap().len(),
+        2,
+        "one per frequency"
+    );
     assert!(
         budget["rows"][1]["dt_s"].as_f64().unwrap() * 2.0
             == budget["rows"][0]["dt_s"].as_f64().unwrap()

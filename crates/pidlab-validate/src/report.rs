@@ -243,12 +243,12 @@ pub struct Budget {
     pub dt_c_eq_change: f64,
     /// |Δm_eq|/m_eq from halving dt.
     pub dt_m_eq_change: f64,
-    /// Largest |Δc_eq|/c_eq between any two of the three moduli.
+    /// Largest |Δc_eq|/c_eq between any two of the three moduli, over the frequencies.
     pub youngs_c_eq_spread: f64,
     /// Largest |Δm_eq|/m_eq between any two of the three moduli.
     pub youngs_m_eq_spread: f64,
-    /// c_eq at steel (the lowest frequency), extrapolated in log E, over the scene's − 1.
-    pub steel_c_eq_change: f64,
+    /// c_eq at steel, extrapolated in log E, over the scene's − 1: one per frequency.
+    pub steel_c_eq_change: Vec<f64>,
     /// m_eq at steel, extrapolated in log E, over the scene's − 1.
     pub steel_m_eq_change: f64,
     /// The budget in one sentence, for the report.
@@ -384,48 +384,63 @@ pub fn budget(
             });
         (hi - lo) / reference.abs().max(f64::MIN_POSITIVE)
     };
-    let youngs_c_eq_spread = spread(&|r| r.c_eq_n_s_per_m[0].value, c0[0]);
+    let youngs_c_eq_spread = (0..freqs.len())
+        .map(|i| spread(&|r| r.c_eq_n_s_per_m[i].value, c0[i]))
+        .fold(0.0, f64::max);
     let youngs_m_eq_spread = spread(&|r| r.m_eq_kg, m0);
     let line = |g: &dyn Fn(&BudgetRow) -> f64| {
         let pts: Vec<(f64, f64)> = at_e.iter().map(|r| (r.youngs_modulus_pa, g(r))).collect();
         log_line(&pts, STEEL_YOUNGS_MODULUS_PA)
     };
-    let steel_c_eq_change = line(&|r| r.c_eq_n_s_per_m[0].value) / c0[0] - 1.0;
+    let steel_c_eq_change: Vec<f64> = (0..freqs.len())
+        .map(|i| line(&|r| r.c_eq_n_s_per_m[i].value) / c0[i] - 1.0)
+        .collect();
     let steel_m_eq_change = line(&|r| r.m_eq_kg) / m0 - 1.0;
     let dt_row = &rows[1];
-    // Whether a change is resolved: beyond the two runs' cycle intervals combined (lowest
-    // frequency; NaN intervals count as unresolved).
-    let resolved = |r: &BudgetRow| {
-        let (a, b) = (r.c_eq_n_s_per_m[0], rows[0].c_eq_n_s_per_m[0]);
+    // Whether a change is resolved: beyond the two runs' cycle intervals combined (NaN
+    // intervals count as unresolved).
+    let resolved = |r: &BudgetRow, i: usize| {
+        let (a, b) = (r.c_eq_n_s_per_m[i], rows[0].c_eq_n_s_per_m[i]);
         (a.value - b.value).abs() > a.ci95.hypot(b.ci95)
     };
-    let unresolved: Vec<&str> = rows[1..]
+    let unresolved: Vec<String> = rows[1..]
         .iter()
-        .filter(|r| !resolved(r))
-        .map(|r| r.variant.as_str())
+        .flat_map(|r| {
+            freqs
+                .iter()
+                .enumerate()
+                .filter(|&(i, _)| !resolved(r, i))
+                .map(move |(_, f)| format!("{} at {f} Hz", r.variant))
+        })
         .collect();
     let resolution = if unresolved.is_empty() {
         "Every change exceeds the two runs' cycle intervals combined.".to_string()
     } else {
         format!(
-            "At {} Hz the change of {} lies within the two runs' cycle intervals combined: there \
-             the budget is bounded by the cycle scatter, not resolved (run more --cycles).",
-            freqs[0],
+            "The change of {} lies within the two runs' cycle intervals combined: there the \
+             budget is bounded by the cycle scatter, not resolved (more --cycles would resolve \
+             it).",
             unresolved.join(", ")
         )
     };
+    let steel = steel_c_eq_change
+        .iter()
+        .zip(&freqs)
+        .map(|(c, f)| format!("{:+.0} % at {f} Hz", 100.0 * c))
+        .collect::<Vec<_>>()
+        .join(", ");
     let statement = format!(
-        "Halving dt moves c_eq by {:.1} % and m_eq by {:.1} %; over E = 1e8–1e10 Pa c_eq spans {:.1} % \
+        "Halving dt moves c_eq by up to {:.1} % and m_eq by {:.1} %; over E = 1e8–1e10 Pa c_eq spans up to {:.1} % \
          and m_eq {:.1} % of the scene's values; extrapolated linearly in log E to steel \
          ({:.0e} Pa, {:.1} decades beyond the last run), c_eq would differ from the scene's by \
-         {:+.0} % and m_eq by {:+.0} % (an extrapolation, not a run). {}",
+         {} and m_eq by {:+.0} % (an extrapolation, not a run). {}",
         100.0 * dt_row.c_eq_change,
         100.0 * dt_row.m_eq_change.abs(),
         100.0 * youngs_c_eq_spread,
         100.0 * youngs_m_eq_spread,
         STEEL_YOUNGS_MODULUS_PA,
         (STEEL_YOUNGS_MODULUS_PA / 1e10).log10(),
-        100.0 * steel_c_eq_change,
+        steel,
         100.0 * steel_m_eq_change,
         resolution,
     );
