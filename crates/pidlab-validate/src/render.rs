@@ -725,9 +725,9 @@ pub fn html(r: &Report, markdown: &str, figures: &[(Figure, String)]) -> String 
     for (k, (f, svg)) in figures.iter().enumerate() {
         // The SVG's own prologue, if any, cannot stand inside HTML.
         let svg = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
-        let _ = write!(
+        let _ = writeln!(
             figs,
-            "<figure id=\"fig-{k}\">{svg}<figcaption>Figure {}. {} <code>{}</code></figcaption></figure>\n",
+            "<figure id=\"fig-{k}\">{svg}<figcaption>Figure {}. {} <code>{}</code></figcaption></figure>",
             k + 1,
             escape(&f.caption),
             escape(&f.file)
