@@ -11,6 +11,27 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
+/// A stationary ground-acceleration spectrum in physical units, one-sided in the convention of
+/// Eq. 36 (σ² = ∫₀^∞ |H(iω)|² S(ω) dω, ω in rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum GroundSpectrum {
+    /// White noise of density S0. m²/s³.
+    WhiteNoise {
+        /// S0. m²/s³.
+        s0: f64,
+    },
+    /// Kanai–Tajimi: S0 (1 + 4ξ_g²r²)/[(1 − r²)² + 4ξ_g²r²], r = ω/ω_g.
+    KanaiTajimi {
+        /// S0 of the white noise under the filter. m²/s³.
+        s0: f64,
+        /// ω_g. rad/s.
+        ground_frequency_rad_per_s: f64,
+        /// ξ_g.
+        ground_damping: f64,
+    },
+}
+
 /// The controlled structure (SDOF).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Structure {
@@ -282,6 +303,38 @@ impl LinearModel {
             .collect())
     }
 
+    /// Exact stationary RMS of every output under a ground spectrum in physical units
+    /// ([`GroundSpectrum`]), by the Lyapunov equation of the model with the Kanai–Tajimi filter
+    /// appended when asked for.
+    pub fn stationary_rms_under(&self, g: &GroundSpectrum) -> Result<Vec<f64>> {
+        let (s0, wg, xg) = match *g {
+            GroundSpectrum::WhiteNoise { s0 } => return self.stationary_rms(s0),
+            GroundSpectrum::KanaiTajimi {
+                s0,
+                ground_frequency_rad_per_s,
+                ground_damping,
+            } => (s0, ground_frequency_rad_per_s, ground_damping),
+        };
+        check::positive("s0", s0)?;
+        check::positive("ground_frequency_rad_per_s", wg)?;
+        check::open_closed("ground_damping", xg, 0.0, 10.0)?;
+        let (a, b) = crate::spectrum::kanai_tajimi_augmented(&self.a, &self.b, wg, xg);
+        is_hurwitz(&a).map_err(|detail| Error::Unstable {
+            system: "linear model",
+            detail,
+        })?;
+        let sigma = lyapunov(&a, &(&b * b.transpose() * (PI * s0)))?;
+        let n = self.a.nrows();
+        Ok(self
+            .outputs
+            .iter()
+            .map(|(_, c, _)| {
+                let c = c.clone().resize_vertically(n + 2, 0.0);
+                (c.transpose() * &sigma * c)[0].max(0.0).sqrt()
+            })
+            .collect())
+    }
+
     /// First-order-hold discretisation at step `dt_s`: x_{k+1} = Φ x_k + Γ1 a_k + Γ2 (a_{k+1} − a_k)/dt,
     /// from the exponential of [[A, B, 0], [0, 0, 1], [0, 0, 0]]·dt.
     pub fn discretise(&self, dt_s: f64) -> Result<Discrete> {
@@ -386,5 +439,49 @@ impl TimeHistory {
     pub fn peak(&self, name: &str) -> Option<f64> {
         self.column(name)
             .map(|c| c.iter().fold(0.0_f64, |m, v| m.max(v.abs())))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rms::{Method, System, sigmas};
+    use crate::spectrum::Spectrum;
+
+    #[test]
+    fn kanai_tajimi_in_physical_units_scales_the_non_dimensional_rms() {
+        // σ_u² = ∫ |H|² S dω; with ω = ω_s α and H_phys = H_nd/ω_s², σ_u,phys² = S0/ω_s³ σ_nd²
+        // (the non-dimensional σ at ω = 1, S0 = 1). White noise has its closed form π S0/(4ξω³).
+        let s = Structure {
+            mass_kg: 2.0e5,
+            stiffness_n_per_m: 2.0e5 * (2.0 * PI * 0.7_f64).powi(2),
+            damping_ratio: 0.05,
+        };
+        let w = s.omega_rad_per_s();
+        let m = LinearModel::new(&s, &Control::None).unwrap();
+        let s0 = 3e-3;
+        let white = m
+            .stationary_rms_under(&GroundSpectrum::WhiteNoise { s0 })
+            .unwrap()[0];
+        let exact = (PI * s0 / (4.0 * 0.05 * w.powi(3))).sqrt();
+        assert!((white / exact - 1.0).abs() < 1e-10, "{white} {exact}");
+        let kt = m
+            .stationary_rms_under(&GroundSpectrum::KanaiTajimi {
+                s0,
+                ground_frequency_rad_per_s: 1.3 * w,
+                ground_damping: 0.45,
+            })
+            .unwrap()[0];
+        let (nd, _) = sigmas(
+            &System::Sdof { xi1: 0.05 },
+            &Spectrum::KanaiTajimi {
+                ground_damping: 0.45,
+                frequency_ratio: 1.3,
+            },
+            Method::Quadrature,
+        )
+        .unwrap();
+        let expected = (s0 / w.powi(3)).sqrt() * nd;
+        assert!((kt / expected - 1.0).abs() < 1e-8, "{kt} {expected}");
     }
 }

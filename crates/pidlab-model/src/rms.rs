@@ -152,19 +152,7 @@ fn augmented(sys: &System, spectrum: &Spectrum) -> (DMatrix<f64>, DVector<f64>, 
             frequency_ratio: wg,
         } => {
             let n = a.nrows();
-            let mut aa = DMatrix::<f64>::zeros(n + 2, n + 2);
-            aa.view_mut((0, 0), (n, n)).copy_from(&a);
-            // x_g'' + 2ξ_g ω_g x_g' + ω_g² x_g = −w,  a_g = −(ω_g² x_g + 2ξ_g ω_g x_g').
-            let ag = [-wg * wg, -2.0 * xg * wg];
-            for i in 0..n {
-                aa[(i, n)] = b[i] * ag[0];
-                aa[(i, n + 1)] = b[i] * ag[1];
-            }
-            aa[(n, n + 1)] = 1.0;
-            aa[(n + 1, n)] = -wg * wg;
-            aa[(n + 1, n + 1)] = -2.0 * xg * wg;
-            let mut bb = DVector::<f64>::zeros(n + 2);
-            bb[n + 1] = -1.0;
+            let (aa, bb) = crate::spectrum::kanai_tajimi_augmented(&a, &b, wg, xg);
             let pad = |c: DVector<f64>| c.resize_vertically(n + 2, 0.0);
             (aa, bb, [pad(cu), pad(cf)])
         }

@@ -68,3 +68,30 @@ impl Spectrum {
         }
     }
 }
+
+/// The state-space model (A, b) driven by a_g, with the Kanai–Tajimi filter appended so that
+/// unit white noise w drives it (docs/model.md §6 (b)): x_g'' + 2ξ_g ω_g x_g' + ω_g² x_g = −w,
+/// a_g = −(ω_g² x_g + 2ξ_g ω_g x_g'). Returns (Ã, b̃) of n + 2 states; outputs are padded with
+/// two zeros.
+pub(crate) fn kanai_tajimi_augmented(
+    a: &nalgebra::DMatrix<f64>,
+    b: &nalgebra::DVector<f64>,
+    omega_g: f64,
+    ground_damping: f64,
+) -> (nalgebra::DMatrix<f64>, nalgebra::DVector<f64>) {
+    let (wg, xg) = (omega_g, ground_damping);
+    let n = a.nrows();
+    let mut aa = nalgebra::DMatrix::<f64>::zeros(n + 2, n + 2);
+    aa.view_mut((0, 0), (n, n)).copy_from(a);
+    let ag = [-wg * wg, -2.0 * xg * wg];
+    for i in 0..n {
+        aa[(i, n)] = b[i] * ag[0];
+        aa[(i, n + 1)] = b[i] * ag[1];
+    }
+    aa[(n, n + 1)] = 1.0;
+    aa[(n + 1, n)] = -wg * wg;
+    aa[(n + 1, n + 1)] = -2.0 * xg * wg;
+    let mut bb = nalgebra::DVector::<f64>::zeros(n + 2);
+    bb[n + 1] = -1.0;
+    (aa, bb)
+}
