@@ -82,7 +82,12 @@ fn the_far_field_set_exports_as_records_that_scenes_accept() {
         assert_eq!(rec.values_m_per_s2.len(), points, "{}", file.display());
         assert!((rec.dt_s / dt - 1.0).abs() < 1e-9, "{}", file.display());
         // The peak survives the CSV (9 significant digits written).
-        assert!((rec.peak() / pga - 1.0).abs() < 1e-8, "{}: {} vs {pga}", file.display(), rec.peak());
+        assert!(
+            (rec.peak() / pga - 1.0).abs() < 1e-8,
+            "{}: {} vs {pga}",
+            file.display(),
+            rec.peak()
+        );
         // Far-field PGAs of the set lie between 0.1 g and 1 g.
         assert!(pga > 0.98 && pga < 9.81, "{}: {pga}", file.display());
     }
@@ -98,14 +103,13 @@ fn the_far_field_set_exports_as_records_that_scenes_accept() {
         .arg(root().join("scenes/quickstart.toml"))
         .args(["--set", "excitation.kind=\"record\""])
         .arg("--set")
-        .arg(format!("excitation.path=\"{}\"", out.join("01-b.csv").display()))
+        .arg(format!(
+            "excitation.path=\"{}\"",
+            out.join("01-b.csv").display()
+        ))
         .args(["--set", "excitation.peak_m_per_s2=1.0", "--json"])
         .output()
         .unwrap();
-    assert!(
-        o.status.success(),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -1,0 +1,652 @@
+//! The calibration: the particles' equivalent coefficients over a stroke amplitude × frequency
+//! grid, as the DEM measured them, with their 95 % intervals (over the steady cycles of one
+//! packing, or over an ensemble of packings), stored as JSON with the scene's hash.
+
+use crate::interp;
+use pidlab_model::history::Structure;
+use pidlab_validate::identify::Estimate;
+use pidlab_validate::report::{EnsembleRow, Grid};
+use pidlab_validate::runs::CoefficientRow;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The calibration file's format version.
+pub const FORMAT: u32 = 1;
+
+/// Reading, checking or building a calibration failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not a calibration.
+    #[error("{path}: not a pidlab calibration: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What serde found.
+        message: String,
+    },
+    /// A value is out of range.
+    #[error("{path}: {key} = {value} is out of range: allowed {allowed}")]
+    Range {
+        /// The file (or `calibration` when built in memory).
+        path: String,
+        /// The key.
+        key: String,
+        /// The value found.
+        value: String,
+        /// The allowed range.
+        allowed: String,
+    },
+    /// The DEM runs failed.
+    #[error("calibration runs: {0}")]
+    Runs(#[from] pidlab_validate::runs::Error),
+    /// A linear solve failed.
+    #[error("linear model: {0}")]
+    Model(#[from] pidlab_model::Error),
+    /// An iteration did not converge.
+    #[error("{what} did not converge in {iterations} iterations (last change {last_change:e})")]
+    NoConvergence {
+        /// Which iteration.
+        what: &'static str,
+        /// Iterations made.
+        iterations: usize,
+        /// The last relative change.
+        last_change: f64,
+    },
+    /// The calibration does not describe the structure or device asked about.
+    #[error("{0}")]
+    Mismatch(String),
+}
+
+/// The device the calibration was made on (one PID; `count` of them act in parallel).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Device {
+    /// PIDs in parallel.
+    pub count: u32,
+    /// The flywheel's inertance (2π/P)² J_s of one PID. kg.
+    pub inertance_kg: f64,
+    /// Series stiffness of one PID, when the scene is coupled. N/m.
+    pub series_stiffness_n_per_m: Option<f64>,
+    /// Screw lead P. m.
+    pub screw_lead_m: f64,
+    /// Particles in one PID.
+    pub particles: u32,
+}
+
+/// Where the intervals come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntervalSource {
+    /// The steady cycles of one packing.
+    Cycles,
+    /// An ensemble of packings (seeds): the interval of the mean over the seeds.
+    Seeds,
+}
+
+/// One grid point: the particles' coefficients at (f, X).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// Drive frequency. Hz.
+    pub frequency_hz: f64,
+    /// Stroke amplitude X of x_d. m.
+    pub amplitude_m: f64,
+    /// m_eq (from the frequency split at this amplitude). kg.
+    pub m_eq_kg: Estimate,
+    /// c_eq. N s/m.
+    pub c_eq_n_s_per_m: Estimate,
+    /// k_eq (from the frequency split). N/m.
+    pub k_eq_n_per_m: Estimate,
+    /// Energy per cycle. J.
+    pub energy_per_cycle_j: Estimate,
+}
+
+/// The particles' equivalent coefficients at one (X, f), interpolated.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Coefficients {
+    /// m_eq. kg.
+    pub m_eq_kg: f64,
+    /// c_eq. N s/m.
+    pub c_eq_n_s_per_m: f64,
+    /// k_eq. N/m.
+    pub k_eq_n_per_m: f64,
+    /// 95 % half-width of c_eq (NaN: none). N s/m.
+    pub c_eq_ci95_n_s_per_m: f64,
+    /// 95 % half-width of m_eq (NaN: none). kg.
+    pub m_eq_ci95_kg: f64,
+    /// The point lay outside the calibrated grid and was clamped to its edge.
+    pub clamped: bool,
+}
+
+/// Anything that gives the particles' coefficients at a stroke amplitude and frequency: a
+/// [`Calibration`], or a closed form in tests.
+pub trait Particles {
+    /// The coefficients at stroke amplitude `amplitude_m` (m) and `frequency_hz` (Hz).
+    fn at(&self, amplitude_m: f64, frequency_hz: f64) -> Coefficients;
+    /// The calibrated amplitude range (m), for reporting how much of a random response lies
+    /// outside it.
+    fn amplitude_range_m(&self) -> (f64, f64);
+}
+
+/// A calibration (CAL.json).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Format version ([`FORMAT`]).
+    pub format: u32,
+    /// Scene name.
+    pub scene: String,
+    /// Scene file as given.
+    pub scene_file: String,
+    /// Hash of the scene text (with its overrides).
+    pub scene_hash: String,
+    /// The seeds the grid ran with (one: cycle intervals; several: ensemble intervals).
+    pub seeds: Vec<u64>,
+    /// Steady cycles per run.
+    pub cycles: usize,
+    /// Time step of the runs. s.
+    pub dt_s: f64,
+    /// Young's modulus of the particles. Pa.
+    pub youngs_modulus_pa: f64,
+    /// The device.
+    pub device: Device,
+    /// The scene's structure, when it is coupled.
+    pub structure: Option<Structure>,
+    /// The grid's frequencies, ascending. Hz.
+    pub frequencies_hz: Vec<f64>,
+    /// The grid's stroke amplitudes, ascending. m.
+    pub amplitudes_m: Vec<f64>,
+    /// Where the intervals come from.
+    pub interval: IntervalSource,
+    /// The points, amplitude-major, frequency-minor.
+    pub points: Vec<Point>,
+}
+
+/// What a calibration is about, besides its points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Meta {
+    /// Scene name.
+    pub scene: String,
+    /// Scene file.
+    pub scene_file: String,
+    /// Scene hash.
+    pub scene_hash: String,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// Steady cycles per run.
+    pub cycles: usize,
+    /// Time step. s.
+    pub dt_s: f64,
+    /// Young's modulus. Pa.
+    pub youngs_modulus_pa: f64,
+    /// The device.
+    pub device: Device,
+    /// The structure, when coupled.
+    pub structure: Option<Structure>,
+}
+
+fn range_err(path: &str, key: &str, value: impl std::fmt::Display, allowed: &str) -> Error {
+    Error::Range {
+        path: path.to_string(),
+        key: key.to_string(),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+impl Calibration {
+    /// From the V3 rows of one seed (cycle intervals).
+    pub fn from_rows(meta: Meta, grid: &Grid, rows: &[CoefficientRow]) -> Result<Self, Error> {
+        let points = rows
+            .iter()
+            .map(|w| Point {
+                frequency_hz: w.frequency_hz,
+                amplitude_m: w.amplitude_m,
+                m_eq_kg: Estimate {
+                    value: w.m_eq_kg,
+                    ci95: w.m_eq_ci95_kg,
+                },
+                c_eq_n_s_per_m: Estimate {
+                    value: w.c_eq_n_s_per_m,
+                    ci95: w.c_eq_ci95_n_s_per_m,
+                },
+                k_eq_n_per_m: Estimate {
+                    value: w.k_eq_n_per_m,
+                    ci95: w.k_eq_ci95_n_per_m,
+                },
+                energy_per_cycle_j: Estimate {
+                    value: w.energy_per_cycle_j,
+                    ci95: w.energy_per_cycle_ci95_j,
+                },
+            })
+            .collect();
+        Self::new(meta, grid, IntervalSource::Cycles, points)
+    }
+
+    /// From the ensemble rows over several seeds (intervals of the mean over the seeds).
+    pub fn from_ensemble(meta: Meta, grid: &Grid, rows: &[EnsembleRow]) -> Result<Self, Error> {
+        let points = rows
+            .iter()
+            .map(|e| Point {
+                frequency_hz: e.frequency_hz,
+                amplitude_m: e.amplitude_m,
+                m_eq_kg: e.m_eq_kg,
+                c_eq_n_s_per_m: e.c_eq_n_s_per_m,
+                k_eq_n_per_m: e.k_eq_n_per_m,
+                energy_per_cycle_j: e.energy_per_cycle_j,
+            })
+            .collect();
+        Self::new(meta, grid, IntervalSource::Seeds, points)
+    }
+
+    fn new(
+        meta: Meta,
+        grid: &Grid,
+        interval: IntervalSource,
+        points: Vec<Point>,
+    ) -> Result<Self, Error> {
+        let c = Self {
+            format: FORMAT,
+            scene: meta.scene,
+            scene_file: meta.scene_file,
+            scene_hash: meta.scene_hash,
+            seeds: meta.seeds,
+            cycles: meta.cycles,
+            dt_s: meta.dt_s,
+            youngs_modulus_pa: meta.youngs_modulus_pa,
+            device: meta.device,
+            structure: meta.structure,
+            frequencies_hz: grid.frequencies_hz.clone(),
+            amplitudes_m: grid.amplitudes_m.clone(),
+            interval,
+            points,
+        };
+        c.check("calibration")?;
+        Ok(c)
+    }
+
+    /// Checks the grid (ascending, positive, complete, finite values); `path` names the file in
+    /// the error.
+    pub fn check(&self, path: &str) -> Result<(), Error> {
+        if self.format != FORMAT {
+            return Err(range_err(path, "format", self.format, &FORMAT.to_string()));
+        }
+        let ascending = |v: &[f64]| v.windows(2).all(|w| w[0] < w[1]);
+        if self.frequencies_hz.len() < 2
+            || !ascending(&self.frequencies_hz)
+            || self
+                .frequencies_hz
+                .iter()
+                .any(|f| !(f.is_finite() && *f > 0.0))
+        {
+            return Err(range_err(
+                path,
+                "frequencies_hz",
+                format!("{:?}", self.frequencies_hz),
+                "at least two, positive, strictly ascending",
+            ));
+        }
+        if self.amplitudes_m.is_empty()
+            || !ascending(&self.amplitudes_m)
+            || self
+                .amplitudes_m
+                .iter()
+                .any(|x| !(x.is_finite() && *x > 0.0))
+        {
+            return Err(range_err(
+                path,
+                "amplitudes_m",
+                format!("{:?}", self.amplitudes_m),
+                "at least one, positive, strictly ascending",
+            ));
+        }
+        let n = self.frequencies_hz.len() * self.amplitudes_m.len();
+        if self.points.len() != n {
+            return Err(range_err(
+                path,
+                "points",
+                format!("{} points", self.points.len()),
+                &format!("{n} (every amplitude × frequency of the grid, amplitude-major)"),
+            ));
+        }
+        for (k, p) in self.points.iter().enumerate() {
+            let (j, i) = (k / self.frequencies_hz.len(), k % self.frequencies_hz.len());
+            if p.frequency_hz != self.frequencies_hz[i] || p.amplitude_m != self.amplitudes_m[j] {
+                return Err(range_err(
+                    path,
+                    &format!("points[{k}]"),
+                    format!("(f = {}, X = {})", p.frequency_hz, p.amplitude_m),
+                    &format!(
+                        "(f = {}, X = {}): amplitude-major, frequency-minor",
+                        self.frequencies_hz[i], self.amplitudes_m[j]
+                    ),
+                ));
+            }
+            for (key, v) in [
+                ("m_eq_kg", p.m_eq_kg.value),
+                ("c_eq_n_s_per_m", p.c_eq_n_s_per_m.value),
+                ("k_eq_n_per_m", p.k_eq_n_per_m.value),
+            ] {
+                if !v.is_finite() {
+                    return Err(range_err(path, &format!("points[{k}].{key}"), v, "finite"));
+                }
+            }
+        }
+        if !(self.device.inertance_kg.is_finite() && self.device.inertance_kg > 0.0) {
+            return Err(range_err(
+                path,
+                "device.inertance_kg",
+                self.device.inertance_kg,
+                "> 0",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Reads and checks a calibration file.
+    pub fn read(path: &Path) -> Result<Self, Error> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let c: Self = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            path: p.clone(),
+            message: e.to_string(),
+        })?;
+        c.check(&p)?;
+        Ok(c)
+    }
+
+    /// Writes the calibration as pretty JSON.
+    pub fn write(&self, path: &Path) -> Result<(), Error> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Parse {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        std::fs::write(path, text).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+
+    /// A value over the grid at (X, f): monotone cubic (PCHIP) in ln f at each amplitude, then
+    /// in ln X across the amplitudes (the axes on which power laws such as 1/(ωX) are
+    /// straightest); both clamped at the grid's edges (shape-preserving: no
+    /// overshoot between grid points, monotone where the data are).
+    fn interpolate(&self, amplitude_m: f64, frequency_hz: f64, g: &dyn Fn(&Point) -> f64) -> f64 {
+        let nf = self.frequencies_hz.len();
+        let lf: Vec<f64> = self.frequencies_hz.iter().map(|f| f.ln()).collect();
+        let along_f: Vec<f64> = self
+            .points
+            .chunks(nf)
+            .map(|row| {
+                let v: Vec<f64> = row.iter().map(g).collect();
+                interp::pchip(&lf, &v, frequency_hz.max(f64::MIN_POSITIVE).ln())
+            })
+            .collect();
+        let lx: Vec<f64> = self.amplitudes_m.iter().map(|x| x.ln()).collect();
+        interp::pchip(&lx, &along_f, amplitude_m.max(f64::MIN_POSITIVE).ln())
+    }
+}
+
+impl Particles for Calibration {
+    fn at(&self, amplitude_m: f64, frequency_hz: f64) -> Coefficients {
+        let (x0, x1) = self.amplitude_range_m();
+        let (f0, f1) = (
+            self.frequencies_hz[0],
+            self.frequencies_hz[self.frequencies_hz.len() - 1],
+        );
+        let ci = |e: Estimate| if e.ci95.is_finite() { e.ci95 } else { f64::NAN };
+        Coefficients {
+            m_eq_kg: self.interpolate(amplitude_m, frequency_hz, &|p| p.m_eq_kg.value),
+            c_eq_n_s_per_m: self
+                .interpolate(amplitude_m, frequency_hz, &|p| p.c_eq_n_s_per_m.value),
+            k_eq_n_per_m: self.interpolate(amplitude_m, frequency_hz, &|p| p.k_eq_n_per_m.value),
+            c_eq_ci95_n_s_per_m: self
+                .interpolate(amplitude_m, frequency_hz, &|p| ci(p.c_eq_n_s_per_m)),
+            m_eq_ci95_kg: self.interpolate(amplitude_m, frequency_hz, &|p| ci(p.m_eq_kg)),
+            clamped: amplitude_m < x0 * (1.0 - 1e-12)
+                || amplitude_m > x1 * (1.0 + 1e-12)
+                || frequency_hz < f0 * (1.0 - 1e-12)
+                || frequency_hz > f1 * (1.0 + 1e-12),
+        }
+    }
+
+    fn amplitude_range_m(&self) -> (f64, f64) {
+        (
+            self.amplitudes_m[0],
+            self.amplitudes_m[self.amplitudes_m.len() - 1],
+        )
+    }
+}
+
+/// Calibrates a scene's damper on its DEM: the validator's V3 grid (one settled bed, every point
+/// in parallel) for one seed, or for `seeds` (each its own packing) with the intervals over
+/// the seeds. `progress` is called once per finished run.
+pub fn calibrate(
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+    grid: &Grid,
+    seeds: &[u64],
+    progress: &(dyn Fn() + Sync),
+) -> Result<Calibration, Error> {
+    let meta = meta(loaded, valid, seeds.to_vec(), grid.cycles);
+    if seeds.len() >= 2 {
+        let rows =
+            pidlab_validate::report::ensemble(&valid.sim, valid.settle_s, grid, seeds, progress)?;
+        Calibration::from_ensemble(meta, grid, &rows)
+    } else {
+        let mut cfg = valid.sim.clone();
+        if let Some(&s) = seeds.first() {
+            cfg.seed = s;
+        }
+        let (rows, _) = pidlab_validate::runs::coefficients(
+            &cfg,
+            valid.settle_s,
+            &grid.frequencies_hz,
+            &grid.amplitudes_m,
+            grid.cycles,
+            progress,
+        )?;
+        Calibration::from_rows(meta, grid, &rows)
+    }
+}
+
+/// The calibration's description of a scene (for rows computed elsewhere, e.g. a sharded
+/// sweep).
+pub fn meta(
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+    seeds: Vec<u64>,
+    cycles: usize,
+) -> Meta {
+    let scene = &loaded.scene;
+    let structure = scene.structure.as_ref().map(|s| Structure {
+        mass_kg: s.mass_kg,
+        stiffness_n_per_m: s.stiffness_n_per_m,
+        damping_ratio: s.damping_ratio,
+    });
+    let dt_s = pidlab_validate::runs::grid_config(&valid.sim, &[(1.0, 1e-3)])
+        .ok()
+        .and_then(|c| match c.solver.time_step {
+            pidlab_dem::TimeStep::Fixed { dt_s } => Some(dt_s),
+            pidlab_dem::TimeStep::Auto { .. } => None,
+        })
+        .unwrap_or(valid.derived.dt_s);
+    Meta {
+        scene: scene.name.clone(),
+        scene_file: loaded.file.clone(),
+        scene_hash: loaded.hash(),
+        seeds: if seeds.is_empty() {
+            vec![valid.sim.seed]
+        } else {
+            seeds
+        },
+        cycles,
+        dt_s,
+        youngs_modulus_pa: scene.particles.youngs_modulus_pa,
+        device: Device {
+            count: scene.damper.count,
+            inertance_kg: valid.sim.inertance_kg(),
+            series_stiffness_n_per_m: scene.damper.series_stiffness_n_per_m,
+            screw_lead_m: valid.sim.screw_lead_m,
+            particles: valid.sim.species.iter().map(|s| s.count).sum(),
+        },
+        structure,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pidlab_validate::identify::identify_harmonic;
+    use pidlab_validate::runs::{ForceLoop, PointResult, assemble};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    use std::f64::consts::PI;
+
+    /// F = m0 ẍ + k0 x + c1 ẋ + F_f sign(ẋ) (+ noise): m_eq = m0, k_eq = k0 and c_eq = c1 +
+    /// 4F_f/(πωX) exactly (the describing function of the Coulomb term).
+    const M0: f64 = 40.0;
+    const K0: f64 = 900.0;
+    const C1: f64 = 150.0;
+    const FF: f64 = 2.0;
+
+    fn exact_c(x: f64, f: f64) -> f64 {
+        C1 + 4.0 * FF / (PI * 2.0 * PI * f * x)
+    }
+
+    fn synthetic_calibration(noise: f64, seed: u64) -> Calibration {
+        let freqs = vec![1.0, 2.0, 3.0, 4.0];
+        let amps = vec![2e-4, 4e-4, 8e-4, 1.6e-3];
+        let grid = Grid::new(freqs.clone(), amps.clone(), 6).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut done = Vec::new();
+        for &x in &amps {
+            for &f in &freqs {
+                let w = 2.0 * PI * f;
+                let dt = 1.0 / f / 500.0;
+                let n = pidlab_validate::runs::steps_for(6, f, dt);
+                let amp_f = FF + (C1 * w * x).abs();
+                let nd = Normal::new(0.0, noise * amp_f).unwrap();
+                let (mut xs, mut vs, mut a_s, mut fs) = (vec![], vec![], vec![], vec![]);
+                for i in 0..n {
+                    let t = i as f64 * dt;
+                    let (s, c) = (w * t).sin_cos();
+                    let (xx, vv, aa) = (x * s, x * w * c, -x * w * w * s);
+                    xs.push(xx);
+                    vs.push(vv);
+                    a_s.push(aa);
+                    fs.push(M0 * aa + K0 * xx + C1 * vv + FF * vv.signum() + nd.sample(&mut rng));
+                }
+                let id = identify_harmonic(w, x, dt, &xs, &vs, &a_s, &fs, 2).unwrap();
+                done.push(PointResult {
+                    identification: id,
+                    cycle: ForceLoop {
+                        frequency_hz: f,
+                        amplitude_m: x,
+                        t_s: vec![],
+                        x_m: vec![],
+                        force_n: vec![],
+                        mean_x_m: vec![],
+                        mean_force_n: vec![],
+                    },
+                });
+            }
+        }
+        let (rows, _) = assemble(&freqs, &amps, done).unwrap();
+        let meta = Meta {
+            scene: "synthetic".into(),
+            scene_file: "-".into(),
+            scene_hash: "0".into(),
+            seeds: vec![seed],
+            cycles: 6,
+            dt_s: 1e-3,
+            youngs_modulus_pa: 1e8,
+            device: Device {
+                count: 1,
+                inertance_kg: 1000.0,
+                series_stiffness_n_per_m: Some(1e6),
+                screw_lead_m: 0.01,
+                particles: 0,
+            },
+            structure: None,
+        };
+        Calibration::from_rows(meta, &grid, &rows).unwrap()
+    }
+
+    #[test]
+    fn the_calibration_recovers_a_synthetic_damper_whose_coefficients_are_known() {
+        // Noiseless: on the grid c_eq comes back to 1e-4 and m_eq to 1e-3 (a square wave
+        // sampled 500 times a cycle: its switching samples carry the error), k_eq to 3 %
+        // (900 N/m is found as the intercept of k − mω², whose mω² reaches 25 kN/m at 4 Hz: 3 %
+        // of k_eq is 1e-3 of the dynamic stiffness); between grid points the PCHIP of a 1/(fX)
+        // law on a doubling grid stays within 2.5 % (1.9 % measured; the DEM's own cycle
+        // intervals are 3–10 %).
+        let cal = synthetic_calibration(0.0, 1);
+        for p in &cal.points {
+            let c = exact_c(p.amplitude_m, p.frequency_hz);
+            assert!(
+                (p.c_eq_n_s_per_m.value / c - 1.0).abs() < 1e-4,
+                "{p:?} vs {c}"
+            );
+            assert!((p.m_eq_kg.value / M0 - 1.0).abs() < 1e-3, "{p:?}");
+            assert!((p.k_eq_n_per_m.value / K0 - 1.0).abs() < 0.03, "{p:?}");
+        }
+        let mut worst = 0.0_f64;
+        for x in [2.5e-4, 3e-4, 5.7e-4, 1.1e-3, 1.5e-3] {
+            for f in [1.2, 1.5, 2.5, 3.3, 3.9] {
+                let c = cal.at(x, f);
+                assert!(!c.clamped);
+                worst = worst.max((c.c_eq_n_s_per_m / exact_c(x, f) - 1.0).abs());
+                assert!((c.m_eq_kg / M0 - 1.0).abs() < 1e-3);
+            }
+        }
+        eprintln!("worst off-grid c_eq error {worst:.2e}");
+        assert!(worst < 0.025, "{worst}");
+        // Outside the grid: clamped to the edge and said to be.
+        let c = cal.at(1e-4, 2.0);
+        assert!(c.clamped);
+        assert!((c.c_eq_n_s_per_m / exact_c(2e-4, 2.0) - 1.0).abs() < 1e-4);
+        // With 5 % force noise the 95 % intervals hold the truth at (nearly) every point.
+        let cal = synthetic_calibration(0.05, 7);
+        let misses = cal
+            .points
+            .iter()
+            .filter(|p| {
+                (p.c_eq_n_s_per_m.value - exact_c(p.amplitude_m, p.frequency_hz)).abs()
+                    > p.c_eq_n_s_per_m.ci95
+            })
+            .count();
+        eprintln!("{misses} of 16 c_eq intervals missed the truth");
+        assert!(misses <= 4, "{misses}");
+        // It survives a round trip through its file.
+        let path = std::env::temp_dir().join(format!("pidlab-cal-{}.json", std::process::id()));
+        cal.write(&path).unwrap();
+        let back = Calibration::read(&path).unwrap();
+        assert_eq!(back, cal);
+        let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn a_broken_file_names_the_key_and_the_allowed_range() {
+        let mut cal = synthetic_calibration(0.0, 1);
+        cal.points[5].c_eq_n_s_per_m.value = f64::NAN;
+        let e = cal.check("CAL.json").unwrap_err().to_string();
+        assert!(
+            e.contains("CAL.json") && e.contains("points[5].c_eq_n_s_per_m"),
+            "{e}"
+        );
+        let mut cal = synthetic_calibration(0.0, 1);
+        cal.amplitudes_m.swap(0, 1);
+        let e = cal.check("CAL.json").unwrap_err().to_string();
+        assert!(e.contains("amplitudes_m") && e.contains("ascending"), "{e}");
+    }
+}

@@ -1,0 +1,17 @@
+//! The equivalent model of a PID calibrated on its DEM (docs/calibration.md).
+//!
+//! - [`calibration`]: m_eq, c_eq, k_eq of the particles over a stroke amplitude × frequency grid
+//!   with their intervals, stored with the scene's hash, interpolated monotonically in
+//!   amplitude ([`Calibration::at`]); built from the validator's V3 grid ([`calibrate`]).
+//! - [`linearise`]: equivalent linearisation with it: harmonic input (the stroke amplitude
+//!   iterated until the coefficients and the response agree) and stationary random input
+//!   (Gaussian statistical linearisation through the harmonic coefficients, iterated to a
+//!   fixed point on the exact stationary RMS of `pidlab-model`).
+//! - [`interp`]: the monotone (PCHIP) and linear interpolation it uses.
+#![warn(missing_docs)]
+
+pub mod calibration;
+pub mod interp;
+pub mod linearise;
+
+pub use calibration::{Calibration, Coefficients, Error, Particles, calibrate};

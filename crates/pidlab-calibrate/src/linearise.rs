@@ -1,0 +1,444 @@
+//! Equivalent linearisation of the SDOF-PID with the particles' calibrated coefficients.
+//!
+//! **Harmonic input** a_g = A sin ωt (the describing-function, or Krylov–Bogoliubov, equivalent
+//! linearisation: Caughey, J. Appl. Mech. 27, 1960): the particles' coefficients at the stroke
+//! amplitude X, the exact steady response of the linear SDOF-PID with them gives a new X, and
+//! the two are iterated until they agree ([`harmonic`]).
+//!
+//! **Stationary random input** (Gaussian statistical linearisation: Caughey, JASA 35, 1963;
+//! Roberts & Spanos, *Random Vibration and Statistical Linearization*, 2003, ch. 5): the
+//! equivalent coefficient minimises the mean-square error for a Gaussian stroke, c = E[ẋ F]/σ_ẋ²
+//! (and likewise for the in-phase terms). A narrow-band Gaussian stroke is x = X sin φ with X
+//! Rayleigh-distributed and φ uniform, and averaging over φ gives the harmonic coefficient, so
+//! c_stat(σ) = E[c_h(X) X²]/E[X²] over X ~ Rayleigh(σ): the calibrated harmonic coefficients
+//! averaged with weight X³ e^(−X²/2σ²) ([`gaussian_equivalent`]), at the stroke's mean
+//! frequency σ_ẋ/(2π σ_x). For a Coulomb damper this gives Caughey's √(2/π) F/σ_ẋ exactly (a
+//! test), where taking the harmonic coefficient at the RMS stroke (X = √2 σ) would be 13 % high.
+//! σ comes from the exact stationary solution (Lyapunov) of `pidlab-model`, and the fixed point
+//! is iterated ([`stochastic`]).
+
+use crate::calibration::{Coefficients, Error, Particles};
+use nalgebra::Complex;
+use pidlab_model::history::{Control, GroundSpectrum, LinearModel, PidDevice, Structure};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// The structure and its PIDs, less the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pid {
+    /// The structure.
+    pub structure: Structure,
+    /// PIDs in parallel.
+    pub count: u32,
+    /// The flywheel's inertance of one PID. kg.
+    pub inertance_kg: f64,
+    /// Series stiffness of one PID. N/m.
+    pub series_stiffness_n_per_m: f64,
+}
+
+impl Pid {
+    /// The linear device with the particles' coefficients added. A negative identified c_eq or
+    /// k_eq (within its interval of zero) is taken as zero; the caller reports it.
+    pub fn device(&self, c: &Coefficients) -> PidDevice {
+        PidDevice {
+            count: self.count,
+            inertance_kg: self.inertance_kg + c.m_eq_kg.max(0.0),
+            damping_n_s_per_m: c.c_eq_n_s_per_m.max(0.0),
+            stiffness_n_per_m: c.k_eq_n_per_m.max(0.0),
+            series_stiffness_n_per_m: self.series_stiffness_n_per_m,
+        }
+    }
+
+    /// Steady complex amplitudes (U, X_d) under a_g = A e^(iωt) of the linear SDOF-PID with the
+    /// device `d`:
+    /// [k + n k_s − ω² m + iωc] U − n k_s X_d = −m A,
+    /// −k_s U + [k_s + k_d − ω² m_in + iωc_d] X_d = 0.
+    pub fn steady(&self, d: &PidDevice, omega: f64, a: f64) -> (Complex<f64>, Complex<f64>) {
+        let s = &self.structure;
+        let n = f64::from(d.count);
+        let ks = d.series_stiffness_n_per_m;
+        let i = Complex::new(0.0, 1.0);
+        let d11 = Complex::new(
+            s.stiffness_n_per_m + n * ks - omega * omega * s.mass_kg,
+            0.0,
+        ) + i * omega * s.damping_n_s_per_m();
+        let d22 = Complex::new(
+            ks + d.stiffness_n_per_m - omega * omega * d.inertance_kg,
+            0.0,
+        ) + i * omega * d.damping_n_s_per_m;
+        let u = Complex::new(-s.mass_kg * a, 0.0) / (d11 - n * ks * ks / d22);
+        (u, u * ks / d22)
+    }
+}
+
+/// Iterates X ← g(X) in ln X with under-relaxation (halved whenever the change grows) until the
+/// relative change is below 1e-10. Returns (X, iterations).
+pub fn fixed_point(
+    what: &'static str,
+    x0: f64,
+    g: &mut dyn FnMut(f64) -> Result<f64, Error>,
+) -> Result<(f64, usize), Error> {
+    let mut x = x0;
+    let mut beta: f64 = 1.0;
+    let mut last = f64::INFINITY;
+    for it in 1..=2000 {
+        let y = g(x)?;
+        if !(y.is_finite() && y > 0.0) {
+            return Err(Error::Mismatch(format!(
+                "{what}: the response {y} is not positive and finite"
+            )));
+        }
+        let change = (y / x).ln().abs();
+        if change < 1e-10 {
+            return Ok((y, it));
+        }
+        if change >= last {
+            beta = (beta * 0.5).max(1e-3);
+        }
+        last = change;
+        x = (x.ln() + beta * (y / x).ln()).exp();
+    }
+    Err(Error::NoConvergence {
+        what,
+        iterations: 2000,
+        last_change: last,
+    })
+}
+
+/// The harmonic equivalent linearisation at one excitation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HarmonicSolution {
+    /// Ground frequency. Hz.
+    pub frequency_hz: f64,
+    /// Ground amplitude A. m/s².
+    pub ground_amplitude_m_per_s2: f64,
+    /// Steady stroke amplitude |X_d|. m.
+    pub stroke_amplitude_m: f64,
+    /// Steady structure amplitude |U|. m.
+    pub u_amplitude_m: f64,
+    /// The particles' coefficients at the stroke amplitude.
+    pub coefficients: Coefficients,
+    /// Iterations to the fixed point.
+    pub iterations: usize,
+}
+
+/// Harmonic equivalent linearisation of the SDOF-PID under a_g = A sin(2πft): starts from the
+/// stroke of the inertance-only device and iterates X_d to the fixed point. With several fixed
+/// points (a jump) this finds the one reached from that start.
+pub fn harmonic(
+    pid: &Pid,
+    particles: &dyn Particles,
+    ground_amplitude_m_per_s2: f64,
+    frequency_hz: f64,
+) -> Result<HarmonicSolution, Error> {
+    let w = 2.0 * PI * frequency_hz;
+    let a = ground_amplitude_m_per_s2;
+    let bare = Coefficients {
+        m_eq_kg: 0.0,
+        c_eq_n_s_per_m: 0.0,
+        k_eq_n_per_m: 0.0,
+        c_eq_ci95_n_s_per_m: f64::NAN,
+        m_eq_ci95_kg: f64::NAN,
+        clamped: false,
+    };
+    let (_, xd0) = pid.steady(&pid.device(&bare), w, a);
+    let (x, iterations) = fixed_point("harmonic equivalent linearisation", xd0.norm(), &mut |x| {
+        let c = particles.at(x, frequency_hz);
+        Ok(pid.steady(&pid.device(&c), w, a).1.norm())
+    })?;
+    let c = particles.at(x, frequency_hz);
+    let (u, xd) = pid.steady(&pid.device(&c), w, a);
+    Ok(HarmonicSolution {
+        frequency_hz,
+        ground_amplitude_m_per_s2: a,
+        stroke_amplitude_m: xd.norm(),
+        u_amplitude_m: u.norm(),
+        coefficients: c,
+        iterations,
+    })
+}
+
+/// The Gaussian (statistical) equivalent of the harmonic coefficients for a stroke of RMS
+/// `sigma_m` at `frequency_hz`: each coefficient averaged over X ~ Rayleigh(σ) with weight X²
+/// (Simpson over X/σ ∈ [0, 8], 800 intervals; the weight beyond 8σ is e^(−32)). Returns the
+/// coefficients and the share of the weight that lies outside the calibrated amplitudes (where
+/// the calibration is clamped).
+pub fn gaussian_equivalent(
+    particles: &dyn Particles,
+    sigma_m: f64,
+    frequency_hz: f64,
+) -> (Coefficients, f64) {
+    let n = 800;
+    let top = 8.0;
+    let h = top / n as f64;
+    let (x0, x1) = particles.amplitude_range_m();
+    let (mut sm, mut sc, mut sk, mut w_all, mut w_out) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut cc, mut cm) = (0.0, 0.0);
+    for k in 1..=n {
+        let s = k as f64 * h;
+        let simpson = if k == n {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        // E[X²] = 2σ²: the normalised weight s³ e^(−s²/2) / 2 integrates to 1.
+        let w = simpson * h / 3.0 * s * s * s * (-0.5 * s * s).exp() / 2.0;
+        let x = s * sigma_m;
+        let c = particles.at(x, frequency_hz);
+        sm += w * c.m_eq_kg;
+        sc += w * c.c_eq_n_s_per_m;
+        sk += w * c.k_eq_n_per_m;
+        if c.c_eq_ci95_n_s_per_m.is_finite() {
+            cc += w * c.c_eq_ci95_n_s_per_m;
+        }
+        if c.m_eq_ci95_kg.is_finite() {
+            cm += w * c.m_eq_ci95_kg;
+        }
+        w_all += w;
+        if x < x0 || x > x1 {
+            w_out += w;
+        }
+    }
+    (
+        Coefficients {
+            m_eq_kg: sm / w_all,
+            c_eq_n_s_per_m: sc / w_all,
+            k_eq_n_per_m: sk / w_all,
+            c_eq_ci95_n_s_per_m: cc / w_all,
+            m_eq_ci95_kg: cm / w_all,
+            clamped: w_out > 0.0,
+        },
+        w_out / w_all,
+    )
+}
+
+/// The stochastic equivalent linearisation at one spectrum.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StochasticSolution {
+    /// σ of the structure displacement u. m.
+    pub sigma_u_m: f64,
+    /// σ of the stroke x_d. m.
+    pub sigma_xd_m: f64,
+    /// σ of the stroke velocity. m/s.
+    pub sigma_vd_m_per_s: f64,
+    /// The stroke's mean frequency σ_ẋ/(2π σ_x). Hz.
+    pub stroke_frequency_hz: f64,
+    /// The Gaussian equivalent coefficients.
+    pub coefficients: Coefficients,
+    /// Share of the Rayleigh weight outside the calibrated amplitudes.
+    pub weight_outside_calibration: f64,
+    /// σ_u of the uncontrolled structure. m.
+    pub sigma_u_uncontrolled_m: f64,
+    /// γ_U = σ_u / σ_u,uncontrolled.
+    pub gamma_u: f64,
+    /// Iterations to the fixed point.
+    pub iterations: usize,
+}
+
+/// Statistical equivalent linearisation of the SDOF-PID under a stationary ground spectrum:
+/// σ_xd iterated to the fixed point of σ_xd = σ(coefficients(σ_xd)), σ from the exact
+/// stationary solution.
+pub fn stochastic(
+    pid: &Pid,
+    particles: &dyn Particles,
+    spectrum: &GroundSpectrum,
+) -> Result<StochasticSolution, Error> {
+    let rms = |c: &Coefficients| -> Result<(f64, f64, f64), Error> {
+        let m = LinearModel::new(&pid.structure, &Control::Pid(pid.device(c)))?;
+        let names = m.output_names();
+        let r = m.stationary_rms_under(spectrum)?;
+        let col = |n: &str| {
+            names
+                .iter()
+                .position(|x| *x == n)
+                .map(|i| r[i])
+                .ok_or_else(|| Error::Mismatch(format!("linear model has no output {n}")))
+        };
+        Ok((col("u")?, col("xd")?, col("vd")?))
+    };
+    let bare = Coefficients {
+        m_eq_kg: 0.0,
+        c_eq_n_s_per_m: 0.0,
+        k_eq_n_per_m: 0.0,
+        c_eq_ci95_n_s_per_m: f64::NAN,
+        m_eq_ci95_kg: f64::NAN,
+        clamped: false,
+    };
+    // Start from the inertance-only device with a small damping (a bare inerter on an undamped
+    // branch is still stable through the structure's own damping).
+    let (_, sx0, sv0) = rms(&bare)?;
+    let mut freq = sv0 / (2.0 * PI * sx0);
+    let (sigma, iterations) = fixed_point("statistical equivalent linearisation", sx0, &mut |s| {
+        let (c, _) = gaussian_equivalent(particles, s, freq);
+        let (_, sx, sv) = rms(&c)?;
+        freq = sv / (2.0 * PI * sx);
+        Ok(sx)
+    })?;
+    let (c, outside) = gaussian_equivalent(particles, sigma, freq);
+    let (su, sx, sv) = rms(&c)?;
+    let unc = LinearModel::new(&pid.structure, &Control::None)?.stationary_rms_under(spectrum)?;
+    Ok(StochasticSolution {
+        sigma_u_m: su,
+        sigma_xd_m: sx,
+        sigma_vd_m_per_s: sv,
+        stroke_frequency_hz: sv / (2.0 * PI * sx),
+        coefficients: c,
+        weight_outside_calibration: outside,
+        sigma_u_uncontrolled_m: unc[0],
+        gamma_u: su / unc[0],
+        iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Coulomb damper F_f sign(ẋ) with mass m0 and stiffness k0 in phase: the harmonic
+    /// coefficients c_h = 4F_f/(πωX) (the describing function), m0, k0.
+    struct Coulomb {
+        force_n: f64,
+        m0: f64,
+        k0: f64,
+    }
+
+    impl Particles for Coulomb {
+        fn at(&self, x: f64, f: f64) -> Coefficients {
+            Coefficients {
+                m_eq_kg: self.m0,
+                c_eq_n_s_per_m: 4.0 * self.force_n / (PI * 2.0 * PI * f * x),
+                k_eq_n_per_m: self.k0,
+                c_eq_ci95_n_s_per_m: f64::NAN,
+                m_eq_ci95_kg: f64::NAN,
+                clamped: false,
+            }
+        }
+        fn amplitude_range_m(&self) -> (f64, f64) {
+            (0.0, f64::INFINITY)
+        }
+    }
+
+    #[test]
+    fn harmonic_fixed_point_reproduces_den_hartogs_equivalent_coulomb_sdof() {
+        // m ẍ + k x + F_f sign(ẋ) = F0 sin ωt, linearised with c = 4F_f/(πωX): the closed form
+        // X = √(F0² − (4F_f/π)²) / |k − mω²| (Den Hartog, Trans. ASME 53, 1931, the equivalent
+        // viscous solution). The fixed point must give it to 1e-9.
+        let (m, k, ff, f0) = (2.0, 800.0, 3.0, 10.0);
+        let cd = Coulomb {
+            force_n: ff,
+            m0: 0.0,
+            k0: 0.0,
+        };
+        for f in [1.5, 2.9, 4.4] {
+            let w: f64 = 2.0 * PI * f;
+            let exact = (f0 * f0 - (4.0 * ff / PI).powi(2)).sqrt() / (k - m * w * w).abs();
+            let (x, it) = fixed_point("coulomb", 1e-3, &mut |x| {
+                let c = cd.at(x, f).c_eq_n_s_per_m;
+                Ok(f0 / ((k - m * w * w).powi(2) + (c * w).powi(2)).sqrt())
+            })
+            .unwrap();
+            assert!(
+                (x / exact - 1.0).abs() < 1e-9,
+                "f {f}: {x} vs {exact} ({it} iterations)"
+            );
+        }
+    }
+
+    #[test]
+    fn gaussian_equivalent_of_coulomb_is_caughey_and_the_white_noise_sdof_closes() {
+        // Caughey (1963): for F_f sign(ẋ) under a Gaussian velocity, c = √(2/π) F_f/σ_ẋ. The
+        // Rayleigh average of the describing function gives it to the quadrature's accuracy.
+        let cd = Coulomb {
+            force_n: 3.0,
+            m0: 0.0,
+            k0: 0.0,
+        };
+        let (sigma, f) = (2e-3, 1.7);
+        let sv = 2.0 * PI * f * sigma;
+        let (c, out) = gaussian_equivalent(&cd, sigma, f);
+        let caughey = (2.0 / PI).sqrt() * 3.0 / sv;
+        assert!(
+            (c.c_eq_n_s_per_m / caughey - 1.0).abs() < 1e-6,
+            "{c:?} vs {caughey}"
+        );
+        assert_eq!(out, 0.0);
+        // At the RMS stroke instead (X = √2 σ) the harmonic coefficient is 4/(π√2)/√(2/π) =
+        // 2/√π ≈ 1.128 times Caughey's: the 13 % the Rayleigh average removes.
+        let at_rms = cd.at(2f64.sqrt() * sigma, f).c_eq_n_s_per_m;
+        assert!((at_rms / caughey - 2.0 / PI.sqrt()).abs() < 1e-12);
+        // SDOF m ẍ + c0 ẋ + k x + F_f sign(ẋ) = −m a_g, a_g white (one-sided S0): with the
+        // linear σ_ẋ² = π S0 m / (2 (c0 + c)) and c = √(2/π) F_f/σ_ẋ the fixed point solves
+        // c0 σ² + √(2/π) F_f σ − π S0 m/2 = 0.
+        let (m, k, c0, ff, s0): (f64, f64, f64, f64, f64) = (50.0, 2.0e4, 20.0, 3.0, 2e-3);
+        let wn = (k / m).sqrt();
+        let a = c0;
+        let b = (2.0 / PI).sqrt() * ff;
+        let cc = -PI * s0 * m / 2.0;
+        let exact_sv = (-b + (b * b - 4.0 * a * cc).sqrt()) / (2.0 * a);
+        let cd = Coulomb {
+            force_n: ff,
+            m0: 0.0,
+            k0: 0.0,
+        };
+        // The SDOF's displacement and velocity RMS are σ_ẋ/ω_n and σ_ẋ: the mean frequency of x
+        // is ω_n/2π.
+        let (sx, _) = fixed_point("coulomb white noise", 1e-3, &mut |sx| {
+            let (c, _) = gaussian_equivalent(&cd, sx, wn / (2.0 * PI));
+            let sv = (PI * s0 * m / (2.0 * (c0 + c.c_eq_n_s_per_m))).sqrt();
+            Ok(sv / wn)
+        })
+        .unwrap();
+        assert!(
+            (sx * wn / exact_sv - 1.0).abs() < 1e-6,
+            "{} vs {exact_sv}",
+            sx * wn
+        );
+    }
+
+    #[test]
+    fn the_pid_steady_amplitude_is_the_linear_models_steady_state() {
+        // Constant coefficients: the complex solve against the time history of pidlab-model's
+        // exact integrator after the transient has died out (20 % structure damping, 60 s).
+        let pid = Pid {
+            structure: Structure {
+                mass_kg: 1.0e4,
+                stiffness_n_per_m: 1.0e4 * (2.0 * PI).powi(2),
+                damping_ratio: 0.2,
+            },
+            count: 2,
+            inertance_kg: 200.0,
+            series_stiffness_n_per_m: 2.0e4,
+        };
+        let c = Coefficients {
+            m_eq_kg: 30.0,
+            c_eq_n_s_per_m: 900.0,
+            k_eq_n_per_m: 1500.0,
+            c_eq_ci95_n_s_per_m: f64::NAN,
+            m_eq_ci95_kg: f64::NAN,
+            clamped: false,
+        };
+        let (f, a) = (1.1, 0.3);
+        let w = 2.0 * PI * f;
+        let (u, xd) = pid.steady(&pid.device(&c), w, a);
+        let dt = 1e-3;
+        let ag: Vec<f64> = (0..60_000).map(|k| a * (w * k as f64 * dt).sin()).collect();
+        let h = LinearModel::new(&pid.structure, &Control::Pid(pid.device(&c)))
+            .unwrap()
+            .simulate(dt, &ag)
+            .unwrap();
+        let tail = |name: &str| {
+            h.column(name).unwrap()[50_000..]
+                .iter()
+                .fold(0.0_f64, |m, v| m.max(v.abs()))
+        };
+        assert!(
+            (tail("u") / u.norm() - 1.0).abs() < 1e-4,
+            "{} {}",
+            tail("u"),
+            u.norm()
+        );
+        assert!((tail("xd") / xd.norm() - 1.0).abs() < 1e-4);
+    }
+}
