@@ -459,6 +459,65 @@ pub fn calibrate(
     }
 }
 
+/// A grid that covers what the scene's structure asks of the damper: for a coupled scene, the
+/// frequencies 0.6–1.6 × the structure's (5, geometric) and the stroke amplitudes 0.25–4 × the
+/// inertance-only device's stroke (√2 σ_xd under the scene's stationary spectrum, or its
+/// steady amplitude under a harmonic motion; 5, geometric); otherwise 1–4 Hz and 0.2–0.8 mm.
+pub fn default_grid(
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+) -> (Vec<f64>, Vec<f64>) {
+    use pidlab_model::history::{Control, LinearModel, PidDevice};
+    let fallback = (vec![1.0, 2.0, 3.0, 4.0], vec![0.0002, 0.0004, 0.0008]);
+    let scene = &loaded.scene;
+    let (Some(st), Some(ks)) = (&scene.structure, scene.damper.series_stiffness_n_per_m) else {
+        return fallback;
+    };
+    let structure = Structure {
+        mass_kg: st.mass_kg,
+        stiffness_n_per_m: st.stiffness_n_per_m,
+        damping_ratio: st.damping_ratio,
+    };
+    let dev = PidDevice {
+        count: scene.damper.count,
+        inertance_kg: valid.sim.inertance_kg(),
+        damping_n_s_per_m: 0.0,
+        stiffness_n_per_m: 0.0,
+        series_stiffness_n_per_m: ks,
+    };
+    let round = |v: f64| {
+        let e = 10f64.powf(v.abs().log10().floor() - 1.0);
+        (v / e).round() * e
+    };
+    let fs = st.frequency_hz();
+    let freqs: Vec<f64> = [0.6, 0.8, 1.0, 1.25, 1.6]
+        .iter()
+        .map(|r| round(r * fs))
+        .collect();
+    let stroke = (|| -> Option<f64> {
+        let model = LinearModel::new(&structure, &Control::Pid(dev)).ok()?;
+        let names = model.output_names();
+        let xd = names.iter().position(|n| *n == "xd")?;
+        if let Some(sp) = crate::linearise::scene_spectrum(loaded, valid) {
+            return Some(2f64.sqrt() * model.stationary_rms_under(&sp).ok()?[xd]);
+        }
+        let rec = valid.record.as_ref()?;
+        let h = model.simulate(rec.dt_s, &rec.values_m_per_s2).ok()?;
+        let x = h.column("xd")?;
+        Some(x.iter().fold(0.0_f64, |m, v| m.max(v.abs())))
+    })();
+    match stroke {
+        Some(x) if x.is_finite() && x > 0.0 => {
+            let amps = [0.25, 0.5, 1.0, 2.0, 4.0]
+                .iter()
+                .map(|r| round(r * x))
+                .collect();
+            (freqs, amps)
+        }
+        _ => (freqs, fallback.1),
+    }
+}
+
 /// The calibration's description of a scene (for rows computed elsewhere, e.g. a sharded
 /// sweep).
 pub fn meta(

@@ -14,4 +14,4 @@ pub mod calibration;
 pub mod interp;
 pub mod linearise;
 
-pub use calibration::{Calibration, Coefficients, Error, Particles, calibrate};
+pub use calibration::{Calibration, Coefficients, Error, Particles, calibrate, default_grid};

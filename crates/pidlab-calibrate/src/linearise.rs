@@ -442,3 +442,153 @@ mod tests {
         assert!((tail("xd") / xd.norm() - 1.0).abs() < 1e-4);
     }
 }
+
+/// The structure and PIDs a calibration describes (its scene must be coupled).
+pub fn pid_of(cal: &crate::Calibration) -> Result<Pid, Error> {
+    let (Some(structure), Some(ks)) = (cal.structure, cal.device.series_stiffness_n_per_m) else {
+        return Err(Error::Mismatch(format!(
+            "calibration of {} ({}): its scene has no [structure] and damper.series_stiffness_n_per_m; \
+             calibrate a coupled scene",
+            cal.scene, cal.scene_file
+        )));
+    };
+    Ok(Pid {
+        structure,
+        count: cal.device.count,
+        inertance_kg: cal.device.inertance_kg,
+        series_stiffness_n_per_m: ks,
+    })
+}
+
+/// The stationary spectrum that stands for a scene's synthetic motion: white noise of the
+/// record's variance spread over 0..2π f_c (S0 = σ_a²/(2π f_c), the generator's own density),
+/// or Kanai–Tajimi with the scene's ξ_g and ω_g and S0 such that the filtered density carries
+/// the record's variance up to the cut-off. `None` for harmonic and recorded motions.
+pub fn scene_spectrum(
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+) -> Option<GroundSpectrum> {
+    use pidlab_scene::ExcitationKind;
+    let exc = loaded.scene.excitation.as_ref()?;
+    let rec = valid.record.as_ref()?;
+    let var = rec.rms().powi(2);
+    let wc = 2.0 * PI * exc.cutoff_hz;
+    match exc.kind {
+        ExcitationKind::WhiteNoise => Some(GroundSpectrum::WhiteNoise { s0: var / wc }),
+        ExcitationKind::KanaiTajimi => {
+            let wg = 2.0
+                * PI
+                * exc
+                    .ground_frequency_hz
+                    .or_else(|| loaded.scene.structure.as_ref().map(|s| s.frequency_hz()))?;
+            let xg = exc.ground_damping;
+            let shape = |w: f64| {
+                let r2 = (w / wg).powi(2);
+                let d = 4.0 * xg * xg * r2;
+                (1.0 + d) / ((1.0 - r2).powi(2) + d)
+            };
+            // ∫_0^ωc shape dω by Simpson on 4000 intervals (the integrand is smooth; its peak
+            // at ω_g is resolved by ~100 intervals for any ξ_g ≥ 0.05).
+            let n = 4000;
+            let h = wc / n as f64;
+            let mut s = shape(0.0) + shape(wc);
+            for k in 1..n {
+                s += if k % 2 == 1 { 4.0 } else { 2.0 } * shape(k as f64 * h);
+            }
+            let area = s * h / 3.0;
+            Some(GroundSpectrum::KanaiTajimi {
+                s0: var / area,
+                ground_frequency_rad_per_s: wg,
+                ground_damping: xg,
+            })
+        }
+        _ => None,
+    }
+}
+
+/// How the stroke of a time history is taken to be distributed when its RMS sets the
+/// coefficients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Stroke {
+    /// A sinusoid (harmonic ground motion): the harmonic coefficients at X = √2 σ.
+    Harmonic,
+    /// Gaussian (random ground motion): the Rayleigh-averaged coefficients at σ
+    /// ([`gaussian_equivalent`]).
+    Gaussian,
+}
+
+/// A time history of the calibrated linear model under any ground record: the coefficients are
+/// those of the stroke's RMS over the record ([`Stroke`]: the describing function for a
+/// sinusoid, the Gaussian equivalent for a random stroke), iterated until they reproduce the
+/// RMS they came from (time-domain equivalent linearisation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibratedHistory {
+    /// u. m.
+    pub u_m: Vec<f64>,
+    /// Total damper force. N.
+    pub force_n: Vec<f64>,
+    /// The coefficients used.
+    pub coefficients: Coefficients,
+    /// σ of x_d over the record. m.
+    pub sigma_xd_m: f64,
+    /// Iterations.
+    pub iterations: usize,
+}
+
+/// [`CalibratedHistory`] of `pid` under the samples `ag` (m/s², every `dt_s`).
+pub fn calibrated_history(
+    pid: &Pid,
+    particles: &dyn Particles,
+    stroke_kind: Stroke,
+    dt_s: f64,
+    ag: &[f64],
+) -> Result<CalibratedHistory, Error> {
+    let equivalent = |s: f64, f: f64| match stroke_kind {
+        Stroke::Harmonic => particles.at(2f64.sqrt() * s, f),
+        Stroke::Gaussian => gaussian_equivalent(particles, s, f).0,
+    };
+    let run = |c: &Coefficients| -> Result<pidlab_model::history::TimeHistory, Error> {
+        Ok(LinearModel::new(&pid.structure, &Control::Pid(pid.device(c)))?.simulate(dt_s, ag)?)
+    };
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let stroke = |h: &pidlab_model::history::TimeHistory| -> Result<(f64, f64), Error> {
+        let x = h
+            .column("xd")
+            .ok_or_else(|| Error::Mismatch("linear model has no output xd".into()))?;
+        let v = h
+            .column("vd")
+            .ok_or_else(|| Error::Mismatch("linear model has no output vd".into()))?;
+        Ok((rms(x), rms(v)))
+    };
+    let bare = Coefficients {
+        m_eq_kg: 0.0,
+        c_eq_n_s_per_m: 0.0,
+        k_eq_n_per_m: 0.0,
+        c_eq_ci95_n_s_per_m: f64::NAN,
+        m_eq_ci95_kg: f64::NAN,
+        clamped: false,
+    };
+    let (sx0, sv0) = stroke(&run(&bare)?)?;
+    let mut freq = sv0 / (2.0 * PI * sx0);
+    let (sigma, iterations) = fixed_point("time-domain equivalent linearisation", sx0, &mut |s| {
+        let c = equivalent(s, freq);
+        let (sx, sv) = stroke(&run(&c)?)?;
+        freq = sv / (2.0 * PI * sx);
+        Ok(sx)
+    })?;
+    let c = equivalent(sigma, freq);
+    let h = run(&c)?;
+    let col = |n: &str| -> Result<Vec<f64>, Error> {
+        h.column(n)
+            .map(<[f64]>::to_vec)
+            .ok_or_else(|| Error::Mismatch(format!("linear model has no output {n}")))
+    };
+    Ok(CalibratedHistory {
+        u_m: col("u")?,
+        force_n: col("force_total")?,
+        coefficients: c,
+        sigma_xd_m: sigma,
+        iterations,
+    })
+}

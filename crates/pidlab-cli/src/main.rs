@@ -4,6 +4,7 @@
 
 mod args;
 mod bench_cmd;
+mod calibrate_cmd;
 mod model_cmd;
 mod optimize_cmd;
 mod output;
@@ -46,6 +47,9 @@ enum Command {
     /// A coupled scene: the DEM against the linear SDOF-PID with the paper's coefficients (and,
     /// with --identify, the identified ones).
     Compare(validate_cmd::CompareArgs),
+    /// Calibrate the equivalent model on the DEM: the particles' m_eq, c_eq, k_eq over a stroke
+    /// amplitude × frequency grid with their intervals (CAL.json).
+    Calibrate(calibrate_cmd::CalibrateArgs),
     /// What an MCAP log holds: channels, duration, run status.
     Inspect(run_cmd::InspectArgs),
     /// Settle a scene's particle bed once and write it (a scene starts from it with
@@ -86,6 +90,7 @@ fn main() -> ExitCode {
         Command::Run(a) => run_cmd::run(a),
         Command::Scene(c) => run_cmd::scene(c),
         Command::Inspect(a) => run_cmd::inspect(a),
+        Command::Calibrate(a) => calibrate_cmd::run(a),
         Command::Validate(a) => validate_cmd::run(a),
         Command::Compare(a) => validate_cmd::compare(a),
         Command::Settle(a) => sweep_cmd::settle(a),

@@ -365,7 +365,25 @@ enum MethodArg {
 #[command(allow_negative_numbers = true)]
 pub struct RmsArgs {
     #[command(flatten)]
-    params: ParamArgs,
+    params: Option<ParamArgs>,
+    /// Instead of --mu …: the structure and PIDs of a calibration (`pidlab calibrate`), with the
+    /// particles' amplitude-dependent coefficients by statistical equivalent linearisation
+    /// (docs/calibration.md). Needs --s0 or --scene.
+    #[arg(long, value_name = "CAL.json", conflicts_with_all = ["mu", "xi1", "xi2", "delta1"])]
+    calibration: Option<PathBuf>,
+    /// With --calibration: the one-sided density S0 of the ground acceleration (Eq. 36
+    /// convention), m²/s³; --excitation kanai-tajimi filters it (ω_g = ratio × the structure's).
+    #[arg(long, value_name = "S0", requires = "calibration", value_parser = finite)]
+    s0: Option<f64>,
+    /// With --calibration: the spectrum of this scene's white-noise or Kanai–Tajimi motion
+    /// (S0 from its record's variance), instead of --s0.
+    #[arg(
+        long,
+        value_name = "SCENE",
+        requires = "calibration",
+        conflicts_with = "s0"
+    )]
+    scene: Option<PathBuf>,
     #[command(flatten)]
     excitation: ExcitationArgs,
     /// How σ is evaluated.
@@ -376,7 +394,153 @@ pub struct RmsArgs {
     json: bool,
 }
 
+/// The calibration's structure and PIDs, read and checked.
+fn calibrated(
+    path: &std::path::Path,
+) -> Result<(
+    pidlab_calibrate::Calibration,
+    pidlab_calibrate::linearise::Pid,
+)> {
+    let cal = pidlab_calibrate::Calibration::read(path)?;
+    let pid = pidlab_calibrate::linearise::pid_of(&cal)
+        .with_context(|| format!("--calibration {}", path.display()))?;
+    Ok((cal, pid))
+}
+
+fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
+    use pidlab_model::history::GroundSpectrum;
+    let (cal, pid) = calibrated(path)?;
+    let spectrum = match (&a.scene, a.s0) {
+        (Some(scene), _) => {
+            let (loaded, valid) = crate::run_cmd::load(scene, &[], false)?;
+            let dev = valid.sim.inertance_kg();
+            if (dev / cal.device.inertance_kg - 1.0).abs() > 1e-9
+                || loaded.scene.damper.count != cal.device.count
+                || loaded.scene.damper.series_stiffness_n_per_m
+                    != cal.device.series_stiffness_n_per_m
+            {
+                anyhow::bail!(
+                    "--scene {}: its damper (inertance {} kg, {} PIDs, k_s {:?} N/m) is not the \
+                     calibration's ({} kg, {} PIDs, k_s {:?} N/m)",
+                    scene.display(),
+                    sig(dev, 6),
+                    loaded.scene.damper.count,
+                    loaded.scene.damper.series_stiffness_n_per_m,
+                    sig(cal.device.inertance_kg, 6),
+                    cal.device.count,
+                    cal.device.series_stiffness_n_per_m
+                );
+            }
+            pidlab_calibrate::linearise::scene_spectrum(&loaded, &valid).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--scene {}: excitation.kind is not \"white-noise\" or \"kanai-tajimi\" (a \
+                     stationary analysis needs a spectrum)",
+                    scene.display()
+                )
+            })?
+        }
+        (None, Some(s0)) => {
+            if !(s0 > 0.0) {
+                anyhow::bail!("--s0 = {s0} is out of range: allowed > 0 (m²/s³)");
+            }
+            match a.excitation.spectrum() {
+                pidlab_model::Spectrum::WhiteNoise => GroundSpectrum::WhiteNoise { s0 },
+                pidlab_model::Spectrum::KanaiTajimi {
+                    ground_damping,
+                    frequency_ratio,
+                } => GroundSpectrum::KanaiTajimi {
+                    s0,
+                    ground_frequency_rad_per_s: frequency_ratio * pid.structure.omega_rad_per_s(),
+                    ground_damping,
+                },
+            }
+        }
+        (None, None) => anyhow::bail!("--calibration needs --s0 S0 or --scene SCENE"),
+    };
+    let r = pidlab_calibrate::linearise::stochastic(&pid, &cal, &spectrum)?;
+    if a.json {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            calibration: String,
+            scene: &'a str,
+            scene_hash: &'a str,
+            spectrum: pidlab_model::history::GroundSpectrum,
+            #[serde(flatten)]
+            r: pidlab_calibrate::linearise::StochasticSolution,
+        }
+        return print_json(&Out {
+            calibration: path.display().to_string(),
+            scene: &cal.scene,
+            scene_hash: &cal.scene_hash,
+            spectrum,
+            r,
+        });
+    }
+    let c = &r.coefficients;
+    let mut t = table(&["quantity", "value"]);
+    for (k, v) in [
+        ("gamma_u = sigma_u/sigma_u0".to_string(), sig(r.gamma_u, 6)),
+        ("sigma_u (m)".into(), sig(r.sigma_u_m, 6)),
+        (
+            "sigma_u0, uncontrolled (m)".into(),
+            sig(r.sigma_u_uncontrolled_m, 6),
+        ),
+        ("sigma_xd, stroke (m)".into(), sig(r.sigma_xd_m, 6)),
+        (
+            "stroke mean frequency (Hz)".into(),
+            sig(r.stroke_frequency_hz, 4),
+        ),
+        ("m_eq (kg)".into(), sig(c.m_eq_kg, 4)),
+        (
+            "c_eq (N s/m)".into(),
+            format!(
+                "{}{}",
+                sig(c.c_eq_n_s_per_m, 4),
+                pidlab_validate::render::pm(c.c_eq_ci95_n_s_per_m)
+            ),
+        ),
+        ("k_eq (N/m)".into(), sig(c.k_eq_n_per_m, 4)),
+        (
+            "Rayleigh weight outside the calibration".into(),
+            format!("{:.1} %", 100.0 * r.weight_outside_calibration),
+        ),
+        ("iterations".into(), r.iterations.to_string()),
+    ] {
+        t.add_row(vec![k, v]);
+    }
+    println!("{t}");
+    println!(
+        "calibration {} of {} (hash {}); statistical equivalent linearisation (Caughey 1963) \
+         under {:?}",
+        path.display(),
+        cal.scene,
+        cal.scene_hash,
+        spectrum
+    );
+    Ok(())
+}
+
+/// The non-dimensional `model rms` arguments, with the parameters given.
+struct RmsArgsResolved {
+    params: ParamArgs,
+    excitation: ExcitationArgs,
+    method: MethodArg,
+    json: bool,
+}
+
 fn rms_cmd(a: RmsArgs) -> Result<()> {
+    if let Some(path) = a.calibration.clone() {
+        return calibrated_rms_cmd(&a, &path);
+    }
+    let Some(params) = a.params.clone() else {
+        anyhow::bail!("model rms needs --mu, --xi1, --xi2, --delta1 (or --calibration CAL.json)");
+    };
+    let a = RmsArgsResolved {
+        params,
+        excitation: a.excitation,
+        method: a.method,
+        json: a.json,
+    };
     let spectrum = a.excitation.spectrum();
     let method = match a.method {
         MethodArg::Lyapunov => Method::Lyapunov,
@@ -430,7 +594,15 @@ fn rms_cmd(a: RmsArgs) -> Result<()> {
 #[command(allow_negative_numbers = true)]
 pub struct TransferArgs {
     #[command(flatten)]
-    params: ParamArgs,
+    params: Option<ParamArgs>,
+    /// Instead of --mu …: the structure and PIDs of a calibration, with the particles'
+    /// amplitude-dependent coefficients by harmonic equivalent linearisation at each α (the
+    /// response then depends on the ground amplitude: --ground-amplitude-m-per-s2).
+    #[arg(long, value_name = "CAL.json", conflicts_with_all = ["mu", "xi1", "xi2", "delta1"])]
+    calibration: Option<PathBuf>,
+    /// With --calibration: the amplitude A of a_g = A sin(α ω t). m/s².
+    #[arg(long, value_name = "A", requires = "calibration", value_parser = finite)]
+    ground_amplitude_m_per_s2: Option<f64>,
     /// Smallest frequency ratio α = ω0/ω (dimensionless, > 0).
     #[arg(long, default_value_t = 0.1, value_parser = finite)]
     alpha_min: f64,
@@ -451,10 +623,150 @@ pub struct TransferArgs {
     json: bool,
 }
 
+/// One α of the calibrated transfer function.
+#[derive(Debug, Serialize)]
+struct CalibratedTransferPoint {
+    alpha: f64,
+    /// |U| ω²/A with the calibrated particles.
+    h_u: f64,
+    /// |U| ω²/A with the flywheel inertance only.
+    h_u_inertance_only: f64,
+    /// |U| ω²/A of the uncontrolled structure.
+    h_u0: f64,
+    #[serde(flatten)]
+    solution: pidlab_calibrate::linearise::HarmonicSolution,
+}
+
+fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<()> {
+    use pidlab_calibrate::Particles;
+    use pidlab_calibrate::linearise::harmonic;
+    let (cal, pid) = calibrated(path)?;
+    let Some(amp) = a.ground_amplitude_m_per_s2 else {
+        anyhow::bail!(
+            "--calibration needs --ground-amplitude-m-per-s2 A: the calibrated response depends on it"
+        );
+    };
+    if !(amp > 0.0) {
+        anyhow::bail!("--ground-amplitude-m-per-s2 = {amp} is out of range: allowed > 0 (m/s²)");
+    }
+    let alpha = transfer::log_spaced(a.alpha_min, a.alpha_max, a.points).map_err(flag_error)?;
+    let w = pid.structure.omega_rad_per_s();
+    let none = pidlab_calibrate::Coefficients {
+        m_eq_kg: 0.0,
+        c_eq_n_s_per_m: 0.0,
+        k_eq_n_per_m: 0.0,
+        c_eq_ci95_n_s_per_m: f64::NAN,
+        m_eq_ci95_kg: f64::NAN,
+        clamped: false,
+    };
+    let mut rows = Vec::with_capacity(alpha.len());
+    for &al in &alpha {
+        let f = al * w / (2.0 * std::f64::consts::PI);
+        let s =
+            harmonic(&pid, &cal as &dyn Particles, amp, f).with_context(|| format!("α = {al}"))?;
+        let (u0, _) = pid.steady(&pid.device(&none), al * w, amp);
+        let st = &pid.structure;
+        let h0 = 1.0 / ((1.0 - al * al).powi(2) + (2.0 * st.damping_ratio * al).powi(2)).sqrt();
+        rows.push(CalibratedTransferPoint {
+            alpha: al,
+            h_u: s.u_amplitude_m * w * w / amp,
+            h_u_inertance_only: u0.norm() * w * w / amp,
+            h_u0: h0,
+            solution: s,
+        });
+    }
+    if let Some(p) = &a.csv {
+        let mut out = String::from(
+            "alpha,h_u,h_u_inertance_only,h_u0,stroke_amplitude_m,u_amplitude_m,m_eq_kg,c_eq_n_s_per_m,k_eq_n_per_m,clamped\n",
+        );
+        for r in &rows {
+            let c = &r.solution.coefficients;
+            out.push_str(&format!(
+                "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{}\n",
+                r.alpha,
+                r.h_u,
+                r.h_u_inertance_only,
+                r.h_u0,
+                r.solution.stroke_amplitude_m,
+                r.solution.u_amplitude_m,
+                c.m_eq_kg,
+                c.c_eq_n_s_per_m,
+                c.k_eq_n_per_m,
+                c.clamped
+            ));
+        }
+        std::fs::write(p, out).with_context(|| format!("writing --csv {}", p.display()))?;
+    }
+    if let Some(p) = &a.svg {
+        let series =
+            |label: &str, g: &dyn Fn(&CalibratedTransferPoint) -> f64| pidlab_plot::Series {
+                label: label.to_string(),
+                points: rows.iter().map(|r| (r.alpha, g(r))).collect(),
+            };
+        pidlab_plot::lines(
+            p,
+            &pidlab_plot::Axes {
+                title: format!(
+                    "Displacement transfer function, calibrated model of {} at A = {} m/s^2",
+                    cal.scene, amp
+                ),
+                x_label: "alpha = w0/w".into(),
+                y_label: "|U| w^2 / A".into(),
+                log_x: true,
+                log_y: true,
+            },
+            &[
+                series("calibrated particles", &|r| r.h_u),
+                series("inertance only", &|r| r.h_u_inertance_only),
+                series("uncontrolled", &|r| r.h_u0),
+            ],
+        )?;
+    }
+    if a.json {
+        return print_json(&rows);
+    }
+    let mut t = table(&[
+        "alpha",
+        "|U| w^2/A",
+        "inertance only",
+        "uncontrolled",
+        "stroke X (m)",
+        "c_eq (N s/m)",
+    ]);
+    for r in &rows {
+        t.add_row(vec![
+            sig(r.alpha, 4),
+            sig(r.h_u, 5),
+            sig(r.h_u_inertance_only, 5),
+            sig(r.h_u0, 5),
+            sig(r.solution.stroke_amplitude_m, 4),
+            format!(
+                "{}{}",
+                sig(r.solution.coefficients.c_eq_n_s_per_m, 4),
+                if r.solution.coefficients.clamped {
+                    " (clamped)"
+                } else {
+                    ""
+                }
+            ),
+        ]);
+    }
+    println!("{t}");
+    Ok(())
+}
+
 fn transfer_cmd(a: TransferArgs) -> Result<()> {
-    let system = match a.params.system {
-        SystemKind::Pid => transfer::System::Pid(a.params.pid()),
-        SystemKind::Tmd => transfer::System::Tmd(a.params.tmd()),
+    if let Some(path) = a.calibration.clone() {
+        return calibrated_transfer_cmd(&a, &path);
+    }
+    let Some(params) = a.params.clone() else {
+        anyhow::bail!(
+            "model transfer needs --mu, --xi1, --xi2, --delta1 (or --calibration CAL.json)"
+        );
+    };
+    let system = match params.system {
+        SystemKind::Pid => transfer::System::Pid(params.pid()),
+        SystemKind::Tmd => transfer::System::Tmd(params.tmd()),
     };
     let alpha = transfer::log_spaced(a.alpha_min, a.alpha_max, a.points).map_err(flag_error)?;
     let c = transfer::sweep(&system, &alpha).map_err(flag_error)?;
