@@ -46,10 +46,10 @@ pub enum Error {
         allowed: String,
     },
     /// The DEM runs failed.
-    #[error("calibration runs: {0}")]
+    #[error(transparent)]
     Runs(#[from] pidlab_validate::runs::Error),
     /// A linear solve failed.
-    #[error("linear model: {0}")]
+    #[error(transparent)]
     Model(#[from] pidlab_model::Error),
     /// An iteration did not converge.
     #[error("{what} did not converge in {iterations} iterations (last change {last_change:e})")]
@@ -460,7 +460,7 @@ pub fn calibrate(
 }
 
 /// A grid that covers what the scene's structure asks of the damper: for a coupled scene, the
-/// frequencies 0.6–1.6 × the structure's (5, geometric) and the stroke amplitudes 0.25–4 × the
+/// frequencies 0.6–1.25 × the structure's (4) and the stroke amplitudes 0.25–2 × the
 /// inertance-only device's stroke (√2 σ_xd under the scene's stationary spectrum, or its
 /// steady amplitude under a harmonic motion; 5, geometric); otherwise 1–4 Hz and 0.2–0.8 mm.
 pub fn default_grid(
@@ -490,7 +490,7 @@ pub fn default_grid(
         (v / e).round() * e
     };
     let fs = st.frequency_hz();
-    let freqs: Vec<f64> = [0.6, 0.8, 1.0, 1.25, 1.6]
+    let freqs: Vec<f64> = [0.6, 0.8, 1.0, 1.25]
         .iter()
         .map(|r| round(r * fs))
         .collect();
@@ -508,10 +508,11 @@ pub fn default_grid(
     })();
     match stroke {
         Some(x) if x.is_finite() && x > 0.0 => {
-            let amps = [0.25, 0.5, 1.0, 2.0, 4.0]
-                .iter()
-                .map(|r| round(r * x))
-                .collect();
+            // Up to 2× the undamped device's stroke: the particles' damping makes the actual
+            // stroke smaller, and the corner of a higher frequency and amplitude drives the
+            // softened contacts past the DEM's 5 % overlap guard (Section 3.3: 2.6 mm at 3.1 Hz,
+            // 5.2 %). What a random response sends beyond the grid is reported, not hidden.
+            let amps = [0.25, 0.5, 1.0, 2.0].iter().map(|r| round(r * x)).collect();
             (freqs, amps)
         }
         _ => (freqs, fallback.1),

@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod calibration;
+pub mod check;
 pub mod interp;
 pub mod linearise;
 

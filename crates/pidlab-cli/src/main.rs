@@ -11,7 +11,7 @@ mod output;
 mod run_cmd;
 mod sweep_cmd;
 mod table2_cmd;
-mod validate_cmd;
+pub(crate) mod validate_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

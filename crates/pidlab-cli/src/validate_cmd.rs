@@ -187,6 +187,49 @@ pub struct CompareArgs {
     /// With --tasks: run only shard i of n (0-based) of the stepped sine.
     #[arg(long, value_name = "i/n", requires = "tasks")]
     shard: Option<String>,
+    /// Hold a calibration (`pidlab calibrate`) against the coupled DEM: for the scene's motion,
+    /// --all-excitations, the --sweep steps and --records, over --seeds, the DEM's u_rms and
+    /// peak (with their interval over the seeds) beside the calibrated model's, the paper's and
+    /// the uncontrolled structure's (docs/calibration.md).
+    #[arg(long, value_name = "CAL.json")]
+    calibration: Option<PathBuf>,
+    /// With --calibration: recorded motions from this index (tools/fema-p695-records.sh writes
+    /// one), the first --records-count of them, each at every --intensities-m-per-s2.
+    #[arg(long, value_name = "INDEX.csv", requires = "calibration")]
+    records: Option<PathBuf>,
+    /// How many records of --records.
+    #[arg(long, default_value_t = 10, requires = "records")]
+    records_count: usize,
+    /// Peak ground accelerations the records are scaled to, m/s².
+    #[arg(long, value_delimiter = ',', default_values_t = [0.5, 1.0], requires = "records", value_parser = finite)]
+    intensities_m_per_s2: Vec<f64>,
+    /// With --calibration: seeds per excitation (the scene's seed + 0..N; at least 2 for an
+    /// interval).
+    #[arg(long, default_value_t = 2, requires = "calibration")]
+    seeds: u64,
+    /// With --calibration: write comparison.md, comparison.json and a figure into DIR.
+    #[arg(long, value_name = "DIR", requires = "calibration")]
+    report: Option<PathBuf>,
+}
+
+/// What `compare --calibration` was asked for.
+pub struct CheckArgs<'a> {
+    /// Harmonic at f_s, white noise and Kanai–Tajimi too.
+    pub all_excitations: bool,
+    /// Harmonic steps at these α.
+    pub alphas: &'a [f64],
+    /// The record index.
+    pub records: Option<&'a Path>,
+    /// How many records.
+    pub records_count: usize,
+    /// Their peaks. m/s².
+    pub intensities_m_per_s2: &'a [f64],
+    /// Seeds per excitation.
+    pub seeds: u64,
+    /// Report directory.
+    pub report: Option<&'a Path>,
+    /// JSON on stdout.
+    pub json: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -208,6 +251,23 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     let f_s = st.frequency_hz();
     let alphas = coupled::stepped_sine_alphas(a.sweep)
         .map_err(|e| anyhow::anyhow!("--sweep = {}: {e}", a.sweep))?;
+    if let Some(cal) = &a.calibration {
+        return crate::calibrate_cmd::check(
+            &a.scene,
+            &base,
+            cal,
+            &CheckArgs {
+                all_excitations: a.all_excitations,
+                alphas: &alphas,
+                records: a.records.as_deref(),
+                records_count: a.records_count,
+                intensities_m_per_s2: &a.intensities_m_per_s2,
+                seeds: a.seeds,
+                report: a.report.as_deref(),
+                json: a.json,
+            },
+        );
+    }
     // A shard of the stepped sine runs only its points (the comparison is written by the run
     // that finds them all).
     if let (Some(dir), Some(shard)) = (&a.tasks, &a.shard) {

@@ -86,6 +86,8 @@ pub struct CoupledSeries {
     pub inertance_only_m: Vec<f64>,
     /// u of the uncontrolled structure. m.
     pub uncontrolled_m: Vec<f64>,
+    /// The ground acceleration the DEM ran, one sample per step. m/s².
+    pub ag_m_per_s2: Vec<f64>,
 }
 
 /// One point of a stepped sine.
@@ -294,6 +296,7 @@ pub fn compare(
         paper_m: u_p,
         inertance_only_m: u_0,
         uncontrolled_m: u_unc,
+        ag_m_per_s2: dem.ag_m_per_s2,
     };
     Ok((row, series))
 }

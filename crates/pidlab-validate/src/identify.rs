@@ -20,7 +20,8 @@ pub struct Estimate {
     /// Mean over the cycles.
     pub value: f64,
     /// Half-width of the 95 % interval of the mean (Student t over the cycles); NaN (no
-    /// interval) for one cycle.
+    /// interval, null in JSON) for one cycle.
+    #[serde(default = "nan", deserialize_with = "nullable")]
     pub ci95: f64,
 }
 
@@ -130,6 +131,11 @@ fn nan() -> f64 {
     f64::NAN
 }
 
+/// Reads a number that JSON wrote as `null` for NaN (serde_json writes NaN as null) back as NaN.
+pub fn nullable<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// The identification at one drive point (ω, X).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HarmonicIdentification {
@@ -154,17 +160,19 @@ pub struct HarmonicIdentification {
     /// Stationarity: c_eq of the second half of the steady cycles less that of the first half,
     /// over their mean (an odd count splits at the middle cycle, which goes to neither); NaN
     /// with fewer than two cycles.
-    #[serde(default = "nan")]
+    #[serde(default = "nan", deserialize_with = "nullable")]
     pub c_eq_drift: f64,
     /// Non-linearity: amplitude of the force's third harmonic over its first, over the steady
     /// cycles (0 for a linear force; the Coulomb square wave gives 1/3).
-    #[serde(default = "nan")]
+    #[serde(default = "nan", deserialize_with = "nullable")]
     pub third_harmonic_ratio: f64,
     /// Residual ratio of the least-squares fit over all cycles used.
+    #[serde(default = "nan", deserialize_with = "nullable")]
     pub residual_ratio: f64,
     /// The shape of the mean steady loop: E / (4 X F_d,max), with F_d the force less its
     /// in-phase (stiffness and mass) part: π/4 = 0.785 for a viscous ellipse, 1 for a Coulomb
     /// rectangle, below π/4 for a loop pinched at the ends (impacts). See [`loop_fill`].
+    #[serde(default = "nan", deserialize_with = "nullable")]
     pub loop_fill: f64,
 }
 

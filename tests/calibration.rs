@@ -1,0 +1,152 @@
+//! `pidlab calibrate`, `model rms --calibration`, `model transfer --calibration` and
+//! `compare --calibration` end to end on a small bed of the quickstart device.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn pidlab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pidlab"))
+}
+
+fn scene(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name)
+}
+
+fn ok(o: &std::process::Output) -> String {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+const SMALL: [&str; 4] = [
+    "--set",
+    "particles.count=30",
+    "--set",
+    "particles.settle_s=0.05",
+];
+
+#[test]
+fn calibrate_then_design_quantities_from_the_calibration() {
+    let d = std::env::temp_dir().join(format!("pidlab-cal-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let cal = d.join("cal.json");
+    // Refuses to write over its scene.
+    let o = pidlab()
+        .arg("calibrate")
+        .arg(scene("quickstart.toml"))
+        .arg("--out")
+        .arg(scene("quickstart.toml"))
+        .args(SMALL)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--out"));
+    let o = pidlab()
+        .arg("calibrate")
+        .arg(scene("quickstart.toml"))
+        .args(SMALL)
+        .args([
+            "--frequencies-hz",
+            "1.5,2.5",
+            "--amplitudes-m",
+            "0.0002,0.0005",
+            "--cycles",
+            "2",
+            "--out",
+        ])
+        .arg(&cal)
+        .output()
+        .unwrap();
+    ok(&o);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    assert_eq!(v["format"], 1);
+    assert_eq!(v["points"].as_array().unwrap().len(), 4);
+    assert_eq!(v["interval"], "cycles");
+    assert!(v["scene_hash"].as_str().unwrap().len() >= 8);
+    assert!(v["structure"]["mass_kg"].as_f64().unwrap() > 0.0);
+    // Stationary: the statistical equivalent linearisation reaches a fixed point, and the
+    // calibrated device reduces the response (γ_U < 1) without beating the inertance-free bound
+    // of zero.
+    let out = ok(&pidlab()
+        .args(["model", "rms", "--calibration"])
+        .arg(&cal)
+        .args(["--s0", "1e-4", "--json"])
+        .output()
+        .unwrap());
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let g = r["gamma_u"].as_f64().unwrap();
+    assert!(g > 0.0 && g < 1.0, "{r}");
+    assert!(r["iterations"].as_u64().unwrap() >= 1);
+    assert!(r["coefficients"]["c_eq_n_s_per_m"].as_f64().unwrap() >= 0.0);
+    // Kanai–Tajimi through the same flags as the non-dimensional analysis.
+    ok(&pidlab()
+        .args(["model", "rms", "--calibration"])
+        .arg(&cal)
+        .args(["--s0", "1e-4", "--excitation", "kanai-tajimi", "--json"])
+        .output()
+        .unwrap());
+    // Harmonic: at resonance the calibrated structure responds less than the uncontrolled one.
+    let out = ok(&pidlab()
+        .args(["model", "transfer", "--calibration"])
+        .arg(&cal)
+        .args([
+            "--ground-amplitude-m-per-s2",
+            "0.05",
+            "--alpha-min",
+            "0.9",
+            "--alpha-max",
+            "1.1",
+            "--points",
+            "3",
+            "--json",
+        ])
+        .output()
+        .unwrap());
+    let t: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let mid = &t[1];
+    assert!((mid["alpha"].as_f64().unwrap() - 1.0).abs() < 0.01);
+    assert!(
+        mid["h_u"].as_f64().unwrap() < mid["h_u0"].as_f64().unwrap(),
+        "{mid}"
+    );
+    // Flags that need each other say so.
+    let o = pidlab()
+        .args(["model", "transfer", "--calibration"])
+        .arg(&cal)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--ground-amplitude-m-per-s2"));
+    // Held against the coupled DEM on a short run (two seeds: the interval exists).
+    let rep = d.join("check");
+    let o = pidlab()
+        .arg("compare")
+        .arg(scene("quickstart.toml"))
+        .args(SMALL)
+        .args(["--set", "duration_s=0.5", "--calibration"])
+        .arg(&cal)
+        .args(["--seeds", "2", "--report"])
+        .arg(&rep)
+        .output()
+        .unwrap();
+    ok(&o);
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rep.join("comparison.json")).unwrap())
+            .unwrap();
+    let row = &c["rows"][0];
+    assert_eq!(row["seeds"].as_array().unwrap().len(), 2);
+    for k in [
+        "u_rms_calibrated_m",
+        "u_rms_paper_m",
+        "u_rms_uncontrolled_m",
+        "u_peak_calibrated_m",
+    ] {
+        assert!(row[k].as_f64().unwrap() > 0.0, "{k}: {row}");
+    }
+    assert!(row["u_rms_dem_m"]["ci95"].as_f64().unwrap() >= 0.0);
+    assert!(rep.join("comparison.svg").exists() && rep.join("comparison.md").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
