@@ -460,7 +460,7 @@ pub fn calibrate(
 }
 
 /// A grid that covers what the scene's structure asks of the damper: for a coupled scene, the
-/// frequencies 0.6–1.25 × the structure's (4) and the stroke amplitudes 0.25–2 × the
+/// frequencies 0.6–1.25 × the structure's (4) and the stroke amplitudes 0.125–1 × the
 /// inertance-only device's stroke (√2 σ_xd under the scene's stationary spectrum, or its
 /// steady amplitude under a harmonic motion; 5, geometric); otherwise 1–4 Hz and 0.2–0.8 mm.
 pub fn default_grid(
@@ -508,11 +508,12 @@ pub fn default_grid(
     })();
     match stroke {
         Some(x) if x.is_finite() && x > 0.0 => {
-            // Up to 2× the undamped device's stroke: the particles' damping makes the actual
-            // stroke smaller, and the corner of a higher frequency and amplitude drives the
-            // softened contacts past the DEM's 5 % overlap guard (Section 3.3: 2.6 mm at 3.1 Hz,
-            // 5.2 %). What a random response sends beyond the grid is reported, not hidden.
-            let amps = [0.25, 0.5, 1.0, 2.0].iter().map(|r| round(r * x)).collect();
+            // Up to the undamped device's stroke: the particles' damping makes the actual
+            // stroke smaller, and beyond it the corner of a higher frequency and amplitude drives
+            // the softened contacts past the DEM's 5 % overlap guard (Section 3.3: 2.6 mm at
+            // 3.1 Hz and 5.2 mm at 1.6 Hz both stop at 5.0–5.2 %). What a random response sends
+            // beyond the grid is reported (weight outside the calibration), not hidden.
+            let amps = [0.125, 0.25, 0.5, 1.0].iter().map(|r| round(r * x)).collect();
             (freqs, amps)
         }
         _ => (freqs, fallback.1),

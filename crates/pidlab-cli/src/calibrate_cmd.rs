@@ -21,7 +21,7 @@ pub struct CalibrateArgs {
     /// scene, else 1–4 Hz).
     #[arg(long, value_delimiter = ',', value_parser = finite)]
     frequencies_hz: Option<Vec<f64>>,
-    /// Stroke amplitudes x_d, m (default: 0.25–2 × the inertance-only device's stroke under
+    /// Stroke amplitudes x_d, m (default: 0.125–1 × the inertance-only device's stroke under
     /// the scene's motion, else 0.2–0.8 mm).
     #[arg(long, value_delimiter = ',', value_parser = finite)]
     amplitudes_m: Option<Vec<f64>>,
