@@ -513,7 +513,10 @@ pub fn default_grid(
             // the softened contacts past the DEM's 5 % overlap guard (Section 3.3: 2.6 mm at
             // 3.1 Hz and 5.2 mm at 1.6 Hz both stop at 5.0–5.2 %). What a random response sends
             // beyond the grid is reported (weight outside the calibration), not hidden.
-            let amps = [0.125, 0.25, 0.5, 1.0].iter().map(|r| round(r * x)).collect();
+            let amps = [0.125, 0.25, 0.5, 1.0]
+                .iter()
+                .map(|r| round(r * x))
+                .collect();
             (freqs, amps)
         }
         _ => (freqs, fallback.1),

@@ -42,8 +42,22 @@ impl Grid {
     }
 }
 
-/// Random positions without overlap for spheres of the given radii (in order), seeded.
+/// Random positions without overlap for spheres of the given radii, seeded; returned in the
+/// order of `radii`. The largest are placed first (a stable order: one radius places exactly as
+/// it always has), since a mixture's large spheres find no room among the small ones.
 pub fn random(cavity: &Cavity, radii: &[f64], seed: u64) -> Result<Vec<DVec3>> {
+    let mut order: Vec<usize> = (0..radii.len()).collect();
+    order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]));
+    let sorted: Vec<f64> = order.iter().map(|&i| radii[i]).collect();
+    let placed = random_in_order(cavity, &sorted, seed)?;
+    let mut out = vec![DVec3::new(0.0, 0.0, 0.0); radii.len()];
+    for (k, &i) in order.iter().enumerate() {
+        out[i] = placed[k];
+    }
+    Ok(out)
+}
+
+fn random_in_order(cavity: &Cavity, radii: &[f64], seed: u64) -> Result<Vec<DVec3>> {
     let c = *cavity.config();
     let r_max = radii.iter().fold(0.0_f64, |m, r| m.max(*r));
     let mut grid = Grid {

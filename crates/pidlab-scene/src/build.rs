@@ -183,12 +183,16 @@ impl Scene {
                 baffles: self.damper.cavity.baffles,
                 baffle_thickness_m: self.damper.cavity.baffle_thickness_m,
             },
-            species: vec![Species {
-                count: p.count,
-                radius_m: p.radius_m,
-                density_kg_per_m3: p.density_kg_per_m3,
-                material: mat,
-            }],
+            species: p
+                .mixture()
+                .into_iter()
+                .map(|(count, radius_m, density_kg_per_m3)| Species {
+                    count,
+                    radius_m,
+                    density_kg_per_m3,
+                    material: mat,
+                })
+                .collect(),
             wall,
             contact: ContactLaw {
                 normal,

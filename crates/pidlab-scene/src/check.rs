@@ -79,12 +79,31 @@ impl Scene {
         })
     }
 
-    /// Mass of one particle. kg.
+    /// Mass of one particle (of a mixture: the mean over its particles). kg.
     pub fn particle_mass_kg(&self) -> f64 {
-        pidlab_model::device::sphere_mass_kg(
-            self.particles.radius_m,
-            self.particles.density_kg_per_m3,
-        )
+        let mix = self.particles.mixture();
+        let n: f64 = mix.iter().map(|s| f64::from(s.0)).sum();
+        if self.particles.species.is_empty() || n == 0.0 {
+            return pidlab_model::device::sphere_mass_kg(
+                self.particles.radius_m,
+                self.particles.density_kg_per_m3,
+            );
+        }
+        mix.iter()
+            .map(|(c, r, d)| f64::from(*c) * pidlab_model::device::sphere_mass_kg(*r, *d))
+            .sum::<f64>()
+            / n
+    }
+
+    /// Radius of one particle (of a mixture: the mean over its particles), as the paper's
+    /// single-species formulas take it. m.
+    pub fn particle_radius_m(&self) -> f64 {
+        let mix = self.particles.mixture();
+        let n: f64 = mix.iter().map(|s| f64::from(s.0)).sum();
+        if self.particles.species.is_empty() || n == 0.0 {
+            return self.particles.radius_m;
+        }
+        mix.iter().map(|(c, r, _)| f64::from(*c) * r).sum::<f64>() / n
     }
 
     /// Every number and the geometry, all problems together (positions are added by the
@@ -184,6 +203,12 @@ impl Scene {
         let p = &self.particles;
         c.positive("particles.radius_m", p.radius_m);
         c.positive("particles.density_kg_per_m3", p.density_kg_per_m3);
+        for (k, sp) in p.species.iter().enumerate() {
+            c.positive(&format!("particles.species[{k}].radius_m"), sp.radius_m);
+            if let Some(d) = sp.density_kg_per_m3 {
+                c.positive(&format!("particles.species[{k}].density_kg_per_m3"), d);
+            }
+        }
         c.positive("particles.youngs_modulus_pa", p.youngs_modulus_pa);
         c.range(
             "particles.poisson_ratio",
@@ -223,7 +248,12 @@ impl Scene {
                     * cav.baffle_thickness_m
                     * (cav.outer_radius_m - cav.inner_radius_m);
             let free = area * cav.height_m;
-            let solid = f64::from(p.count) * pidlab_model::device::sphere_mass_kg(p.radius_m, 1.0);
+            // Every species of the mixture fills the cavity.
+            let solid: f64 = p
+                .mixture()
+                .iter()
+                .map(|(n, r, _)| f64::from(*n) * pidlab_model::device::sphere_mass_kg(*r, 1.0))
+                .sum();
             if solid > 0.5 * free {
                 c.push(
                     "particles.count",
@@ -235,6 +265,25 @@ impl Scene {
                     ),
                 );
             }
+        }
+        for (k, sp) in p.species.iter().enumerate() {
+            if sp.radius_m >= half_gap || 2.0 * sp.radius_m > cav.height_m {
+                c.push(
+                    &format!("particles.species[{k}].radius_m"),
+                    sp.radius_m,
+                    format!(
+                        "< {half_gap} (half the annulus width) and <= {} (half the height)",
+                        0.5 * cav.height_m
+                    ),
+                );
+            }
+        }
+        if !p.species.is_empty() && p.placement == PlacementKind::Explicit {
+            c.push(
+                "particles.species",
+                format!("{} species", p.species.len() + 1),
+                "one species with placement = \"explicit\" (particles.initial names no species)",
+            );
         }
         match (&p.placement, &p.initial) {
             (PlacementKind::Explicit, init) if init.len() != p.count as usize => {

@@ -64,7 +64,8 @@ impl DerivedQuantities {
                 .map(|(st, ks)| n * ks / st.stiffness_n_per_m),
             structure_frequency_hz: s.structure.as_ref().map(|st| st.frequency_hz()),
             hertz_coefficient_n_per_m1_5: pidlab_model::device::hertz_coefficient_n_per_m1_5(
-                e_star, p.radius_m,
+                e_star,
+                s.particle_radius_m(),
             ),
             rayleigh_time_s: d.rayleigh_time_s,
             hertz_time_s: d.hertz_time_s,
@@ -74,7 +75,7 @@ impl DerivedQuantities {
             particle_mass_kg: s.particle_mass_kg(),
             filling_ratio_beta: f64::from(p.count) * s.particle_mass_kg()
                 / s.damper.flywheel_mass_kg,
-            particles: p.count,
+            particles: p.total_count(),
             steps,
             particle_steps: steps * f64::from(p.count),
         }

@@ -41,7 +41,7 @@ impl Scene {
     pub fn static_overlap_m(&self) -> f64 {
         let k_h = device::hertz_coefficient_n_per_m1_5(
             self.wall_effective_modulus_pa(),
-            self.particles.radius_m,
+            self.particle_radius_m(),
         );
         (self.particle_mass_kg() * self.gravity_magnitude_m_per_s2() / k_h)
             .powf(2.0 / 3.0)
@@ -66,11 +66,11 @@ impl Scene {
             flywheel_radius_m: d.flywheel_radius_m,
             screw_lead_m: d.screw_lead_m,
             flywheel_inertia_kg_m2: d.flywheel_inertia_kg_m2,
-            particle_count: p.count.max(1),
+            particle_count: p.total_count().max(1),
             particle_mass_kg: self.particle_mass_kg(),
-            particle_radius_m: p.radius_m,
+            particle_radius_m: self.particle_radius_m(),
             lever_arm_m: 0.5 * (d.cavity.inner_radius_m + d.cavity.outer_radius_m),
-            rolling_friction_length_m: p.rolling_friction * p.radius_m,
+            rolling_friction_length_m: p.rolling_friction * self.particle_radius_m(),
             particle_youngs_modulus_pa: p.youngs_modulus_pa,
             particle_poisson_ratio: p.poisson_ratio,
             wall_youngs_modulus_pa: e_w,

@@ -209,6 +209,43 @@ pub struct ParticlesSec {
     /// Start from this settled bed (`pidlab settle`), relative to the scene file, instead of
     /// placing and settling: `placement` and `settle_s` are then the bed's.
     pub from: Option<String>,
+    /// Further species of the mixture (`[[particles.species]]`): the particles above are the
+    /// first species; each entry adds `count` spheres of `radius_m` (and `density_kg_per_m3`,
+    /// by default the first's), of the same material.
+    #[serde(default)]
+    pub species: Vec<SpeciesSec>,
+}
+
+/// `[[particles.species]]`: one more species of the mixture, of the first species' material.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpeciesSec {
+    /// Number of spheres.
+    pub count: u32,
+    /// Radius. m.
+    pub radius_m: f64,
+    /// Density. kg/m³. Default: the first species'.
+    pub density_kg_per_m3: Option<f64>,
+}
+
+impl ParticlesSec {
+    /// Every species as (count, radius m, density kg/m³), the first from `[particles]`.
+    pub fn mixture(&self) -> Vec<(u32, f64, f64)> {
+        std::iter::once((self.count, self.radius_m, self.density_kg_per_m3))
+            .chain(self.species.iter().map(|s| {
+                (
+                    s.count,
+                    s.radius_m,
+                    s.density_kg_per_m3.unwrap_or(self.density_kg_per_m3),
+                )
+            }))
+            .collect()
+    }
+
+    /// Particles over every species.
+    pub fn total_count(&self) -> u32 {
+        self.mixture().iter().map(|s| s.0).sum()
+    }
 }
 
 fn default_settle() -> f64 {
