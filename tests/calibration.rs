@@ -148,5 +148,45 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     }
     assert!(row["u_rms_dem_m"]["ci95"].as_f64().unwrap() >= 0.0);
     assert!(rep.join("comparison.svg").exists() && rep.join("comparison.md").exists());
+    // Design with it, confirmed by a short coupled DEM run of the design scene.
+    let des = d.join("design");
+    let out = ok(&pidlab()
+        .arg("design")
+        .arg(scene("quickstart.toml"))
+        .args(SMALL)
+        .args(["--set", "duration_s=0.5", "--calibration"])
+        .arg(&cal)
+        .args([
+            "--target-gamma-u",
+            "0.99",
+            "--s0",
+            "1e-4",
+            "--json",
+            "--out",
+        ])
+        .arg(&des)
+        .output()
+        .unwrap());
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(j["reached"].is_boolean());
+    assert!(j["evaluated"].as_u64().unwrap() > 100);
+    let g = j["chosen"]["predicted"]["gamma_u"].as_f64().unwrap();
+    if j["reached"] == true {
+        assert!(g <= 0.99, "{g}");
+    }
+    // Never heavier than needed: the chosen design adds no more mass than the scene's own
+    // device when that already reaches the target.
+    if j["baseline"]["predicted"]["gamma_u"].as_f64().unwrap() <= 0.99 {
+        assert!(
+            j["chosen"]["added_mass_kg"].as_f64().unwrap()
+                <= j["baseline"]["added_mass_kg"].as_f64().unwrap() + 1e-9
+        );
+    }
+    let cf = &j["confirmed"];
+    assert!(cf["gamma_u_dem"].as_f64().unwrap() > 0.0, "{cf}");
+    assert!(cf["gamma_u_calibrated_on_record"].as_f64().unwrap() > 0.0);
+    let toml = std::fs::read_to_string(des.join("design.toml")).unwrap();
+    assert!(toml.contains("flywheel_mass_kg"));
+    assert!(des.join("design.json").exists());
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -79,6 +79,10 @@ pub struct Device {
     pub screw_lead_m: f64,
     /// Particles in one PID.
     pub particles: u32,
+    /// Radius of the first species' particles. m.
+    pub particle_radius_m: f64,
+    /// Density of the first species' particles. kg/m³.
+    pub particle_density_kg_per_m3: f64,
 }
 
 /// Where the intervals come from.
@@ -562,6 +566,8 @@ pub fn meta(
             series_stiffness_n_per_m: scene.damper.series_stiffness_n_per_m,
             screw_lead_m: valid.sim.screw_lead_m,
             particles: valid.sim.species.iter().map(|s| s.count).sum(),
+            particle_radius_m: scene.particles.radius_m,
+            particle_density_kg_per_m3: scene.particles.density_kg_per_m3,
         },
         structure,
     }
@@ -640,6 +646,8 @@ mod tests {
                 series_stiffness_n_per_m: Some(1e6),
                 screw_lead_m: 0.01,
                 particles: 0,
+                particle_radius_m: 0.004,
+                particle_density_kg_per_m3: 7800.0,
             },
             structure: None,
         };

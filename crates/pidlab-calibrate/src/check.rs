@@ -103,6 +103,9 @@ pub struct CheckRow {
     pub sigma_xd_m: f64,
     /// The stroke left the calibrated amplitudes (clamped) for some seed.
     pub clamped: bool,
+    /// Why the DEM did not finish this excitation for some seed (the overlap guard, say): its
+    /// numbers are then NaN (null) and the row says so, and the other rows stand.
+    pub dem_error: Option<String>,
 }
 
 fn peak(v: &[f64]) -> f64 {
@@ -209,6 +212,7 @@ pub fn check(
             c_eq_n_s_per_m: mean(&runs.iter().map(|r| r.1).collect::<Vec<_>>()),
             sigma_xd_m: mean(&runs.iter().map(|r| r.2).collect::<Vec<_>>()),
             clamped: runs.iter().any(|r| r.3),
+            dem_error: None,
         });
     }
     Ok(rows)

@@ -295,6 +295,17 @@ fn check_markdown(
     );
     let _ = writeln!(s, "|{}", "---|".repeat(14));
     for (k, r) in rows.iter().enumerate() {
+        if let Some(e) = &r.dem_error {
+            let _ = writeln!(
+                s,
+                "| {} | {} | DEM stopped: {} |{}",
+                k + 1,
+                r.case.label,
+                e.replace('|', "/"),
+                " |".repeat(11)
+            );
+            continue;
+        }
         let _ = writeln!(
             s,
             "| {} | {} | {}{} | {} | {} | {} | {}{} | {} | {}{} | {} | {} | {} | {}{} | {} |",
@@ -320,14 +331,26 @@ fn check_markdown(
     }
     let out: Vec<String> = rows
         .iter()
-        .filter(|r| !r.within_tolerance)
+        .filter(|r| !r.within_tolerance && r.dem_error.is_none())
         .map(|r| r.case.label.clone())
         .collect();
+    let stopped: Vec<String> = rows
+        .iter()
+        .filter(|r| r.dem_error.is_some())
+        .map(|r| r.case.label.clone())
+        .collect();
+    if !stopped.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nThe DEM stopped (outside the softened contact's validity) for: {}.",
+            stopped.join(", ")
+        );
+    }
     let _ = writeln!(
         s,
-        "\n{} of {} excitations within {:.0} %{}",
-        rows.len() - out.len(),
-        rows.len(),
+        "\n{} of {} excitations the DEM finished are within {:.0} %{}",
+        rows.len() - out.len() - stopped.len(),
+        rows.len() - stopped.len(),
         100.0 * pidlab_calibrate::check::TOLERANCE,
         if out.is_empty() {
             ".".to_string()
@@ -373,5 +396,269 @@ fn check_figure(
         &ss,
         &ci,
     )?;
+    Ok(())
+}
+
+/// Arguments of `pidlab design`.
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// A coupled scene: its structure, its device (the starting point) and its motion.
+    scene: PathBuf,
+    /// The γ_U = σ_u/σ_u,uncontrolled to reach (0 < G < 1).
+    #[arg(long, value_parser = finite)]
+    target_gamma_u: f64,
+    /// Calibrations of the shot sizes the design may use, the scene's own particles first
+    /// (repeatable; default: calibrate the scene now).
+    #[arg(long = "calibration", value_name = "CAL.json")]
+    calibrations: Vec<PathBuf>,
+    /// The one-sided density S0 of the ground acceleration, m²/s³ (default: the scene's
+    /// white-noise or Kanai–Tajimi motion).
+    #[arg(long, value_parser = finite)]
+    s0: Option<f64>,
+    /// Skip the confirming coupled DEM run.
+    #[arg(long)]
+    no_confirm: bool,
+    /// Write design.toml (the scene with the design) and design.json into DIR.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Override a scene key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Print design.json on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The confirming DEM run of a design.
+#[derive(Debug, serde::Serialize)]
+struct Confirmed {
+    /// u_rms of the DEM-coupled design. m.
+    u_rms_dem_m: f64,
+    /// u_rms of the uncontrolled structure under the same record. m.
+    u_rms_uncontrolled_m: f64,
+    /// γ_U measured by the DEM.
+    gamma_u_dem: f64,
+    /// γ_U of the calibrated model on the same record (time-domain linearisation).
+    gamma_u_calibrated_on_record: f64,
+    /// γ_U of the paper's model on the same record.
+    gamma_u_paper_on_record: f64,
+    /// Simulated time. s.
+    duration_s: f64,
+    /// Wall time of the DEM run. s.
+    wall_time_s: f64,
+}
+
+pub fn design(a: DesignArgs) -> Result<()> {
+    use pidlab_calibrate::design;
+    if !(a.target_gamma_u > 0.0 && a.target_gamma_u < 1.0) {
+        anyhow::bail!(
+            "--target-gamma-u = {} is out of range: allowed 0 < G < 1",
+            a.target_gamma_u
+        );
+    }
+    let (loaded, valid) = crate::run_cmd::load(&a.scene, &a.sets, false)?;
+    if let Some(dir) = &a.out {
+        pidlab_run::OutputPaths::new()
+            .input("scene", &a.scene)
+            .output("--out", Some(&dir.join("design.toml")))
+            .check()?;
+    }
+    let t0 = std::time::Instant::now();
+    let species: Vec<Calibration> = if a.calibrations.is_empty() {
+        let (f, x) = calibration::default_grid(&loaded, &valid);
+        let grid = Grid::new(f, x, 4)?;
+        let bar = indicatif::ProgressBar::new(grid.len() as u64);
+        let c =
+            pidlab_calibrate::calibrate(&loaded, &valid, &grid, &[valid.sim.seed], &|| bar.inc(1))
+                .context("calibrating the scene")?;
+        bar.finish_and_clear();
+        vec![c]
+    } else {
+        a.calibrations
+            .iter()
+            .map(|p| Calibration::read(p).map_err(anyhow::Error::from))
+            .collect::<Result<_>>()?
+    };
+    for (k, c) in species.iter().enumerate() {
+        if (c.device.inertance_kg / valid.sim.inertance_kg() - 1.0).abs() > 1e-9
+            || c.device.count != loaded.scene.damper.count
+        {
+            anyhow::bail!(
+                "--calibration #{} ({}) was made on another device than {}'s",
+                k + 1,
+                c.scene_file,
+                a.scene.display()
+            );
+        }
+    }
+    let spectrum = match a.s0 {
+        Some(s0) if s0 > 0.0 => pidlab_model::history::GroundSpectrum::WhiteNoise { s0 },
+        Some(s0) => anyhow::bail!("--s0 = {s0} is out of range: allowed > 0 (m²/s³)"),
+        None => pidlab_calibrate::linearise::scene_spectrum(&loaded, &valid).ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: excitation.kind is not white-noise or kanai-tajimi; give --s0",
+                a.scene.display()
+            )
+        })?,
+    };
+    let d = design::search(
+        &loaded.scene,
+        &species,
+        &spectrum,
+        a.target_gamma_u,
+        &design::Space::default(),
+    )?;
+    let (sets, extra) = design::scene_keys(&d.chosen, &species);
+    let text = loaded.text.clone() + &extra;
+    let variant =
+        pidlab_scene::LoadedScene::from_text(&text, &loaded.file, loaded.base_dir.clone(), &sets)
+            .context("the design as a scene")?;
+    let confirmed = if a.no_confirm {
+        None
+    } else {
+        let v = variant
+            .validate()
+            .context("the design as a scene (its particles may not fit the cavity)")?;
+        let t = std::time::Instant::now();
+        let (row, series) = pidlab_validate::coupled::compare(
+            &variant,
+            &v,
+            pidlab_validate::coupled::Identified::No,
+        )?;
+        let wall = t.elapsed().as_secs_f64();
+        let parts: Vec<(&Calibration, f64)> = species
+            .iter()
+            .zip(&d.chosen.counts)
+            .map(|(c, &k)| (c, f64::from(k) / f64::from(c.device.particles.max(1))))
+            .collect();
+        let pid = pidlab_calibrate::linearise::Pid {
+            structure: pidlab_calibrate::linearise::pid_of(&species[0])?.structure,
+            count: species[0].device.count,
+            inertance_kg: d.chosen.inertance_kg,
+            series_stiffness_n_per_m: d.chosen.series_stiffness_n_per_m,
+        };
+        let h = pidlab_calibrate::linearise::calibrated_history(
+            &pid,
+            &design::Mixture { parts },
+            pidlab_calibrate::linearise::Stroke::Gaussian,
+            series.dt_s,
+            &series.ag_m_per_s2,
+        )?;
+        let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+        Some(Confirmed {
+            u_rms_dem_m: row.u_rms_dem_m,
+            u_rms_uncontrolled_m: row.u_rms_uncontrolled_m,
+            gamma_u_dem: row.u_rms_dem_m / row.u_rms_uncontrolled_m,
+            gamma_u_calibrated_on_record: rms(&h.u_m) / row.u_rms_uncontrolled_m,
+            gamma_u_paper_on_record: row.u_rms_linear_paper_m / row.u_rms_uncontrolled_m,
+            duration_s: row.duration_s,
+            wall_time_s: wall,
+        })
+    };
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        scene: &'a str,
+        scene_hash: String,
+        #[serde(flatten)]
+        design: &'a design::Design,
+        scene_keys: &'a [String],
+        species_added: &'a str,
+        confirmed: Option<Confirmed>,
+        wall_time_s: f64,
+    }
+    let out = Out {
+        scene: &loaded.scene.name,
+        scene_hash: loaded.hash(),
+        design: &d,
+        scene_keys: &sets,
+        species_added: &extra,
+        confirmed,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+    };
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        std::fs::write(dir.join("design.toml"), &variant.text)?;
+        std::fs::write(dir.join("design.json"), serde_json::to_string_pretty(&out)?)?;
+    }
+    if a.json {
+        return print_json(&out);
+    }
+    let c = &d.chosen;
+    let mut t = table(&["", "scene's device", "design"]);
+    let b = &d.baseline;
+    for (k, x, y) in [
+        (
+            "flywheel mass (kg, one PID)",
+            sig(b.flywheel_mass_kg, 4),
+            sig(c.flywheel_mass_kg, 4),
+        ),
+        (
+            "series stiffness (N/m)",
+            sig(b.series_stiffness_n_per_m, 4),
+            sig(c.series_stiffness_n_per_m, 4),
+        ),
+        (
+            "particles per species",
+            format!("{:?}", b.counts),
+            format!("{:?}", c.counts),
+        ),
+        (
+            "added mass, all PIDs (kg)",
+            sig(b.added_mass_kg, 4),
+            sig(c.added_mass_kg, 4),
+        ),
+        (
+            "inertance, one PID (kg)",
+            sig(b.inertance_kg, 4),
+            sig(c.inertance_kg, 4),
+        ),
+        (
+            "gamma_u predicted (stationary)",
+            sig(b.predicted.gamma_u, 4),
+            sig(c.predicted.gamma_u, 4),
+        ),
+        (
+            "c_eq (N s/m, one PID)",
+            sig(b.predicted.coefficients.c_eq_n_s_per_m, 4),
+            sig(c.predicted.coefficients.c_eq_n_s_per_m, 4),
+        ),
+        (
+            "stroke sigma_xd (m)",
+            sig(b.predicted.sigma_xd_m, 4),
+            sig(c.predicted.sigma_xd_m, 4),
+        ),
+        (
+            "Rayleigh weight outside the calibration",
+            format!("{:.0} %", 100.0 * b.predicted.weight_outside_calibration),
+            format!("{:.0} %", 100.0 * c.predicted.weight_outside_calibration),
+        ),
+    ] {
+        t.add_row(vec![k.to_string(), x, y]);
+    }
+    println!("{t}");
+    println!(
+        "target gamma_u {}: {} ({} candidates evaluated)",
+        d.target_gamma_u,
+        if d.reached {
+            "reached at the least added mass".to_string()
+        } else {
+            format!(
+                "NOT reachable with this device's parameters; the best reachable is {:.4}",
+                c.predicted.gamma_u
+            )
+        },
+        d.evaluated
+    );
+    if let Some(cf) = &out.confirmed {
+        println!(
+            "confirmed by the coupled DEM ({} s simulated, {:.0} s wall): gamma_u DEM {:.4}, \
+             calibrated model on the same record {:.4}, paper's model {:.4}",
+            cf.duration_s,
+            cf.wall_time_s,
+            cf.gamma_u_dem,
+            cf.gamma_u_calibrated_on_record,
+            cf.gamma_u_paper_on_record
+        );
+    }
     Ok(())
 }

@@ -50,6 +50,9 @@ enum Command {
     /// Calibrate the equivalent model on the DEM: the particles' m_eq, c_eq, k_eq over a stroke
     /// amplitude × frequency grid with their intervals (CAL.json).
     Calibrate(calibrate_cmd::CalibrateArgs),
+    /// Design with the calibrated model: flywheel mass, series stiffness and particles (a
+    /// mixture of calibrated shot sizes) for a target γ_U, confirmed by a coupled DEM run.
+    Design(calibrate_cmd::DesignArgs),
     /// What an MCAP log holds: channels, duration, run status.
     Inspect(run_cmd::InspectArgs),
     /// Settle a scene's particle bed once and write it (a scene starts from it with
@@ -91,6 +94,7 @@ fn main() -> ExitCode {
         Command::Scene(c) => run_cmd::scene(c),
         Command::Inspect(a) => run_cmd::inspect(a),
         Command::Calibrate(a) => calibrate_cmd::run(a),
+        Command::Design(a) => calibrate_cmd::design(a),
         Command::Validate(a) => validate_cmd::run(a),
         Command::Compare(a) => validate_cmd::compare(a),
         Command::Settle(a) => sweep_cmd::settle(a),

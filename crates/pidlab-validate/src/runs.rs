@@ -21,6 +21,12 @@ pub enum Error {
         /// The DEM's error.
         error: pidlab_dem::Error,
     },
+    /// The coupled DEM stopped.
+    #[error("coupled DEM run: {error}")]
+    Coupled {
+        /// The DEM's error.
+        error: pidlab_dem::Error,
+    },
     /// Too few steady cycles for an interval.
     #[error(
         "fewer than {} whole steady cycles to identify at f = {frequency_hz} Hz (raise cycles)",
@@ -674,11 +680,7 @@ pub fn coupled(base: &SimConfig, settle_s: f64, duration_s: f64) -> Result<Coupl
     let Drive::Coupled { count, .. } = base.drive else {
         return Err(Error::NotCoupled);
     };
-    let err = |error| Error::Dem {
-        frequency_hz: 0.0,
-        amplitude_m: 0.0,
-        error,
-    };
+    let err = |error| Error::Coupled { error };
     let mut sim = Simulation::new(base.clone()).map_err(err)?;
     sim.settle(settle_s).map_err(err)?;
     let dt = sim.derived().dt_s;
