@@ -21,6 +21,7 @@ fn write(path: &Path, as_: ParticlesAs) -> RunLog {
         .unwrap();
     log.attach("scene.toml", "application/toml", b"name = \"t\"\n")
         .unwrap();
+    log.run_info(0.0, &info("start", "running")).unwrap();
     log.geometry(
         0.0,
         &Geometry {
@@ -30,6 +31,7 @@ fn write(path: &Path, as_: ParticlesAs) -> RunLog {
             baffles: 8,
             baffle_thickness_m: 0.002,
             flywheel_radius_m: 0.109,
+            dampers: 5,
         },
     );
     for k in 0..50 {
@@ -50,17 +52,38 @@ fn write(path: &Path, as_: ParticlesAs) -> RunLog {
         log.json("/energy", t, &serde_json::json!({"t": t, "input_j": t}))
             .unwrap();
         if k % 5 == 0 {
-            let pos = [[0.05, 0.0, 0.004 + 0.001 * t], [0.0, 0.06, 0.004]];
+            // Between baffles in the flywheel frame (at 22.5° and 67.5° from baffle 0), turning
+            // with it.
+            let th = 0.5 * t;
+            let at = |a: f64, r: f64, z: f64| [r * (a + th).cos(), r * (a + th).sin(), z];
+            let pos = [
+                at(0.3927, 0.05, 0.004 + 0.001 * t),
+                at(1.1781, 0.06, 0.004),
+            ];
             log.particles(t, &pos, &[0.004, 0.004], Some((&[0.1, 0.2], 0.5)));
         }
     }
-    log.json(
-        "/run/info",
-        0.49,
-        &serde_json::json!({"status": "completed", "steps": 50}),
-    )
-    .unwrap();
+    log.run_info(0.49, &info("end", "completed")).unwrap();
     log
+}
+
+fn info(phase: &str, status: &str) -> pidlab_log::RunInfo {
+    pidlab_log::RunInfo {
+        phase: phase.into(),
+        status: status.into(),
+        scene: "t".into(),
+        scene_file: "t.toml".into(),
+        scene_hash: "0".into(),
+        seed: 7,
+        dt_s: 1e-5,
+        particles: 2,
+        dampers: 5,
+        inertance_kg: 1.0,
+        youngs_modulus_pa: 1e8,
+        contact_law: "{}".into(),
+        pidlab_version: "0".into(),
+        summary: (phase == "end").then(|| serde_json::json!({"steps": 50})),
+    }
 }
 
 #[test]
@@ -150,5 +173,31 @@ fn the_checker_refuses_a_truncated_log_and_a_message_off_its_schema() {
     // A required topic that is missing.
     let (ok, text) = mcap_check(&path, &["--require-topic", "/nowhere"]);
     assert!(!ok && text.contains("/nowhere"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_particle_inside_a_baffle_as_drawn_is_found() {
+    // The cavity is frame-locked to the turning flywheel: a particle that sits inside baffle 0
+    // in the flywheel frame (at its angle θ in the world) is inside it as drawn, and the checker
+    // says so; the same particle between baffles passes (the write() log above).
+    let dir = std::env::temp_dir().join(format!("pidlab-mcap-baffle-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("inside.mcap");
+    let mut log = write(&path, ParticlesAs::Spheres);
+    let t = 0.5;
+    log.transforms(t, 0.0, 0.5 * t);
+    let th = 0.5 * t;
+    log.particles(
+        t,
+        &[[0.055 * th.cos(), 0.055 * th.sin(), 0.01]],
+        &[0.004],
+        None,
+    );
+    log.finish().unwrap();
+    let (ok, text) = mcap_check(&path, &[]);
+    assert!(!ok);
+    assert!(text.contains("1 of ") && text.contains("inside a baffle"), "{text}");
+    assert!(!text.contains("decrease"), "only the baffle: {text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

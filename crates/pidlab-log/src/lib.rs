@@ -75,6 +75,79 @@ pub struct Geometry {
     pub baffle_thickness_m: f64,
     /// Flywheel outer radius (drawn as a translucent disc under the cavity).
     pub flywheel_radius_m: f64,
+    /// Identical PIDs in parallel: the DEM simulates one, and the 3D scene says that it stands
+    /// for all of them.
+    pub dampers: u32,
+}
+
+/// One `/run/info` message. Every message has every key, with the same types (the channel's
+/// JSON Schema, [`run_info_schema`]): at the start `phase = "start"`, `status = "running"` and
+/// `summary = null`; at the end `phase = "end"`, the run's status and its summary.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunInfo {
+    /// `start` or `end`.
+    pub phase: String,
+    /// `running`, `completed`, `interrupted` or `failed`.
+    pub status: String,
+    /// Scene name.
+    pub scene: String,
+    /// Scene file.
+    pub scene_file: String,
+    /// Hash of the scene text.
+    pub scene_hash: String,
+    /// Seed.
+    pub seed: u64,
+    /// Time step. s.
+    pub dt_s: f64,
+    /// Particles in the simulated PID.
+    pub particles: u64,
+    /// Identical PIDs in parallel (one is simulated, its force taken this many times).
+    pub dampers: u32,
+    /// Inertance of one PID's flywheel. kg.
+    pub inertance_kg: f64,
+    /// Young's modulus of the particles. Pa.
+    pub youngs_modulus_pa: f64,
+    /// The contact law, as JSON text.
+    pub contact_law: String,
+    /// The pidlab version that wrote the log.
+    pub pidlab_version: String,
+    /// The run's summary at the end (`null` at the start).
+    pub summary: Option<serde_json::Value>,
+}
+
+/// The JSON Schema of `/run/info` ([`RunInfo`]): every property typed and required, nothing
+/// else allowed.
+pub fn run_info_schema() -> serde_json::Value {
+    let s = |d: &str| serde_json::json!({"type": "string", "description": d});
+    let n = |d: &str| serde_json::json!({"type": "number", "description": d});
+    let i = |d: &str| serde_json::json!({"type": "integer", "minimum": 0, "description": d});
+    let props = serde_json::json!({
+        "phase": {"type": "string", "enum": ["start", "end"], "description": "start or end of the run"},
+        "status": {"type": "string", "enum": ["running", "completed", "interrupted", "failed"], "description": "the run's status"},
+        "scene": s("scene name"),
+        "scene_file": s("scene file"),
+        "scene_hash": s("hash of the scene text"),
+        "seed": i("seed"),
+        "dt_s": n("time step, s"),
+        "particles": i("particles in the simulated PID"),
+        "dampers": i("identical PIDs in parallel; one is simulated and its force taken this many times"),
+        "inertance_kg": n("inertance of one PID's flywheel, kg"),
+        "youngs_modulus_pa": n("Young's modulus of the particles, Pa"),
+        "contact_law": s("the contact law as JSON text"),
+        "pidlab_version": s("pidlab version"),
+        "summary": {"type": ["object", "null"], "description": "the run's summary at the end"},
+    });
+    let required: Vec<&str> = props
+        .as_object()
+        .map(|o| o.keys().map(String::as_str).collect())
+        .unwrap_or_default();
+    serde_json::json!({
+        "title": "pidlab run info",
+        "type": "object",
+        "properties": props,
+        "required": required,
+        "additionalProperties": false,
+    })
 }
 
 /// The channels of a run log.
@@ -84,9 +157,14 @@ pub struct RunLog {
     path: PathBuf,
     partial: PathBuf,
     tf: Channel<FrameTransforms>,
-    scene: Channel<SceneUpdate>,
-    points: Channel<PointCloud>,
-    geometry: Channel<SceneUpdate>,
+    /// `/particles` (spheres runs only: no channel is advertised that never publishes).
+    scene: Option<Channel<SceneUpdate>>,
+    /// `/particles/points` (points runs only).
+    points: Option<Channel<PointCloud>>,
+    geometry: Arc<Channel<SceneUpdate>>,
+    /// What was logged once (the cavity, the first `/run/info`), sent again to every live
+    /// client when it subscribes.
+    latch: Arc<Latch>,
     json: BTreeMap<&'static str, Arc<RawChannel>>,
     particles_as: ParticlesAs,
     messages: u64,
@@ -156,15 +234,21 @@ impl RunLog {
         let tf = ChannelBuilder::new("/tf")
             .context(&ctx)
             .build::<FrameTransforms>();
-        let scene = ChannelBuilder::new("/particles")
-            .context(&ctx)
-            .build::<SceneUpdate>();
-        let points = ChannelBuilder::new("/particles/points")
-            .context(&ctx)
-            .build::<PointCloud>();
-        let geometry = ChannelBuilder::new("/damper/geometry")
-            .context(&ctx)
-            .build::<SceneUpdate>();
+        let scene = (particles_as == ParticlesAs::Spheres).then(|| {
+            ChannelBuilder::new("/particles")
+                .context(&ctx)
+                .build::<SceneUpdate>()
+        });
+        let points = (particles_as == ParticlesAs::Points).then(|| {
+            ChannelBuilder::new("/particles/points")
+                .context(&ctx)
+                .build::<PointCloud>()
+        });
+        let geometry = Arc::new(
+            ChannelBuilder::new("/damper/geometry")
+                .context(&ctx)
+                .build::<SceneUpdate>(),
+        );
         let mut json = BTreeMap::new();
         for (topic, fields) in json_fields {
             let props: serde_json::Map<String, serde_json::Value> = fields
@@ -181,7 +265,7 @@ impl RunLog {
             });
             json.insert(*topic, Self::json_channel(&ctx, topic, &schema, &partial)?);
         }
-        let info_schema = serde_json::json!({"type": "object"});
+        let info_schema = run_info_schema();
         json.insert(
             "/run/info",
             Self::json_channel(&ctx, "/run/info", &info_schema, &partial)?,
@@ -195,6 +279,7 @@ impl RunLog {
             scene,
             points,
             geometry,
+            latch: Arc::new(Latch::default()),
             json,
             particles_as,
             messages: 0,
@@ -210,6 +295,7 @@ impl RunLog {
         let h = foxglove::WebSocketServer::new()
             .name("pidlab")
             .bind("127.0.0.1", port)
+            .listener(self.latch.clone())
             .context(&self._ctx)
             .start_blocking()
             .map_err(|e| mcap_err(&self.partial, e))?;
@@ -273,13 +359,35 @@ impl RunLog {
             return Err(mcap_err(&self.partial, format!("no channel {topic}")));
         };
         let bytes = serde_json::to_vec(value).map_err(|e| mcap_err(&self.partial, e))?;
-        ch.log_with_meta(
-            &bytes,
-            PartialMetadata {
-                log_time: Some(stamp(t_s).0),
-            },
-        );
+        let meta = PartialMetadata {
+            log_time: Some(stamp(t_s).0),
+        };
+        ch.log_with_meta(&bytes, meta);
         self.messages += 1;
+        Ok(())
+    }
+
+    /// `/run/info` ([`RunInfo`]); the first one is also sent to every live client that joins
+    /// later.
+    pub fn run_info(&mut self, t_s: f64, info: &RunInfo) -> Result<()> {
+        let value = serde_json::to_value(info).map_err(|e| mcap_err(&self.partial, e))?;
+        self.json("/run/info", t_s, &value)?;
+        if info.phase == "start"
+            && let Some(ch) = self.json.get("/run/info")
+        {
+            let bytes = serde_json::to_vec(&value).map_err(|e| mcap_err(&self.partial, e))?;
+            let ch = ch.clone();
+            let ns = stamp(t_s).0;
+            self.latch.set(ch.id(), move |sink| {
+                ch.log_with_meta_to_sink(
+                    &bytes,
+                    PartialMetadata {
+                        log_time: Some(ns),
+                    },
+                    sink,
+                );
+            });
+        }
         Ok(())
     }
 
@@ -375,19 +483,44 @@ impl RunLog {
                 color: Some(steel),
             });
         }
+        // Frame-locked: the cavity and flywheel ride the flywheel frame as it turns (Foxglove
+        // would otherwise keep them at the pose of their own timestamp).
+        let note = if g.dampers > 1 {
+            format!(
+                "one of {} identical PIDs: the DEM simulates one and takes its force {} times",
+                g.dampers, g.dampers
+            )
+        } else {
+            "the PID".to_string()
+        };
         let cavity = SceneEntity {
             timestamp: Some(ts),
             frame_id: "flywheel".into(),
             id: "cavity".into(),
+            frame_locked: true,
             lifetime: Some(Duration::new(0, 0)),
             cylinders: vec![cyl(g.outer_radius_m, grey), cyl(g.inner_radius_m, steel)],
             cubes,
+            texts: vec![foxglove::messages::TextPrimitive {
+                pose: pose(0.0, -1.15 * g.flywheel_radius_m, h, identity()),
+                billboard: true,
+                font_size: 14.0,
+                scale_invariant: true,
+                color: Some(Color {
+                    r: 0.1,
+                    g: 0.1,
+                    b: 0.1,
+                    a: 1.0,
+                }),
+                text: note,
+            }],
             ..Default::default()
         };
         let flywheel = SceneEntity {
             timestamp: Some(ts),
             frame_id: "flywheel".into(),
             id: "flywheel".into(),
+            frame_locked: true,
             lifetime: Some(Duration::new(0, 0)),
             cylinders: vec![CylinderPrimitive {
                 pose: pose(0.0, 0.0, -0.0025, identity()),
@@ -407,13 +540,21 @@ impl RunLog {
             }],
             ..Default::default()
         };
-        self.geometry.log_with_time(
-            &SceneUpdate {
-                deletions: vec![],
-                entities: vec![cavity, flywheel],
-            },
-            ns,
-        );
+        let msg = SceneUpdate {
+            deletions: vec![],
+            entities: vec![cavity, flywheel],
+        };
+        self.geometry.log_with_time(&msg, ns);
+        let ch = self.geometry.clone();
+        self.latch.set(self.geometry.id(), move |sink| {
+            ch.log_with_meta_to_sink(
+                &msg,
+                PartialMetadata {
+                    log_time: Some(ns),
+                },
+                sink,
+            );
+        });
         self.messages += 1;
     }
 
@@ -460,13 +601,15 @@ impl RunLog {
                     spheres,
                     ..Default::default()
                 };
-                self.scene.log_with_time(
-                    &SceneUpdate {
-                        deletions: vec![],
-                        entities: vec![e],
-                    },
-                    ns,
-                );
+                if let Some(ch) = &self.scene {
+                    ch.log_with_time(
+                        &SceneUpdate {
+                            deletions: vec![],
+                            entities: vec![e],
+                        },
+                        ns,
+                    );
+                }
             }
             ParticlesAs::Points => {
                 let mut data = Vec::with_capacity(positions.len() * 16);
@@ -488,7 +631,9 @@ impl RunLog {
                     fields: vec![f("x", 0), f("y", 4), f("z", 8), f("radius", 12)],
                     data: data.into(),
                 };
-                self.points.log_with_time(&msg, ns);
+                if let Some(ch) = &self.points {
+                    ch.log_with_time(&msg, ns);
+                }
             }
         }
         self.messages += 1;
@@ -513,6 +658,55 @@ impl RunLog {
             w.close().map_err(|e| mcap_err(&self.partial, e))?;
         }
         Ok(())
+    }
+}
+
+/// Messages logged once, replayed to a live client when it subscribes to their channel (a
+/// client that joins after the start still gets the cavity and the run's description).
+#[derive(Default)]
+struct Latch {
+    #[allow(clippy::type_complexity)]
+    entries: std::sync::Mutex<
+        std::collections::HashMap<
+            foxglove::ChannelId,
+            Arc<dyn Fn(Option<foxglove::SinkId>) + Send + Sync>,
+        >,
+    >,
+}
+
+impl Latch {
+    fn set(
+        &self,
+        channel: foxglove::ChannelId,
+        send: impl Fn(Option<foxglove::SinkId>) + Send + Sync + 'static,
+    ) {
+        if let Ok(mut e) = self.entries.lock() {
+            e.insert(channel, Arc::new(send));
+        }
+    }
+
+    #[cfg_attr(not(feature = "live"), allow(dead_code))]
+    fn replay(&self, channel: foxglove::ChannelId, sink: Option<foxglove::SinkId>) {
+        let send = self
+            .entries
+            .lock()
+            .ok()
+            .and_then(|e| e.get(&channel).cloned());
+        if let Some(send) = send {
+            send(sink);
+        }
+    }
+}
+
+#[cfg(feature = "live")]
+impl foxglove::websocket::ServerListener for Latch {
+    fn on_subscribe(
+        &self,
+        client: foxglove::websocket::Client,
+        channel: foxglove::websocket::ChannelView,
+    ) {
+        // To this client's sink only: the others have it, and the file has it once.
+        self.replay(channel.id(), client.sink_id());
     }
 }
 

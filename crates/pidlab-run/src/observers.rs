@@ -185,6 +185,8 @@ pub struct McapLog {
     path: PathBuf,
     log: Option<RunLog>,
     live_port: Option<u16>,
+    /// The first `/run/info`, completed at the end.
+    info: Option<pidlab_log::RunInfo>,
     /// Where the log went when it was closed (None for a failed run: it keeps `.partial`).
     pub written: Option<PathBuf>,
 }
@@ -196,6 +198,7 @@ impl McapLog {
             path: path.to_path_buf(),
             log: None,
             live_port: None,
+            info: None,
             written: None,
         }
     }
@@ -271,13 +274,27 @@ impl Observer for McapLog {
                 baffles: c.baffles,
                 baffle_thickness_m: c.baffle_thickness_m,
                 flywheel_radius_m: scene.damper.flywheel_radius_m,
+                dampers: scene.damper.count,
             },
         );
-        let info: serde_json::Map<String, serde_json::Value> = meta
-            .into_iter()
-            .map(|(k, v)| (k, serde_json::Value::String(v)))
-            .collect();
-        log.json("/run/info", 0.0, &serde_json::Value::Object(info))?;
+        let info = pidlab_log::RunInfo {
+            phase: "start".into(),
+            status: "running".into(),
+            scene: scene.name.clone(),
+            scene_file: loaded.file.clone(),
+            scene_hash: loaded.hash(),
+            seed: scene.seed,
+            dt_s: d.dt_s,
+            particles: d.particles as u64,
+            dampers: scene.damper.count,
+            inertance_kg: d.inertance_kg,
+            youngs_modulus_pa: scene.particles.youngs_modulus_pa,
+            contact_law: meta.get("contact_law").cloned().unwrap_or_default(),
+            pidlab_version: env!("CARGO_PKG_VERSION").to_string(),
+            summary: None,
+        };
+        log.run_info(0.0, &info)?;
+        self.info = Some(info);
         self.log = Some(log);
         Ok(())
     }
@@ -367,8 +384,12 @@ impl Observer for McapLog {
         let Some(mut l) = self.log.take() else {
             return Ok(());
         };
-        let info = serde_json::to_value(summary).unwrap_or_default();
-        l.json("/run/info", summary.duration_s, &info)?;
+        if let Some(mut info) = self.info.take() {
+            info.phase = "end".into();
+            info.status = summary.status.as_str().into();
+            info.summary = serde_json::to_value(summary).ok();
+            l.run_info(summary.duration_s, &info)?;
+        }
         l.metadata(
             "result",
             [("status".to_string(), summary.status.as_str().to_string())].into(),

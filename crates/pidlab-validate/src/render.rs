@@ -830,12 +830,27 @@ fn write_log(dir: &Path, r: &Report, extras: &Extras, json: &str) -> Result<(), 
         }
         t0 += l.t_s.last().copied().unwrap_or(0.0) + 0.1;
     }
-    log.json(
-        "/run/info",
-        t0,
-        &serde_json::json!({"status": "completed", "scene": r.scene, "runs": extras.loops.len()}),
-    )
-    .map_err(e)?;
+    let mut info = pidlab_log::RunInfo {
+        phase: "start".into(),
+        status: "running".into(),
+        scene: r.scene.clone(),
+        scene_file: r.scene_file.clone(),
+        scene_hash: r.scene_hash.clone(),
+        seed: r.seed,
+        dt_s: r.dt_s,
+        particles: u64::from(r.particles),
+        dampers: 1,
+        inertance_kg: r.inertance.expected_kg,
+        youngs_modulus_pa: r.youngs_modulus_pa,
+        contact_law: serde_json::to_string(&r.contact_law).unwrap_or_default(),
+        pidlab_version: env!("CARGO_PKG_VERSION").to_string(),
+        summary: None,
+    };
+    log.run_info(0.0, &info).map_err(e)?;
+    info.phase = "end".into();
+    info.status = "completed".into();
+    info.summary = Some(serde_json::json!({"runs": extras.loops.len()}));
+    log.run_info(t0, &info).map_err(e)?;
     log.finish().map_err(e)?;
     Ok(())
 }

@@ -93,6 +93,8 @@ pub struct Report {
     pub contact_law: ContactLaw,
     /// Young's modulus of the particles. Pa.
     pub youngs_modulus_pa: f64,
+    /// Particles of the scene's damper.
+    pub particles: u32,
     /// V1.
     pub inertance: Inertance,
     /// V1 within [`INERTANCE_TOLERANCE`].
@@ -551,6 +553,7 @@ pub fn validate_given(
         dt_s: valid.derived.dt_s,
         contact_law: valid.sim.contact,
         youngs_modulus_pa: scene.particles.youngs_modulus_pa,
+        particles: valid.sim.species.iter().map(|s| s.count).sum(),
         inertance_pass: v1.relative_error < INERTANCE_TOLERANCE,
         inertance_tolerance: INERTANCE_TOLERANCE,
         inertance: v1,
