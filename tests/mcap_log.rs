@@ -56,10 +56,7 @@ fn write(path: &Path, as_: ParticlesAs) -> RunLog {
             // with it.
             let th = 0.5 * t;
             let at = |a: f64, r: f64, z: f64| [r * (a + th).cos(), r * (a + th).sin(), z];
-            let pos = [
-                at(0.3927, 0.05, 0.004 + 0.001 * t),
-                at(1.1781, 0.06, 0.004),
-            ];
+            let pos = [at(0.3927, 0.05, 0.004 + 0.001 * t), at(1.1781, 0.06, 0.004)];
             log.particles(t, &pos, &[0.004, 0.004], Some((&[0.1, 0.2], 0.5)));
         }
     }
@@ -197,7 +194,10 @@ fn a_particle_inside_a_baffle_as_drawn_is_found() {
     log.finish().unwrap();
     let (ok, text) = mcap_check(&path, &[]);
     assert!(!ok);
-    assert!(text.contains("1 of ") && text.contains("inside a baffle"), "{text}");
+    assert!(
+        text.contains("1 of ") && text.contains("inside a baffle"),
+        "{text}"
+    );
     assert!(!text.contains("decrease"), "only the baffle: {text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

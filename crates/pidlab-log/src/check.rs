@@ -282,8 +282,16 @@ impl Rigid {
     fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
         let [x, y, z, w] = q;
         // v' = v + 2w (q×v) + 2 q×(q×v)
-        let c1 = [y * v[2] - z * v[1], z * v[0] - x * v[2], x * v[1] - y * v[0]];
-        let c2 = [y * c1[2] - z * c1[1], z * c1[0] - x * c1[2], x * c1[1] - y * c1[0]];
+        let c1 = [
+            y * v[2] - z * v[1],
+            z * v[0] - x * v[2],
+            x * v[1] - y * v[0],
+        ];
+        let c2 = [
+            y * c1[2] - z * c1[1],
+            z * c1[0] - x * c1[2],
+            x * c1[1] - y * c1[0],
+        ];
         [
             v[0] + 2.0 * (w * c1[0] + c2[0]),
             v[1] + 2.0 * (w * c1[1] + c2[1]),
@@ -345,8 +353,7 @@ impl Drawing {
     fn tf(&mut self, t: &foxglove::messages::FrameTransform, ns: u64) {
         let r = Rigid {
             t: t.translation.as_ref().map_or([0.0; 3], |v| [v.x, v.y, v.z]),
-            q: t
-                .rotation
+            q: t.rotation
                 .as_ref()
                 .map_or([0.0, 0.0, 0.0, 1.0], |q| [q.x, q.y, q.z, q.w]),
         };
@@ -379,8 +386,12 @@ impl Drawing {
         let mut example = None;
         for (pt, pframe, centres) in &self.particles {
             // The geometry in force at the particles' time: the latest entity at or before it.
-            let Some((gt, gframe, locked, boxes)) =
-                self.boxes.iter().rev().find(|b| b.0 <= *pt).or(self.boxes.first())
+            let Some((gt, gframe, locked, boxes)) = self
+                .boxes
+                .iter()
+                .rev()
+                .find(|b| b.0 <= *pt)
+                .or(self.boxes.first())
             else {
                 return;
             };
@@ -638,10 +649,7 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
                                 drawing.particles.push((
                                     m.log_time,
                                     e.frame_id.clone(),
-                                    e.spheres
-                                        .iter()
-                                        .map(|sp| rigid_of(&sp.pose).t)
-                                        .collect(),
+                                    e.spheres.iter().map(|sp| rigid_of(&sp.pose).t).collect(),
                                 ));
                             }
                         }
@@ -671,7 +679,10 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
                         } else {
                             // x, y, z as f32 at the offsets of their fields.
                             let off = |n: &str| {
-                                p.fields.iter().find(|f| f.name == n).map(|f| f.offset as usize)
+                                p.fields
+                                    .iter()
+                                    .find(|f| f.name == n)
+                                    .map(|f| f.offset as usize)
                             };
                             if let (Some(ox), Some(oy), Some(oz)) = (off("x"), off("y"), off("z")) {
                                 let base = rigid_of(&p.pose);
@@ -689,7 +700,9 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
                                         [base.t[0] + r[0], base.t[1] + r[1], base.t[2] + r[2]]
                                     })
                                     .collect();
-                                drawing.particles.push((m.log_time, p.frame_id.clone(), pts));
+                                drawing
+                                    .particles
+                                    .push((m.log_time, p.frame_id.clone(), pts));
                             }
                         }
                         true

@@ -379,13 +379,7 @@ impl RunLog {
             let ch = ch.clone();
             let ns = stamp(t_s).0;
             self.latch.set(ch.id(), move |sink| {
-                ch.log_with_meta_to_sink(
-                    &bytes,
-                    PartialMetadata {
-                        log_time: Some(ns),
-                    },
-                    sink,
-                );
+                ch.log_with_meta_to_sink(&bytes, PartialMetadata { log_time: Some(ns) }, sink);
             });
         }
         Ok(())
@@ -547,13 +541,7 @@ impl RunLog {
         self.geometry.log_with_time(&msg, ns);
         let ch = self.geometry.clone();
         self.latch.set(self.geometry.id(), move |sink| {
-            ch.log_with_meta_to_sink(
-                &msg,
-                PartialMetadata {
-                    log_time: Some(ns),
-                },
-                sink,
-            );
+            ch.log_with_meta_to_sink(&msg, PartialMetadata { log_time: Some(ns) }, sink);
         });
         self.messages += 1;
     }

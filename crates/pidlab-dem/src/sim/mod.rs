@@ -416,7 +416,17 @@ impl Simulation {
         self.energy = EnergyTerms::default();
         self.refresh_sample()?;
         self.energy_start = self.last.energy;
-        self.turnover_j = 0.0;
+        // The closure error is the residual over the energy turned over; until that exceeds
+        // it, over the kinetic and elastic energy present at the start (the energy the first
+        // steps can turn over), so that the ratio means the same from the first sample (a
+        // ratio to a near-zero turnover read 0.99 at t = 0).
+        let e0 = &self.energy_start;
+        self.turnover_j = e0.ke_structure_j
+            + e0.ke_flywheel_j
+            + e0.ke_particles_j
+            + e0.elastic_structure_j
+            + e0.elastic_series_j
+            + e0.elastic_contacts_j;
         Ok(())
     }
 
@@ -520,8 +530,17 @@ impl Simulation {
         e.diss_tangential_j += nn * dtg;
         e.diss_rolling_j += nn * dr;
         self.turnover_j = self.turnover_j.max(s.energy.turnover_j(&self.energy_start));
+        // The books hold the work of the steps up to n − ½ (each step's work is booked over its
+        // displacement at the velocities of n + ½, one step behind the sample's state): the
+        // residual lacks half of the last step's net booked work, which read as a spike of
+        // the closure error from rest (0.67 → 0.22 over the first 4 samples of an empty cavity).
+        // It is added back, so that what remains is what the books do not account for
+        // (measured on the quickstart: ≤ 8.7e-4 over the first 0.2 s, 1.4e-4 at t = 0).
+        let prev = &self.last.energy;
+        let lag = 0.5
+            * ((s.energy.input_j - prev.input_j) - (s.energy.dissipated_j() - prev.dissipated_j()));
         s.energy_closure_error = if self.turnover_j > 0.0 {
-            s.energy.residual_j(&self.energy_start).abs() / self.turnover_j
+            (s.energy.residual_j(&self.energy_start) + lag).abs() / self.turnover_j
         } else {
             0.0
         };
