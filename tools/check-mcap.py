@@ -14,6 +14,7 @@ Usage:
 
 Checks, per file:
   * closed: header, footer and summary section with statistics and chunk indexes;
+  * every channel in the file carries messages;
   * a linear pass over every record with CRCs validated, and the indexed pass (the way
     Foxglove reads) reach the same number of messages per channel as the statistics;
   * foxglove.* messages decode with the official classes of foxglove-schemas-protobuf, after
@@ -126,6 +127,10 @@ class Check:
                 else:
                     self.err(f"{topic}: unexpected encoding {channel.message_encoding}")
             st = summary.statistics
+            # Every advertised channel publishes: a topic without messages is an empty panel.
+            for ch in summary.channels.values():
+                if self.counts[ch.topic] == 0:
+                    self.err(f"{ch.topic}: advertised but never publishes")
             for cid, n in st.channel_message_counts.items():
                 topic = summary.channels[cid].topic
                 if self.counts[topic] != n:

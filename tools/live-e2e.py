@@ -1,0 +1,165 @@
+#!/usr/bin/env python3
+"""The live view end to end, with a client that no one here wrote: the `websockets` package
+(PyPI) speaking Foxglove's WebSocket protocol as current Foxglove and Lichtblick releases do,
+offering the `foxglove.sdk.v1` subprotocol.
+
+    live-e2e.py PIDLAB [--port 8765]
+
+PIDLAB is a pidlab binary built with `--features live`. The script runs the quickstart with
+`--live PORT` and, against it:
+  1. a client that joins late (after the cavity and the first /run/info were logged) still
+     receives /damper/geometry and /run/info;
+  2. every channel the server advertises publishes to a subscriber (none stays empty);
+  3. a second client that drops without closing does not disturb the run: it completes;
+  4. the MCAP written alongside is complete (closed, indexed; tools/check-mcap.py checks it).
+Exit status 0 when all hold; each failure is printed.
+"""
+import argparse
+import asyncio
+import json
+import os
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+
+import websockets
+
+SUBPROTOCOL = "foxglove.sdk.v1"
+
+
+async def connect(url):
+    """A client offering foxglove.sdk.v1 only; returns (ws, serverInfo, advertised channels)."""
+    for _ in range(200):
+        try:
+            ws = await websockets.connect(url, subprotocols=[SUBPROTOCOL], max_size=None)
+            break
+        except OSError:
+            await asyncio.sleep(0.1)
+    else:
+        raise RuntimeError(f"no server at {url}")
+    if ws.subprotocol != SUBPROTOCOL:
+        raise RuntimeError(f"server chose subprotocol {ws.subprotocol!r}")
+    info, channels = None, {}
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and (info is None or not channels):
+        msg = await asyncio.wait_for(ws.recv(), timeout=10)
+        if isinstance(msg, str):
+            m = json.loads(msg)
+            if m.get("op") == "serverInfo":
+                info = m
+            elif m.get("op") == "advertise":
+                for c in m["channels"]:
+                    channels[c["id"]] = c
+    return ws, info, channels
+
+
+async def subscribe_all(ws, channels):
+    subs = [{"id": k + 1, "channelId": cid} for k, cid in enumerate(sorted(channels))]
+    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+    return {s["id"]: channels[s["channelId"]]["topic"] for s in subs}
+
+
+async def collect(ws, by_sub, seconds):
+    """Messages per topic received in `seconds` (binary MessageData: opcode 1, u32 sub, u64 t)."""
+    got = {t: 0 for t in by_sub.values()}
+    first = {}
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        try:
+            msg = await asyncio.wait_for(ws.recv(), timeout=max(0.01, end - time.monotonic()))
+        except (asyncio.TimeoutError, websockets.ConnectionClosed):
+            break
+        if isinstance(msg, bytes) and msg and msg[0] == 1:
+            sub, log_time = struct.unpack_from("<IQ", msg, 1)
+            topic = by_sub.get(sub)
+            if topic is not None:
+                got[topic] += 1
+                first.setdefault(topic, (log_time, msg[13:]))
+    return got, first
+
+
+async def main_async(a, out, failures):
+    url = f"ws://127.0.0.1:{a.port}"
+    mcap_path = os.path.join(out, "live.mcap")
+    run = subprocess.Popen(
+        [a.pidlab, "run", a.scene, "--quiet", "--live", str(a.port),
+         "--set", f"duration_s={a.duration}", "--out", mcap_path],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )
+    try:
+        # 3: a client that drops without closing, once the run has logged the cavity (so the
+        # next client joins after everything logged once was sent).
+        dropper, _, dch = await connect(url)
+        by_sub0 = await subscribe_all(dropper, dch)
+        seen = {}
+        deadline = time.monotonic() + a.timeout
+        while "/damper/geometry" not in seen and time.monotonic() < deadline:
+            _, seen = await collect(dropper, by_sub0, 0.5)
+            if "/tf" in seen:
+                break
+        dropper.transport.abort()
+        # 1: a client that joins late: after the first /tf, so after the cavity and the first
+        # /run/info were logged.
+        await asyncio.sleep(a.late)
+        ws, info, channels = await connect(url)
+        print(f"server {info.get('name')!r} ({SUBPROTOCOL}); advertised: "
+              + ", ".join(sorted(c["topic"] for c in channels.values())))
+        by_sub = await subscribe_all(ws, channels)
+        got, first = await collect(ws, by_sub, a.listen)
+        await ws.close()
+        for t in ("/damper/geometry", "/run/info"):
+            if got.get(t, 0) == 0:
+                failures.append(f"late client: no {t} (logged once at the start)")
+        if "/run/info" in first:
+            info_msg = json.loads(first["/run/info"][1])
+            if info_msg.get("phase") != "start":
+                failures.append(f"late client: first /run/info is {info_msg.get('phase')!r}")
+        # 2: every advertised channel publishes.
+        for t, n in sorted(got.items()):
+            print(f"  {t:<20} {n:>6} messages")
+            if n == 0:
+                failures.append(f"{t}: advertised but nothing received in {a.listen} s")
+        rc = run.wait(timeout=a.timeout)
+        err = run.stderr.read().decode()
+        if rc != 0:
+            failures.append(f"the run exited {rc} after a client dropped: {err.strip()}")
+    finally:
+        if run.poll() is None:
+            run.kill()
+    # 4: the MCAP is complete.
+    if not os.path.exists(mcap_path):
+        failures.append(f"{mcap_path} was not written (still .partial?)")
+    else:
+        check = subprocess.run(
+            [sys.executable, os.path.join(os.path.dirname(__file__), "check-mcap.py"),
+             "--require-topic", "/damper/geometry", "--require-topic", "/run/info",
+             mcap_path],
+            capture_output=True, text=True)
+        if check.returncode != 0:
+            failures.append("check-mcap.py: " + check.stdout + check.stderr)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("pidlab", help="a pidlab binary built with --features live")
+    ap.add_argument("--scene", default=os.path.join(os.path.dirname(__file__), "..", "scenes",
+                                                     "quickstart.toml"))
+    ap.add_argument("--port", type=int, default=8765)
+    ap.add_argument("--duration", type=float, default=1.5, help="simulated seconds")
+    ap.add_argument("--late", type=float, default=2.0, help="seconds before the late client joins")
+    ap.add_argument("--listen", type=float, default=3.0, help="seconds the late client listens")
+    ap.add_argument("--timeout", type=float, default=600.0)
+    a = ap.parse_args()
+    failures = []
+    with tempfile.TemporaryDirectory() as out:
+        asyncio.run(main_async(a, out, failures))
+    for f in failures:
+        print("FAIL:", f)
+    print("live e2e:", "passed" if not failures else f"{len(failures)} failure(s)")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
