@@ -112,3 +112,124 @@ fn a_points_run_advertises_no_sphere_channel() {
         .collect();
     assert!(topics.contains(&"/particles/points") && !topics.contains(&"/particles"));
 }
+
+/// Every topic and message path a Foxglove layout names: `topicPath`, each plot path's
+/// `value`, and the 3D panel's `topics` keys; each as (topic, optional field).
+fn layout_paths(v: &serde_json::Value, out: &mut Vec<(String, Option<String>)>) {
+    let split = |p: &str| -> (String, Option<String>) {
+        // "/sdof/state.u": the topic is up to the first '.' after the last '/'.
+        let slash = p.rfind('/').unwrap_or(0);
+        match p[slash..].find('.') {
+            Some(k) => (
+                p[..slash + k].to_string(),
+                Some(p[slash + k + 1..].to_string()),
+            ),
+            None => (p.to_string(), None),
+        }
+    };
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                match (k.as_str(), x) {
+                    ("topicPath" | "value", serde_json::Value::String(s)) if s.starts_with('/') => {
+                        out.push(split(s))
+                    }
+                    ("topics", serde_json::Value::Object(t)) => {
+                        out.extend(t.keys().map(|k| (k.clone(), None)))
+                    }
+                    _ => layout_paths(x, out),
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| layout_paths(x, out)),
+        _ => {}
+    }
+}
+
+#[test]
+fn the_shipped_layout_names_only_topics_and_fields_that_the_logs_hold() {
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/foxglove/pidlab-layout.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let mut named = Vec::new();
+    layout_paths(&layout, &mut named);
+    assert!(named.len() >= 15, "{named:?}");
+    // The 3D panel follows the flywheel, so the cavity and particles are seen in its frame.
+    assert_eq!(layout["configById"]["3D!pidlab"]["followTf"], "flywheel");
+    // A spheres log and a points log of the quickstart together hold every named topic; every
+    // named field is a property of its topic's JSON schema.
+    let mut topics: std::collections::BTreeMap<String, Option<serde_json::Value>> =
+        Default::default();
+    for (name, sets) in [
+        ("layout-spheres", vec!["duration_s=0.05"]),
+        (
+            "layout-points",
+            vec!["duration_s=0.05", "output.particles_as=\"points\""],
+        ),
+    ] {
+        let (_, bytes) = run(name, &sets);
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        for c in summary.channels.values() {
+            let schema = c
+                .schema
+                .as_ref()
+                .filter(|s| s.encoding == "jsonschema")
+                .map(|s| serde_json::from_slice::<serde_json::Value>(&s.data).unwrap());
+            topics.insert(c.topic.clone(), schema);
+        }
+    }
+    for (topic, field) in &named {
+        let Some(schema) = topics.get(topic) else {
+            panic!(
+                "the layout names {topic}, which no quickstart log has: {:?}",
+                topics.keys()
+            );
+        };
+        if let Some(f) = field {
+            let schema = schema
+                .as_ref()
+                .unwrap_or_else(|| panic!("{topic}.{f}: {topic} is not a JSON topic"));
+            assert!(
+                schema["properties"].get(f).is_some(),
+                "the layout plots {topic}.{f}, which {topic}'s schema does not have"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_top_view_is_drawn_from_the_log_with_every_particle() {
+    let (path, _) = run("top", &["duration_s=0.3"]);
+    let svg = path.with_extension("svg");
+    let o = Command::new(env!("CARGO_BIN_EXE_pidlab"))
+        .args(["plot", "top-view"])
+        .arg(&path)
+        .args(["--times-s", "0,0.3", "--out"])
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    // Two panels of 200 particles each, and the 8 baffles of each panel.
+    assert_eq!(text.matches("<circle").count(), 400);
+    assert!(text.matches("<polygon").count() >= 16);
+    let views = pidlab_log::check::top_views(&path, &[0.3]).unwrap();
+    // In the cavity's frame every particle lies in the annulus (walls at 30 and 80 mm).
+    for p in &views[0].particles {
+        let r = p[0].hypot(p[1]);
+        assert!(r > 0.03 && r < 0.08, "{p:?}");
+    }
+    // It refuses to write over the log.
+    let o = Command::new(env!("CARGO_BIN_EXE_pidlab"))
+        .args(["plot", "top-view"])
+        .arg(&path)
+        .arg("--out")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+}

@@ -8,6 +8,7 @@ mod calibrate_cmd;
 mod model_cmd;
 mod optimize_cmd;
 mod output;
+mod plot_cmd;
 mod run_cmd;
 mod sweep_cmd;
 mod table2_cmd;
@@ -53,6 +54,9 @@ enum Command {
     /// Design with the calibrated model: flywheel mass, series stiffness and particles (a
     /// mixture of calibrated shot sizes) for a target γ_U, confirmed by a coupled DEM run.
     Design(calibrate_cmd::DesignArgs),
+    /// Pictures of a run from its log (the cavity from above, as the 3D panel draws it).
+    #[command(subcommand)]
+    Plot(plot_cmd::PlotCommand),
     /// What an MCAP log holds: channels, duration, run status.
     Inspect(run_cmd::InspectArgs),
     /// Settle a scene's particle bed once and write it (a scene starts from it with
@@ -95,6 +99,7 @@ fn main() -> ExitCode {
         Command::Inspect(a) => run_cmd::inspect(a),
         Command::Calibrate(a) => calibrate_cmd::run(a),
         Command::Design(a) => calibrate_cmd::design(a),
+        Command::Plot(c) => plot_cmd::run(c),
         Command::Validate(a) => validate_cmd::run(a),
         Command::Compare(a) => validate_cmd::compare(a),
         Command::Settle(a) => sweep_cmd::settle(a),

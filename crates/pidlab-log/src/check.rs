@@ -837,3 +837,177 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
         }
     }
 }
+
+/// One instant of a log as seen from above in the cavity's own frame (the flywheel frame the
+/// geometry is drawn in): the walls, the baffles and the particles (for `pidlab plot`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TopView {
+    /// The particles' time. s.
+    pub t_s: f64,
+    /// Radii of the geometry's cylinders (the cavity's walls). m.
+    pub walls_m: Vec<f64>,
+    /// The baffles as rectangles (four corners each, x y in the cavity frame). m.
+    pub baffles: Vec<[[f64; 2]; 4]>,
+    /// The particles: x, y in the cavity frame and radius. m.
+    pub particles: Vec<[f64; 3]>,
+}
+
+/// Reads the log at `path` and returns, for each of `times_s`, the last particle message at or
+/// before it with the geometry, both placed as the 3D panel places them, seen in the geometry's
+/// frame.
+pub fn top_views(path: &Path, times_s: &[f64]) -> Result<Vec<TopView>, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut drawing = Drawing::default();
+    let mut walls: Vec<f64> = Vec::new();
+    let mut radii: Vec<(u64, Vec<f64>)> = Vec::new();
+    let stream =
+        mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    for m in stream {
+        let m = m.map_err(|e| format!("{}: {e}", path.display()))?;
+        let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+        match schema {
+            "foxglove.FrameTransforms" => {
+                if let Ok(tf) = FrameTransforms::decode(&m.data[..]) {
+                    for t in &tf.transforms {
+                        drawing.tf(t, m.log_time);
+                    }
+                }
+            }
+            "foxglove.SceneUpdate" => {
+                let Ok(u) = SceneUpdate::decode(&m.data[..]) else {
+                    continue;
+                };
+                for e in &u.entities {
+                    if !e.cubes.is_empty() {
+                        walls = e
+                            .cylinders
+                            .iter()
+                            .filter_map(|c| c.size.as_ref().map(|v| 0.5 * v.x))
+                            .collect();
+                        let boxes = e
+                            .cubes
+                            .iter()
+                            .map(|c| {
+                                let s = c
+                                    .size
+                                    .as_ref()
+                                    .map_or([0.0; 3], |v| [0.5 * v.x, 0.5 * v.y, 0.5 * v.z]);
+                                (rigid_of(&c.pose), s)
+                            })
+                            .collect();
+                        drawing
+                            .boxes
+                            .push((m.log_time, e.frame_id.clone(), e.frame_locked, boxes));
+                    }
+                    if !e.spheres.is_empty() {
+                        drawing.particles.push((
+                            m.log_time,
+                            e.frame_id.clone(),
+                            e.spheres.iter().map(|sp| rigid_of(&sp.pose).t).collect(),
+                        ));
+                        radii.push((
+                            m.log_time,
+                            e.spheres
+                                .iter()
+                                .map(|sp| sp.size.as_ref().map_or(0.0, |v| 0.5 * v.x))
+                                .collect(),
+                        ));
+                    }
+                }
+            }
+            "foxglove.PointCloud" => {
+                let Ok(p) = PointCloud::decode(&m.data[..]) else {
+                    continue;
+                };
+                let off = |n: &str| {
+                    p.fields
+                        .iter()
+                        .find(|f| f.name == n)
+                        .map(|f| f.offset as usize)
+                };
+                let f32_at = |b: &[u8], o: Option<usize>| {
+                    o.and_then(|o| b.get(o..o + 4)).map_or(0.0, |s| {
+                        f64::from(f32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+                    })
+                };
+                if p.point_stride == 0 {
+                    continue;
+                }
+                let (ox, oy, oz, or) = (off("x"), off("y"), off("z"), off("radius"));
+                let base = rigid_of(&p.pose);
+                let mut pts = Vec::new();
+                let mut rs = Vec::new();
+                for b in p.data.chunks(p.point_stride as usize) {
+                    let v = [f32_at(b, ox), f32_at(b, oy), f32_at(b, oz)];
+                    let r = Rigid::rotate(base.q, v);
+                    pts.push([base.t[0] + r[0], base.t[1] + r[1], base.t[2] + r[2]]);
+                    rs.push(f32_at(b, or));
+                }
+                drawing
+                    .particles
+                    .push((m.log_time, p.frame_id.clone(), pts));
+                radii.push((m.log_time, rs));
+            }
+            _ => {}
+        }
+    }
+    let Some((gt, gframe, locked, boxes)) = drawing.boxes.last().cloned() else {
+        return Err(format!(
+            "{}: no geometry (/damper/geometry) to draw",
+            path.display()
+        ));
+    };
+    if drawing.particles.is_empty() {
+        return Err(format!("{}: no particles to draw", path.display()));
+    }
+    let mut out = Vec::new();
+    for &t in times_s {
+        let ns = (t.max(0.0) * 1e9).round() as u64;
+        let k = drawing
+            .particles
+            .partition_point(|p| p.0 <= ns)
+            .saturating_sub(1);
+        let (pt, pframe, centres) = &drawing.particles[k];
+        let frame_pose = drawing.pose(&gframe, if locked { *pt } else { gt });
+        let particle_pose = drawing.pose(pframe, *pt);
+        let local = |c: [f64; 3]| {
+            let r = Rigid::rotate(particle_pose.q, c);
+            frame_pose.inverse_apply([
+                particle_pose.t[0] + r[0],
+                particle_pose.t[1] + r[1],
+                particle_pose.t[2] + r[2],
+            ])
+        };
+        let rs = &radii[k].1;
+        let particles = centres
+            .iter()
+            .zip(rs)
+            .map(|(c, r)| {
+                let p = local(*c);
+                [p[0], p[1], *r]
+            })
+            .collect();
+        let baffles = boxes
+            .iter()
+            .map(|(bp, h)| {
+                let corner = |sx: f64, sy: f64| {
+                    let r = Rigid::rotate(bp.q, [sx * h[0], sy * h[1], 0.0]);
+                    [bp.t[0] + r[0], bp.t[1] + r[1]]
+                };
+                [
+                    corner(-1.0, -1.0),
+                    corner(1.0, -1.0),
+                    corner(1.0, 1.0),
+                    corner(-1.0, 1.0),
+                ]
+            })
+            .collect();
+        out.push(TopView {
+            t_s: *pt as f64 * 1e-9,
+            walls_m: walls.clone(),
+            baffles,
+            particles,
+        });
+    }
+    Ok(out)
+}

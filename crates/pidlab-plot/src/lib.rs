@@ -513,6 +513,92 @@ fn draw_lines(path: &Path, axes: &Axes, series: &[Styled<'_>]) -> Result<(), Err
     write(path, svg)
 }
 
+/// One top view of a cavity: its walls (circles), baffles (rectangles) and particles (discs at
+/// their true size), in the cavity's frame. m.
+#[derive(Debug, Clone, Default)]
+pub struct TopPanel {
+    /// Panel title (the time, say).
+    pub title: String,
+    /// Wall radii.
+    pub walls_m: Vec<f64>,
+    /// Baffles: four corners each (x, y).
+    pub baffles: Vec<[[f64; 2]; 4]>,
+    /// Particles: x, y, radius.
+    pub particles: Vec<[f64; 3]>,
+}
+
+/// Top views side by side (one per instant), written as SVG: the cavity as drawn in Foxglove's
+/// 3D panel, seen from above in its own (turning) frame.
+pub fn top_views(path: &Path, title: &str, panels: &[TopPanel]) -> Result<(), Error> {
+    if panels.is_empty() {
+        return Err(data_err(path, "no panels"));
+    }
+    let reach = panels
+        .iter()
+        .flat_map(|p| {
+            p.walls_m
+                .iter()
+                .copied()
+                .chain(p.particles.iter().map(|q| q[0].hypot(q[1]) + q[2]))
+        })
+        .fold(0.0_f64, f64::max);
+    if !(reach.is_finite() && reach > 0.0) {
+        return Err(data_err(path, "nothing to draw"));
+    }
+    let lim = 1.06 * reach;
+    let side = 340u32;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (side * panels.len() as u32, side + 50))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+        let (head, body) = root.split_vertically(40);
+        head.titled(title, ("sans-serif", 16))
+            .map_err(|e| draw_err(path, e))?;
+        let cells = body.split_evenly((1, panels.len()));
+        for (area, p) in cells.iter().zip(panels) {
+            let mut ch = ChartBuilder::on(area)
+                .caption(&p.title, ("sans-serif", 13))
+                .margin(8)
+                .build_cartesian_2d(-lim..lim, -lim..lim)
+                .map_err(|e| draw_err(path, e))?;
+            let (w, _) = ch.plotting_area().dim_in_pixel();
+            let px_per_m = f64::from(w) / (2.0 * lim);
+            for &r in &p.walls_m {
+                let ring: Vec<(f64, f64)> = (0..=180)
+                    .map(|k| {
+                        let a = 2.0 * std::f64::consts::PI * f64::from(k) / 180.0;
+                        (r * a.cos(), r * a.sin())
+                    })
+                    .collect();
+                ch.draw_series(std::iter::once(PathElement::new(
+                    ring,
+                    RGBColor(90, 100, 115).stroke_width(2),
+                )))
+                .map_err(|e| draw_err(path, e))?;
+            }
+            ch.draw_series(p.baffles.iter().map(|b| {
+                Polygon::new(
+                    b.iter().map(|c| (c[0], c[1])).collect::<Vec<_>>(),
+                    RGBColor(90, 100, 115).mix(0.8).filled(),
+                )
+            }))
+            .map_err(|e| draw_err(path, e))?;
+            ch.draw_series(p.particles.iter().map(|q| {
+                let r_px = ((q[2] * px_per_m).round() as i32).max(1);
+                Circle::new(
+                    (q[0], q[1]),
+                    r_px,
+                    RGBColor(58, 111, 216).mix(0.85).filled(),
+                )
+            }))
+            .map_err(|e| draw_err(path, e))?;
+        }
+        root.present().map_err(|e| draw_err(path, e))?;
+    }
+    write(path, svg)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
