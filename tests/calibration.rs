@@ -148,6 +148,28 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     }
     assert!(row["u_rms_dem_m"]["ci95"].as_f64().unwrap() >= 0.0);
     assert!(rep.join("comparison.svg").exists() && rep.join("comparison.md").exists());
+    assert!(row["dem_error"].is_null());
+    // A motion that drives the softened contacts past the DEM's overlap guard marks its row
+    // (the DEM stopped, and why) instead of ending the check.
+    let out = ok(&pidlab()
+        .arg("compare")
+        .arg(scene("quickstart.toml"))
+        .args(SMALL)
+        .args([
+            "--set",
+            "duration_s=1",
+            "--set",
+            "excitation.peak_m_per_s2=20",
+        ])
+        .arg("--calibration")
+        .arg(&cal)
+        .args(["--seeds", "1", "--json"])
+        .output()
+        .unwrap());
+    let c: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let e = c["rows"][0]["dem_error"].as_str().unwrap();
+    assert!(e.contains("overlap guard"), "{e}");
+    assert!(c["rows"][0]["u_rms_dem_m"]["value"].is_null());
     // Design with it, confirmed by a short coupled DEM run of the design scene.
     let des = d.join("design");
     let out = ok(&pidlab()

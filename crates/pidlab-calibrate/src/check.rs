@@ -178,19 +178,53 @@ pub fn check(
     let jobs: Vec<(usize, u64)> = (0..cases.len())
         .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
         .collect();
-    let done: Vec<SeedRun> = jobs
+    // Ok(Err(message)): the DEM stopped (its overlap guard, say) and marks its row; Err: a
+    // calibration or model failure, an error of the whole check.
+    let done: Vec<Result<SeedRun, String>> = jobs
         .par_iter()
         .map(|&(c, s)| {
-            let r = run_one(loaded, cal, &cases[c], s);
+            let r = match run_one(loaded, cal, &cases[c], s) {
+                Ok(r) => Ok(Ok(r)),
+                Err(Error::Runs(
+                    e @ (pidlab_validate::runs::Error::Coupled { .. }
+                    | pidlab_validate::runs::Error::Dem { .. }),
+                )) => Ok(Err(format!("{} (seed {s}): {e}", cases[c].label))),
+                Err(e) => Err(e),
+            };
             progress();
             r
         })
         .collect::<Result<_, Error>>()?;
     let mut rows = Vec::with_capacity(cases.len());
     for (c, case) in cases.iter().enumerate() {
-        let runs: Vec<&SeedRun> = done[c * seeds.len()..(c + 1) * seeds.len()]
-            .iter()
-            .collect();
+        let results = &done[c * seeds.len()..(c + 1) * seeds.len()];
+        if let Some(e) = results.iter().find_map(|r| r.as_ref().err()) {
+            let nan = Estimate {
+                value: f64::NAN,
+                ci95: f64::NAN,
+            };
+            rows.push(CheckRow {
+                case: case.clone(),
+                seeds: seeds.to_vec(),
+                duration_s: f64::NAN,
+                u_rms_dem_m: nan,
+                u_peak_dem_m: nan,
+                u_rms_calibrated_m: f64::NAN,
+                u_peak_calibrated_m: f64::NAN,
+                u_rms_paper_m: f64::NAN,
+                u_peak_paper_m: f64::NAN,
+                u_rms_uncontrolled_m: f64::NAN,
+                u_peak_uncontrolled_m: f64::NAN,
+                calibrated_over_dem: nan,
+                within_tolerance: false,
+                c_eq_n_s_per_m: f64::NAN,
+                sigma_xd_m: f64::NAN,
+                clamped: false,
+                dem_error: Some(e.clone()),
+            });
+            continue;
+        }
+        let runs: Vec<&SeedRun> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
         let col = |k: usize| -> Vec<f64> { runs.iter().map(|r| r.0[k]).collect() };
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
         let ratio: Vec<f64> = runs.iter().map(|r| r.0[2] / r.0[0]).collect();
