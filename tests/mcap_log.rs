@@ -56,7 +56,10 @@ fn write(path: &Path, as_: ParticlesAs) -> RunLog {
             // with it.
             let th = 0.5 * t;
             let at = |a: f64, r: f64, z: f64| [r * (a + th).cos(), r * (a + th).sin(), z];
-            let pos = [at(0.3927, 0.05, 0.004 + 0.001 * t), at(1.1781, 0.06, 0.004)];
+            let pos = [
+                at(std::f64::consts::FRAC_PI_8, 0.05, 0.004 + 0.001 * t),
+                at(3.0 * std::f64::consts::FRAC_PI_8, 0.06, 0.004),
+            ];
             log.particles(t, &pos, &[0.004, 0.004], Some((&[0.1, 0.2], 0.5)));
         }
     }

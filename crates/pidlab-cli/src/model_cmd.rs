@@ -440,7 +440,7 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
             })?
         }
         (None, Some(s0)) => {
-            if !(s0 > 0.0) {
+            if !(s0.is_finite() && s0 > 0.0) {
                 anyhow::bail!("--s0 = {s0} is out of range: allowed > 0 (m²/s³)");
             }
             match a.excitation.spectrum() {
@@ -646,7 +646,7 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
             "--calibration needs --ground-amplitude-m-per-s2 A: the calibrated response depends on it"
         );
     };
-    if !(amp > 0.0) {
+    if !(amp.is_finite() && amp > 0.0) {
         anyhow::bail!("--ground-amplitude-m-per-s2 = {amp} is out of range: allowed > 0 (m/s²)");
     }
     let alpha = transfer::log_spaced(a.alpha_min, a.alpha_max, a.points).map_err(flag_error)?;

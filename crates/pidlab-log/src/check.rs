@@ -335,6 +335,9 @@ fn rigid_of(p: &Option<foxglove::messages::Pose>) -> Rigid {
     Rigid { t, q }
 }
 
+/// A geometry entity's boxes: (t ns, frame, frame_locked, (pose in the frame, half sizes)).
+type DrawnBoxes = (u64, String, bool, Vec<(Rigid, [f64; 3])>);
+
 /// What the 3D panel draws, collected on the pass: the transforms over time, the boxes of the
 /// geometry entities (the baffles) and the particle centres. [`Drawing::finish`] checks that no
 /// particle centre lies inside a box as Foxglove would place it: at the pose of its frame at the
@@ -344,7 +347,7 @@ struct Drawing {
     /// child frame → (parent, [(t ns, transform)]).
     tf: BTreeMap<String, (String, Vec<(u64, Rigid)>)>,
     /// (t ns, frame, frame_locked, boxes as (pose in the frame, half sizes)).
-    boxes: Vec<(u64, String, bool, Vec<(Rigid, [f64; 3])>)>,
+    boxes: Vec<DrawnBoxes>,
     /// (t ns, frame, centres in it).
     particles: Vec<(u64, String, Vec<[f64; 3]>)>,
 }
