@@ -80,7 +80,7 @@ fn info(phase: &str, status: &str) -> pidlab_log::RunInfo {
         dampers: 5,
         inertance_kg: 1.0,
         youngs_modulus_pa: 1e8,
-        contact_law: "{}".into(),
+        contact_law: serde_json::json!({"normal": {"kind": "hertz"}}),
         pidlab_version: "0".into(),
         summary: (phase == "end").then(|| serde_json::json!({"steps": 50})),
     }

@@ -39,25 +39,6 @@ fn export(out: &Path) -> Option<()> {
     }
 }
 
-/// The fields of one CSV line, with "quoted, fields" as Python's csv module writes them.
-fn fields(line: &str) -> Vec<String> {
-    let (mut out, mut cur, mut quoted) = (Vec::new(), String::new(), false);
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '"' if quoted && chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            '"' => quoted = !quoted,
-            ',' if !quoted => out.push(std::mem::take(&mut cur)),
-            c => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
-
 #[test]
 fn the_far_field_set_exports_as_records_that_scenes_accept() {
     let out = std::env::temp_dir().join(format!("pidlab-fema-{}", std::process::id()));
@@ -69,7 +50,7 @@ fn the_far_field_set_exports_as_records_that_scenes_accept() {
     let mut lines = index.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<String>> = lines.map(fields).collect();
+    let rows: Vec<Vec<String>> = lines.map(pidlab_calibrate::check::fields).collect();
     // FEMA P695 far-field: 22 records × 2 components.
     assert_eq!(rows.len(), 44);
     for r in &rows {

@@ -129,6 +129,20 @@ pub struct Coefficients {
     pub clamped: bool,
 }
 
+impl Coefficients {
+    /// No particles: every coefficient zero, no interval.
+    pub fn none() -> Self {
+        Self {
+            m_eq_kg: 0.0,
+            c_eq_n_s_per_m: 0.0,
+            k_eq_n_per_m: 0.0,
+            c_eq_ci95_n_s_per_m: f64::NAN,
+            m_eq_ci95_kg: f64::NAN,
+            clamped: false,
+        }
+    }
+}
+
 /// Anything that gives the particles' coefficients at a stroke amplitude and frequency: a
 /// [`Calibration`], or a closed form in tests.
 pub trait Particles {

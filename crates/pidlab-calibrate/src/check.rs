@@ -296,8 +296,8 @@ pub fn records(
     Ok(out)
 }
 
-/// The fields of a CSV line, with "quoted, fields".
-fn fields(line: &str) -> Vec<String> {
+/// The fields of a CSV line, with "quoted, fields" as Python's csv module writes them.
+pub fn fields(line: &str) -> Vec<String> {
     let (mut out, mut cur, mut quoted) = (Vec::new(), String::new(), false);
     let mut chars = line.chars().peekable();
     while let Some(c) = chars.next() {

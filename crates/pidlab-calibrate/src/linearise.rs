@@ -133,14 +133,7 @@ pub fn harmonic(
 ) -> Result<HarmonicSolution, Error> {
     let w = 2.0 * PI * frequency_hz;
     let a = ground_amplitude_m_per_s2;
-    let bare = Coefficients {
-        m_eq_kg: 0.0,
-        c_eq_n_s_per_m: 0.0,
-        k_eq_n_per_m: 0.0,
-        c_eq_ci95_n_s_per_m: f64::NAN,
-        m_eq_ci95_kg: f64::NAN,
-        clamped: false,
-    };
+    let bare = Coefficients::none();
     let (_, xd0) = pid.steady(&pid.device(&bare), w, a);
     let (x, iterations) = fixed_point("harmonic equivalent linearisation", xd0.norm(), &mut |x| {
         let c = particles.at(x, frequency_hz);
@@ -258,14 +251,7 @@ pub fn stochastic(
         };
         Ok((col("u")?, col("xd")?, col("vd")?))
     };
-    let bare = Coefficients {
-        m_eq_kg: 0.0,
-        c_eq_n_s_per_m: 0.0,
-        k_eq_n_per_m: 0.0,
-        c_eq_ci95_n_s_per_m: f64::NAN,
-        m_eq_ci95_kg: f64::NAN,
-        clamped: false,
-    };
+    let bare = Coefficients::none();
     // Start from the inertance-only device with a small damping (a bare inerter on an undamped
     // branch is still stable through the structure's own damping).
     let (_, sx0, sv0) = rms(&bare)?;
@@ -561,14 +547,7 @@ pub fn calibrated_history(
             .ok_or_else(|| Error::Mismatch("linear model has no output vd".into()))?;
         Ok((rms(x), rms(v)))
     };
-    let bare = Coefficients {
-        m_eq_kg: 0.0,
-        c_eq_n_s_per_m: 0.0,
-        k_eq_n_per_m: 0.0,
-        c_eq_ci95_n_s_per_m: f64::NAN,
-        m_eq_ci95_kg: f64::NAN,
-        clamped: false,
-    };
+    let bare = Coefficients::none();
     let (sx0, sv0) = stroke(&run(&bare)?)?;
     let mut freq = sv0 / (2.0 * PI * sx0);
     let (sigma, iterations) = fixed_point("time-domain equivalent linearisation", sx0, &mut |s| {

@@ -73,15 +73,8 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         None => pidlab_calibrate::calibrate(&loaded, &valid, &grid, &seeds, &|| bar.inc(1))
             .context("calibration")?,
         Some(dir) => {
-            let selection = match &a.shard {
-                Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
-                None => pidlab_sweep::Selection::All,
-            };
-            let jobs = if a.jobs == 0 {
-                std::thread::available_parallelism().map_or(1, |n| n.get())
-            } else {
-                a.jobs
-            };
+            let (selection, jobs) =
+                crate::validate_cmd::shard_and_jobs(a.shard.as_deref(), a.jobs)?;
             match pidlab_sweep::grid::v3(dir, &loaded, &valid, &grid, &selection, jobs, &|| {
                 bar.inc(1)
             })

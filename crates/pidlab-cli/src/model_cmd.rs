@@ -651,14 +651,7 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
     }
     let alpha = transfer::log_spaced(a.alpha_min, a.alpha_max, a.points).map_err(flag_error)?;
     let w = pid.structure.omega_rad_per_s();
-    let none = pidlab_calibrate::Coefficients {
-        m_eq_kg: 0.0,
-        c_eq_n_s_per_m: 0.0,
-        k_eq_n_per_m: 0.0,
-        c_eq_ci95_n_s_per_m: f64::NAN,
-        m_eq_ci95_kg: f64::NAN,
-        clamped: false,
-    };
+    let none = pidlab_calibrate::Coefficients::none();
     let mut rows = Vec::with_capacity(alpha.len());
     for &al in &alpha {
         let f = al * w / (2.0 * std::f64::consts::PI);

@@ -58,6 +58,24 @@ pub struct ValidateArgs {
     no_budget: bool,
 }
 
+/// The `--shard i/n` selection (all when none) and the runs at once (`--jobs`, 0: one per core)
+/// of a grid kept in a tasks directory.
+pub fn shard_and_jobs(
+    shard: Option<&str>,
+    jobs: usize,
+) -> Result<(pidlab_sweep::Selection, usize)> {
+    let selection = match shard {
+        Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
+        None => pidlab_sweep::Selection::All,
+    };
+    let jobs = if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    };
+    Ok((selection, jobs))
+}
+
 /// Reads and validates a scene as `pidlab run` does (no `--force` here).
 fn load(scene: &Path, sets: &[String]) -> Result<(LoadedScene, pidlab_scene::ValidScene)> {
     crate::run_cmd::load(scene, sets, false)
@@ -83,15 +101,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         None => report::validate(&loaded, &valid, &grid, &|| bar.inc(1)).context("validation")?,
         Some(dir) => {
             let t0 = std::time::Instant::now();
-            let selection = match &a.shard {
-                Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
-                None => pidlab_sweep::Selection::All,
-            };
-            let jobs = if a.jobs == 0 {
-                std::thread::available_parallelism().map_or(1, |n| n.get())
-            } else {
-                a.jobs
-            };
+            let (selection, jobs) = shard_and_jobs(a.shard.as_deref(), a.jobs)?;
             match pidlab_sweep::grid::v3(dir, &loaded, &valid, &grid, &selection, jobs, &|| {
                 bar.inc(1)
             })

@@ -107,8 +107,8 @@ pub struct RunInfo {
     pub inertance_kg: f64,
     /// Young's modulus of the particles. Pa.
     pub youngs_modulus_pa: f64,
-    /// The contact law, as JSON text.
-    pub contact_law: String,
+    /// The contact law (the DEM's `ContactLaw` as an object).
+    pub contact_law: serde_json::Value,
     /// The pidlab version that wrote the log.
     pub pidlab_version: String,
     /// The run's summary at the end (`null` at the start).
@@ -133,7 +133,7 @@ pub fn run_info_schema() -> serde_json::Value {
         "dampers": i("identical PIDs in parallel; one is simulated and its force taken this many times"),
         "inertance_kg": n("inertance of one PID's flywheel, kg"),
         "youngs_modulus_pa": n("Young's modulus of the particles, Pa"),
-        "contact_law": s("the contact law as JSON text"),
+        "contact_law": {"type": "object", "description": "the contact law (normal, damping, rolling, restitution, friction)"},
         "pidlab_version": s("pidlab version"),
         "summary": {"type": ["object", "null"], "description": "the run's summary at the end"},
     });

@@ -289,7 +289,7 @@ impl Observer for McapLog {
             dampers: scene.damper.count,
             inertance_kg: d.inertance_kg,
             youngs_modulus_pa: scene.particles.youngs_modulus_pa,
-            contact_law: meta.get("contact_law").cloned().unwrap_or_default(),
+            contact_law: serde_json::to_value(sim.config().contact).unwrap_or_default(),
             pidlab_version: env!("CARGO_PKG_VERSION").to_string(),
             summary: None,
         };

@@ -842,7 +842,7 @@ fn write_log(dir: &Path, r: &Report, extras: &Extras, json: &str) -> Result<(), 
         dampers: 1,
         inertance_kg: r.inertance.expected_kg,
         youngs_modulus_pa: r.youngs_modulus_pa,
-        contact_law: serde_json::to_string(&r.contact_law).unwrap_or_default(),
+        contact_law: serde_json::to_value(r.contact_law).unwrap_or_default(),
         pidlab_version: env!("CARGO_PKG_VERSION").to_string(),
         summary: None,
     };
