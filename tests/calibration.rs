@@ -207,6 +207,32 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     let cf = &j["confirmed"];
     assert!(cf["gamma_u_dem"].as_f64().unwrap() > 0.0, "{cf}");
     assert!(cf["gamma_u_calibrated_on_record"].as_f64().unwrap() > 0.0);
+    assert!(j["confirm_error"].is_null());
+    // A design the DEM cannot run (its overlap guard stops it) is reported, not an error.
+    let out = ok(&pidlab()
+        .arg("design")
+        .arg(scene("quickstart.toml"))
+        .args(SMALL)
+        .args([
+            "--set",
+            "duration_s=1",
+            "--set",
+            "excitation.peak_m_per_s2=20",
+        ])
+        .arg("--calibration")
+        .arg(&cal)
+        .args(["--target-gamma-u", "0.99", "--s0", "1e-4", "--json"])
+        .output()
+        .unwrap());
+    let j2: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(j2["confirmed"].is_null());
+    assert!(
+        j2["confirm_error"]
+            .as_str()
+            .unwrap()
+            .contains("overlap guard"),
+        "{j2}"
+    );
     let toml = std::fs::read_to_string(des.join("design.toml")).unwrap();
     assert!(toml.contains("flywheel_mass_kg"));
     assert!(des.join("design.json").exists());

@@ -506,6 +506,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
     let variant =
         pidlab_scene::LoadedScene::from_text(&text, &loaded.file, loaded.base_dir.clone(), &sets)
             .context("the design as a scene")?;
+    let mut confirm_error: Option<String> = None;
     let confirmed = if a.no_confirm {
         None
     } else {
@@ -513,11 +514,32 @@ pub fn design(a: DesignArgs) -> Result<()> {
             .validate()
             .context("the design as a scene (its particles may not fit the cavity)")?;
         let t = std::time::Instant::now();
-        let (row, series) = pidlab_validate::coupled::compare(
+        // A design outside the DEM's validity (its guard stops the run) is reported as such.
+        let (row, series) = match pidlab_validate::coupled::compare(
             &variant,
             &v,
             pidlab_validate::coupled::Identified::No,
-        )?;
+        ) {
+            Ok(r) => r,
+            Err(
+                e @ (pidlab_validate::runs::Error::Coupled { .. }
+                | pidlab_validate::runs::Error::Dem { .. }),
+            ) => {
+                confirm_error = Some(e.to_string());
+                return finish_design(
+                    &a,
+                    &loaded,
+                    &d,
+                    &sets,
+                    &extra,
+                    &variant,
+                    None,
+                    confirm_error,
+                    t0,
+                );
+            }
+            Err(e) => return Err(e.into()),
+        };
         let wall = t.elapsed().as_secs_f64();
         let parts: Vec<(&Calibration, f64)> = species
             .iter()
@@ -548,6 +570,33 @@ pub fn design(a: DesignArgs) -> Result<()> {
             wall_time_s: wall,
         })
     };
+    finish_design(
+        &a,
+        &loaded,
+        &d,
+        &sets,
+        &extra,
+        &variant,
+        confirmed,
+        confirm_error,
+        t0,
+    )
+}
+
+/// Writes and prints a design and its confirmation (or why the DEM could not confirm it).
+#[allow(clippy::too_many_arguments)]
+fn finish_design(
+    a: &DesignArgs,
+    loaded: &pidlab_scene::LoadedScene,
+    d: &pidlab_calibrate::design::Design,
+    sets: &[String],
+    extra: &str,
+    variant: &pidlab_scene::LoadedScene,
+    confirmed: Option<Confirmed>,
+    confirm_error: Option<String>,
+    t0: std::time::Instant,
+) -> Result<()> {
+    use pidlab_calibrate::design;
     #[derive(serde::Serialize)]
     struct Out<'a> {
         scene: &'a str,
@@ -557,15 +606,17 @@ pub fn design(a: DesignArgs) -> Result<()> {
         scene_keys: &'a [String],
         species_added: &'a str,
         confirmed: Option<Confirmed>,
+        confirm_error: Option<String>,
         wall_time_s: f64,
     }
     let out = Out {
         scene: &loaded.scene.name,
         scene_hash: loaded.hash(),
-        design: &d,
-        scene_keys: &sets,
-        species_added: &extra,
+        design: d,
+        scene_keys: sets,
+        species_added: extra,
         confirmed,
+        confirm_error,
         wall_time_s: t0.elapsed().as_secs_f64(),
     };
     if let Some(dir) = &a.out {
@@ -642,6 +693,13 @@ pub fn design(a: DesignArgs) -> Result<()> {
         },
         d.evaluated
     );
+    if let Some(e) = &out.confirm_error {
+        println!(
+            "NOT confirmed: the coupled DEM of the design stopped ({e}); the design lies outside \
+             the DEM's validity for this material, and its prediction rests on clamped coefficients \
+             (see the Rayleigh weight outside the calibration)"
+        );
+    }
     if let Some(cf) = &out.confirmed {
         println!(
             "confirmed by the coupled DEM ({} s simulated, {:.0} s wall): gamma_u DEM {:.4}, \
