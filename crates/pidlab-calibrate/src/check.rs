@@ -93,6 +93,9 @@ pub struct CheckRow {
     pub u_rms_uncontrolled_m: f64,
     /// Peak |u| of the uncontrolled structure. m.
     pub u_peak_uncontrolled_m: f64,
+    /// u_rms with the flywheel's inertance only (no particle coefficients): what the particles'
+    /// coefficients change. m.
+    pub u_rms_inertance_only_m: f64,
     /// Calibrated u_rms over the DEM's, per seed, mean and interval.
     pub calibrated_over_dem: Estimate,
     /// |calibrated/DEM − 1| ≤ [`TOLERANCE`].
@@ -117,8 +120,8 @@ fn rms(v: &[f64]) -> f64 {
 }
 
 /// One (case, seed) run: (DEM u_rms, peak; calibrated u_rms, peak; paper u_rms, peak;
-/// uncontrolled u_rms, peak; c_eq, σ_xd, clamped, duration).
-type SeedRun = ([f64; 8], f64, f64, bool, f64);
+/// uncontrolled u_rms, peak; inertance-only u_rms; c_eq, σ_xd, clamped, duration).
+type SeedRun = ([f64; 9], f64, f64, bool, f64);
 
 fn run_one(
     loaded: &LoadedScene,
@@ -153,6 +156,7 @@ fn run_one(
             row.u_peak_linear_paper_m,
             rms(u_unc),
             peak(u_unc),
+            row.u_rms_linear_inertance_only_m,
         ],
         h.coefficients.c_eq_n_s_per_m,
         h.sigma_xd_m,
@@ -215,6 +219,7 @@ pub fn check(
                 u_peak_paper_m: f64::NAN,
                 u_rms_uncontrolled_m: f64::NAN,
                 u_peak_uncontrolled_m: f64::NAN,
+                u_rms_inertance_only_m: f64::NAN,
                 calibrated_over_dem: nan,
                 within_tolerance: false,
                 c_eq_n_s_per_m: f64::NAN,
@@ -241,6 +246,7 @@ pub fn check(
             u_peak_paper_m: mean(&col(5)),
             u_rms_uncontrolled_m: mean(&col(6)),
             u_peak_uncontrolled_m: mean(&col(7)),
+            u_rms_inertance_only_m: mean(&col(8)),
             within_tolerance: (ratio.value - 1.0).abs() <= TOLERANCE,
             calibrated_over_dem: ratio,
             c_eq_n_s_per_m: mean(&runs.iter().map(|r| r.1).collect::<Vec<_>>()),

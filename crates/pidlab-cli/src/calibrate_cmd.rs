@@ -284,9 +284,9 @@ fn check_markdown(
     );
     let _ = writeln!(
         s,
-        "| # | excitation | u_rms DEM (m) | calibrated | paper | uncontrolled | calibrated/DEM | within | u_peak DEM (m) | calibrated | paper | uncontrolled | c_eq (N s/m) | σ_xd (m) |"
+        "| # | excitation | u_rms DEM (m) | calibrated | paper | inertance only | uncontrolled | calibrated/DEM | within | u_peak DEM (m) | calibrated | paper | uncontrolled | c_eq (N s/m) | σ_xd (m) |"
     );
-    let _ = writeln!(s, "|{}", "---|".repeat(14));
+    let _ = writeln!(s, "|{}", "---|".repeat(15));
     for (k, r) in rows.iter().enumerate() {
         if let Some(e) = &r.dem_error {
             let _ = writeln!(
@@ -295,19 +295,20 @@ fn check_markdown(
                 k + 1,
                 r.case.label,
                 e.replace('|', "/"),
-                " |".repeat(11)
+                " |".repeat(12)
             );
             continue;
         }
         let _ = writeln!(
             s,
-            "| {} | {} | {}{} | {} | {} | {} | {}{} | {} | {}{} | {} | {} | {} | {}{} | {} |",
+            "| {} | {} | {}{} | {} | {} | {} | {} | {}{} | {} | {}{} | {} | {} | {} | {}{} | {} |",
             k + 1,
             r.case.label,
             sig(r.u_rms_dem_m.value, 4),
             pm(r.u_rms_dem_m.ci95),
             sig(r.u_rms_calibrated_m, 4),
             sig(r.u_rms_paper_m, 4),
+            sig(r.u_rms_inertance_only_m, 4),
             sig(r.u_rms_uncontrolled_m, 4),
             sig(r.calibrated_over_dem.value, 3),
             pm(r.calibrated_over_dem.ci95),
