@@ -19,6 +19,19 @@ pub struct Mixture<'a> {
     pub parts: Vec<(&'a Calibration, f64)>,
 }
 
+impl<'a> Mixture<'a> {
+    /// The mixture of `counts[k]` particles of each calibrated species `species[k]`.
+    pub fn of(species: &'a [Calibration], counts: &[u32]) -> Self {
+        Self {
+            parts: species
+                .iter()
+                .zip(counts)
+                .map(|(c, &k)| (c, f64::from(k) / f64::from(c.device.particles.max(1))))
+                .collect(),
+        }
+    }
+}
+
 impl Particles for Mixture<'_> {
     fn at(&self, amplitude_m: f64, frequency_hz: f64) -> Coefficients {
         let mut c = Coefficients {
@@ -152,12 +165,7 @@ pub fn search(
     let ks0 = base.series_stiffness_n_per_m;
     let n = f64::from(base.count);
     let eval = |fly: f64, ks: f64, counts: &[u32]| -> Result<Candidate, Error> {
-        let parts: Vec<(&Calibration, f64)> = species
-            .iter()
-            .zip(counts)
-            .map(|(c, &k)| (c, f64::from(k) / f64::from(c.device.particles.max(1))))
-            .collect();
-        let mix = Mixture { parts };
+        let mix = Mixture::of(species, counts);
         let inertance = inertance_with(scene, fly);
         let pid = Pid {
             structure: base.structure,

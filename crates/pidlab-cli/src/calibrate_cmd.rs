@@ -542,11 +542,6 @@ pub fn design(a: DesignArgs) -> Result<()> {
             Err(e) => return Err(e.into()),
         };
         let wall = t.elapsed().as_secs_f64();
-        let parts: Vec<(&Calibration, f64)> = species
-            .iter()
-            .zip(&d.chosen.counts)
-            .map(|(c, &k)| (c, f64::from(k) / f64::from(c.device.particles.max(1))))
-            .collect();
         let pid = pidlab_calibrate::linearise::Pid {
             structure: pidlab_calibrate::linearise::pid_of(&species[0])?.structure,
             count: species[0].device.count,
@@ -555,7 +550,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
         };
         let h = pidlab_calibrate::linearise::calibrated_history(
             &pid,
-            &design::Mixture { parts },
+            &design::Mixture::of(&species, &d.chosen.counts),
             pidlab_calibrate::linearise::Stroke::Gaussian,
             series.dt_s,
             &series.ag_m_per_s2,
