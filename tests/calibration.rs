@@ -183,6 +183,8 @@ fn calibrate_then_design_quantities_from_the_calibration() {
             "0.99",
             "--s0",
             "1e-4",
+            "--confirm-seeds",
+            "2",
             "--json",
             "--out",
         ])
@@ -204,9 +206,30 @@ fn calibrate_then_design_quantities_from_the_calibration() {
                 <= j["baseline"]["added_mass_kg"].as_f64().unwrap() + 1e-9
         );
     }
+    // Confirmed over two seeds: each its own run, the γ_U's the mean of theirs, with an interval.
     let cf = &j["confirmed"];
-    assert!(cf["gamma_u_dem"].as_f64().unwrap() > 0.0, "{cf}");
-    assert!(cf["gamma_u_calibrated_on_record"].as_f64().unwrap() > 0.0);
+    let per = cf["seeds"].as_array().unwrap();
+    assert_eq!(per.len(), 2, "{cf}");
+    assert_ne!(per[0]["seed"], per[1]["seed"]);
+    let g: Vec<f64> = per
+        .iter()
+        .map(|s| s["gamma_u_dem"].as_f64().unwrap())
+        .collect();
+    assert!(g.iter().all(|&g| g > 0.0), "{cf}");
+    let mean = cf["gamma_u_dem"]["value"].as_f64().unwrap();
+    assert!((mean - (g[0] + g[1]) / 2.0).abs() < 1e-12, "{cf}");
+    assert!(cf["gamma_u_dem"]["ci95"].as_f64().unwrap() >= 0.0, "{cf}");
+    for s in per {
+        let r = s["gamma_u_calibrated_on_record"].as_f64().unwrap()
+            / s["gamma_u_dem"].as_f64().unwrap();
+        assert!(r > 0.0 && r.is_finite(), "{cf}");
+    }
+    assert!(
+        cf["gamma_u_calibrated_on_record"]["value"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
     assert!(j["confirm_error"].is_null());
     // A design the DEM cannot run (its overlap guard stops it) is reported, not an error.
     let out = ok(&pidlab()
@@ -222,6 +245,7 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         .arg("--calibration")
         .arg(&cal)
         .args(["--target-gamma-u", "0.99", "--s0", "1e-4", "--json"])
+        .args(["--confirm-seeds", "1"])
         .output()
         .unwrap());
     let j2: serde_json::Value = serde_json::from_str(&out).unwrap();

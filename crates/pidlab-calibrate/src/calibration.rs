@@ -158,6 +158,23 @@ pub trait Particles {
 pub struct Calibration {
     /// Format version ([`FORMAT`]).
     pub format: u32,
+    /// What the calibration is about: scene, seeds, step, device, structure (flattened: its
+    /// keys sit at the top of CAL.json).
+    #[serde(flatten)]
+    pub meta: Meta,
+    /// The grid's frequencies, ascending. Hz.
+    pub frequencies_hz: Vec<f64>,
+    /// The grid's stroke amplitudes, ascending. m.
+    pub amplitudes_m: Vec<f64>,
+    /// Where the intervals come from.
+    pub interval: IntervalSource,
+    /// The points, amplitude-major, frequency-minor.
+    pub points: Vec<Point>,
+}
+
+/// What a calibration is about, besides its points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Meta {
     /// Scene name.
     pub scene: String,
     /// Scene file as given.
@@ -175,37 +192,6 @@ pub struct Calibration {
     /// The device.
     pub device: Device,
     /// The scene's structure, when it is coupled.
-    pub structure: Option<Structure>,
-    /// The grid's frequencies, ascending. Hz.
-    pub frequencies_hz: Vec<f64>,
-    /// The grid's stroke amplitudes, ascending. m.
-    pub amplitudes_m: Vec<f64>,
-    /// Where the intervals come from.
-    pub interval: IntervalSource,
-    /// The points, amplitude-major, frequency-minor.
-    pub points: Vec<Point>,
-}
-
-/// What a calibration is about, besides its points.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Meta {
-    /// Scene name.
-    pub scene: String,
-    /// Scene file.
-    pub scene_file: String,
-    /// Scene hash.
-    pub scene_hash: String,
-    /// Seeds.
-    pub seeds: Vec<u64>,
-    /// Steady cycles per run.
-    pub cycles: usize,
-    /// Time step. s.
-    pub dt_s: f64,
-    /// Young's modulus. Pa.
-    pub youngs_modulus_pa: f64,
-    /// The device.
-    pub device: Device,
-    /// The structure, when coupled.
     pub structure: Option<Structure>,
 }
 
@@ -271,15 +257,7 @@ impl Calibration {
     ) -> Result<Self, Error> {
         let c = Self {
             format: FORMAT,
-            scene: meta.scene,
-            scene_file: meta.scene_file,
-            scene_hash: meta.scene_hash,
-            seeds: meta.seeds,
-            cycles: meta.cycles,
-            dt_s: meta.dt_s,
-            youngs_modulus_pa: meta.youngs_modulus_pa,
-            device: meta.device,
-            structure: meta.structure,
+            meta,
             frequencies_hz: grid.frequencies_hz.clone(),
             amplitudes_m: grid.amplitudes_m.clone(),
             interval,
@@ -356,11 +334,11 @@ impl Calibration {
                 }
             }
         }
-        if !(self.device.inertance_kg.is_finite() && self.device.inertance_kg > 0.0) {
+        if !(self.meta.device.inertance_kg.is_finite() && self.meta.device.inertance_kg > 0.0) {
             return Err(range_err(
                 path,
                 "device.inertance_kg",
-                self.device.inertance_kg,
+                self.meta.device.inertance_kg,
                 "> 0",
             ));
         }
@@ -512,29 +490,36 @@ pub fn default_grid(
         .iter()
         .map(|r| round(r * fs))
         .collect();
-    let stroke = (|| -> Option<f64> {
+    // The stroke of the device without particles under the scene's motion, and the multiples
+    // of it that the grid spans. A random motion's stroke amplitude is Rayleigh-distributed:
+    // the equivalent linearisation weights the amplitude X by X³ exp(−X²/2σ²), of which
+    // (1 + u) e^−u lies beyond X = σ √(2u): 74 % beyond √2 σ, 9 % beyond 2√2 σ. So a random
+    // scene's grid reaches 2 × √2 σ_xd; a harmonic or recorded motion's reaches its peak.
+    let stroke = (|| -> Option<(f64, &'static [f64])> {
         let model = LinearModel::new(&structure, &Control::Pid(dev)).ok()?;
         let names = model.output_names();
         let xd = names.iter().position(|n| *n == "xd")?;
         if let Some(sp) = crate::linearise::scene_spectrum(loaded, valid) {
-            return Some(2f64.sqrt() * model.stationary_rms_under(&sp).ok()?[xd]);
+            let x = 2f64.sqrt() * model.stationary_rms_under(&sp).ok()?[xd];
+            return Some((x, &[0.125, 0.25, 0.5, 1.0, 2.0]));
         }
         let rec = valid.record.as_ref()?;
         let h = model.simulate(rec.dt_s, &rec.values_m_per_s2).ok()?;
         let x = h.column("xd")?;
-        Some(x.iter().fold(0.0_f64, |m, v| m.max(v.abs())))
+        Some((
+            x.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+            &[0.125, 0.25, 0.5, 1.0],
+        ))
     })();
     match stroke {
-        Some(x) if x.is_finite() && x > 0.0 => {
-            // Up to the undamped device's stroke: the particles' damping makes the actual
-            // stroke smaller, and beyond it the corner of a higher frequency and amplitude drives
-            // the softened contacts past the DEM's 5 % overlap guard (Section 3.3: 2.6 mm at
-            // 3.1 Hz and 5.2 mm at 1.6 Hz both stop at 5.0–5.2 %). What a random response sends
-            // beyond the grid is reported (weight outside the calibration), not hidden.
-            let amps = [0.125, 0.25, 0.5, 1.0]
-                .iter()
-                .map(|r| round(r * x))
-                .collect();
+        Some((x, multiples)) if x.is_finite() && x > 0.0 => {
+            // The particles' damping makes the actual stroke smaller than the undamped one;
+            // the corner of the highest frequency and amplitude is where the softened contacts
+            // come closest to the DEM's 5 % overlap guard (Section 3.3 at E = 1e8 Pa: 2.6 mm at
+            // 3.1 Hz and 5.2 mm at 1.6 Hz stop at 5.0–5.2 %; the shipped scene uses 1e9 Pa).
+            // What a random response sends beyond the grid is reported (weight outside the
+            // calibration), not hidden.
+            let amps = multiples.iter().map(|r| round(r * x)).collect();
             (freqs, amps)
         }
         _ => (freqs, fallback.1),

@@ -11,6 +11,7 @@
 use crate::calibration::{Calibration, Coefficients, Error, Particles};
 use crate::linearise::{Pid, StochasticSolution, pid_of, stochastic};
 use pidlab_model::history::GroundSpectrum;
+use pidlab_validate::identify::{Estimate, mean_ci95};
 use serde::Serialize;
 
 /// Species of a mixture: each calibration scaled by count / calibrated count.
@@ -26,7 +27,7 @@ impl<'a> Mixture<'a> {
             parts: species
                 .iter()
                 .zip(counts)
-                .map(|(c, &k)| (c, f64::from(k) / f64::from(c.device.particles.max(1))))
+                .map(|(c, &k)| (c, f64::from(k) / f64::from(c.meta.device.particles.max(1))))
                 .collect(),
         }
     }
@@ -158,8 +159,8 @@ pub fn search(
     let mass_of = |cal: &Calibration| {
         4.0 / 3.0
             * std::f64::consts::PI
-            * cal.device.particle_radius_m.powi(3)
-            * cal.device.particle_density_kg_per_m3
+            * cal.meta.device.particle_radius_m.powi(3)
+            * cal.meta.device.particle_density_kg_per_m3
     };
     let m0 = scene.damper.flywheel_mass_kg;
     let ks0 = base.series_stiffness_n_per_m;
@@ -192,7 +193,7 @@ pub fn search(
     let own: Vec<u32> = species
         .iter()
         .enumerate()
-        .map(|(k, c)| if k == 0 { c.device.particles } else { 0 })
+        .map(|(k, c)| if k == 0 { c.meta.device.particles } else { 0 })
         .collect();
     let baseline = eval(m0, ks0, &own)?;
     // Every combination of the count multiples over the species.
@@ -202,7 +203,7 @@ pub fn search(
         for c in &combos {
             for &m in &space.counts {
                 let mut v = c.clone();
-                v.push((m * f64::from(cal.device.particles)).round() as u32);
+                v.push((m * f64::from(cal.meta.device.particles)).round() as u32);
                 next.push(v);
             }
         }
@@ -264,9 +265,163 @@ pub fn scene_keys(c: &Candidate, species: &[Calibration]) -> (Vec<String>, Strin
         if k > 0 {
             extra.push_str(&format!(
                 "\n[[particles.species]]\ncount = {k}\nradius_m = {:e}\ndensity_kg_per_m3 = {:e}\n",
-                cal.device.particle_radius_m, cal.device.particle_density_kg_per_m3
+                cal.meta.device.particle_radius_m, cal.meta.device.particle_density_kg_per_m3
             ));
         }
     }
     (sets, extra)
+}
+
+/// One seed of a design's confirming run (its packing and, for a synthetic motion, its
+/// record's realisation).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConfirmedSeed {
+    /// The seed.
+    pub seed: u64,
+    /// u_rms of the DEM-coupled design. m.
+    pub u_rms_dem_m: f64,
+    /// u_rms of the uncontrolled structure under the same record. m.
+    pub u_rms_uncontrolled_m: f64,
+    /// γ_U measured by the DEM.
+    pub gamma_u_dem: f64,
+    /// γ_U of the calibrated model on the same record (time-domain linearisation).
+    pub gamma_u_calibrated_on_record: f64,
+    /// γ_U of the paper's model on the same record.
+    pub gamma_u_paper_on_record: f64,
+    /// Wall time of the DEM run. s.
+    pub wall_time_s: f64,
+}
+
+/// The confirming coupled DEM runs of a design: per seed, and the means over the seeds with
+/// their 95 % intervals (null for one seed). A record's γ_U scatters about the stationary one
+/// that the design predicts: a lightly damped structure's RMS over a record of T seconds has a
+/// relative sampling scatter of about (ξ ω T)^−1/2, so the stationary prediction is confirmed by
+/// the mean over seeds, and the calibrated model by its γ_U on each seed's own record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Confirmed {
+    /// Each seed's run.
+    pub seeds: Vec<ConfirmedSeed>,
+    /// γ_U of the DEM over the seeds.
+    pub gamma_u_dem: Estimate,
+    /// γ_U of the calibrated model on the seeds' records.
+    pub gamma_u_calibrated_on_record: Estimate,
+    /// γ_U of the paper's model on the seeds' records.
+    pub gamma_u_paper_on_record: Estimate,
+    /// The calibrated model's γ_U over the DEM's, per seed.
+    pub calibrated_over_dem: Estimate,
+    /// u_rms of the DEM, mean over the seeds. m.
+    pub u_rms_dem_m: f64,
+    /// u_rms of the uncontrolled structure, mean over the seeds' records. m.
+    pub u_rms_uncontrolled_m: f64,
+    /// Simulated time of each run. s.
+    pub duration_s: f64,
+    /// Wall time of all the DEM runs. s.
+    pub wall_time_s: f64,
+}
+
+/// Runs the design (`design`: the scene with the design's keys) coupled in the DEM on each of
+/// `seeds` (in parallel) and holds the calibrated model (`species`, mixed as `chosen.counts`) and
+/// the paper's against it on each run's record. `Ok(Err(why))`: the DEM stopped (its overlap
+/// guard, say), so the design lies outside what the DEM can confirm; `Err`: anything else.
+pub fn confirm(
+    design: &pidlab_scene::LoadedScene,
+    species: &[Calibration],
+    chosen: &Candidate,
+    seeds: &[u64],
+    progress: &(dyn Fn() + Sync),
+) -> Result<Result<Confirmed, String>, Error> {
+    use rayon::prelude::*;
+    if seeds.is_empty() {
+        return Err(Error::Mismatch(
+            "a confirmation needs at least one seed".into(),
+        ));
+    }
+    let first = species
+        .first()
+        .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
+    let pid = Pid {
+        structure: pid_of(first)?.structure,
+        count: first.meta.device.count,
+        inertance_kg: chosen.inertance_kg,
+        series_stiffness_n_per_m: chosen.series_stiffness_n_per_m,
+    };
+    let mixture = Mixture::of(species, &chosen.counts);
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let runs: Vec<Result<(ConfirmedSeed, f64), String>> = seeds
+        .par_iter()
+        .map(
+            |&seed| -> Result<Result<(ConfirmedSeed, f64), String>, Error> {
+                let variant = pidlab_scene::LoadedScene::from_text(
+                    &design.text,
+                    &design.file,
+                    design.base_dir.clone(),
+                    &[format!("seed={seed}")],
+                )
+                .map_err(|e| Error::Mismatch(e.to_string()))?;
+                let valid = variant
+                    .validate()
+                    .map_err(|e| Error::Mismatch(format!("the design as a scene: {e}")))?;
+                let t = std::time::Instant::now();
+                let r = pidlab_validate::coupled::compare(
+                    &variant,
+                    &valid,
+                    pidlab_validate::coupled::Identified::No,
+                );
+                progress();
+                let (row, series) = match r {
+                    Ok(r) => r,
+                    Err(
+                        e @ (pidlab_validate::runs::Error::Coupled { .. }
+                        | pidlab_validate::runs::Error::Dem { .. }),
+                    ) => return Ok(Err(format!("seed {seed}: {e}"))),
+                    Err(e) => return Err(e.into()),
+                };
+                let wall_time_s = t.elapsed().as_secs_f64();
+                let h = crate::linearise::calibrated_history(
+                    &pid,
+                    &mixture,
+                    crate::linearise::Stroke::Gaussian,
+                    series.dt_s,
+                    &series.ag_m_per_s2,
+                )?;
+                let unc = row.u_rms_uncontrolled_m;
+                Ok(Ok((
+                    ConfirmedSeed {
+                        seed,
+                        u_rms_dem_m: row.u_rms_dem_m,
+                        u_rms_uncontrolled_m: unc,
+                        gamma_u_dem: row.u_rms_dem_m / unc,
+                        gamma_u_calibrated_on_record: rms(&h.u_m) / unc,
+                        gamma_u_paper_on_record: row.u_rms_linear_paper_m / unc,
+                        wall_time_s,
+                    },
+                    row.duration_s,
+                )))
+            },
+        )
+        .collect::<Result<_, Error>>()?;
+    let mut done = Vec::with_capacity(runs.len());
+    let mut duration_s = f64::NAN;
+    for r in runs {
+        match r {
+            Ok((s, d)) => {
+                duration_s = d;
+                done.push(s);
+            }
+            Err(why) => return Ok(Err(why)),
+        }
+    }
+    let col = |f: fn(&ConfirmedSeed) -> f64| -> Vec<f64> { done.iter().map(f).collect() };
+    let mean = |v: Vec<f64>| v.iter().sum::<f64>() / v.len() as f64;
+    Ok(Ok(Confirmed {
+        gamma_u_dem: mean_ci95(&col(|s| s.gamma_u_dem)),
+        gamma_u_calibrated_on_record: mean_ci95(&col(|s| s.gamma_u_calibrated_on_record)),
+        gamma_u_paper_on_record: mean_ci95(&col(|s| s.gamma_u_paper_on_record)),
+        calibrated_over_dem: mean_ci95(&col(|s| s.gamma_u_calibrated_on_record / s.gamma_u_dem)),
+        u_rms_dem_m: mean(col(|s| s.u_rms_dem_m)),
+        u_rms_uncontrolled_m: mean(col(|s| s.u_rms_uncontrolled_m)),
+        duration_s,
+        wall_time_s: col(|s| s.wall_time_s).iter().sum(),
+        seeds: done,
+    }))
 }

@@ -431,17 +431,19 @@ mod tests {
 
 /// The structure and PIDs a calibration describes (its scene must be coupled).
 pub fn pid_of(cal: &crate::Calibration) -> Result<Pid, Error> {
-    let (Some(structure), Some(ks)) = (cal.structure, cal.device.series_stiffness_n_per_m) else {
+    let (Some(structure), Some(ks)) =
+        (cal.meta.structure, cal.meta.device.series_stiffness_n_per_m)
+    else {
         return Err(Error::Mismatch(format!(
             "calibration of {} ({}): its scene has no [structure] and damper.series_stiffness_n_per_m; \
              calibrate a coupled scene",
-            cal.scene, cal.scene_file
+            cal.meta.scene, cal.meta.scene_file
         )));
     };
     Ok(Pid {
         structure,
-        count: cal.device.count,
-        inertance_kg: cal.device.inertance_kg,
+        count: cal.meta.device.count,
+        inertance_kg: cal.meta.device.inertance_kg,
         series_stiffness_n_per_m: ks,
     })
 }

@@ -21,8 +21,9 @@ pub struct CalibrateArgs {
     /// scene, else 1–4 Hz).
     #[arg(long, value_delimiter = ',', value_parser = finite)]
     frequencies_hz: Option<Vec<f64>>,
-    /// Stroke amplitudes x_d, m (default: 0.125–1 × the inertance-only device's stroke under
-    /// the scene's motion, else 0.2–0.8 mm).
+    /// Stroke amplitudes x_d, m (default: from the inertance-only device's stroke under the
+    /// scene's motion: 0.125–1 × its peak for a harmonic or recorded motion, 0.125–2 × √2 σ_xd
+    /// for a random one; else 0.2–0.8 mm).
     #[arg(long, value_delimiter = ',', value_parser = finite)]
     amplitudes_m: Option<Vec<f64>>,
     /// Steady cycles identified per run (at least 2).
@@ -73,25 +74,15 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         None => pidlab_calibrate::calibrate(&loaded, &valid, &grid, &seeds, &|| bar.inc(1))
             .context("calibration")?,
         Some(dir) => {
-            let (selection, jobs) =
-                crate::validate_cmd::shard_and_jobs(a.shard.as_deref(), a.jobs)?;
-            match pidlab_sweep::grid::v3(dir, &loaded, &valid, &grid, &selection, jobs, &|| {
-                bar.inc(1)
-            })
-            .map_err(|e| anyhow::anyhow!("{e}"))?
-            {
-                pidlab_sweep::grid::V3::Partial { done, total } => {
-                    bar.finish_and_clear();
-                    eprintln!(
-                        "{}: {done} of {total} calibration points done in {}; the run that finds \
-                         them all writes {}",
-                        a.scene.display(),
-                        dir.display(),
-                        a.out.display()
-                    );
-                    return Ok(());
-                }
-                pidlab_sweep::grid::V3::Complete(rows, _) => Calibration::from_rows(
+            let then = format!("the run that finds them all writes {}", a.out.display());
+            let shard = a.shard.as_deref();
+            let what = "calibration points";
+            let tasks = crate::validate_cmd::tasks_v3;
+            match tasks(
+                dir, shard, a.jobs, &loaded, &valid, &grid, &bar, what, &then,
+            )? {
+                None => return Ok(()),
+                Some((rows, _)) => Calibration::from_rows(
                     calibration::meta(&loaded, &valid, seeds.clone(), grid.cycles),
                     &grid,
                     &rows,
@@ -138,16 +129,16 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     println!("{t}");
     println!(
         "{} (scene {}, hash {}): {} points, intervals over {} ({} seed(s), {} cycles each); wrote {}",
-        cal.scene,
-        cal.scene_file,
-        cal.scene_hash,
+        cal.meta.scene,
+        cal.meta.scene_file,
+        cal.meta.scene_hash,
         cal.points.len(),
         match cal.interval {
             calibration::IntervalSource::Cycles => "the steady cycles",
             calibration::IntervalSource::Seeds => "the seeds",
         },
-        cal.seeds.len(),
-        cal.cycles,
+        cal.meta.seeds.len(),
+        cal.meta.cycles,
         a.out.display()
     );
     Ok(())
@@ -232,7 +223,7 @@ pub fn check(
         scene: &base.scene.name,
         scene_hash: base.hash(),
         calibration: cal_path.display().to_string(),
-        calibration_scene_hash: &cal.scene_hash,
+        calibration_scene_hash: &cal.meta.scene_hash,
         tolerance: check::TOLERANCE,
         rows: &rows,
     };
@@ -277,8 +268,8 @@ fn check_markdown(
          within {:.0} % of the DEM's u_rms.\n",
         base.scene.name,
         cal_path.display(),
-        cal.scene,
-        cal.scene_hash,
+        cal.meta.scene,
+        cal.meta.scene_hash,
         rows.first().map_or(0, |r| r.seeds.len()),
         100.0 * pidlab_calibrate::check::TOLERANCE
     );
@@ -409,9 +400,14 @@ pub struct DesignArgs {
     /// white-noise or Kanai–Tajimi motion).
     #[arg(long, value_parser = finite)]
     s0: Option<f64>,
-    /// Skip the confirming coupled DEM run.
+    /// Skip the confirming coupled DEM runs.
     #[arg(long)]
     no_confirm: bool,
+    /// Confirming coupled DEM runs: the scene's seed + 0..N, each its own packing and, for a
+    /// synthetic motion, its own record; the report gives γ_U's mean over them with its 95 %
+    /// interval (at least 2 for an interval: one record's γ_U scatters about the stationary one).
+    #[arg(long, default_value_t = 3)]
+    confirm_seeds: u64,
     /// Write design.toml (the scene with the design) and design.json into DIR.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -421,25 +417,6 @@ pub struct DesignArgs {
     /// Print design.json on stdout.
     #[arg(long)]
     json: bool,
-}
-
-/// The confirming DEM run of a design.
-#[derive(Debug, serde::Serialize)]
-struct Confirmed {
-    /// u_rms of the DEM-coupled design. m.
-    u_rms_dem_m: f64,
-    /// u_rms of the uncontrolled structure under the same record. m.
-    u_rms_uncontrolled_m: f64,
-    /// γ_U measured by the DEM.
-    gamma_u_dem: f64,
-    /// γ_U of the calibrated model on the same record (time-domain linearisation).
-    gamma_u_calibrated_on_record: f64,
-    /// γ_U of the paper's model on the same record.
-    gamma_u_paper_on_record: f64,
-    /// Simulated time. s.
-    duration_s: f64,
-    /// Wall time of the DEM run. s.
-    wall_time_s: f64,
 }
 
 pub fn design(a: DesignArgs) -> Result<()> {
@@ -474,13 +451,13 @@ pub fn design(a: DesignArgs) -> Result<()> {
             .collect::<Result<_>>()?
     };
     for (k, c) in species.iter().enumerate() {
-        if (c.device.inertance_kg / valid.sim.inertance_kg() - 1.0).abs() > 1e-9
-            || c.device.count != loaded.scene.damper.count
+        if (c.meta.device.inertance_kg / valid.sim.inertance_kg() - 1.0).abs() > 1e-9
+            || c.meta.device.count != loaded.scene.damper.count
         {
             anyhow::bail!(
                 "--calibration #{} ({}) was made on another device than {}'s",
                 k + 1,
-                c.scene_file,
+                c.meta.scene_file,
                 a.scene.display()
             );
         }
@@ -507,64 +484,26 @@ pub fn design(a: DesignArgs) -> Result<()> {
     let variant =
         pidlab_scene::LoadedScene::from_text(&text, &loaded.file, loaded.base_dir.clone(), &sets)
             .context("the design as a scene")?;
-    let mut confirm_error: Option<String> = None;
-    let confirmed = if a.no_confirm {
-        None
+    if !a.no_confirm && a.confirm_seeds == 0 {
+        anyhow::bail!("--confirm-seeds = 0 is out of range: allowed >= 1 (or --no-confirm)");
+    }
+    // A design outside the DEM's validity (its guard stops a run) is reported as such.
+    let (confirmed, confirm_error) = if a.no_confirm {
+        (None, None)
     } else {
-        let v = variant
+        variant
             .validate()
             .context("the design as a scene (its particles may not fit the cavity)")?;
-        let t = std::time::Instant::now();
-        // A design outside the DEM's validity (its guard stops the run) is reported as such.
-        let (row, series) = match pidlab_validate::coupled::compare(
-            &variant,
-            &v,
-            pidlab_validate::coupled::Identified::No,
-        ) {
-            Ok(r) => r,
-            Err(
-                e @ (pidlab_validate::runs::Error::Coupled { .. }
-                | pidlab_validate::runs::Error::Dem { .. }),
-            ) => {
-                confirm_error = Some(e.to_string());
-                return finish_design(
-                    &a,
-                    &loaded,
-                    &d,
-                    &sets,
-                    &extra,
-                    &variant,
-                    None,
-                    confirm_error,
-                    t0,
-                );
-            }
-            Err(e) => return Err(e.into()),
-        };
-        let wall = t.elapsed().as_secs_f64();
-        let pid = pidlab_calibrate::linearise::Pid {
-            structure: pidlab_calibrate::linearise::pid_of(&species[0])?.structure,
-            count: species[0].device.count,
-            inertance_kg: d.chosen.inertance_kg,
-            series_stiffness_n_per_m: d.chosen.series_stiffness_n_per_m,
-        };
-        let h = pidlab_calibrate::linearise::calibrated_history(
-            &pid,
-            &design::Mixture::of(&species, &d.chosen.counts),
-            pidlab_calibrate::linearise::Stroke::Gaussian,
-            series.dt_s,
-            &series.ag_m_per_s2,
-        )?;
-        let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
-        Some(Confirmed {
-            u_rms_dem_m: row.u_rms_dem_m,
-            u_rms_uncontrolled_m: row.u_rms_uncontrolled_m,
-            gamma_u_dem: row.u_rms_dem_m / row.u_rms_uncontrolled_m,
-            gamma_u_calibrated_on_record: rms(&h.u_m) / row.u_rms_uncontrolled_m,
-            gamma_u_paper_on_record: row.u_rms_linear_paper_m / row.u_rms_uncontrolled_m,
-            duration_s: row.duration_s,
-            wall_time_s: wall,
-        })
+        let seeds: Vec<u64> = (0..a.confirm_seeds)
+            .map(|k| valid.sim.seed.wrapping_add(k))
+            .collect();
+        let bar = indicatif::ProgressBar::new(seeds.len() as u64);
+        let r = design::confirm(&variant, &species, &d.chosen, &seeds, &|| bar.inc(1))?;
+        bar.finish_and_clear();
+        match r {
+            Ok(c) => (Some(c), None),
+            Err(why) => (None, Some(why)),
+        }
     };
     finish_design(
         &a,
@@ -588,7 +527,7 @@ fn finish_design(
     sets: &[String],
     extra: &str,
     variant: &pidlab_scene::LoadedScene,
-    confirmed: Option<Confirmed>,
+    confirmed: Option<pidlab_calibrate::design::Confirmed>,
     confirm_error: Option<String>,
     t0: std::time::Instant,
 ) -> Result<()> {
@@ -601,7 +540,7 @@ fn finish_design(
         design: &'a design::Design,
         scene_keys: &'a [String],
         species_added: &'a str,
-        confirmed: Option<Confirmed>,
+        confirmed: Option<pidlab_calibrate::design::Confirmed>,
         confirm_error: Option<String>,
         wall_time_s: f64,
     }
@@ -697,14 +636,25 @@ fn finish_design(
         );
     }
     if let Some(cf) = &out.confirmed {
+        let est = |e: &pidlab_validate::identify::Estimate| {
+            if e.ci95.is_finite() {
+                format!("{:.4} ± {:.2}", e.value, e.ci95)
+            } else {
+                format!("{:.4}", e.value)
+            }
+        };
         println!(
-            "confirmed by the coupled DEM ({} s simulated, {:.0} s wall): gamma_u DEM {:.4}, \
-             calibrated model on the same record {:.4}, paper's model {:.4}",
+            "confirmed by the coupled DEM ({} seed(s), {} s simulated each, {:.0} s wall in all): \
+             gamma_u DEM {}, calibrated model on the same records {} (calibrated/DEM {}), paper's \
+             model {}; gamma_u predicted (stationary) {:.4}",
+            cf.seeds.len(),
             cf.duration_s,
             cf.wall_time_s,
-            cf.gamma_u_dem,
-            cf.gamma_u_calibrated_on_record,
-            cf.gamma_u_paper_on_record
+            est(&cf.gamma_u_dem),
+            est(&cf.gamma_u_calibrated_on_record),
+            est(&cf.calibrated_over_dem),
+            est(&cf.gamma_u_paper_on_record),
+            d.chosen.predicted.gamma_u,
         );
     }
     Ok(())

@@ -414,10 +414,10 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
         (Some(scene), _) => {
             let (loaded, valid) = crate::run_cmd::load(scene, &[], false)?;
             let dev = valid.sim.inertance_kg();
-            if (dev / cal.device.inertance_kg - 1.0).abs() > 1e-9
-                || loaded.scene.damper.count != cal.device.count
+            if (dev / cal.meta.device.inertance_kg - 1.0).abs() > 1e-9
+                || loaded.scene.damper.count != cal.meta.device.count
                 || loaded.scene.damper.series_stiffness_n_per_m
-                    != cal.device.series_stiffness_n_per_m
+                    != cal.meta.device.series_stiffness_n_per_m
             {
                 anyhow::bail!(
                     "--scene {}: its damper (inertance {} kg, {} PIDs, k_s {:?} N/m) is not the \
@@ -426,9 +426,9 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
                     sig(dev, 6),
                     loaded.scene.damper.count,
                     loaded.scene.damper.series_stiffness_n_per_m,
-                    sig(cal.device.inertance_kg, 6),
-                    cal.device.count,
-                    cal.device.series_stiffness_n_per_m
+                    sig(cal.meta.device.inertance_kg, 6),
+                    cal.meta.device.count,
+                    cal.meta.device.series_stiffness_n_per_m
                 );
             }
             pidlab_calibrate::linearise::scene_spectrum(&loaded, &valid).ok_or_else(|| {
@@ -470,8 +470,8 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
         }
         return print_json(&Out {
             calibration: path.display().to_string(),
-            scene: &cal.scene,
-            scene_hash: &cal.scene_hash,
+            scene: &cal.meta.scene,
+            scene_hash: &cal.meta.scene_hash,
             spectrum,
             r,
         });
@@ -513,8 +513,8 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
         "calibration {} of {} (hash {}); statistical equivalent linearisation (Caughey 1963) \
          under {:?}",
         path.display(),
-        cal.scene,
-        cal.scene_hash,
+        cal.meta.scene,
+        cal.meta.scene_hash,
         spectrum
     );
     Ok(())
@@ -701,7 +701,7 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
             &pidlab_plot::Axes {
                 title: format!(
                     "Displacement transfer function, calibrated model of {} at A = {} m/s^2",
-                    cal.scene, amp
+                    cal.meta.scene, amp
                 ),
                 x_label: "alpha = w0/w".into(),
                 y_label: "|U| w^2 / A".into(),

@@ -76,6 +76,43 @@ pub fn shard_and_jobs(
     Ok((selection, jobs))
 }
 
+/// Runs this shard's points of the V3 grid in the task directory `dir` (resumable, shardable)
+/// and returns every row and loop once the grid is complete, or `None` after saying on stderr
+/// how far the grid is (`what` names the points, `then` what the completing run writes).
+#[allow(clippy::too_many_arguments)]
+pub fn tasks_v3(
+    dir: &Path,
+    shard: Option<&str>,
+    jobs: usize,
+    loaded: &LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+    grid: &Grid,
+    bar: &indicatif::ProgressBar,
+    what: &str,
+    then: &str,
+) -> Result<
+    Option<(
+        Vec<pidlab_validate::runs::CoefficientRow>,
+        Vec<pidlab_validate::runs::ForceLoop>,
+    )>,
+> {
+    let (selection, jobs) = shard_and_jobs(shard, jobs)?;
+    match pidlab_sweep::grid::v3(dir, loaded, valid, grid, &selection, jobs, &|| bar.inc(1))
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+    {
+        pidlab_sweep::grid::V3::Partial { done, total } => {
+            bar.finish_and_clear();
+            eprintln!(
+                "{}: {done} of {total} {what} done in {}; {then}",
+                loaded.file,
+                dir.display(),
+            );
+            Ok(None)
+        }
+        pidlab_sweep::grid::V3::Complete(rows, loops) => Ok(Some((rows, loops))),
+    }
+}
+
 /// Reads and validates a scene as `pidlab run` does (no `--force` here).
 fn load(scene: &Path, sets: &[String]) -> Result<(LoadedScene, pidlab_scene::ValidScene)> {
     crate::run_cmd::load(scene, sets, false)
@@ -101,25 +138,25 @@ pub fn run(a: ValidateArgs) -> Result<()> {
         None => report::validate(&loaded, &valid, &grid, &|| bar.inc(1)).context("validation")?,
         Some(dir) => {
             let t0 = std::time::Instant::now();
-            let (selection, jobs) = shard_and_jobs(a.shard.as_deref(), a.jobs)?;
-            match pidlab_sweep::grid::v3(dir, &loaded, &valid, &grid, &selection, jobs, &|| {
-                bar.inc(1)
-            })
-            .map_err(|e| anyhow::anyhow!("{e}"))?
-            {
-                pidlab_sweep::grid::V3::Partial { done, total } => {
-                    bar.finish_and_clear();
-                    eprintln!(
-                        "{}: {done} of {total} V3 points done in {}; the run that finds them all \
-                         (pidlab validate {} --tasks {}) writes the report",
-                        a.scene.display(),
-                        dir.display(),
-                        a.scene.display(),
-                        dir.display()
-                    );
-                    return Ok(());
-                }
-                pidlab_sweep::grid::V3::Complete(rows, loops) => {
+            let then = format!(
+                "the run that finds them all (pidlab validate {} --tasks {}) writes the report",
+                a.scene.display(),
+                dir.display()
+            );
+            let shard = a.shard.as_deref();
+            match tasks_v3(
+                dir,
+                shard,
+                a.jobs,
+                &loaded,
+                &valid,
+                &grid,
+                &bar,
+                "V3 points",
+                &then,
+            )? {
+                None => return Ok(()),
+                Some((rows, loops)) => {
                     report::validate_given(&loaded, &valid, &grid, rows, loops, t0, &|| bar.inc(1))
                         .context("validation")?
                 }
