@@ -629,11 +629,13 @@ fn finish_design(
         d.evaluated
     );
     if let Some(e) = &out.confirm_error {
-        println!(
-            "NOT confirmed: the coupled DEM of the design stopped ({e}); the design lies outside \
-             the DEM's validity for this material, and its prediction rests on clamped coefficients \
-             (see the Rayleigh weight outside the calibration)"
-        );
+        let why = if e.contains("overlap guard") {
+            "; the design lies outside the DEM's validity for this material, and its prediction \
+             rests on clamped coefficients (see the Rayleigh weight outside the calibration)"
+        } else {
+            ""
+        };
+        println!("NOT confirmed: the coupled DEM of the design stopped ({e}){why}");
     }
     if let Some(cf) = &out.confirmed {
         let est = |e: &pidlab_validate::identify::Estimate| {

@@ -86,15 +86,55 @@ fn random_in_order(cavity: &Cavity, radii: &[f64], seed: u64) -> Result<Vec<DVec
             }
         }
         if !ok {
-            return Err(Error::Packing(format!(
-                "no room for particle {} of {} after 20000 random tries; use placement = \"lattice\", \
-                 fewer particles or a taller cavity",
-                i + 1,
-                radii.len()
-            )));
+            // Random tries find the last gaps of a dense fill only by luck (random sequential
+            // addition jams near a third of a cavity two or three diameters high): search the
+            // free sites exhaustively on a grid of r/3 and take one at random. Only this
+            // failure path is new, so every fill that placed before places as it did.
+            let sites = free_sites(cavity, &grid, &placed, r);
+            if sites.is_empty() {
+                return Err(Error::Packing(format!(
+                    "no room for particle {} of {} (20000 random tries, then every site on a \
+                     {:.3e} m grid); use placement = \"lattice\", fewer particles or a taller \
+                     cavity",
+                    i + 1,
+                    radii.len(),
+                    r / 3.0
+                )));
+            }
+            let p = sites[rng.random_range(0..sites.len())];
+            let key = grid.key(p);
+            grid.map.entry(key).or_default().push(placed.len());
+            placed.push((p, r));
         }
     }
     Ok(placed.into_iter().map(|(p, _)| p).collect())
+}
+
+/// Every point of a Cartesian grid of spacing r/3 where a sphere of radius `r` fits the cavity
+/// clear of the placed spheres, in grid order.
+fn free_sites(cavity: &Cavity, grid: &Grid, placed: &[(DVec3, f64)], r: f64) -> Vec<DVec3> {
+    let c = *cavity.config();
+    let h = r / 3.0;
+    let n_xy = (c.outer_radius_m / h).ceil() as i64;
+    let n_z = ((c.height_m - 2.0 * r) / h).floor().max(0.0) as i64;
+    let mut out = Vec::new();
+    for k in 0..=n_z {
+        let z = r + k as f64 * h;
+        for j in -n_xy..=n_xy {
+            for i in -n_xy..=n_xy {
+                let p = DVec3::new(i as f64 * h, j as f64 * h, z);
+                let rho = (p.x * p.x + p.y * p.y).sqrt();
+                if rho - r >= c.inner_radius_m
+                    && rho + r <= c.outer_radius_m
+                    && grid.clear_of(p, r, placed)
+                    && cavity.fits(p, r)
+                {
+                    out.push(p);
+                }
+            }
+        }
+    }
+    out
 }
 
 /// A cubic lattice (spacing 2·R_max·1.001) filling the free volume from the floor up.
@@ -125,4 +165,53 @@ pub fn lattice(cavity: &Cavity, radii: &[f64]) -> Result<Vec<DVec3>> {
     }
     pts.truncate(radii.len());
     Ok(pts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::CavityConfig;
+
+    /// The Section 3.3 device's cavity: 30–80 mm, 20 mm high (2.5 diameters of 4 mm shot), 8
+    /// baffles of 2 mm.
+    fn sec33() -> Cavity {
+        Cavity::new(CavityConfig {
+            inner_radius_m: 0.03,
+            outer_radius_m: 0.08,
+            height_m: 0.02,
+            baffles: 8,
+            baffle_thickness_m: 0.002,
+        })
+    }
+
+    fn assert_valid(cav: &Cavity, p: &[DVec3], r: f64) {
+        for (i, a) in p.iter().enumerate() {
+            assert!(cav.fits(*a, r), "particle {i} at {a:?} is not inside the cavity");
+            for (j, b) in p.iter().enumerate().skip(i + 1) {
+                assert!(
+                    (*a - *b).length() >= 2.0 * r,
+                    "particles {i} and {j} overlap"
+                );
+            }
+        }
+    }
+
+    /// 300 spheres of 4 mm (23 % of the cavity): seed 34 is one where 20000 random tries did
+    /// not find a gap for the 299th (the Section 3.3 design's confirming run stopped on it);
+    /// the site search places every sphere, inside the cavity and clear of every other.
+    #[test]
+    fn a_dense_fill_finds_the_last_gaps() {
+        let cav = sec33();
+        for seed in [33, 34, 35] {
+            let p = random(&cav, &[0.004; 300], seed).unwrap();
+            assert_valid(&cav, &p, 0.004);
+        }
+    }
+
+    /// More than the cavity can hold is an error that says what was searched.
+    #[test]
+    fn an_impossible_fill_is_refused() {
+        let e = random(&sec33(), &[0.004; 1000], 1).unwrap_err().to_string();
+        assert!(e.contains("every site on a"), "{e}");
+    }
 }
