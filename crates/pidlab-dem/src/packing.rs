@@ -186,7 +186,10 @@ mod tests {
 
     fn assert_valid(cav: &Cavity, p: &[DVec3], r: f64) {
         for (i, a) in p.iter().enumerate() {
-            assert!(cav.fits(*a, r), "particle {i} at {a:?} is not inside the cavity");
+            assert!(
+                cav.fits(*a, r),
+                "particle {i} at {a:?} is not inside the cavity"
+            );
             for (j, b) in p.iter().enumerate().skip(i + 1) {
                 assert!(
                     (*a - *b).length() >= 2.0 * r,
