@@ -176,7 +176,14 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         .arg("design")
         .arg(scene("quickstart.toml"))
         .args(SMALL)
-        .args(["--set", "duration_s=0.5", "--calibration"])
+        .args(["--set", "duration_s=0.5"])
+        .args([
+            "--set",
+            "excitation.kind=\"white-noise\"",
+            "--set",
+            "excitation.cutoff_hz=25",
+        ])
+        .arg("--calibration")
         .arg(&cal)
         .args([
             "--target-gamma-u",
@@ -185,6 +192,8 @@ fn calibrate_then_design_quantities_from_the_calibration() {
             "1e-4",
             "--confirm-seeds",
             "2",
+            "--scatter-records",
+            "40",
             "--json",
             "--out",
         ])
@@ -206,6 +215,17 @@ fn calibrate_then_design_quantities_from_the_calibration() {
                 <= j["baseline"]["added_mass_kg"].as_f64().unwrap() + 1e-9
         );
     }
+    // One record's γ_U over 40 realisations of the scene's white noise: ordered percentiles, a
+    // spread, a share above 1 that is a fraction.
+    let sc = &j["record_scatter"];
+    assert_eq!(sc["records"], 40, "{sc}");
+    let p: Vec<f64> = (0..3)
+        .map(|k| sc["percentiles_5_50_95"][k].as_f64().unwrap())
+        .collect();
+    assert!(p[0] > 0.0 && p[0] <= p[1] && p[1] <= p[2], "{sc}");
+    assert!(sc["std"].as_f64().unwrap() > 0.0, "{sc}");
+    let above = sc["fraction_above_one"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&above), "{sc}");
     // Confirmed over two seeds: each its own run, the γ_U's the mean of theirs, with an interval.
     let cf = &j["confirmed"];
     let per = cf["seeds"].as_array().unwrap();
@@ -250,6 +270,8 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         .unwrap());
     let j2: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(j2["confirmed"].is_null());
+    // A harmonic motion has one realisation: no record scatter.
+    assert!(j2["record_scatter"].is_null(), "{j2}");
     assert!(
         j2["confirm_error"]
             .as_str()

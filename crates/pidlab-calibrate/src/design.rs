@@ -425,3 +425,107 @@ pub fn confirm(
         seeds: done,
     }))
 }
+
+/// How γ_U of one record scatters about the stationary prediction: the calibrated model (time-
+/// domain equivalent linearisation) and the uncontrolled structure on many realisations of the
+/// scene's synthetic motion, each as long as the scene's.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecordScatter {
+    /// Realisations (the scene's seed + 0..N).
+    pub records: usize,
+    /// Length of each. s.
+    pub duration_s: f64,
+    /// Mean γ_U over the records.
+    pub mean: f64,
+    /// Standard deviation of γ_U over the records.
+    pub std: f64,
+    /// 5th, 50th and 95th percentiles of γ_U (linear interpolation between order statistics).
+    pub percentiles_5_50_95: [f64; 3],
+    /// Share of the records on which γ_U exceeds 1 (the device does worse than none).
+    pub fraction_above_one: f64,
+}
+
+/// [`RecordScatter`] of the design `chosen` on `records` realisations of `design`'s synthetic
+/// motion (white noise or Kanai–Tajimi; `Ok(None)` for a recorded or harmonic motion, which has
+/// one realisation). Each realisation is the scene's with `seed` = its seed + k.
+pub fn record_scatter(
+    design: &pidlab_scene::LoadedScene,
+    species: &[Calibration],
+    chosen: &Candidate,
+    records: usize,
+) -> Result<Option<RecordScatter>, Error> {
+    use pidlab_model::history::{Control, LinearModel};
+    use pidlab_scene::schema::ExcitationKind;
+    use rayon::prelude::*;
+    let kind = design.scene.excitation.as_ref().map(|e| e.kind);
+    let synthetic = matches!(
+        kind,
+        Some(ExcitationKind::WhiteNoise | ExcitationKind::KanaiTajimi)
+    );
+    if !synthetic || records < 2 {
+        return Ok(None);
+    }
+    let first = species
+        .first()
+        .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
+    let pid = Pid {
+        structure: pid_of(first)?.structure,
+        count: first.meta.device.count,
+        inertance_kg: chosen.inertance_kg,
+        series_stiffness_n_per_m: chosen.series_stiffness_n_per_m,
+    };
+    let mixture = Mixture::of(species, &chosen.counts);
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let uncontrolled = LinearModel::new(&pid.structure, &Control::None)?;
+    let base = design.scene.seed;
+    let out: Vec<(f64, f64)> = (0..records as u64)
+        .into_par_iter()
+        .map(|k| -> Result<(f64, f64), Error> {
+            let seed = base.wrapping_add(k);
+            let v = pidlab_scene::LoadedScene::from_text(
+                &design.text,
+                &design.file,
+                design.base_dir.clone(),
+                &[format!("seed={seed}")],
+            )
+            .and_then(|l| l.validate())
+            .map_err(|e| Error::Mismatch(e.to_string()))?;
+            let rec = v
+                .record
+                .ok_or_else(|| Error::Mismatch("the scene has no ground record".into()))?;
+            let h = crate::linearise::calibrated_history(
+                &pid,
+                &mixture,
+                crate::linearise::Stroke::Gaussian,
+                rec.dt_s,
+                &rec.values_m_per_s2,
+            )?;
+            let u0 = uncontrolled.simulate(rec.dt_s, &rec.values_m_per_s2)?;
+            let u0 = u0
+                .column("u")
+                .ok_or_else(|| Error::Mismatch("the linear model has no output u".into()))?;
+            Ok((
+                rms(&h.u_m) / rms(u0),
+                rec.dt_s * rec.values_m_per_s2.len() as f64,
+            ))
+        })
+        .collect::<Result<_, Error>>()?;
+    let mut g: Vec<f64> = out.iter().map(|r| r.0).collect();
+    let n = g.len() as f64;
+    let mean = g.iter().sum::<f64>() / n;
+    let std = (g.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    g.sort_by(f64::total_cmp);
+    let pct = |p: f64| {
+        let x = p * (n - 1.0);
+        let (i, f) = (x.floor() as usize, x - x.floor());
+        g[i] + f * (g[(i + 1).min(g.len() - 1)] - g[i])
+    };
+    Ok(Some(RecordScatter {
+        records,
+        duration_s: out[0].1,
+        mean,
+        std,
+        percentiles_5_50_95: [pct(0.05), pct(0.5), pct(0.95)],
+        fraction_above_one: g.iter().filter(|&&x| x > 1.0).count() as f64 / n,
+    }))
+}

@@ -408,6 +408,11 @@ pub struct DesignArgs {
     /// interval (at least 2 for an interval: one record's γ_U scatters about the stationary one).
     #[arg(long, default_value_t = 3)]
     confirm_seeds: u64,
+    /// Realisations of the scene's synthetic motion (each as long as the scene's) on which the
+    /// calibrated model gives the spread of one record's γ_U about the stationary prediction
+    /// (0: none).
+    #[arg(long, default_value_t = 200)]
+    scatter_records: usize,
     /// Write design.toml (the scene with the design) and design.json into DIR.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -484,6 +489,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
     let variant =
         pidlab_scene::LoadedScene::from_text(&text, &loaded.file, loaded.base_dir.clone(), &sets)
             .context("the design as a scene")?;
+    let scatter = design::record_scatter(&variant, &species, &d.chosen, a.scatter_records)?;
     if !a.no_confirm && a.confirm_seeds == 0 {
         anyhow::bail!("--confirm-seeds = 0 is out of range: allowed >= 1 (or --no-confirm)");
     }
@@ -512,6 +518,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
         &sets,
         &extra,
         &variant,
+        scatter,
         confirmed,
         confirm_error,
         t0,
@@ -527,6 +534,7 @@ fn finish_design(
     sets: &[String],
     extra: &str,
     variant: &pidlab_scene::LoadedScene,
+    record_scatter: Option<pidlab_calibrate::design::RecordScatter>,
     confirmed: Option<pidlab_calibrate::design::Confirmed>,
     confirm_error: Option<String>,
     t0: std::time::Instant,
@@ -540,6 +548,7 @@ fn finish_design(
         design: &'a design::Design,
         scene_keys: &'a [String],
         species_added: &'a str,
+        record_scatter: Option<pidlab_calibrate::design::RecordScatter>,
         confirmed: Option<pidlab_calibrate::design::Confirmed>,
         confirm_error: Option<String>,
         wall_time_s: f64,
@@ -550,6 +559,7 @@ fn finish_design(
         design: d,
         scene_keys: sets,
         species_added: extra,
+        record_scatter,
         confirmed,
         confirm_error,
         wall_time_s: t0.elapsed().as_secs_f64(),
@@ -628,6 +638,20 @@ fn finish_design(
         },
         d.evaluated
     );
+    if let Some(r) = &out.record_scatter {
+        println!(
+            "one record's gamma_u (calibrated model on {} realisations of {} s): mean {:.4}, \
+             std {:.3}, 5-50-95 % {:.3} / {:.3} / {:.3}, above 1 on {:.0} %",
+            r.records,
+            r.duration_s,
+            r.mean,
+            r.std,
+            r.percentiles_5_50_95[0],
+            r.percentiles_5_50_95[1],
+            r.percentiles_5_50_95[2],
+            100.0 * r.fraction_above_one
+        );
+    }
     if let Some(e) = &out.confirm_error {
         let why = if e.contains("overlap guard") {
             "; the design lies outside the DEM's validity for this material, and its prediction \
