@@ -272,6 +272,27 @@ pub fn scene_keys(c: &Candidate, species: &[Calibration]) -> (Vec<String>, Strin
     (sets, extra)
 }
 
+/// The linear SDOF-PID of a design and its particles' mixture, from the calibrations.
+fn linear_design<'a>(
+    species: &'a [Calibration],
+    chosen: &Candidate,
+) -> Result<(Pid, Mixture<'a>), Error> {
+    let first = species
+        .first()
+        .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
+    let pid = Pid {
+        structure: pid_of(first)?.structure,
+        count: first.meta.device.count,
+        inertance_kg: chosen.inertance_kg,
+        series_stiffness_n_per_m: chosen.series_stiffness_n_per_m,
+    };
+    Ok((pid, Mixture::of(species, &chosen.counts)))
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
 /// One seed of a design's confirming run (its packing and, for a synthetic motion, its
 /// record's realisation).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -336,17 +357,7 @@ pub fn confirm(
             "a confirmation needs at least one seed".into(),
         ));
     }
-    let first = species
-        .first()
-        .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
-    let pid = Pid {
-        structure: pid_of(first)?.structure,
-        count: first.meta.device.count,
-        inertance_kg: chosen.inertance_kg,
-        series_stiffness_n_per_m: chosen.series_stiffness_n_per_m,
-    };
-    let mixture = Mixture::of(species, &chosen.counts);
-    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let (pid, mixture) = linear_design(species, chosen)?;
     let runs: Vec<Result<(ConfirmedSeed, f64), String>> = seeds
         .par_iter()
         .map(
@@ -465,17 +476,7 @@ pub fn record_scatter(
     if !synthetic || records < 2 {
         return Ok(None);
     }
-    let first = species
-        .first()
-        .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
-    let pid = Pid {
-        structure: pid_of(first)?.structure,
-        count: first.meta.device.count,
-        inertance_kg: chosen.inertance_kg,
-        series_stiffness_n_per_m: chosen.series_stiffness_n_per_m,
-    };
-    let mixture = Mixture::of(species, &chosen.counts);
-    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let (pid, mixture) = linear_design(species, chosen)?;
     let uncontrolled = LinearModel::new(&pid.structure, &Control::None)?;
     let base = design.scene.seed;
     let out: Vec<(f64, f64)> = (0..records as u64)
