@@ -26,6 +26,14 @@ const SMALL: [&str; 4] = [
     "particles.settle_s=0.05",
 ];
 
+/// A motion that drives the quickstart's softened contacts past the DEM's 5 % overlap guard.
+const PAST_THE_GUARD: [&str; 4] = [
+    "--set",
+    "duration_s=1",
+    "--set",
+    "excitation.peak_m_per_s2=20",
+];
+
 #[test]
 fn calibrate_then_design_quantities_from_the_calibration() {
     let d = std::env::temp_dir().join(format!("pidlab-cal-{}", std::process::id()));
@@ -155,12 +163,7 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         .arg("compare")
         .arg(scene("quickstart.toml"))
         .args(SMALL)
-        .args([
-            "--set",
-            "duration_s=1",
-            "--set",
-            "excitation.peak_m_per_s2=20",
-        ])
+        .args(PAST_THE_GUARD)
         .arg("--calibration")
         .arg(&cal)
         .args(["--seeds", "1", "--json"])
@@ -256,12 +259,7 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         .arg("design")
         .arg(scene("quickstart.toml"))
         .args(SMALL)
-        .args([
-            "--set",
-            "duration_s=1",
-            "--set",
-            "excitation.peak_m_per_s2=20",
-        ])
+        .args(PAST_THE_GUARD)
         .arg("--calibration")
         .arg(&cal)
         .args(["--target-gamma-u", "0.99", "--s0", "1e-4", "--json"])
