@@ -426,15 +426,41 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
         ins.attachments.join(", ")
     );
     if let Some(info) = &ins.run_info {
-        let get = |k: &str| info.get(k).map_or("-".to_string(), |v| v.to_string());
+        // The end message's summary (docs/logging.md): a log of a run that never ended has
+        // only the start message, and says so.
+        let summary = info.get("summary").filter(|v| !v.is_null());
+        let get = |v: Option<&serde_json::Value>, k: &str| {
+            v.and_then(|v| v.get(k))
+                .map_or("-".to_string(), |v| match v {
+                    serde_json::Value::String(s) => s.clone(),
+                    serde_json::Value::Number(n) => n
+                        .as_f64()
+                        .filter(|_| !n.is_u64())
+                        .map_or(n.to_string(), |x| sig(x, 5)),
+                    other => other.to_string(),
+                })
+        };
         println!(
-            "run: status {}, scene {}, steps {}, u_rms_m {}, force_rms_n {}",
-            get("status"),
-            get("scene"),
-            get("steps"),
-            get("u_rms_m"),
-            get("force_rms_n")
+            "run: status {}, scene {}, seed {}, {} particles",
+            get(Some(info), "status"),
+            get(Some(info), "scene"),
+            get(Some(info), "seed"),
+            get(Some(info), "particles"),
         );
+        if summary.is_some() {
+            println!(
+                "summary: {} steps to t = {} s, u_rms {} m, u_peak {} m, F_rms {} N (one PID), \
+                 energy closure {}",
+                get(summary, "steps"),
+                get(summary, "duration_s"),
+                get(summary, "u_rms_m"),
+                get(summary, "u_peak_m"),
+                get(summary, "force_rms_n"),
+                get(summary, "energy_closure_error"),
+            );
+        } else {
+            println!("summary: none (the log has no end message: the run did not finish)");
+        }
     }
     if let Some(c) = &ins.check {
         println!("{c}");
