@@ -34,7 +34,7 @@ fn the_cavity_turns_with_the_flywheel_and_every_channel_publishes() {
     let report = pidlab_log::check::check_file(&path, &pidlab_log::check::Requirements::default());
     assert!(report.ok(), "{report}");
     // Every logged particle centre was checked against the cavity as drawn.
-    assert!(report.particle_centres_checked > 1000, "{report:?}");
+    assert!(report.particles_checked > 1000, "{report:?}");
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let topics: Vec<&str> = summary
         .channels
@@ -103,7 +103,7 @@ fn a_points_run_advertises_no_sphere_channel() {
     );
     let report = pidlab_log::check::check_file(&path, &pidlab_log::check::Requirements::default());
     assert!(report.ok(), "{report}");
-    assert!(report.particle_centres_checked > 0);
+    assert!(report.particles_checked > 0);
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let topics: Vec<&str> = summary
         .channels

@@ -1,22 +1,23 @@
 //! The MCAP log is read back and checked in Rust (`pidlab_log::check`); `.ci/run` also checks
 //! the release binary's logs with the official Python reader (`tools/check-mcap.py`).
 
-use pidlab_log::{Geometry, ParticlesAs, RunLog};
+use pidlab_log::{Field, Frames, Geometry, ParticlesAs, RunLog, field};
 mod common;
 
 use common::mcap_check;
 use std::path::Path;
 
 fn write(path: &Path, as_: ParticlesAs) -> RunLog {
-    let fields = vec![
+    let t = field("t", "time, s");
+    let fields: [(&str, &[Field]); 3] = [
         (
             "/sdof/state",
-            vec!["t".to_string(), "u".to_string(), "v".to_string()],
+            &[t, field("u", "u, m"), field("v", "v, m/s")],
         ),
-        ("/damper/state", vec!["t".to_string(), "theta".to_string()]),
-        ("/energy", vec!["t".to_string(), "input_j".to_string()]),
+        ("/damper/state", &[t, field("theta", "theta, rad")]),
+        ("/energy", &[t, field("input_j", "input, J")]),
     ];
-    let mut log = RunLog::create(path, as_, &fields).unwrap();
+    let mut log = RunLog::create(path, as_, &fields, Frames::default()).unwrap();
     log.metadata("run", [("seed".to_string(), "7".to_string())].into())
         .unwrap();
     log.attach("scene.toml", "application/toml", b"name = \"t\"\n")
@@ -198,7 +199,7 @@ fn a_particle_inside_a_baffle_as_drawn_is_found() {
     let (ok, text) = mcap_check(&path, &[]);
     assert!(!ok);
     assert!(
-        text.contains("1 of ") && text.contains("inside a baffle"),
+        text.contains("1 sphere placements reach through a wall") && text.contains("a baffle"),
         "{text}"
     );
     assert!(!text.contains("decrease"), "only the baffle: {text}");

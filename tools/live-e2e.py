@@ -11,7 +11,13 @@ PIDLAB is a pidlab binary built with `--features live`. The script runs the quic
      receives /damper/geometry and /run/info;
   2. every channel the server advertises publishes to a subscriber (none stays empty);
   3. a second client that drops without closing does not disturb the run: it completes;
-  4. the MCAP written alongside is complete (closed, indexed; tools/check-mcap.py checks it).
+  4. the MCAP written alongside is complete (closed, indexed; tools/check-mcap.py checks it);
+  5. the server advertises the `time` capability and publishes the simulation time (binary
+     Time messages, never decreasing, within the run's duration), so live plots run on it;
+  6. a client still connected when the run ends gets a normal close (code 1000), not an
+     abnormal one (1006);
+  7. a client offering only the older `foxglove.websocket.v1` is refused with HTTP 400 and a
+     body naming the subprotocols that are served.
 Exit status 0 when all hold; each failure is printed.
 """
 import argparse
@@ -80,6 +86,53 @@ async def collect(ws, by_sub, seconds):
     return got, first
 
 
+async def refused_v1_client(url, failures):
+    """7: a client offering only foxglove.websocket.v1 is told which subprotocols are served."""
+    try:
+        ws = await websockets.connect(url, subprotocols=["foxglove.websocket.v1"])
+    except websockets.InvalidStatus as e:
+        body = (e.response.body or b"").decode(errors="replace")
+        print(f"v1-only client refused: HTTP {e.response.status_code}: {body.strip()}")
+        if e.response.status_code != 400:
+            failures.append(f"v1-only client: HTTP {e.response.status_code}, expected 400")
+        for want in ("foxglove.sdk.v1", "foxglove.sdk.v1.1", "foxglove.websocket.v1"):
+            if want not in body:
+                failures.append(f"v1-only client: the refusal does not name {want}: {body!r}")
+        return
+    await ws.close()
+    failures.append("v1-only client: accepted (expected HTTP 400)")
+
+
+async def stay_to_the_end(ws, by_sub, duration, timeout, failures):
+    """5 and 6: time messages on simulation time, then a normal close when the run ends."""
+    times = []
+    deadline = time.monotonic() + timeout
+    try:
+        while time.monotonic() < deadline:
+            msg = await asyncio.wait_for(ws.recv(), timeout=max(0.01, deadline - time.monotonic()))
+            if isinstance(msg, bytes) and msg and msg[0] == 2:
+                (ns,) = struct.unpack_from("<Q", msg, 1)
+                times.append(ns)
+    except websockets.ConnectionClosed:
+        pass
+    except asyncio.TimeoutError:
+        failures.append(f"the connection stayed open {timeout} s after the run should have ended")
+    code = ws.close_code
+    print(f"client connected to the end: {len(times)} time messages, "
+          f"t = {times[0] * 1e-9 if times else float('nan'):.4f} .. "
+          f"{times[-1] * 1e-9 if times else float('nan'):.4f} s; closed with code {code}")
+    if code != 1000:
+        failures.append(f"the run ended the connection with code {code}, expected 1000 (normal)")
+    if len(times) < 10:
+        failures.append(f"{len(times)} time messages received (the server publishes the "
+                        "simulation time with every /tf)")
+    elif any(b < a for a, b in zip(times, times[1:])):
+        failures.append("time messages decrease")
+    elif times[-1] * 1e-9 > duration + 1e-6:
+        failures.append(f"time {times[-1] * 1e-9} s beyond the run's {duration} s: "
+                        "not simulation time")
+
+
 async def main_async(a, out, failures):
     url = f"ws://127.0.0.1:{a.port}"
     mcap_path = os.path.join(out, "live.mcap")
@@ -104,11 +157,15 @@ async def main_async(a, out, failures):
         # /run/info were logged.
         await asyncio.sleep(a.late)
         ws, info, channels = await connect(url)
-        print(f"server {info.get('name')!r} ({SUBPROTOCOL}); advertised: "
+        print(f"server {info.get('name')!r} ({SUBPROTOCOL}), capabilities "
+              f"{info.get('capabilities')}; advertised: "
               + ", ".join(sorted(c["topic"] for c in channels.values())))
+        if "time" not in (info.get("capabilities") or []):
+            failures.append(f"serverInfo capabilities {info.get('capabilities')}: no 'time'")
         by_sub = await subscribe_all(ws, channels)
         got, first = await collect(ws, by_sub, a.listen)
-        await ws.close()
+        await refused_v1_client(url, failures)
+        await stay_to_the_end(ws, by_sub, a.duration, a.timeout, failures)
         for t in ("/damper/geometry", "/run/info"):
             if got.get(t, 0) == 0:
                 failures.append(f"late client: no {t} (logged once at the start)")

@@ -1,6 +1,7 @@
 //! MCAP logs that Foxglove replays with no setup (docs/logging.md): one writer on its
 //! own foxglove context, simulation-time stamps on every message, `/tf` frames
-//! `world → structure → flywheel`, the particles as `SceneUpdate` spheres or a `PointCloud`, the
+//! `world → structure`, `world` or `structure → housing` (what the housing rides on) and
+//! `housing → flywheel`, the particles in the housing's frame (the DEM's own), the particles as `SceneUpdate` spheres or a `PointCloud`, the
 //! cavity and flywheel geometry, flat JSON time series, run metadata and the scene attached.
 //!
 //! The file is written as `NAME.partial` and renamed to `NAME` by [`RunLog::finish`]; whatever
@@ -9,6 +10,10 @@
 
 #[cfg(feature = "check")]
 pub mod check;
+#[cfg_attr(not(feature = "live"), allow(dead_code))]
+mod front;
+
+pub use front::SERVED_SUBPROTOCOLS;
 
 use foxglove::messages::{
     Color, CylinderPrimitive, Duration, FrameTransform, FrameTransforms, PackedElementField,
@@ -58,6 +63,70 @@ pub enum ParticlesAs {
     Spheres,
     /// One `PointCloud` (x, y, z, radius as f32): ~3× smaller and faster for large counts.
     Points,
+}
+
+/// What the damper's housing rides on, which places frame `housing` (in which the DEM computes
+/// the particles, and in which the cavity turns by θ) in the 3D panel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum HousingFrame {
+    /// The ground (frame `world`): `housing` is `world`.
+    #[default]
+    Ground,
+    /// The structure: `housing` moves with it by u.
+    Structure,
+    /// An inertial frame: drawn at the ground's origin, as the ground's own displacement is not
+    /// integrated (the DEM feels no frame force; the drawing is exact relative to the housing).
+    Inertial,
+}
+
+/// How the frames of a run log are placed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frames {
+    /// What the housing rides on.
+    pub housing: HousingFrame,
+    /// Direction of the structure's (and the housing's) motion in the cavity plane, world x, y
+    /// (normalised here).
+    pub direction: [f64; 2],
+}
+
+impl Default for Frames {
+    fn default() -> Self {
+        Self {
+            housing: HousingFrame::Ground,
+            direction: [1.0, 0.0],
+        }
+    }
+}
+
+impl Frames {
+    /// The frame `housing` hangs from.
+    pub fn housing_parent(&self) -> &'static str {
+        match self.housing {
+            HousingFrame::Structure => "structure",
+            HousingFrame::Ground | HousingFrame::Inertial => "world",
+        }
+    }
+
+    fn unit(&self) -> [f64; 2] {
+        let [x, y] = self.direction;
+        let n = x.hypot(y);
+        if n > 0.0 { [x / n, y / n] } else { [1.0, 0.0] }
+    }
+}
+
+/// A field of a flat JSON time series: its name and what it is, with its unit (the channel's
+/// JSON Schema carries it as the field's `description`, which Foxglove shows).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Field {
+    /// The field (plot path `/topic.name`).
+    pub name: &'static str,
+    /// What it is, ending with its unit (`relative displacement of the structure, m`).
+    pub description: &'static str,
+}
+
+/// A field (`Field { name, description }`).
+pub const fn field(name: &'static str, description: &'static str) -> Field {
+    Field { name, description }
 }
 
 /// Geometry of the damper for the 3D panel (flywheel frame). m.
@@ -167,9 +236,12 @@ pub struct RunLog {
     latch: Arc<Latch>,
     json: BTreeMap<&'static str, Arc<RawChannel>>,
     particles_as: ParticlesAs,
+    frames: Frames,
+    /// The log time of the latest `/tf`. ns.
+    last_tf_ns: Option<u64>,
     messages: u64,
     #[cfg(feature = "live")]
-    live: Option<foxglove::WebSocketServerHandle>,
+    live: Option<(foxglove::WebSocketServerHandle, front::Front)>,
 }
 
 fn mcap_err(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -216,12 +288,13 @@ pub const JSON_TOPICS: [&str; 4] = ["/sdof/state", "/damper/state", "/energy", "
 
 impl RunLog {
     /// Creates `path.partial` and the channels. `json_fields` lists, for each topic of
-    /// [`JSON_TOPICS`] except `/run/info`, the numeric fields its messages carry (they form
-    /// its JSON schema).
+    /// [`JSON_TOPICS`] except `/run/info`, the numeric fields its messages carry, each with its
+    /// description and unit (they form its JSON schema); `frames` places the housing.
     pub fn create(
         path: &Path,
         particles_as: ParticlesAs,
-        json_fields: &[(&'static str, Vec<String>)],
+        json_fields: &[(&'static str, &[Field])],
+        frames: Frames,
     ) -> Result<Self> {
         let partial = partial_path(path);
         let ctx = Context::new();
@@ -253,14 +326,20 @@ impl RunLog {
         for (topic, fields) in json_fields {
             let props: serde_json::Map<String, serde_json::Value> = fields
                 .iter()
-                .map(|f| (f.clone(), serde_json::json!({"type": "number"})))
+                .map(|f| {
+                    (
+                        f.name.to_string(),
+                        serde_json::json!({"type": "number", "description": f.description}),
+                    )
+                })
                 .collect();
+            let names: Vec<&str> = fields.iter().map(|f| f.name).collect();
             // Every field required and nothing else allowed: a reader (and `check`) can rely
             // on the plot paths existing in every message.
             let schema = serde_json::json!({
                 "type": "object",
                 "properties": props,
-                "required": fields,
+                "required": names,
                 "additionalProperties": false,
             });
             json.insert(*topic, Self::json_channel(&ctx, topic, &schema, &partial)?);
@@ -282,6 +361,8 @@ impl RunLog {
             latch: Arc::new(Latch::default()),
             json,
             particles_as,
+            frames,
+            last_tf_ns: None,
             messages: 0,
             #[cfg(feature = "live")]
             live: None,
@@ -290,16 +371,25 @@ impl RunLog {
 
     /// Streams every channel of this log to Foxglove as well, over a WebSocket on
     /// 127.0.0.1:`port` (feature `live`). In Foxglove: Open connection → `ws://localhost:PORT`.
+    /// The server advertises the `time` capability and publishes the simulation time with every
+    /// `/tf`, so live plots run on simulation time as a replay does; the port is a small front
+    /// (`front`) that names the served subprotocols to a client that offers none of them and
+    /// ends every connection with a normal close (1000).
     #[cfg(feature = "live")]
     pub fn serve_live(&mut self, port: u16) -> Result<()> {
         let h = foxglove::WebSocketServer::new()
             .name("pidlab")
-            .bind("127.0.0.1", port)
+            .bind("127.0.0.1", 0)
+            .capabilities([foxglove::websocket::Capability::Time])
             .listener(self.latch.clone())
             .context(&self._ctx)
             .start_blocking()
             .map_err(|e| mcap_err(&self.partial, e))?;
-        self.live = Some(h);
+        let front = front::Front::start(port, h.port()).map_err(|source| Error::Io {
+            path: format!("ws://127.0.0.1:{port}"),
+            source,
+        })?;
+        self.live = Some((h, front));
         Ok(())
     }
 
@@ -385,43 +475,66 @@ impl RunLog {
         Ok(())
     }
 
-    /// `/tf`: world → structure (translation u along x), structure → flywheel (rotation θ about z).
+    /// `/tf` at time t: `world → structure` (translation u along the motion's direction),
+    /// `world` or `structure → housing` (identity: the housing rides on its parent) and
+    /// `housing → flywheel` (rotation θ about z).
     pub fn transforms(&mut self, t_s: f64, u_m: f64, theta_rad: f64) {
         let (ns, ts) = stamp(t_s);
         let (s, c) = (0.5 * theta_rad).sin_cos();
+        let [ex, ey] = self.frames.unit();
+        let tf = |parent: &str, child: &str, translation: Vector3, rotation: Quaternion| {
+            FrameTransform {
+                timestamp: Some(ts),
+                parent_frame_id: parent.into(),
+                child_frame_id: child.into(),
+                translation: Some(translation),
+                rotation: Some(rotation),
+            }
+        };
+        let zero = Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        };
         let msg = FrameTransforms {
             transforms: vec![
-                FrameTransform {
-                    timestamp: Some(ts),
-                    parent_frame_id: "world".into(),
-                    child_frame_id: "structure".into(),
-                    translation: Some(Vector3 {
-                        x: u_m,
-                        y: 0.0,
+                tf(
+                    "world",
+                    "structure",
+                    Vector3 {
+                        x: u_m * ex,
+                        y: u_m * ey,
                         z: 0.0,
-                    }),
-                    rotation: Some(identity()),
-                },
-                FrameTransform {
-                    timestamp: Some(ts),
-                    parent_frame_id: "structure".into(),
-                    child_frame_id: "flywheel".into(),
-                    translation: Some(Vector3 {
-                        x: 0.0,
-                        y: 0.0,
-                        z: 0.0,
-                    }),
-                    rotation: Some(Quaternion {
+                    },
+                    identity(),
+                ),
+                tf(self.frames.housing_parent(), "housing", zero, identity()),
+                tf(
+                    "housing",
+                    "flywheel",
+                    zero,
+                    Quaternion {
                         x: 0.0,
                         y: 0.0,
                         z: s,
                         w: c,
-                    }),
-                },
+                    },
+                ),
             ],
         };
         self.tf.log_with_time(&msg, ns);
+        #[cfg(feature = "live")]
+        if let Some((h, _)) = &self.live {
+            h.broadcast_time(ns);
+        }
+        self.last_tf_ns = Some(ns);
         self.messages += 1;
+    }
+
+    /// Whether the latest `/tf` was logged at time t (the particles are drawn through the
+    /// transforms of their own time, not interpolated ones).
+    pub fn has_transforms_at(&self, t_s: f64) -> bool {
+        self.last_tf_ns == Some(stamp(t_s).0)
     }
 
     /// The cavity (inner and outer walls, baffles) and the flywheel disc, in the flywheel frame,
@@ -546,8 +659,8 @@ impl RunLog {
         self.messages += 1;
     }
 
-    /// The particles at time t: positions in the world frame (m) and radii (m), coloured by
-    /// speed when `speeds` is given (blue slow → red at `speed_scale`).
+    /// The particles at time t: positions in the housing's frame, the DEM's own (m), and radii
+    /// (m), coloured by speed when `speeds` is given (blue slow → red at `speed_scale`).
     pub fn particles(
         &mut self,
         t_s: f64,
@@ -583,7 +696,7 @@ impl RunLog {
                     .collect();
                 let e = SceneEntity {
                     timestamp: Some(ts),
-                    frame_id: "world".into(),
+                    frame_id: "housing".into(),
                     id: "particles".into(),
                     lifetime: Some(Duration::new(0, 0)),
                     spheres,
@@ -613,7 +726,7 @@ impl RunLog {
                 };
                 let msg = PointCloud {
                     timestamp: Some(ts),
-                    frame_id: "world".into(),
+                    frame_id: "housing".into(),
                     pose: pose(0.0, 0.0, 0.0, identity()),
                     point_stride: 16,
                     fields: vec![f("x", 0), f("y", 4), f("z", 8), f("radius", 12)],
@@ -638,9 +751,12 @@ impl RunLog {
     }
 
     fn close(&mut self) -> Result<()> {
+        // The server's Close frames go out before the writer closes (dropping the shutdown
+        // handle aborted the client tasks: clients saw an abnormal close, 1006).
         #[cfg(feature = "live")]
-        if let Some(h) = self.live.take() {
-            let _ = h.stop();
+        if let Some((h, mut front)) = self.live.take() {
+            front.stop();
+            h.stop().wait_blocking();
         }
         if let Some(w) = self.writer.take() {
             w.close().map_err(|e| mcap_err(&self.partial, e))?;

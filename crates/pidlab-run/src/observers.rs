@@ -6,8 +6,9 @@
 
 use crate::runner::{Observer, RunInfo, Status, Summary};
 use crate::{Result, io_err, partial_path};
+use pidlab_dem::HousingMount;
 use pidlab_dem::{Sample, Simulation};
-use pidlab_log::{Geometry, ParticlesAs, RunLog};
+use pidlab_log::{Field, Frames, Geometry, HousingFrame, ParticlesAs, RunLog, field};
 use pidlab_scene::ParticlesAsKind;
 use std::collections::BTreeMap;
 use std::io::Write as _;
@@ -139,44 +140,132 @@ impl Observer for Recorder {
     }
 }
 
-/// Fields of the JSON time series (their schemas and their messages use the same lists).
-const SDOF_FIELDS: [&str; 6] = ["t", "u", "v", "a", "a_abs", "ag"];
-const DAMPER_FIELDS: [&str; 9] = [
-    "t",
-    "xd",
-    "vd",
-    "theta",
-    "omega",
-    "force_is",
-    "torque_particles",
-    "contacts",
-    "max_overlap_ratio",
+/// Fields of the JSON time series, each with its description and unit (their schemas and
+/// their messages use the same lists; Foxglove shows the description).
+const SDOF_FIELDS: [Field; 6] = [
+    field("t", "simulation time from the end of settling, s"),
+    field(
+        "u",
+        "displacement u of the structure relative to the ground, m",
+    ),
+    field(
+        "v",
+        "velocity du/dt of the structure relative to the ground, m/s",
+    ),
+    field(
+        "a",
+        "acceleration of the structure relative to the ground, m/s^2",
+    ),
+    field(
+        "a_abs",
+        "absolute acceleration of the structure (a + a_g), m/s^2",
+    ),
+    field("ag", "ground acceleration a_g, m/s^2"),
 ];
-const ENERGY_FIELDS: [&str; 14] = [
-    "t",
-    "input_j",
-    "ke_structure_j",
-    "ke_flywheel_j",
-    "ke_particles_j",
-    "elastic_structure_j",
-    "elastic_series_j",
-    "elastic_contacts_j",
-    "potential_particles_j",
-    "diss_structure_j",
-    "diss_normal_j",
-    "diss_tangential_j",
-    "diss_rolling_j",
-    "closure_error",
+const DAMPER_FIELDS: [Field; 9] = [
+    field("t", "simulation time from the end of settling, s"),
+    field("xd", "stroke x_d of the ball screw (one PID), m"),
+    field("vd", "stroke velocity dx_d/dt, m/s"),
+    field("theta", "flywheel angle theta = 2 pi x_d / lead, rad"),
+    field("omega", "flywheel angular velocity dtheta/dt, rad/s"),
+    field(
+        "force_is",
+        "axial force of ONE PID: k_s (u - x_d) in a coupled run (the structure feels it \
+         `dampers` times), the force the drive delivers otherwise, N",
+    ),
+    field(
+        "torque_particles",
+        "torque T_p of the particles on the flywheel about its axis, N m",
+    ),
+    field(
+        "contacts",
+        "active contacts, particle-particle and particle-wall, count",
+    ),
+    field(
+        "max_overlap_ratio",
+        "largest contact overlap over the smaller radius, dimensionless",
+    ),
+];
+const ENERGY_FIELDS: [Field; 14] = [
+    field("t", "simulation time from the end of settling, s"),
+    field(
+        "input_j",
+        "work put in since the start: by the ground motion (coupled) or the drive, J",
+    ),
+    field(
+        "ke_structure_j",
+        "kinetic energy of the structure, 1/2 m v^2, J",
+    ),
+    field(
+        "ke_flywheel_j",
+        "kinetic energy of the flywheels, 1/2 m_in (dx_d/dt)^2 x dampers, J",
+    ),
+    field(
+        "ke_particles_j",
+        "kinetic energy of the particles (translation and rotation) x dampers, J",
+    ),
+    field(
+        "elastic_structure_j",
+        "elastic energy of the structure, 1/2 k u^2, J",
+    ),
+    field(
+        "elastic_series_j",
+        "elastic energy of the series springs, 1/2 k_s (u - x_d)^2 x dampers, J",
+    ),
+    field(
+        "elastic_contacts_j",
+        "elastic energy of the contacts (normal, tangential, rolling springs) x dampers, J",
+    ),
+    field(
+        "potential_particles_j",
+        "gravitational potential energy of the particles x dampers, J",
+    ),
+    field(
+        "diss_structure_j",
+        "dissipated by the structure's damping since the start, J",
+    ),
+    field(
+        "diss_normal_j",
+        "dissipated by normal contact damping since the start x dampers, J",
+    ),
+    field(
+        "diss_tangential_j",
+        "dissipated by friction and tangential damping since the start x dampers, J",
+    ),
+    field(
+        "diss_rolling_j",
+        "dissipated by rolling resistance since the start x dampers, J",
+    ),
+    field(
+        "closure_error",
+        "energy books' residual over the energy turned over (docs/logging.md), dimensionless",
+    ),
 ];
 
-fn json_of(names: &[&str], values: &[f64]) -> serde_json::Value {
+fn json_of(fields: &[Field], values: &[f64]) -> serde_json::Value {
     serde_json::Value::Object(
-        names
+        fields
             .iter()
             .zip(values)
-            .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+            .map(|(f, v)| (f.name.to_string(), serde_json::json!(v)))
             .collect(),
     )
+}
+
+/// Where the log places the housing: what the scene's housing rides on, and the direction of
+/// the motion (a prescribed drive has no structure: its housing is the ground).
+fn frames(sim: &Simulation) -> Frames {
+    match sim.config().drive {
+        pidlab_dem::Drive::Coupled { housing, .. } => Frames {
+            housing: match housing.mount {
+                HousingMount::Ground => HousingFrame::Ground,
+                HousingMount::Structure => HousingFrame::Structure,
+                HousingMount::Inertial => HousingFrame::Inertial,
+            },
+            direction: housing.direction,
+        },
+        _ => Frames::default(),
+    }
 }
 
 /// The MCAP log of a run (docs/logging.md): metadata, the scene attached, the cavity, `/tf`,
@@ -218,14 +307,13 @@ impl Observer for McapLog {
             ParticlesAsKind::Spheres => ParticlesAs::Spheres,
             ParticlesAsKind::Points => ParticlesAs::Points,
         };
-        let f = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-        let fields = vec![
-            ("/sdof/state", f(&SDOF_FIELDS)),
-            ("/damper/state", f(&DAMPER_FIELDS)),
-            ("/energy", f(&ENERGY_FIELDS)),
+        let fields: [(&str, &[Field]); 3] = [
+            ("/sdof/state", &SDOF_FIELDS),
+            ("/damper/state", &DAMPER_FIELDS),
+            ("/energy", &ENERGY_FIELDS),
         ];
         #[allow(unused_mut)]
-        let mut log = RunLog::create(&self.path, as_, &fields)?;
+        let mut log = RunLog::create(&self.path, as_, &fields, frames(sim))?;
         #[cfg(feature = "live")]
         if let Some(port) = self.live_port {
             log.serve_live(port)?;
@@ -369,6 +457,12 @@ impl Observer for McapLog {
         let Some(l) = self.log.as_mut() else {
             return Ok(());
         };
+        // Drawn through the transforms of their own time: a /tf at this instant if the scalar
+        // rate did not already put one here.
+        if !l.has_transforms_at(t_s) {
+            let s = sim.sample();
+            l.transforms(t_s, s.u_m, s.theta_rad);
+        }
         let ps = sim.particles();
         let pos: Vec<[f64; 3]> = ps.iter().map(|p| p.position_m).collect();
         let rad: Vec<f64> = ps.iter().map(|p| p.radius_m).collect();
@@ -377,6 +471,19 @@ impl Observer for McapLog {
             .map(|p| (p.velocity_m_per_s.iter().map(|v| v * v).sum::<f64>()).sqrt())
             .collect();
         l.particles(t_s, &pos, &rad, Some((&spd, 0.5)));
+        Ok(())
+    }
+
+    fn end(&mut self, last: &Sample, _sim: &Simulation) -> Result<()> {
+        // The drawing ends at the final time: the last particles are never left after the
+        // last /tf (a failed run's state is logged only when finite).
+        if let Some(l) = self.log.as_mut()
+            && !l.has_transforms_at(last.t_s)
+            && last.u_m.is_finite()
+            && last.theta_rad.is_finite()
+        {
+            l.transforms(last.t_s, last.u_m, last.theta_rad);
+        }
         Ok(())
     }
 

@@ -121,7 +121,12 @@ pub trait Observer {
     fn particles(&mut self, _t_s: f64, _sim: &Simulation) -> Result<()> {
         Ok(())
     }
-    /// After the last step, whatever the outcome: close the output (a failed run's output is
+    /// After the last step, whatever ended the run, with the final state (which the output
+    /// rates may not have sampled).
+    fn end(&mut self, _last: &Sample, _sim: &Simulation) -> Result<()> {
+        Ok(())
+    }
+    /// After [`Observer::end`], whatever the outcome: close the output (a failed run's output is
     /// closed but keeps its `.partial` name).
     fn finish(&mut self, _summary: &Summary) -> Result<()> {
         Ok(())
@@ -324,6 +329,13 @@ impl<'a> Runner<'a> {
             _ => None,
         };
         let last = *self.sim.sample();
+        if opened {
+            for o in observers.iter_mut() {
+                if let Err(e) = o.end(&last, &self.sim) {
+                    observer_errors.push(e);
+                }
+            }
+        }
         let e = last.energy;
         let scene = &self.scene.scene;
         let summary = Summary {

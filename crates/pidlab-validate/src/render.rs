@@ -805,14 +805,19 @@ pub fn write(dir: &Path, r: &Report, extras: &Extras) -> Result<Vec<Figure>, Err
 
 fn write_log(dir: &Path, r: &Report, extras: &Extras, json: &str) -> Result<(), Error> {
     let e = |e: pidlab_log::Error| Error::Log(e.to_string());
-    let fields: Vec<String> = ["t", "x_m", "force_n", "frequency_hz", "amplitude_m"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    use pidlab_log::field;
+    let fields = [
+        field("t", "time along the runs laid end to end, s"),
+        field("x_m", "stroke x_d of the prescribed motion, m"),
+        field("force_n", "force the drive delivers (one PID), N"),
+        field("frequency_hz", "frequency of the run, Hz"),
+        field("amplitude_m", "stroke amplitude of the run, m"),
+    ];
     let mut log = pidlab_log::RunLog::create(
         &dir.join("runs.mcap"),
         pidlab_log::ParticlesAs::Points,
-        &[("/validate/loop", fields)],
+        &[("/validate/loop", &fields)],
+        pidlab_log::Frames::default(),
     )
     .map_err(e)?;
     log.attach("report.json", "application/json", json.as_bytes())

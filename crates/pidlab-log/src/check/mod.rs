@@ -15,13 +15,18 @@
 //!   frame `world` through the `/tf` transforms;
 //! - attachments and metadata records are readable through their indexes;
 //! - every advertised channel carries messages;
-//! - the geometry is where the physics is: no particle centre lies inside a box (a baffle) of
-//!   a geometry entity placed as Foxglove places it (at its frame's pose at the particles' time
-//!   when frame-locked, at its own timestamp's otherwise).
+//! - the geometry is where the physics is: every sphere placed through `/tf` at its time
+//!   (interpolated between samples, as Foxglove does), and every wall where the 3D panel draws
+//!   it (at its frame's pose at the particles' time when frame-locked, at its own timestamp's
+//!   otherwise): no sphere reaches through a drawn wall (the cavity's outer wall, floor and lid;
+//!   its inner cylinder, the baffles) further than the DEM's own largest overlap.
 //!
 //! The independent check with the official Python reader and Foxglove's published schemas is
 //! `tools/check-mcap.py`.
 
+mod drawing;
+
+use drawing::{CAVITY_ENTITY, Drawing};
 use foxglove::Decode as _;
 use foxglove::Encode;
 use foxglove::messages::{FrameTransforms, PointCloud, SceneUpdate};
@@ -89,8 +94,14 @@ pub struct CheckReport {
     pub metadata: Vec<String>,
     /// (parent, child) frame pairs seen on `/tf`.
     pub frames: Vec<(String, String)>,
-    /// Particle centres checked against the drawn geometry (none inside a baffle).
-    pub particle_centres_checked: u64,
+    /// Sphere placements checked against the drawn walls (every particle of every particle
+    /// message, each against every geometry entity in force at its time).
+    pub particles_checked: u64,
+    /// The deepest reach of a sphere through a drawn wall, over its radius (≤ 0: none touches).
+    pub max_reach_ratio: f64,
+    /// The DEM's own largest overlap over the smaller radius in the log (`/damper/state`), the
+    /// most a drawn sphere may reach through a wall.
+    pub dem_overlap_ratio: f64,
     /// Problems that make the log wrong or unreadable in Foxglove.
     pub errors: Vec<String>,
 }
@@ -263,174 +274,6 @@ impl Frames {
             .iter()
             .map(|(c, p)| (p.clone(), c.clone()))
             .collect();
-    }
-}
-
-/// A rigid pose: translation and unit quaternion (x, y, z, w).
-#[derive(Debug, Clone, Copy)]
-struct Rigid {
-    t: [f64; 3],
-    q: [f64; 4],
-}
-
-impl Rigid {
-    const ID: Self = Self {
-        t: [0.0; 3],
-        q: [0.0, 0.0, 0.0, 1.0],
-    };
-
-    fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-        let [x, y, z, w] = q;
-        // v' = v + 2w (q×v) + 2 q×(q×v)
-        let c1 = [
-            y * v[2] - z * v[1],
-            z * v[0] - x * v[2],
-            x * v[1] - y * v[0],
-        ];
-        let c2 = [
-            y * c1[2] - z * c1[1],
-            z * c1[0] - x * c1[2],
-            x * c1[1] - y * c1[0],
-        ];
-        [
-            v[0] + 2.0 * (w * c1[0] + c2[0]),
-            v[1] + 2.0 * (w * c1[1] + c2[1]),
-            v[2] + 2.0 * (w * c1[2] + c2[2]),
-        ]
-    }
-
-    /// parent_from_self ∘ self_from_child.
-    fn then(&self, child: &Rigid) -> Rigid {
-        let r = Self::rotate(self.q, child.t);
-        let [a1, b1, c1, d1] = self.q;
-        let [a2, b2, c2, d2] = child.q;
-        Rigid {
-            t: [self.t[0] + r[0], self.t[1] + r[1], self.t[2] + r[2]],
-            q: [
-                d1 * a2 + a1 * d2 + b1 * c2 - c1 * b2,
-                d1 * b2 - a1 * c2 + b1 * d2 + c1 * a2,
-                d1 * c2 + a1 * b2 - b1 * a2 + c1 * d2,
-                d1 * d2 - a1 * a2 - b1 * b2 - c1 * c2,
-            ],
-        }
-    }
-
-    /// A point of the parent frame in this frame.
-    fn inverse_apply(&self, p: [f64; 3]) -> [f64; 3] {
-        let d = [p[0] - self.t[0], p[1] - self.t[1], p[2] - self.t[2]];
-        let [x, y, z, w] = self.q;
-        Self::rotate([-x, -y, -z, w], d)
-    }
-}
-
-fn rigid_of(p: &Option<foxglove::messages::Pose>) -> Rigid {
-    let Some(p) = p else {
-        return Rigid::ID;
-    };
-    let t = p.position.as_ref().map_or([0.0; 3], |v| [v.x, v.y, v.z]);
-    let q = p
-        .orientation
-        .as_ref()
-        .map_or([0.0, 0.0, 0.0, 1.0], |q| [q.x, q.y, q.z, q.w]);
-    Rigid { t, q }
-}
-
-/// A geometry entity's boxes: (t ns, frame, frame_locked, (pose in the frame, half sizes)).
-type DrawnBoxes = (u64, String, bool, Vec<(Rigid, [f64; 3])>);
-
-/// What the 3D panel draws, collected on the pass: the transforms over time, the boxes of the
-/// geometry entities (the baffles) and the particle centres. [`Drawing::finish`] checks that no
-/// particle centre lies inside a box as Foxglove would place it: at the pose of its frame at the
-/// particles' time when the entity is frame-locked, at the pose of its own timestamp otherwise.
-#[derive(Default)]
-struct Drawing {
-    /// child frame → (parent, [(t ns, transform)]).
-    tf: BTreeMap<String, (String, Vec<(u64, Rigid)>)>,
-    /// (t ns, frame, frame_locked, boxes as (pose in the frame, half sizes)).
-    boxes: Vec<DrawnBoxes>,
-    /// (t ns, frame, centres in it).
-    particles: Vec<(u64, String, Vec<[f64; 3]>)>,
-}
-
-impl Drawing {
-    fn tf(&mut self, t: &foxglove::messages::FrameTransform, ns: u64) {
-        let r = Rigid {
-            t: t.translation.as_ref().map_or([0.0; 3], |v| [v.x, v.y, v.z]),
-            q: t.rotation
-                .as_ref()
-                .map_or([0.0, 0.0, 0.0, 1.0], |q| [q.x, q.y, q.z, q.w]),
-        };
-        self.tf
-            .entry(t.child_frame_id.clone())
-            .or_insert_with(|| (t.parent_frame_id.clone(), Vec::new()))
-            .1
-            .push((ns, r));
-    }
-
-    /// The pose of `frame` in the root at `ns` (each transform the latest at or before it; the
-    /// first one before the first).
-    fn pose(&self, frame: &str, ns: u64) -> Rigid {
-        let mut chain = Vec::new();
-        let mut at = frame;
-        while let Some((parent, list)) = self.tf.get(at) {
-            let k = list.partition_point(|(t, _)| *t <= ns);
-            let r = list[k.saturating_sub(1).min(list.len() - 1)].1;
-            chain.push(r);
-            at = parent;
-            if chain.len() > self.tf.len() {
-                break;
-            }
-        }
-        chain.iter().rev().fold(Rigid::ID, |acc, r| acc.then(r))
-    }
-
-    fn finish(&self, report: &mut CheckReport) {
-        let (mut inside, mut checked) = (0u64, 0u64);
-        let mut example = None;
-        for (pt, pframe, centres) in &self.particles {
-            // The geometry in force at the particles' time: the latest entity at or before it.
-            let Some((gt, gframe, locked, boxes)) = self
-                .boxes
-                .iter()
-                .rev()
-                .find(|b| b.0 <= *pt)
-                .or(self.boxes.first())
-            else {
-                return;
-            };
-            let frame_pose = self.pose(gframe, if *locked { *pt } else { *gt });
-            let particle_pose = self.pose(pframe, *pt);
-            for c in centres {
-                checked += 1;
-                let world = {
-                    let r = Rigid::rotate(particle_pose.q, *c);
-                    [
-                        particle_pose.t[0] + r[0],
-                        particle_pose.t[1] + r[1],
-                        particle_pose.t[2] + r[2],
-                    ]
-                };
-                let local = frame_pose.inverse_apply(world);
-                for (bp, half) in boxes {
-                    let d = bp.inverse_apply(local);
-                    if d[0].abs() < half[0] && d[1].abs() < half[1] && d[2].abs() < half[2] {
-                        inside += 1;
-                        if example.is_none() {
-                            example = Some(format!("{c:?} at {:.3} s", *pt as f64 * 1e-9));
-                        }
-                        break;
-                    }
-                }
-            }
-        }
-        report.particle_centres_checked = checked;
-        if inside > 0 {
-            report.errors.push(format!(
-                "{inside} of {checked} particle centres lie inside a baffle as the 3D panel draws \
-                 it (e.g. {}): geometry that rides a moving frame must be frame-locked",
-                example.unwrap_or_default()
-            ));
-        }
     }
 }
 
@@ -618,6 +461,7 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
                 },
                 Decoder::Scene => match SceneUpdate::decode(&m.data[..]) {
                     Ok(u) => {
+                        drawing.scene(&u, m.log_time);
                         for e in &u.entities {
                             frames.used.insert(e.frame_id.clone());
                             if !e.timestamp.is_some_and(|s| stamp_ok(s.total_nanos())) {
@@ -629,31 +473,6 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
                             }
                             if e.id.is_empty() {
                                 problems.add(&topic, "entity without an id", String::new());
-                            }
-                            if !e.cubes.is_empty() {
-                                let boxes = e
-                                    .cubes
-                                    .iter()
-                                    .map(|c| {
-                                        let s = c.size.as_ref().map_or([0.0; 3], |v| {
-                                            [0.5 * v.x, 0.5 * v.y, 0.5 * v.z]
-                                        });
-                                        (rigid_of(&c.pose), s)
-                                    })
-                                    .collect();
-                                drawing.boxes.push((
-                                    m.log_time,
-                                    e.frame_id.clone(),
-                                    e.frame_locked,
-                                    boxes,
-                                ));
-                            }
-                            if !e.spheres.is_empty() {
-                                drawing.particles.push((
-                                    m.log_time,
-                                    e.frame_id.clone(),
-                                    e.spheres.iter().map(|sp| rigid_of(&sp.pose).t).collect(),
-                                ));
                             }
                         }
                         true
@@ -673,40 +492,8 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
                                 format!("{} ns", m.log_time),
                             );
                         }
-                        if p.point_stride == 0 || p.data.len() % p.point_stride as usize != 0 {
-                            problems.add(
-                                &topic,
-                                "point data not a whole number of points",
-                                format!("{} bytes, stride {}", p.data.len(), p.point_stride),
-                            );
-                        } else {
-                            // x, y, z as f32 at the offsets of their fields.
-                            let off = |n: &str| {
-                                p.fields
-                                    .iter()
-                                    .find(|f| f.name == n)
-                                    .map(|f| f.offset as usize)
-                            };
-                            if let (Some(ox), Some(oy), Some(oz)) = (off("x"), off("y"), off("z")) {
-                                let base = rigid_of(&p.pose);
-                                let f32_at = |b: &[u8], o: usize| {
-                                    b.get(o..o + 4).map_or(f64::NAN, |s| {
-                                        f64::from(f32::from_le_bytes([s[0], s[1], s[2], s[3]]))
-                                    })
-                                };
-                                let pts = p
-                                    .data
-                                    .chunks(p.point_stride as usize)
-                                    .map(|b| {
-                                        let v = [f32_at(b, ox), f32_at(b, oy), f32_at(b, oz)];
-                                        let r = Rigid::rotate(base.q, v);
-                                        [base.t[0] + r[0], base.t[1] + r[1], base.t[2] + r[2]]
-                                    })
-                                    .collect();
-                                drawing
-                                    .particles
-                                    .push((m.log_time, p.frame_id.clone(), pts));
-                            }
+                        if let Err(e) = drawing.points(&p, m.log_time) {
+                            problems.add(&topic, "point data not a whole number of points", e);
                         }
                         true
                     }
@@ -717,7 +504,12 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
                 },
                 Decoder::Json(v) => match serde_json::from_slice::<serde_json::Value>(&m.data) {
                     Ok(value) => match v.iter_errors(&value).next() {
-                        None => true,
+                        None => {
+                            if topic == "/damper/state" {
+                                drawing.damper_state(&value);
+                            }
+                            true
+                        }
                         Some(e) => {
                             problems.add(
                                 &topic,
@@ -861,8 +653,6 @@ pub struct TopView {
 pub fn top_views(path: &Path, times_s: &[f64]) -> Result<Vec<TopView>, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut drawing = Drawing::default();
-    let mut walls: Vec<f64> = Vec::new();
-    let mut radii: Vec<(u64, Vec<f64>)> = Vec::new();
     let stream =
         mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     for m in stream {
@@ -877,89 +667,18 @@ pub fn top_views(path: &Path, times_s: &[f64]) -> Result<Vec<TopView>, String> {
                 }
             }
             "foxglove.SceneUpdate" => {
-                let Ok(u) = SceneUpdate::decode(&m.data[..]) else {
-                    continue;
-                };
-                for e in &u.entities {
-                    if !e.cubes.is_empty() {
-                        walls = e
-                            .cylinders
-                            .iter()
-                            .filter_map(|c| c.size.as_ref().map(|v| 0.5 * v.x))
-                            .collect();
-                        let boxes = e
-                            .cubes
-                            .iter()
-                            .map(|c| {
-                                let s = c
-                                    .size
-                                    .as_ref()
-                                    .map_or([0.0; 3], |v| [0.5 * v.x, 0.5 * v.y, 0.5 * v.z]);
-                                (rigid_of(&c.pose), s)
-                            })
-                            .collect();
-                        drawing
-                            .boxes
-                            .push((m.log_time, e.frame_id.clone(), e.frame_locked, boxes));
-                    }
-                    if !e.spheres.is_empty() {
-                        drawing.particles.push((
-                            m.log_time,
-                            e.frame_id.clone(),
-                            e.spheres.iter().map(|sp| rigid_of(&sp.pose).t).collect(),
-                        ));
-                        radii.push((
-                            m.log_time,
-                            e.spheres
-                                .iter()
-                                .map(|sp| sp.size.as_ref().map_or(0.0, |v| 0.5 * v.x))
-                                .collect(),
-                        ));
-                    }
+                if let Ok(u) = SceneUpdate::decode(&m.data[..]) {
+                    drawing.scene(&u, m.log_time);
                 }
             }
             "foxglove.PointCloud" => {
-                let Ok(p) = PointCloud::decode(&m.data[..]) else {
-                    continue;
-                };
-                let off = |n: &str| {
-                    p.fields
-                        .iter()
-                        .find(|f| f.name == n)
-                        .map(|f| f.offset as usize)
-                };
-                let f32_at = |b: &[u8], o: Option<usize>| {
-                    o.and_then(|o| b.get(o..o + 4)).map_or(0.0, |s| {
-                        f64::from(f32::from_le_bytes([s[0], s[1], s[2], s[3]]))
-                    })
-                };
-                if p.point_stride == 0 {
-                    continue;
+                if let Ok(p) = PointCloud::decode(&m.data[..]) {
+                    let _ = drawing.points(&p, m.log_time);
                 }
-                let (ox, oy, oz, or) = (off("x"), off("y"), off("z"), off("radius"));
-                let base = rigid_of(&p.pose);
-                let mut pts = Vec::new();
-                let mut rs = Vec::new();
-                for b in p.data.chunks(p.point_stride as usize) {
-                    let v = [f32_at(b, ox), f32_at(b, oy), f32_at(b, oz)];
-                    let r = Rigid::rotate(base.q, v);
-                    pts.push([base.t[0] + r[0], base.t[1] + r[1], base.t[2] + r[2]]);
-                    rs.push(f32_at(b, or));
-                }
-                drawing
-                    .particles
-                    .push((m.log_time, p.frame_id.clone(), pts));
-                radii.push((m.log_time, rs));
             }
             _ => {}
         }
     }
-    let Some((gt, gframe, locked, boxes)) = drawing.boxes.last().cloned() else {
-        return Err(format!(
-            "{}: no geometry (/damper/geometry) to draw",
-            path.display()
-        ));
-    };
     if drawing.particles.is_empty() {
         return Err(format!("{}: no particles to draw", path.display()));
     }
@@ -968,34 +687,32 @@ pub fn top_views(path: &Path, times_s: &[f64]) -> Result<Vec<TopView>, String> {
         let ns = (t.max(0.0) * 1e9).round() as u64;
         let k = drawing
             .particles
-            .partition_point(|p| p.0 <= ns)
+            .partition_point(|p| p.ns <= ns)
             .saturating_sub(1);
-        let (pt, pframe, centres) = &drawing.particles[k];
-        let frame_pose = drawing.pose(&gframe, if locked { *pt } else { gt });
-        let particle_pose = drawing.pose(pframe, *pt);
-        let local = |c: [f64; 3]| {
-            let r = Rigid::rotate(particle_pose.q, c);
-            frame_pose.inverse_apply([
-                particle_pose.t[0] + r[0],
-                particle_pose.t[1] + r[1],
-                particle_pose.t[2] + r[2],
-            ])
+        let pt = drawing.particles[k].ns;
+        let Some(cavity) = drawing
+            .entities_at(pt)
+            .into_iter()
+            .find(|e| e.id == CAVITY_ENTITY)
+        else {
+            return Err(format!(
+                "{}: no cavity geometry (/damper/geometry entity \"{CAVITY_ENTITY}\") to draw",
+                path.display()
+            ));
         };
-        let rs = &radii[k].1;
-        let particles = centres
+        let particles = drawing
+            .in_entity_frame(k, cavity)
             .iter()
-            .zip(rs)
-            .map(|(c, r)| {
-                let p = local(*c);
-                [p[0], p[1], *r]
-            })
+            .zip(&drawing.particles[k].radii)
+            .map(|(p, r)| [p[0], p[1], *r])
             .collect();
-        let baffles = boxes
+        let baffles = cavity
+            .boxes
             .iter()
             .map(|(bp, h)| {
                 let corner = |sx: f64, sy: f64| {
-                    let r = Rigid::rotate(bp.q, [sx * h[0], sy * h[1], 0.0]);
-                    [bp.t[0] + r[0], bp.t[1] + r[1]]
+                    let c = bp.apply([sx * h[0], sy * h[1], 0.0]);
+                    [c[0], c[1]]
                 };
                 [
                     corner(-1.0, -1.0),
@@ -1006,8 +723,8 @@ pub fn top_views(path: &Path, times_s: &[f64]) -> Result<Vec<TopView>, String> {
             })
             .collect();
         out.push(TopView {
-            t_s: *pt as f64 * 1e-9,
-            walls_m: walls.clone(),
+            t_s: pt as f64 * 1e-9,
+            walls_m: cavity.cylinders.iter().map(|c| c.radius_m).collect(),
             baffles,
             particles,
         });
