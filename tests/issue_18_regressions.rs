@@ -183,19 +183,22 @@ fn the_checker_fails_particles_drawn_offset_from_their_cavity() {
         }
         log.finish().unwrap()
     };
-    let good = check_file(
-        &write("as-computed.mcap", Frames::default(), false),
-        &Requirements::default(),
-    );
+    let good_log = write("as-computed.mcap", Frames::default(), false);
+    let good = check_file(&good_log, &Requirements::default());
     assert!(good.ok(), "{good}");
     let on_structure = Frames {
         housing: HousingFrame::Structure,
         ..Frames::default()
     };
-    let bad = check_file(
-        &write("offset.mcap", on_structure, true),
-        &Requirements::default(),
-    );
+    let bad_log = write("offset.mcap", on_structure, true);
+    let bad = check_file(&bad_log, &Requirements::default());
+    // `.ci/run` sets this to hold both logs against the independent Python checker too
+    // (tools/check-mcap.py must pass the first and fail the second).
+    if let Some(keep) = std::env::var_os("PIDLAB_I18_LOGS") {
+        for p in [&good_log, &bad_log] {
+            std::fs::copy(p, Path::new(&keep).join(p.file_name().unwrap())).unwrap();
+        }
+    }
     assert!(!bad.ok());
     assert!(
         bad.errors

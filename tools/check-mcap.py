@@ -22,7 +22,14 @@ Checks, per file:
   * JSON messages parse and validate against their channel's JSON Schema (an object schema);
   * log times never decrease on a channel; `timestamp` fields equal the log time;
   * every frame used is reachable from one root frame `world` through /tf;
-  * attachments and metadata readable.
+  * attachments and metadata readable;
+  * what the 3D panel draws is what the DEM computed: every particle sphere placed through /tf
+    at its time (interpolated: translation linearly, rotation by slerp, as Foxglove does) and
+    every geometry entity where the panel places it (frame-locked: its frame at the particles'
+    time) reaches through no drawn wall (entity `cavity`'s widest cylinder is the container:
+    side wall, floor and lid; every other cylinder and box is a solid) further than the DEM's
+    own largest overlap (/damper/state.max_overlap_ratio over the log). Written apart from the
+    Rust checker's (`pidlab_log::check`), from the schemas' field definitions.
 
 Exit status: 0 all files pass, 1 a check failed, 2 bad arguments or missing packages.
 """
@@ -30,8 +37,10 @@ Exit status: 0 all files pass, 1 a check failed, 2 bad arguments or missing pack
 from __future__ import annotations
 
 import argparse
+import bisect
 import importlib
 import json
+import math
 import sys
 from collections import defaultdict
 
@@ -86,6 +95,154 @@ def stamps(obj) -> list[int]:
     return out
 
 
+def qmul(a, b):
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+def qrot(q, v):
+    x, y, z, _ = qmul(qmul(q, (v[0], v[1], v[2], 0.0)), (-q[0], -q[1], -q[2], q[3]))
+    return (x, y, z)
+
+
+def slerp(a, b, f):
+    d = sum(x * y for x, y in zip(a, b))
+    if d < 0:
+        b, d = tuple(-x for x in b), -d
+    if d > 0.9995:
+        q = tuple(x + f * (y - x) for x, y in zip(a, b))
+    else:
+        th = math.acos(min(1.0, d))
+        wa, wb = math.sin((1 - f) * th) / math.sin(th), math.sin(f * th) / math.sin(th)
+        q = tuple(wa * x + wb * y for x, y in zip(a, b))
+    n = math.sqrt(sum(x * x for x in q))
+    return tuple(x / n for x in q)
+
+
+class Pose:
+    """A rigid pose: p_parent = t + q p_self."""
+
+    def __init__(self, t=(0.0, 0.0, 0.0), q=(0.0, 0.0, 0.0, 1.0)):
+        self.t, self.q = tuple(t), tuple(q)
+
+    def apply(self, p):
+        r = qrot(self.q, p)
+        return (r[0] + self.t[0], r[1] + self.t[1], r[2] + self.t[2])
+
+    def inverse_apply(self, p):
+        d = (p[0] - self.t[0], p[1] - self.t[1], p[2] - self.t[2])
+        return qrot((-self.q[0], -self.q[1], -self.q[2], self.q[3]), d)
+
+    def then(self, child):
+        return Pose(self.apply(child.t), qmul(self.q, child.q))
+
+
+def pose_of(msg_pose):
+    p, o = msg_pose.position, msg_pose.orientation
+    return Pose((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+
+
+class Scene3D:
+    """What the 3D panel draws: /tf over time, geometry entities, particle spheres."""
+
+    def __init__(self):
+        self.tf = {}  # child -> (parent, [t], [Pose])
+        self.entities = []  # (t, id, frame, locked, [(Pose, r, half_h)], [(Pose, half)])
+        self.particles = []  # (t, frame, [(centre, radius)])
+        self.dem_overlap = 0.0
+
+    def add_tf(self, t, ns):
+        parent, times, poses = self.tf.setdefault(t.child_frame_id, (t.parent_frame_id, [], []))
+        tr, ro = t.translation, t.rotation
+        times.append(ns)
+        poses.append(Pose((tr.x, tr.y, tr.z), (ro.x, ro.y, ro.z, ro.w)))
+
+    def pose(self, frame, ns):
+        chain = []
+        while frame in self.tf and len(chain) <= len(self.tf):
+            parent, times, poses = self.tf[frame]
+            k = bisect.bisect_right(times, ns)
+            if k == 0:
+                p = poses[0]
+            elif k == len(times) or times[k - 1] == ns:
+                p = poses[k - 1]
+            else:
+                f = (ns - times[k - 1]) / (times[k] - times[k - 1])
+                a, b = poses[k - 1], poses[k]
+                p = Pose(tuple(x + f * (y - x) for x, y in zip(a.t, b.t)), slerp(a.q, b.q, f))
+            chain.append(p)
+            frame = parent
+        out = Pose()
+        for p in reversed(chain):
+            out = out.then(p)
+        return out
+
+    def add_scene(self, obj, ns):
+        for e in obj.entities:
+            if e.cylinders or e.cubes:
+                cyl = [(pose_of(c.pose), 0.5 * c.size.x, 0.5 * c.size.z) for c in e.cylinders]
+                box = [(pose_of(c.pose), (0.5 * c.size.x, 0.5 * c.size.y, 0.5 * c.size.z))
+                       for c in e.cubes]
+                self.entities.append((ns, e.id, e.frame_id, e.frame_locked, cyl, box))
+            if e.spheres:
+                self.particles.append((ns, e.frame_id, [
+                    ((s.pose.position.x, s.pose.position.y, s.pose.position.z), 0.5 * s.size.x)
+                    for s in e.spheres]))
+
+    def add_points(self, obj, ns):
+        import struct
+        off = {f.name: f.offset for f in obj.fields}
+        if not {"x", "y", "z", "radius"} <= off.keys() or obj.point_stride == 0:
+            return
+        base, pts, data = pose_of(obj.pose), [], bytes(obj.data)
+        for k in range(0, len(data) - obj.point_stride + 1, obj.point_stride):
+            x, y, z, r = (struct.unpack_from("<f", data, k + off[n])[0] for n in ("x", "y", "z", "radius"))
+            pts.append((base.apply((x, y, z)), r))
+        self.particles.append((ns, obj.frame_id, pts))
+
+    def worst_reach(self):
+        """(the deepest reach of a sphere through a drawn wall over its radius, where)."""
+        worst = (-math.inf, "no sphere")
+        for ns, frame, spheres in self.particles:
+            current = {}
+            for e in self.entities:  # log order: the latest at or before ns, else the first
+                if e[0] <= ns or e[1] not in current:
+                    current[e[1]] = e
+            ppose = self.pose(frame, ns)
+            for et, eid, eframe, locked, cyls, boxes in current.values():
+                epose = self.pose(eframe, ns if locked else et)
+                widest = max(range(len(cyls)), key=lambda k: cyls[k][1]) if eid == "cavity" and cyls else None
+                for i, (c, r) in enumerate(spheres):
+                    if r <= 0:
+                        continue
+                    p = epose.inverse_apply(ppose.apply(c))
+                    reach = -math.inf
+                    for k, (cp, rc, hh) in enumerate(cyls):
+                        x, y, z = cp.inverse_apply(p)
+                        rho = math.hypot(x, y)
+                        if k == widest:
+                            v = max(rho + r - rc, r - (z + hh), z + r - hh)
+                        else:
+                            dr, dz = rho - rc, abs(z) - hh
+                            v = r - max(dr, dz) if dr <= 0 and dz <= 0 else r - math.hypot(max(dr, 0), max(dz, 0))
+                        reach = max(reach, v)
+                    for bp, half in boxes:
+                        q = bp.inverse_apply(p)
+                        d = [abs(q[j]) - half[j] for j in range(3)]
+                        if max(d) <= 0:
+                            v = r - max(d)
+                        else:
+                            v = r - math.sqrt(sum(max(x, 0.0) ** 2 for x in d))
+                        reach = max(reach, v)
+                    if reach / r > worst[0]:
+                        worst = (reach / r, f"sphere {i} at {ns * 1e-9:.4f} s in {eid}")
+        return worst
+
+
 class Check:
     def __init__(self, path: str, args) -> None:
         self.path, self.args = path, args
@@ -94,6 +251,8 @@ class Check:
         self.schemas: set[str] = set()
         self.edges: dict[str, str] = {}
         self.used: set[str] = set()
+        self.scene3d = Scene3D()
+        self.reach: tuple[float, str] | None = None
 
     def err(self, text: str) -> None:
         if len(self.errors) < 50:
@@ -142,6 +301,7 @@ class Check:
             list(reader.iter_metadata())
             self.linear(f, st)
         self.frames()
+        self.geometry()
         self.requirements()
 
     def protobuf(self, topic, schema, message, embedded_decoders, checked) -> None:
@@ -170,10 +330,14 @@ class Check:
                 break
         for t in getattr(obj, "transforms", []):
             self.edges[t.child_frame_id] = t.parent_frame_id
+            self.scene3d.add_tf(t, message.log_time)
         for e in getattr(obj, "entities", []):
             self.used.add(e.frame_id)
+        if schema.name == "foxglove.SceneUpdate":
+            self.scene3d.add_scene(obj, message.log_time)
         if schema.name == "foxglove.PointCloud":
             self.used.add(obj.frame_id)
+            self.scene3d.add_points(obj, message.log_time)
 
     def json(self, topic, schema, message, validators) -> None:
         if schema is None or schema.encoding != "jsonschema":
@@ -192,6 +356,18 @@ class Check:
         e = next(iter(validators[schema.id].iter_errors(value)), None)
         if e is not None:
             self.err(f"{topic}: does not match its schema: {e.message}")
+        elif topic == "/damper/state" and isinstance(value.get("max_overlap_ratio"), (int, float)):
+            self.scene3d.dem_overlap = max(self.scene3d.dem_overlap, value["max_overlap_ratio"])
+
+    def geometry(self) -> None:
+        if not self.scene3d.particles or not self.scene3d.entities:
+            return
+        ratio, where = self.scene3d.worst_reach()
+        self.reach = (ratio, self.scene3d.dem_overlap)
+        # 1e-5 R: the f32 rounding of a point cloud's coordinates (~0.1 m x 2^-24 against R ~ mm).
+        if ratio > self.scene3d.dem_overlap + 1e-5:
+            self.err(f"a sphere reaches {ratio:.3e} R through a drawn wall ({where}), beyond the "
+                     f"DEM's own largest overlap {self.scene3d.dem_overlap:.3e} R")
 
     def linear(self, f, st) -> None:
         f.seek(0)
@@ -251,14 +427,21 @@ def main(argv=None) -> int:
             c.run()
         except Exception as exc:  # noqa: BLE001 - a report, never a traceback
             c.err(f"unreadable: {type(exc).__name__}: {exc}")
-        results.append({"file": path, "ok": not c.errors, "errors": c.errors, "messages": dict(c.counts)})
+        results.append({"file": path, "ok": not c.errors, "errors": c.errors, "messages": dict(c.counts),
+                        "max_reach_ratio": c.reach[0] if c.reach else None,
+                        "dem_overlap_ratio": c.reach[1] if c.reach else None})
     if args.json:
         json.dump(results, sys.stdout, indent=2)
         print()
     else:
         for r in results:
             n = sum(r["messages"].values())
-            print(f"{r['file']}: {'OK' if r['ok'] else 'FAILED'} ({n} messages, {len(r['messages'])} topics)")
+            reach = ""
+            if r["max_reach_ratio"] is not None:
+                reach = (f"; deepest drawn reach through a wall {r['max_reach_ratio']:.4f} R, "
+                         f"the DEM's own overlap {r['dem_overlap_ratio']:.4f} R")
+            print(f"{r['file']}: {'OK' if r['ok'] else 'FAILED'} ({n} messages, "
+                  f"{len(r['messages'])} topics{reach})")
             for e in r["errors"]:
                 print(f"  ERROR: {e}")
     return 0 if all(r["ok"] for r in results) else 1
