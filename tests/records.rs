@@ -55,7 +55,7 @@ fn the_far_field_set_exports_as_records_that_scenes_accept() {
     assert_eq!(rows.len(), 44);
     for r in &rows {
         let file = out.join(&r[col("file")]);
-        let rec = pidlab_model::ground::read_csv(&file)
+        let rec = pidlab_model::ground::read_csv(&file, None)
             .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         let points: usize = r[col("points")].parse().unwrap();
         let pga: f64 = r[col("pga_m_per_s2")].parse().unwrap();

@@ -56,7 +56,9 @@ def main() -> int:
     os.makedirs(a.out, exist_ok=True)
     rows = []
     with h5py.File(path, "r") as f:
-        for rid, rec in records.iterrows():
+        for k, (rid, rec) in enumerate(records.iterrows()):
+            print(f"fema-p695-records.py: record {rid} ({k + 1} of {len(records)}): "
+                  f"{rec.EarthquakeName} {rec.EarthquakeYear}", file=sys.stderr, flush=True)
             for comp in ("a", "b"):
                 g = f[f"_timeseries/{rid}/{comp}"]
                 t = g["Time"][:]

@@ -61,7 +61,11 @@ impl Case {
             peak_m_per_s2: Some(peak_m_per_s2),
             sets: vec![
                 "excitation.kind=\"record\"".into(),
-                format!("excitation.path=\"{}\"", path.display()),
+                // A TOML basic string (JSON's escapes are TOML's).
+                format!(
+                    "excitation.path={}",
+                    serde_json::Value::String(path.display().to_string())
+                ),
                 format!("excitation.peak_m_per_s2={peak_m_per_s2:e}"),
             ],
         }
@@ -258,8 +262,10 @@ pub fn check(
     Ok(rows)
 }
 
-/// The records of an index written by tools/fema-p695-records.py (id, file, pga columns), the
-/// first `count` of them, as paths next to the index.
+/// The records of an index (docs/scenes.md, "Records index"; tools/fema-p695-records.py
+/// writes one: id, file, pga columns), the first `count` of them: each file found relative to
+/// the index's folder, read once here (so a bad one stops the command before any run, named by
+/// the index's file and row), returned as an absolute path.
 pub fn records(
     index: &std::path::Path,
     count: usize,
@@ -268,28 +274,64 @@ pub fn records(
         path: index.display().to_string(),
         source,
     })?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let mut lines = text.lines().enumerate();
+    let header: Vec<String> = lines
+        .next()
+        .map(|(_, l)| {
+            fields(l)
+                .into_iter()
+                .map(|h| h.trim().to_string())
+                .collect()
+        })
+        .unwrap_or_default();
     let pos = |name: &str| {
         header
             .iter()
-            .position(|h| *h == name)
+            .position(|h| h == name)
             .ok_or_else(|| Error::Range {
-                path: index.display().to_string(),
+                path: format!("{}:1", index.display()),
                 key: "header".into(),
                 value: header.join(","),
-                allowed: format!("a column named {name} (tools/fema-p695-records.py writes it)"),
+                allowed: format!(
+                    "a column named {name} (docs/scenes.md, \"Records index\"; \
+                     tools/fema-p695-records.py writes it)"
+                ),
             })
     };
     let (id, file) = (pos("id")?, pos("file")?);
+    // Record files are found relative to the index (as a sweep's `[records] folder` is), and
+    // returned absolute: a scene would otherwise resolve them against its own folder.
     let dir = index.parent().unwrap_or(std::path::Path::new("."));
     let mut out = Vec::new();
-    for l in lines.take(count) {
+    for (k, l) in lines.filter(|(_, l)| !l.trim().is_empty()).take(count) {
         let f = fields(l);
+        let row = format!("{}:{}", index.display(), k + 1);
         let (Some(i), Some(p)) = (f.get(id), f.get(file)) else {
-            continue;
+            return Err(Error::Range {
+                path: row,
+                key: "row".into(),
+                value: l.to_string(),
+                allowed: format!("{} fields with id and file", header.len()),
+            });
         };
-        out.push((i.clone(), dir.join(p)));
+        let path = dir.join(p.trim());
+        let path = path.canonicalize().map_err(|e| Error::Range {
+            path: row.clone(),
+            key: "file".into(),
+            value: format!("\"{}\"", p.trim()),
+            allowed: format!(
+                "a record file relative to the index's folder ({}: {e})",
+                path.display()
+            ),
+        })?;
+        // Read now, before any run: a bad record stops the command before the first DEM step.
+        pidlab_model::ground::read_record(&path, None).map_err(|e| Error::Range {
+            path: row.clone(),
+            key: "file".into(),
+            value: format!("\"{}\"", p.trim()),
+            allowed: format!("a readable record ({e})"),
+        })?;
+        out.push((i.trim().to_string(), path));
     }
     if out.len() < count {
         return Err(Error::Range {

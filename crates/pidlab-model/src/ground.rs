@@ -293,42 +293,136 @@ fn rec_err(path: &Path, line: usize, message: impl Into<String>) -> Error {
     }
 }
 
-/// Reads a CSV of `t,a` rows (a in m/s², optional header line, `#` comments). The times must be
-/// uniformly spaced (to 1e-6 of the step) and start anywhere; the record starts at the first.
-pub fn read_csv(path: &Path) -> Result<Record> {
+/// The acceleration units a record's header may name, each with its factor to m/s² (the
+/// spellings of a unit are listed together; matched without regard to case).
+pub const ACCELERATION_UNITS: [(&[&str], f64); 3] = [
+    (&["m/s^2", "m/s2", "m/s²", "m_per_s2", "mps2"], 1.0),
+    (&["g"], G),
+    (&["cm/s^2", "cm/s2", "cm/s²", "cm_per_s2", "gal"], 0.01),
+];
+
+/// A column of a record's header: its name and the unit it names, if any (`accel_g`,
+/// `a (m/s^2)`, `a [cm/s2]`, `t_s`, `time (s)`; a bare name names none).
+#[derive(Debug, Clone, PartialEq)]
+struct Column {
+    name: String,
+    unit: Option<String>,
+}
+
+/// Splits `NAME (UNIT)`, `NAME [UNIT]` and `NAME_UNIT` (UNIT one this reader knows, or `s`).
+/// A bracketed unit is taken whatever it is, so that an unknown one is refused, not ignored.
+fn column(field: &str) -> Column {
+    let f = field.trim().trim_matches('"').trim();
+    for (open, close) in [('(', ')'), ('[', ']')] {
+        if let Some(i) = f.find(open)
+            && f.ends_with(close)
+        {
+            return Column {
+                name: f[..i].trim().to_string(),
+                unit: Some(f[i + 1..f.len() - 1].trim().to_string()),
+            };
+        }
+    }
+    let known = |u: &str| {
+        u.eq_ignore_ascii_case("s")
+            || ACCELERATION_UNITS
+                .iter()
+                .any(|(names, _)| names.iter().any(|n| n.eq_ignore_ascii_case(u)))
+    };
+    // The longest known unit after an underscore: `a_m_per_s2`, `accel_g`, `time_s`.
+    for (i, _) in f.match_indices('_') {
+        let (name, unit) = (&f[..i], &f[i + 1..]);
+        if !name.is_empty() && known(unit) {
+            return Column {
+                name: name.to_string(),
+                unit: Some(unit.to_string()),
+            };
+        }
+    }
+    Column {
+        name: f.to_string(),
+        unit: None,
+    }
+}
+
+/// The factor to m/s² of an acceleration unit this reader knows.
+fn acceleration_factor(unit: &str) -> Option<f64> {
+    ACCELERATION_UNITS
+        .iter()
+        .find(|(names, _)| names.iter().any(|n| n.eq_ignore_ascii_case(unit)))
+        .map(|(_, f)| *f)
+}
+
+/// How the fields of a CSV line are separated: commas, else semicolons, else white space.
+fn split_fields(line: &str) -> Vec<&str> {
+    let parts: Vec<&str> = if line.contains(',') {
+        line.split(',').collect()
+    } else if line.contains(';') {
+        line.split(';').collect()
+    } else {
+        line.split_whitespace().collect()
+    };
+    parts.into_iter().map(str::trim).collect()
+}
+
+/// Reads a CSV record (docs/scenes.md, "Record files"): rows of time (s) then acceleration,
+/// separated by commas, semicolons or white space, `#` comments, an optional header line. The
+/// header names the acceleration's unit where it gives one (`accel_g`, `a (m/s^2)`,
+/// `a [cm/s2]`: g, m/s² or cm/s², see [`ACCELERATION_UNITS`]; none: m/s²) and the time's (s
+/// only). A file of more than two columns needs `column` (a header name, or a 1-based number)
+/// to say which holds the acceleration. The times must be uniformly spaced (to 1e-6 of the
+/// step) and start anywhere; the record starts at the first.
+pub fn read_csv(path: &Path, column_choice: Option<&str>) -> Result<Record> {
     let text =
         std::fs::read_to_string(path).map_err(|e| rec_err(path, 0, format!("cannot read: {e}")))?;
     let mut t = Vec::new();
     let mut a = Vec::new();
     // The 1-based line of each sample, so that every problem names its line.
     let mut lines = Vec::new();
+    let mut header: Option<(usize, Vec<Column>)> = None;
+    // (column index of the acceleration, factor to m/s²), fixed at the first data row.
+    let mut layout: Option<(usize, f64)> = None;
     for (k, line) in text.lines().enumerate() {
         let l = line.trim();
         if l.is_empty() || l.starts_with('#') {
             continue;
         }
-        let mut it = l
-            .split(|c: char| c == ',' || c == ';' || c.is_whitespace())
-            .filter(|s| !s.is_empty());
-        let (Some(x), Some(y)) = (it.next(), it.next()) else {
+        let fields = split_fields(l);
+        let numbers: Vec<Option<f64>> = fields.iter().map(|f| f.parse::<f64>().ok()).collect();
+        if t.is_empty() && header.is_none() && numbers.iter().any(Option::is_none) {
+            header = Some((k + 1, fields.iter().map(|f| column(f)).collect()));
+            continue;
+        }
+        let (col, factor) = match layout {
+            Some(x) => x,
+            None => {
+                let x = record_layout(path, k + 1, fields.len(), header.as_ref(), column_choice)?;
+                layout = Some(x);
+                x
+            }
+        };
+        if fields.len() < 2 || fields.len() <= col {
             return Err(rec_err(
                 path,
                 k + 1,
-                format!("expected two columns t,a, got '{l}'"),
+                format!(
+                    "expected {} columns, got {} in '{l}'",
+                    (col + 1).max(2),
+                    fields.len()
+                ),
             ));
-        };
-        match (x.parse::<f64>(), y.parse::<f64>()) {
-            (Ok(x), Ok(y)) if x.is_finite() && y.is_finite() => {
+        }
+        match (numbers[0], numbers[col]) {
+            (Some(x), Some(y)) if x.is_finite() && y.is_finite() => {
                 t.push(x);
-                a.push(y);
+                a.push(y * factor);
                 lines.push(k + 1);
             }
-            _ if t.is_empty() => continue, // a header line
             _ => {
                 return Err(rec_err(
                     path,
                     k + 1,
-                    format!("not two finite numbers: '{l}'"),
+                    format!("not finite numbers (time, acceleration): '{l}'"),
                 ));
             }
         }
@@ -372,6 +466,115 @@ pub fn read_csv(path: &Path) -> Result<Record> {
         dt_s: dt,
         values_m_per_s2: a,
     })
+}
+
+/// Which column holds the acceleration and its factor to m/s², from the header (if any), the
+/// number of columns of the first data row (at `line`) and the scene's `column` choice.
+fn record_layout(
+    path: &Path,
+    line: usize,
+    columns: usize,
+    header: Option<&(usize, Vec<Column>)>,
+    choice: Option<&str>,
+) -> Result<(usize, f64)> {
+    let units = || {
+        ACCELERATION_UNITS
+            .iter()
+            .map(|(n, _)| n[0])
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if let Some((hl, cols)) = header
+        && cols.len() != columns
+    {
+        return Err(rec_err(
+            path,
+            *hl,
+            format!(
+                "the header names {} columns, the first row (line {line}) has {columns}",
+                cols.len()
+            ),
+        ));
+    }
+    let names = || {
+        header.map_or("none (no header)".to_string(), |(_, c)| {
+            c.iter()
+                .map(|c| format!("'{}'", c.name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+    };
+    let col = match choice {
+        None if columns == 2 => 1,
+        None => {
+            return Err(rec_err(
+                path,
+                header.map_or(line, |h| h.0),
+                format!(
+                    "{columns} columns (headers {}): excitation.column must say which holds the \
+                     acceleration (a header name or a 1-based number); allowed without it: two \
+                     columns, time then acceleration",
+                    names()
+                ),
+            ));
+        }
+        Some(c) => {
+            let by_name = header.and_then(|(_, cols)| {
+                cols.iter().position(|x| {
+                    x.name.eq_ignore_ascii_case(c)
+                        || format!("{}_{}", x.name, x.unit.clone().unwrap_or_default())
+                            .eq_ignore_ascii_case(c)
+                })
+            });
+            match (by_name, c.parse::<usize>()) {
+                (Some(i), _) => i,
+                (None, Ok(n)) if n >= 2 && n <= columns => n - 1,
+                _ => {
+                    return Err(rec_err(
+                        path,
+                        header.map_or(line, |h| h.0),
+                        format!(
+                            "excitation.column = '{c}' names no acceleration column: allowed \
+                             one of the headers {} or a number 2..={columns} (column 1 is time)",
+                            names()
+                        ),
+                    ));
+                }
+            }
+        }
+    };
+    let Some((hl, cols)) = header else {
+        return Ok((col, 1.0));
+    };
+    if let Some(u) = &cols[0].unit
+        && !u.eq_ignore_ascii_case("s")
+    {
+        return Err(rec_err(
+            path,
+            *hl,
+            format!(
+                "the time column '{}' is in '{u}': allowed s (seconds)",
+                cols[0].name
+            ),
+        ));
+    }
+    let c = &cols[col];
+    let factor = match &c.unit {
+        None => 1.0,
+        Some(u) => acceleration_factor(u).ok_or_else(|| {
+            rec_err(
+                path,
+                *hl,
+                format!(
+                    "the acceleration column '{}' is in '{u}', a unit this reader does not know: \
+                     allowed {} (or no unit: m/s^2)",
+                    c.name,
+                    units()
+                ),
+            )
+        })?,
+    };
+    Ok((col, factor))
 }
 
 /// Reads a PEER NGA `.AT2` file: four header lines, the fourth holding `NPTS` and `DT`, then
@@ -436,8 +639,9 @@ pub fn read_at2(path: &Path) -> Result<Record> {
     })
 }
 
-/// Reads a record by extension: `.at2` (PEER) or anything else as CSV.
-pub fn read_record(path: &Path) -> Result<Record> {
+/// Reads a record by extension: `.at2` (PEER) or anything else as CSV ([`read_csv`];
+/// `column` picks the acceleration column of a CSV of more than two columns).
+pub fn read_record(path: &Path, column: Option<&str>) -> Result<Record> {
     match path
         .extension()
         .and_then(|e| e.to_str())
@@ -445,7 +649,7 @@ pub fn read_record(path: &Path) -> Result<Record> {
         .as_deref()
     {
         Some("at2") => read_at2(path),
-        _ => read_csv(path),
+        _ => read_csv(path, column),
     }
 }
 
@@ -488,22 +692,22 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let csv = dir.join("a.csv");
         std::fs::write(&csv, "t,a\n0,0\n0.01,1.5\n0.02,-2\n").unwrap();
-        let r = read_record(&csv).unwrap();
+        let r = read_record(&csv, None).unwrap();
         assert_eq!(r.values_m_per_s2, vec![0.0, 1.5, -2.0]);
         assert!((r.dt_s - 0.01).abs() < 1e-15);
         let at2 = dir.join("b.AT2");
         std::fs::write(&at2, "PEER NGA STRONG MOTION DATABASE RECORD\nTEST 1999, STATION, 0\nACCELERATION TIME SERIES IN UNITS OF G\nNPTS=    5, DT=   .0050 SEC\n  .1000E+00  -.2000E+00   .0000E+00\n  .5000E-01  .1000E-01\n").unwrap();
-        let r = read_record(&at2).unwrap();
+        let r = read_record(&at2, None).unwrap();
         assert_eq!(r.values_m_per_s2.len(), 5);
         assert!((r.dt_s - 0.005).abs() < 1e-15);
         assert!((r.values_m_per_s2[1] + 0.2 * G).abs() < 1e-12);
         std::fs::write(&csv, "t,a\n0,0\n0.01,x\n").unwrap();
-        let e = read_record(&csv).unwrap_err().to_string();
+        let e = read_record(&csv, None).unwrap_err().to_string();
         assert!(e.contains("a.csv:3"), "{e}");
         std::fs::write(&at2, "a\nb\nc\nNO HEADER HERE\n1 2\n").unwrap();
-        let e = read_record(&at2).unwrap_err().to_string();
+        let e = read_record(&at2, None).unwrap_err().to_string();
         assert!(e.contains("b.AT2:4") && e.contains("NPTS"), "{e}");
-        let e = read_record(&dir.join("missing.csv"))
+        let e = read_record(&dir.join("missing.csv"), None)
             .unwrap_err()
             .to_string();
         assert!(
@@ -520,14 +724,77 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let csv = dir.join("back.csv");
         std::fs::write(&csv, "t,a\n# comment\n0,0\n0.01,1\n0.02,2\n0.015,3\n").unwrap();
-        let e = read_record(&csv).unwrap_err().to_string();
+        let e = read_record(&csv, None).unwrap_err().to_string();
         assert!(e.contains("back.csv:6") && e.contains("increase"), "{e}");
         std::fs::write(&csv, "t,a\n0.01,0\n0.0,1\n").unwrap();
-        let e = read_record(&csv).unwrap_err().to_string();
+        let e = read_record(&csv, None).unwrap_err().to_string();
         assert!(e.contains("back.csv:3") && e.contains("increase"), "{e}");
         std::fs::write(&csv, "t,a\n0,0\n0.01,1\n0.03,2\n").unwrap();
-        let e = read_record(&csv).unwrap_err().to_string();
+        let e = read_record(&csv, None).unwrap_err().to_string();
         assert!(e.contains("back.csv:4") && e.contains("uniformly"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_header_names_the_unit_and_extra_columns_need_a_choice() {
+        let dir = std::env::temp_dir().join(format!("pidlab-ground-units-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("r.csv");
+        let read = |text: &str, col: Option<&str>| {
+            std::fs::write(&f, text).unwrap();
+            read_record(&f, col)
+        };
+        // Semicolons and a header in g: read 9.81x what the numbers say (it read them as m/s2).
+        let r = read("time_s;accel_g\n0;0.1\n0.01;-0.2\n", None).unwrap();
+        assert_eq!(r.values_m_per_s2, vec![0.1 * G, -0.2 * G]);
+        let r = read("t (s), a (cm/s^2)\n0, 100\n0.01, -50\n", None).unwrap();
+        assert_eq!(r.values_m_per_s2, vec![1.0, -0.5]);
+        let r = read("t,a_m_per_s2\n0,1\n0.01,2\n", None).unwrap();
+        assert_eq!(r.values_m_per_s2, vec![1.0, 2.0]);
+        // No unit, no header: m/s2 as before.
+        assert_eq!(
+            read("t,a\n0,1\n0.01,2\n", None).unwrap().values_m_per_s2,
+            vec![1.0, 2.0]
+        );
+        assert_eq!(
+            read("0 1\n0.01 2\n", None).unwrap().values_m_per_s2,
+            vec![1.0, 2.0]
+        );
+        // A unit it does not know is refused, naming it and the line of the header.
+        let e = read("t,a (ft/s^2)\n0,1\n0.01,2\n", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("r.csv:1") && e.contains("ft/s^2") && e.contains("m/s^2, g, cm/s^2"),
+            "{e}"
+        );
+        let e = read("t (ms),a\n0,1\n10,2\n", None).unwrap_err().to_string();
+        assert!(e.contains("'ms'") && e.contains("allowed s"), "{e}");
+        // Three columns: refused without a choice (it took the second silently), then chosen
+        // by name (with or without its unit) or by number.
+        let three = "t,v,a_g\n0,5,0.1\n0.01,6,0.2\n";
+        let e = read(three, None).unwrap_err().to_string();
+        assert!(
+            e.contains("3 columns") && e.contains("excitation.column"),
+            "{e}"
+        );
+        assert_eq!(
+            read(three, Some("a")).unwrap().values_m_per_s2,
+            vec![0.1 * G, 0.2 * G]
+        );
+        assert_eq!(
+            read(three, Some("a_g")).unwrap().values_m_per_s2,
+            vec![0.1 * G, 0.2 * G]
+        );
+        assert_eq!(
+            read(three, Some("2")).unwrap().values_m_per_s2,
+            vec![5.0, 6.0]
+        );
+        let e = read(three, Some("x")).unwrap_err().to_string();
+        assert!(e.contains("'x'") && e.contains("'a'"), "{e}");
+        // A header whose column count differs from the rows'.
+        let e = read("t,a,b\n0,1\n0.01,2\n", None).unwrap_err().to_string();
+        assert!(e.contains("header names 3 columns"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -401,7 +401,7 @@ impl ExcitationSec {
                     .path
                     .as_deref()
                     .ok_or_else(|| missing("excitation.path"))?;
-                match ground::read_record(&base.join(p)) {
+                match ground::read_record(&base.join(p), self.column.as_deref()) {
                     Ok(r) => Ok(r),
                     Err(e) => {
                         return Err(SceneError::one(

@@ -417,6 +417,9 @@ pub struct ExcitationSec {
     pub envelope: Option<EnvelopeSec>,
     /// Record file, relative to the scene file.
     pub path: Option<String>,
+    /// The acceleration column of a CSV record of more than two columns: a header name or a
+    /// 1-based number (docs/scenes.md, "Record files").
+    pub column: Option<String>,
     /// Factor applied to the motion (before `peak_m_per_s2`). Default 1.
     #[serde(default = "one_f")]
     pub scale: f64,

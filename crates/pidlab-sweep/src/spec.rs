@@ -567,7 +567,7 @@ fn records(text: &str, file: &Path, item: &Item) -> Result<Records> {
 }
 
 fn pidlab_model_record(path: &Path) -> std::result::Result<(), String> {
-    pidlab_model::ground::read_record(path)
+    pidlab_model::ground::read_record(path, None)
         .map(|_| ())
         .map_err(|e| e.to_string())
 }
