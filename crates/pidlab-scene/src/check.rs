@@ -16,6 +16,7 @@ impl Checker<'_> {
             value: value.to_string(),
             allowed: allowed.into(),
             at: None,
+            overridden_by: None,
         });
     }
     fn positive(&mut self, key: &str, v: f64) {

@@ -13,6 +13,9 @@ pub struct Issue {
     pub allowed: String,
     /// 1-based line and column of the key in the file, when known.
     pub at: Option<(usize, usize)>,
+    /// The override (`KEY=VALUE`) that set this value, when one did: the file's line would
+    /// point at a value the user did not write.
+    pub overridden_by: Option<String>,
 }
 
 /// Everything wrong with a scene file, reported together.
@@ -40,6 +43,7 @@ impl SceneError {
                 value: value.into(),
                 allowed: allowed.into(),
                 at,
+                overridden_by: None,
             }],
         }
     }
@@ -51,9 +55,10 @@ impl fmt::Display for SceneError {
             if k > 0 {
                 writeln!(f)?;
             }
-            match i.at {
-                Some((l, c)) => write!(f, "{}:{l}:{c}: ", self.file)?,
-                None => write!(f, "{}: ", self.file)?,
+            match (i.at, &i.overridden_by) {
+                (_, Some(o)) => write!(f, "{}: (set by the override {o}) ", self.file)?,
+                (Some((l, c)), None) => write!(f, "{}:{l}:{c}: ", self.file)?,
+                (None, None) => write!(f, "{}: ", self.file)?,
             }
             if i.value.is_empty() {
                 write!(f, "{}: {}", i.key, i.allowed)?;

@@ -28,6 +28,12 @@ pub use schema::*;
 use locate::{key_at, line_col, locate};
 use std::path::{Path, PathBuf};
 
+/// The seeds of an ensemble of `n` runs: the scene's `seed` and the `n − 1` after it (wrapping),
+/// so that "seeds 4" on a scene with seed 7 runs 7, 8, 9 and 10.
+pub fn ensemble_seeds(seed: u64, n: u64) -> Vec<u64> {
+    (0..n).map(|k| seed.wrapping_add(k)).collect()
+}
+
 /// A parsed scene with its source text (for error positions and the log attachment).
 #[derive(Debug, Clone)]
 pub struct LoadedScene {
@@ -39,6 +45,27 @@ pub struct LoadedScene {
     pub file: String,
     /// Directory against which relative record paths resolve.
     pub base_dir: PathBuf,
+    /// The overrides applied to the file's text (`KEY=VALUE`, in order): a problem with a key
+    /// they set is reported as theirs.
+    pub overrides: Vec<String>,
+}
+
+/// The override among `sets` that set `key` (or a table above it), the last one winning.
+fn override_of<'a>(sets: &'a [String], key: &str) -> Option<&'a String> {
+    sets.iter().rev().find(|s| {
+        s.split_once('=').is_some_and(|(k, _)| {
+            let k = k.trim();
+            key == k || key.starts_with(&format!("{k}."))
+        })
+    })
+}
+
+fn mark_overrides(issues: &mut [Issue], sets: &[String]) {
+    for i in issues {
+        if let Some(o) = override_of(sets, &i.key) {
+            i.overridden_by = Some(o.clone());
+        }
+    }
 }
 
 impl LoadedScene {
@@ -81,13 +108,16 @@ impl LoadedScene {
             let key = span
                 .and_then(|s| key_at(&text, s.start))
                 .unwrap_or_else(|| "<syntax>".to_string());
-            SceneError::one(file, &key, "", e.message().trim(), at)
+            let mut e = SceneError::one(file, &key, "", e.message().trim(), at);
+            mark_overrides(&mut e.issues, sets);
+            e
         })?;
         Ok(Self {
             scene,
             text,
             file: file.to_string(),
             base_dir,
+            overrides: sets.to_vec(),
         })
     }
 
@@ -109,6 +139,7 @@ impl LoadedScene {
         for i in &mut issues {
             i.at = locate(&self.text, &i.key);
         }
+        mark_overrides(&mut issues, &self.overrides);
         issues.sort_by_key(|i| i.at.unwrap_or((usize::MAX, 0)));
         Err(SceneError {
             file: self.file.clone(),
