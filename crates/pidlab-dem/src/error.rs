@@ -49,6 +49,22 @@ pub enum Error {
 }
 
 impl Error {
+    /// What happened, without the remedy the message suggests (for a check that itself varies
+    /// the material or the step, where "stiffen the material" would be no advice).
+    pub fn what_happened(&self) -> String {
+        match self {
+            Error::Overlap {
+                time_s,
+                ratio,
+                limit,
+                what,
+            } => format!(
+                "overlap guard at t = {time_s:.6} s: overlap/R = {ratio:.4} exceeds {limit} ({what})"
+            ),
+            other => other.to_string(),
+        }
+    }
+
     pub(crate) fn config(
         key: &str,
         value: impl std::fmt::Display,

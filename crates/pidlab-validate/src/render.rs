@@ -309,6 +309,14 @@ pub fn markdown(r: &Report) -> String {
                     format!("{:.3e}", row.dt_s),
                     format!("{:.0e}", row.youngs_modulus_pa),
                 ];
+                if let Some(why) = &row.stopped {
+                    v.push(format!("stopped: {}", why.replace('|', "/")));
+                    v.extend(std::iter::repeat_n(
+                        "-".to_string(),
+                        b.frequencies_hz.len() + 3,
+                    ));
+                    return v;
+                }
                 v.extend(
                     row.c_eq_n_s_per_m
                         .iter()

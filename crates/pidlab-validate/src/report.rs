@@ -227,6 +227,9 @@ pub struct BudgetRow {
     pub c_eq_change: f64,
     /// m_eq / m_eq,scene − 1.
     pub m_eq_change: f64,
+    /// Why this variant's runs stopped (the DEM's guard, which run), if they did: its numbers
+    /// are then null and it takes no part in the budget's changes.
+    pub stopped: Option<String>,
 }
 
 /// The systematic-error budget: how far the V3 coefficients move when the time step is halved
@@ -298,6 +301,22 @@ pub fn budget(
     grid: &Grid,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Budget, Error> {
+    budget_with(base, grid, &|cfg, freqs, amplitude| {
+        runs::coefficients(cfg, settle_s, freqs, &[amplitude], grid.cycles, progress)
+            .map(|(rows, _)| rows)
+    })
+}
+
+/// One variant's V3 rows at the budget's frequencies and amplitude.
+type VariantRun<'a> =
+    dyn Fn(&pidlab_dem::SimConfig, &[f64], f64) -> Result<Vec<CoefficientRow>, runs::Error> + 'a;
+
+/// [`budget`] with the runs made by `run` (the DEM in use; a stand-in in tests).
+fn budget_with(
+    base: &pidlab_dem::SimConfig,
+    grid: &Grid,
+    run: &VariantRun<'_>,
+) -> Result<Budget, Error> {
     let amplitude = grid.amplitudes_m[grid.amplitudes_m.len() / 2];
     let freqs = vec![
         grid.frequencies_hz[0],
@@ -326,19 +345,45 @@ pub fn budget(
     }
     let mut rows: Vec<BudgetRow> = Vec::with_capacity(variants.len());
     for (name, cfg) in variants {
-        let (r, _) =
-            runs::coefficients(&cfg, settle_s, &freqs, &[amplitude], grid.cycles, progress)?;
         let dt = match cfg.solver.time_step {
             pidlab_dem::TimeStep::Fixed { dt_s } => dt_s,
             pidlab_dem::TimeStep::Auto { .. } => dt0,
         };
+        let youngs_modulus_pa = cfg
+            .species
+            .first()
+            .map_or(e0, |s| s.material.youngs_modulus_pa);
+        let r = match run(&cfg, &freqs, amplitude) {
+            Ok(r) => r,
+            // A variant the DEM cannot run (its guard stops it) is marked, not fatal: the rest
+            // of the budget and the report stand. The scene's own row is the reference.
+            Err(runs::Error::Dem {
+                frequency_hz,
+                amplitude_m,
+                error,
+            }) if !rows.is_empty() => {
+                rows.push(BudgetRow {
+                    variant: name,
+                    dt_s: dt,
+                    youngs_modulus_pa,
+                    c_eq_n_s_per_m: Vec::new(),
+                    m_eq_kg: f64::NAN,
+                    k_eq_n_per_m: f64::NAN,
+                    c_eq_change: f64::NAN,
+                    m_eq_change: f64::NAN,
+                    stopped: Some(format!(
+                        "the run at f = {frequency_hz} Hz, X = {amplitude_m} m stopped: {}",
+                        error.what_happened()
+                    )),
+                });
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         rows.push(BudgetRow {
             variant: name,
             dt_s: dt,
-            youngs_modulus_pa: cfg
-                .species
-                .first()
-                .map_or(e0, |s| s.material.youngs_modulus_pa),
+            youngs_modulus_pa,
             c_eq_n_s_per_m: r
                 .iter()
                 .map(|w| Estimate {
@@ -350,6 +395,7 @@ pub fn budget(
             k_eq_n_per_m: r[0].k_eq_n_per_m,
             c_eq_change: 0.0,
             m_eq_change: 0.0,
+            stopped: None,
         });
     }
     let (c0, m0) = (
@@ -360,7 +406,7 @@ pub fn budget(
             .collect::<Vec<_>>(),
         rows[0].m_eq_kg,
     );
-    for row in &mut rows {
+    for row in rows.iter_mut().filter(|r| r.stopped.is_none()) {
         row.c_eq_change = row
             .c_eq_n_s_per_m
             .iter()
@@ -369,12 +415,16 @@ pub fn budget(
             .fold(0.0, f64::max);
         row.m_eq_change = row.m_eq_kg / m0 - 1.0;
     }
-    // The three moduli: the scene's row stands for the one it equals.
+    // The three moduli: the scene's row stands for the one it equals; a modulus whose runs
+    // stopped takes no part.
     let at_e: Vec<&BudgetRow> = BUDGET_YOUNGS_MODULI_PA
         .iter()
         .filter_map(|&e| {
-            rows.iter()
-                .find(|r| r.variant != "dt/2" && (r.youngs_modulus_pa / e - 1.0).abs() < 1e-9)
+            rows.iter().find(|r| {
+                r.variant != "dt/2"
+                    && r.stopped.is_none()
+                    && (r.youngs_modulus_pa / e - 1.0).abs() < 1e-9
+            })
         })
         .collect();
     let spread = |g: &dyn Fn(&BudgetRow) -> f64, reference: f64| {
@@ -390,9 +440,14 @@ pub fn budget(
         .map(|i| spread(&|r| r.c_eq_n_s_per_m[i].value, c0[i]))
         .fold(0.0, f64::max);
     let youngs_m_eq_spread = spread(&|r| r.m_eq_kg, m0);
+    // Extrapolated only through at least two moduli.
     let line = |g: &dyn Fn(&BudgetRow) -> f64| {
         let pts: Vec<(f64, f64)> = at_e.iter().map(|r| (r.youngs_modulus_pa, g(r))).collect();
-        log_line(&pts, STEEL_YOUNGS_MODULUS_PA)
+        if pts.len() >= 2 {
+            log_line(&pts, STEEL_YOUNGS_MODULUS_PA)
+        } else {
+            f64::NAN
+        }
     };
     let steel_c_eq_change: Vec<f64> = (0..freqs.len())
         .map(|i| line(&|r| r.c_eq_n_s_per_m[i].value) / c0[i] - 1.0)
@@ -407,6 +462,7 @@ pub fn budget(
     };
     let unresolved: Vec<String> = rows[1..]
         .iter()
+        .filter(|r| r.stopped.is_none())
         .flat_map(|r| {
             freqs
                 .iter()
@@ -420,32 +476,57 @@ pub fn budget(
     } else {
         format!(
             "The change of {} lies within the two runs' cycle intervals combined: there the \
-             budget is bounded by the cycle scatter, not resolved (more --cycles would resolve \
+             budget is bounded by the cycle scatter, not resolved (more cycles would resolve \
              it).",
             unresolved.join(", ")
         )
     };
-    let steel = steel_c_eq_change
+    let stopped: Vec<String> = rows
         .iter()
-        .zip(&freqs)
-        .map(|(c, f)| format!("{:+.0} % at {f} Hz", 100.0 * c))
-        .collect::<Vec<_>>()
-        .join(", ");
-    let statement = format!(
-        "Halving dt moves c_eq by up to {:.1} % and m_eq by {:.1} %; over E = 1e8–1e10 Pa c_eq spans up to {:.1} % \
-         and m_eq {:.1} % of the scene's values; extrapolated linearly in log E to steel \
-         ({:.0e} Pa, {:.1} decades beyond the last run), c_eq would differ from the scene's by \
-         {} and m_eq by {:+.0} % (an extrapolation, not a run). {}",
-        100.0 * dt_row.c_eq_change,
-        100.0 * dt_row.m_eq_change.abs(),
-        100.0 * youngs_c_eq_spread,
-        100.0 * youngs_m_eq_spread,
-        STEEL_YOUNGS_MODULUS_PA,
-        (STEEL_YOUNGS_MODULUS_PA / 1e10).log10(),
-        steel,
-        100.0 * steel_m_eq_change,
-        resolution,
-    );
+        .filter_map(|r| r.stopped.as_ref().map(|w| format!("{} ({w})", r.variant)))
+        .collect();
+    let dt_part = if dt_row.stopped.is_some() {
+        "The run at dt/2 stopped, so the step's share is not measured".to_string()
+    } else {
+        format!(
+            "Halving dt moves c_eq by up to {:.1} % and m_eq by {:.1} %",
+            100.0 * dt_row.c_eq_change,
+            100.0 * dt_row.m_eq_change.abs()
+        )
+    };
+    let e_part = if at_e.len() >= 2 {
+        let steel = steel_c_eq_change
+            .iter()
+            .zip(&freqs)
+            .map(|(c, f)| format!("{:+.0} % at {f} Hz", 100.0 * c))
+            .collect::<Vec<_>>()
+            .join(", ");
+        format!(
+            "over the {} moduli that ran (of 1e8, 1e9, 1e10 Pa) c_eq spans up to {:.1} % and \
+             m_eq {:.1} % of the scene's values; extrapolated linearly in log E to steel ({:.0e} \
+             Pa, {:.1} decades beyond the last run), c_eq would differ from the scene's by {} \
+             and m_eq by {:+.0} % (an extrapolation, not a run)",
+            at_e.len(),
+            100.0 * youngs_c_eq_spread,
+            100.0 * youngs_m_eq_spread,
+            STEEL_YOUNGS_MODULUS_PA,
+            (STEEL_YOUNGS_MODULUS_PA / 1e10).log10(),
+            steel,
+            100.0 * steel_m_eq_change,
+        )
+    } else {
+        format!(
+            "only {} modulus ran, so neither the stiffness's share nor steel's value can be \
+             told",
+            at_e.len()
+        )
+    };
+    let stopped_part = if stopped.is_empty() {
+        String::new()
+    } else {
+        format!(" Stopped, and left out: {}.", stopped.join("; "))
+    };
+    let statement = format!("{dt_part}; {e_part}. {resolution}{stopped_part}");
     Ok(Budget {
         amplitude_m: amplitude,
         frequencies_hz: freqs,
@@ -578,4 +659,93 @@ pub fn validate_given(
             coupled_series,
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A V3 row whose coefficients depend on E as c = 1000 + 100 log10(E / 1e8), m = 600 kg.
+    fn row(f: f64, x: f64, e: f64) -> CoefficientRow {
+        let c = 1000.0 + 100.0 * (e / 1e8).log10();
+        CoefficientRow {
+            frequency_hz: f,
+            amplitude_m: x,
+            m_eq_kg: 600.0,
+            m_eq_ci95_kg: 1.0,
+            c_eq_n_s_per_m: c,
+            c_eq_ci95_n_s_per_m: 1.0,
+            c_eq_first_harmonic_n_s_per_m: c,
+            c_eq_energy_n_s_per_m: c,
+            k_eq_n_per_m: 0.0,
+            k_eq_ci95_n_per_m: 1.0,
+            dynamic_stiffness_n_per_m: Estimate {
+                value: 0.0,
+                ci95: 1.0,
+            },
+            energy_per_cycle_j: 1.0,
+            energy_per_cycle_ci95_j: 0.1,
+            residual_ratio: 0.1,
+            third_harmonic_ratio: 0.1,
+            c_eq_drift: 0.0,
+            loop_fill: 0.8,
+        }
+    }
+
+    #[test]
+    fn a_budget_variant_the_guard_stops_is_marked_and_the_rest_stands() {
+        // Issue 19: one variant tripping the overlap guard threw the whole validation away.
+        let base = pidlab_dem::bench_scene::annulus_riggle(50, pidlab_dem::Threads::Fixed(1));
+        let grid = Grid::new(vec![2.0, 4.0], vec![4e-4, 8e-4], 2).unwrap();
+        let run = |cfg: &pidlab_dem::SimConfig, freqs: &[f64], x: f64| {
+            let e = cfg.species[0].material.youngs_modulus_pa;
+            if (e / 1e10 - 1.0).abs() < 1e-9 {
+                return Err(runs::Error::Dem {
+                    frequency_hz: freqs[1],
+                    amplitude_m: x,
+                    error: pidlab_dem::Error::Overlap {
+                        time_s: 1.5,
+                        ratio: 0.0512,
+                        limit: 0.05,
+                        what: "particle 3 against wall feature 1".into(),
+                    },
+                });
+            }
+            Ok(freqs.iter().map(|f| row(*f, x, e)).collect())
+        };
+        let b = budget_with(&base, &grid, &run).unwrap();
+        assert_eq!(b.rows.len(), 4, "scene, dt/2, 1e9, 1e10");
+        let stopped: Vec<&BudgetRow> = b.rows.iter().filter(|r| r.stopped.is_some()).collect();
+        assert_eq!(stopped.len(), 1);
+        let why = stopped[0].stopped.as_deref().unwrap();
+        assert!(
+            stopped[0].variant.contains("1e10")
+                && why.contains("f = 4 Hz")
+                && why.contains("overlap guard"),
+            "{why}"
+        );
+        // Varying the stiffness, the check does not advise stiffening the material.
+        assert!(
+            !why.contains("stiffen") && !b.statement.contains("stiffen"),
+            "{why}"
+        );
+        assert!(b.statement.contains("Stopped, and left out") && b.statement.contains("2 moduli"));
+        // The spread and the steel extrapolation come from the two moduli that ran: c moves
+        // by 100 N s/m from 1e8 to 1e9 Pa (10 %), and linearly in log E to 2e11 Pa (+33 %).
+        assert!(
+            (b.youngs_c_eq_spread - 0.1).abs() < 1e-12,
+            "{}",
+            b.youngs_c_eq_spread
+        );
+        let steel = 100.0 * (STEEL_YOUNGS_MODULUS_PA / 1e8).log10() / 1000.0;
+        assert!((b.steel_c_eq_change[0] - steel).abs() < 1e-12);
+        // The same budget with every variant running has no stopped row.
+        let all = |cfg: &pidlab_dem::SimConfig, freqs: &[f64], x: f64| {
+            let e = cfg.species[0].material.youngs_modulus_pa;
+            Ok(freqs.iter().map(|f| row(*f, x, e)).collect())
+        };
+        let b = budget_with(&base, &grid, &all).unwrap();
+        assert!(b.rows.iter().all(|r| r.stopped.is_none()));
+        assert!((b.youngs_c_eq_spread - 0.2).abs() < 1e-12);
+    }
 }
