@@ -193,6 +193,27 @@ pub struct Meta {
     pub device: Device,
     /// The scene's structure, when it is coupled.
     pub structure: Option<Structure>,
+    /// The particles' material (absent in calibrations written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub material: Option<MaterialMeta>,
+    /// The cavity (absent in calibrations written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cavity: Option<pidlab_dem::CavityConfig>,
+}
+
+/// The particles' material and contact coefficients a calibration was made with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MaterialMeta {
+    /// Young's modulus. Pa.
+    pub youngs_modulus_pa: f64,
+    /// Poisson's ratio.
+    pub poisson_ratio: f64,
+    /// Coefficient of restitution.
+    pub restitution: f64,
+    /// Sliding friction coefficient.
+    pub sliding_friction: f64,
+    /// Rolling friction coefficient.
+    pub rolling_friction: f64,
 }
 
 fn range_err(path: &str, key: &str, value: impl std::fmt::Display, allowed: &str) -> Error {
@@ -569,6 +590,14 @@ pub fn meta(
             particle_density_kg_per_m3: scene.particles.density_kg_per_m3,
         },
         structure,
+        material: Some(MaterialMeta {
+            youngs_modulus_pa: scene.particles.youngs_modulus_pa,
+            poisson_ratio: scene.particles.poisson_ratio,
+            restitution: scene.particles.restitution,
+            sliding_friction: scene.particles.sliding_friction,
+            rolling_friction: scene.particles.rolling_friction,
+        }),
+        cavity: Some(valid.sim.cavity),
     }
 }
 
@@ -649,6 +678,8 @@ mod tests {
                 particle_density_kg_per_m3: 7800.0,
             },
             structure: None,
+            material: None,
+            cavity: None,
         };
         Calibration::from_rows(meta, &grid, &rows).unwrap()
     }

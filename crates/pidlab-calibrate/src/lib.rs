@@ -12,6 +12,7 @@
 
 pub mod calibration;
 pub mod check;
+pub mod compatible;
 pub mod design;
 pub mod interp;
 pub mod linearise;
