@@ -77,20 +77,26 @@ fn impact_run_writes_a_complete_log_summary_and_csv() {
     let csv = std::fs::read_to_string(d.join("run.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     for c in [
-        "t",
-        "u",
-        "v",
-        "xd",
-        "theta",
-        "omega",
-        "force_is",
-        "torque_particles",
-        "ke_particles",
+        "t_s",
+        "u_m",
+        "v_m_per_s",
+        "xd_m",
+        "theta_rad",
+        "omega_rad_per_s",
+        "force_is_n",
+        "torque_particles_n_m",
+        "ke_particles_j",
         "contacts",
         "max_overlap_ratio",
         "input_j",
     ] {
         assert!(header.split(',').any(|h| h == c), "csv column {c}");
+    }
+    // The count column is written as a whole number (it read 1.000000000e2).
+    let k = header.split(',').position(|h| h == "contacts").unwrap();
+    for row in csv.lines().skip(1) {
+        let v = row.split(',').nth(k).unwrap();
+        assert!(v.parse::<u64>().is_ok(), "contacts {v:?}");
     }
     // The rebound: the particle's kinetic energy after the contact is e² of the initial one.
     let ke: Vec<f64> = csv

@@ -442,7 +442,7 @@ pub fn confirm(
 /// scene's synthetic motion, each as long as the scene's.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RecordScatter {
-    /// Realisations (the scene's seed + 0..N).
+    /// Realisations (the scene's seed and the N − 1 after it).
     pub records: usize,
     /// Length of each. s.
     pub duration_s: f64,

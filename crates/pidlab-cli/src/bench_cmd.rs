@@ -102,6 +102,12 @@ pub fn run(c: BenchCommand) -> Result<()> {
         None => bench_scene::annulus_riggle(a.particles, a.threads),
     };
     let particles = cfg.species.iter().map(|s| s.count).sum::<u32>();
+    if crate::output::dry_run_stops(format_args!(
+        "settle and step the annulus benchmark of {particles} particles for {} steps",
+        a.steps
+    )) {
+        return Ok(());
+    }
     let loaded = match &a.bed {
         Some(p) if p.exists() => {
             let text = std::fs::read(p).with_context(|| format!("--bed {}", p.display()))?;

@@ -52,9 +52,12 @@ pub struct CalibrateArgs {
 
 pub fn run(a: CalibrateArgs) -> Result<()> {
     let (loaded, valid) = crate::run_cmd::load(&a.scene, &a.sets, false)?;
+    // Every output checked before the first run: the calibration is never lost to a folder
+    // that does not exist.
     pidlab_run::OutputPaths::new()
         .input("scene", &a.scene)
         .output("--out", Some(&a.out))
+        .folder("--tasks", a.tasks.as_deref())
         .check()?;
     let (df, dx) = calibration::default_grid(&loaded, &valid);
     let grid = Grid::new(
@@ -64,14 +67,27 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     )?;
     let seeds: Vec<u64> = match a.seeds {
         None => vec![valid.sim.seed],
-        Some(n) if n >= 2 => (0..n).map(|k| valid.sim.seed.wrapping_add(k)).collect(),
+        Some(n) if n >= 2 => pidlab_scene::ensemble_seeds(valid.sim.seed, n),
         Some(n) => {
             anyhow::bail!("--seeds = {n} is out of range: allowed >= 2 (one seed has no scatter)")
         }
     };
-    let bar = indicatif::ProgressBar::new((grid.len() * seeds.len()) as u64);
+    if crate::output::dry_run_stops(format_args!(
+        "run {} calibration points ({} frequencies x {} amplitudes x {} seed(s)) and write {}",
+        grid.len() * seeds.len(),
+        grid.frequencies_hz.len(),
+        grid.amplitudes_m.len(),
+        seeds.len(),
+        a.out.display()
+    )) {
+        return Ok(());
+    }
+    let bar = crate::output::Progress::new(
+        (grid.len() * seeds.len()) as u64,
+        "calibration points (DEM runs)",
+    );
     let cal = match &a.tasks {
-        None => pidlab_calibrate::calibrate(&loaded, &valid, &grid, &seeds, &|| bar.inc(1))
+        None => pidlab_calibrate::calibrate(&loaded, &valid, &grid, &seeds, &|| bar.inc())
             .context("calibration")?,
         Some(dir) => {
             let then = format!("the run that finds them all writes {}", a.out.display());
@@ -90,7 +106,7 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
             }
         }
     };
-    bar.finish_and_clear();
+    bar.finish();
     cal.write(&a.out)?;
     if a.json {
         return print_json(&cal);
@@ -144,6 +160,35 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     Ok(())
 }
 
+/// Refuses a calibration made on another device, particles, material, cavity or structure
+/// than the scene's (over `aspects`), naming each difference; with `allow`, warns instead.
+pub fn same_device(
+    cal: &Calibration,
+    cal_path: &std::path::Path,
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+    aspects: pidlab_calibrate::compatible::Aspects,
+    allow: bool,
+) -> Result<()> {
+    let diffs = pidlab_calibrate::compatible::differences(cal, loaded, valid, aspects);
+    if diffs.is_empty() {
+        return Ok(());
+    }
+    let text = format!(
+        "the calibration {} (made on {}) does not describe {}: {}",
+        cal_path.display(),
+        cal.meta.scene_file,
+        loaded.file,
+        pidlab_calibrate::compatible::describe(&diffs)
+    );
+    if allow {
+        eprintln!("warning: {text} (used anyway: --allow-other-device)");
+        Ok(())
+    } else {
+        anyhow::bail!("{text}; calibrate this scene, or pass --allow-other-device to use it anyway")
+    }
+}
+
 /// `pidlab compare SCENE --calibration CAL.json …`: the calibrated model held against the
 /// coupled DEM.
 pub fn check(
@@ -157,6 +202,15 @@ pub fn check(
     let Some(st) = &base.scene.structure else {
         anyhow::bail!("{}: needs a [structure]", scene.display());
     };
+    let valid = base.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    same_device(
+        &cal,
+        cal_path,
+        base,
+        &valid,
+        pidlab_calibrate::compatible::Aspects::ALL,
+        a.allow_other_device,
+    )?;
     let f_s = st.frequency_hz();
     let own = base
         .scene
@@ -200,16 +254,20 @@ pub fn check(
         anyhow::bail!("--seeds = {} is out of range: allowed >= 1", a.seeds);
     }
     let seed0 = base.scene.seed;
-    let seeds: Vec<u64> = (0..a.seeds).map(|k| seed0.wrapping_add(k)).collect();
-    let bar = indicatif::ProgressBar::new((cases.len() * seeds.len()) as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} coupled DEM runs [{bar:40}] {pos}/{len}, ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let rows = check::check(base, &cal, &cases, &seeds, &|| bar.inc(1))?;
-    bar.finish_and_clear();
+    let seeds = pidlab_scene::ensemble_seeds(seed0, a.seeds);
+    if crate::output::dry_run_stops(format_args!(
+        "run {} coupled DEM runs ({} excitations x {} seed(s)) against the calibration{}",
+        cases.len() * seeds.len(),
+        cases.len(),
+        seeds.len(),
+        a.report
+            .map_or(String::new(), |d| format!(" and write {}", d.display()))
+    )) {
+        return Ok(());
+    }
+    let bar = crate::output::Progress::new((cases.len() * seeds.len()) as u64, "coupled DEM runs");
+    let rows = check::check(base, &cal, &cases, &seeds, &|| bar.inc())?;
+    bar.finish();
     #[derive(serde::Serialize)]
     struct Out<'a> {
         scene: &'a str,
@@ -403,7 +461,7 @@ pub struct DesignArgs {
     /// Skip the confirming coupled DEM runs.
     #[arg(long)]
     no_confirm: bool,
-    /// Confirming coupled DEM runs: the scene's seed + 0..N, each its own packing and, for a
+    /// Confirming coupled DEM runs: the scene's seed and the N − 1 after it, each its own packing and, for a
     /// synthetic motion, its own record; the report gives γ_U's mean over them with its 95 %
     /// interval (at least 2 for an interval: one record's γ_U scatters about the stationary one).
     #[arg(long, default_value_t = 3)]
@@ -433,40 +491,54 @@ pub fn design(a: DesignArgs) -> Result<()> {
         );
     }
     let (loaded, valid) = crate::run_cmd::load(&a.scene, &a.sets, false)?;
-    if let Some(dir) = &a.out {
-        pidlab_run::OutputPaths::new()
-            .input("scene", &a.scene)
-            .output("--out", Some(&dir.join("design.toml")))
-            .check()?;
+    pidlab_run::OutputPaths::new()
+        .input("scene", &a.scene)
+        .folder("--out", a.out.as_deref())
+        .check()?;
+    if !a.no_confirm && a.confirm_seeds == 0 {
+        anyhow::bail!("--confirm-seeds = 0 is out of range: allowed >= 1 (or --no-confirm)");
     }
     let t0 = std::time::Instant::now();
-    let species: Vec<Calibration> = if a.calibrations.is_empty() {
-        let (f, x) = calibration::default_grid(&loaded, &valid);
-        let grid = Grid::new(f, x, 4)?;
-        let bar = indicatif::ProgressBar::new(grid.len() as u64);
+    // Each shot size's calibration must be of this scene's device, material, cavity and
+    // structure (its particles are the shot size's own).
+    let read: Vec<Calibration> = a
+        .calibrations
+        .iter()
+        .map(|p| Calibration::read(p).map_err(anyhow::Error::from))
+        .collect::<Result<_>>()?;
+    for (c, p) in read.iter().zip(&a.calibrations) {
+        same_device(
+            c,
+            p,
+            &loaded,
+            &valid,
+            pidlab_calibrate::compatible::Aspects::SPECIES,
+            false,
+        )?;
+    }
+    let (f, x) = calibration::default_grid(&loaded, &valid);
+    let grid = Grid::new(f, x, 4)?;
+    let calibrate_runs = if read.is_empty() { grid.len() } else { 0 };
+    let confirm_runs = if a.no_confirm { 0 } else { a.confirm_seeds };
+    if crate::output::dry_run_stops(format_args!(
+        "run {calibrate_runs} calibration points, search the design, and confirm it with \
+         {confirm_runs} coupled DEM run(s){}",
+        a.out
+            .as_ref()
+            .map_or(String::new(), |d| format!("; write {}", d.display()))
+    )) {
+        return Ok(());
+    }
+    let species: Vec<Calibration> = if read.is_empty() {
+        let bar = crate::output::Progress::new(grid.len() as u64, "calibration points (DEM runs)");
         let c =
-            pidlab_calibrate::calibrate(&loaded, &valid, &grid, &[valid.sim.seed], &|| bar.inc(1))
+            pidlab_calibrate::calibrate(&loaded, &valid, &grid, &[valid.sim.seed], &|| bar.inc())
                 .context("calibrating the scene")?;
-        bar.finish_and_clear();
+        bar.finish();
         vec![c]
     } else {
-        a.calibrations
-            .iter()
-            .map(|p| Calibration::read(p).map_err(anyhow::Error::from))
-            .collect::<Result<_>>()?
+        read
     };
-    for (k, c) in species.iter().enumerate() {
-        if (c.meta.device.inertance_kg / valid.sim.inertance_kg() - 1.0).abs() > 1e-9
-            || c.meta.device.count != loaded.scene.damper.count
-        {
-            anyhow::bail!(
-                "--calibration #{} ({}) was made on another device than {}'s",
-                k + 1,
-                c.meta.scene_file,
-                a.scene.display()
-            );
-        }
-    }
     let spectrum = match a.s0 {
         Some(s0) if s0 > 0.0 => pidlab_model::history::GroundSpectrum::WhiteNoise { s0 },
         Some(s0) => anyhow::bail!("--s0 = {s0} is out of range: allowed > 0 (m²/s³)"),
@@ -490,9 +562,6 @@ pub fn design(a: DesignArgs) -> Result<()> {
         pidlab_scene::LoadedScene::from_text(&text, &loaded.file, loaded.base_dir.clone(), &sets)
             .context("the design as a scene")?;
     let scatter = design::record_scatter(&variant, &species, &d.chosen, a.scatter_records)?;
-    if !a.no_confirm && a.confirm_seeds == 0 {
-        anyhow::bail!("--confirm-seeds = 0 is out of range: allowed >= 1 (or --no-confirm)");
-    }
     // A design outside the DEM's validity (its guard stops a run) is reported as such.
     let (confirmed, confirm_error) = if a.no_confirm {
         (None, None)
@@ -500,12 +569,10 @@ pub fn design(a: DesignArgs) -> Result<()> {
         variant
             .validate()
             .context("the design as a scene (its particles may not fit the cavity)")?;
-        let seeds: Vec<u64> = (0..a.confirm_seeds)
-            .map(|k| valid.sim.seed.wrapping_add(k))
-            .collect();
-        let bar = indicatif::ProgressBar::new(seeds.len() as u64);
-        let r = design::confirm(&variant, &species, &d.chosen, &seeds, &|| bar.inc(1))?;
-        bar.finish_and_clear();
+        let seeds = pidlab_scene::ensemble_seeds(valid.sim.seed, a.confirm_seeds);
+        let bar = crate::output::Progress::new(seeds.len() as u64, "confirming coupled DEM runs");
+        let r = design::confirm(&variant, &species, &d.chosen, &seeds, &|| bar.inc())?;
+        bar.finish();
         match r {
             Ok(c) => (Some(c), None),
             Err(why) => (None, Some(why)),

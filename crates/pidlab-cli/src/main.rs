@@ -24,6 +24,10 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "pidlab", version, about, long_about)]
 struct Cli {
+    /// Check every input (scene, records, calibrations) and every output path, say what would
+    /// be computed, and stop before computing anything.
+    #[arg(long, global = true)]
+    dry_run: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -89,6 +93,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    output::set_dry_run(cli.dry_run);
     let result = match cli.command {
         Command::Model(c) => model_cmd::run(c),
         Command::Optimize(c) => optimize_cmd::run(c),

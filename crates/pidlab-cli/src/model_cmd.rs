@@ -96,9 +96,11 @@ pub struct CoefficientsArgs {
     /// Contact damping ratio ζ of c_n = 2ζ√(m_i k_n) (overrides --restitution).
     #[arg(long, value_parser = finite)]
     contact_damping_ratio: Option<f64>,
-    /// Overlap δ0 at which Hertz is linearised to k_n = 1.5·k_H·√δ0, m.
-    #[arg(long, default_value_t = 1e-6, value_parser = finite)]
-    linearisation_overlap_m: f64,
+    /// Overlap δ0 at which Hertz is linearised to k_n = 1.5·k_H·√δ0, m (default: with
+    /// --scene, the static overlap of a particle resting on the floor, as `pidlab validate`
+    /// linearises; without, 1e-6 m).
+    #[arg(long, value_parser = finite)]
+    linearisation_overlap_m: Option<f64>,
     /// Excitation frequency f0 used by |T|, Q and the impedance, Hz.
     #[arg(long, default_value_t = 2.0, value_parser = finite)]
     frequency_hz: f64,
@@ -119,7 +121,10 @@ fn coefficients(a: CoefficientsArgs) -> Result<()> {
             l.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
             let mut input = l.scene.device_input(
                 a.frequency_hz,
-                pidlab_scene::Linearisation::Overlap(a.linearisation_overlap_m),
+                a.linearisation_overlap_m.map_or(
+                    pidlab_scene::Linearisation::StaticOverlap,
+                    pidlab_scene::Linearisation::Overlap,
+                ),
             );
             if let Some(z) = a.contact_damping_ratio {
                 input.contact_damping_ratio = z;
@@ -302,8 +307,16 @@ fn coefficients(a: CoefficientsArgs) -> Result<()> {
     }
     println!("{t}");
     println!(
-        "k_n is the Hertz tangent at an overlap of {} m; the paper's lambda is its Eq. 27 form.",
-        input.linearisation_overlap_m
+        "k_n is the Hertz tangent at an overlap of {} m{}, f0 = {} Hz; the paper's lambda is its \
+         Eq. 27 form. c_d and k_d scale with sqrt(delta0) and change with f0: `pidlab validate` \
+         evaluates them at the static overlap and at each grid frequency.",
+        sig(input.linearisation_overlap_m, 4),
+        if a.scene.is_some() && a.linearisation_overlap_m.is_none() {
+            " (the static overlap of a particle resting on the floor)"
+        } else {
+            ""
+        },
+        a.frequency_hz
     );
     Ok(())
 }
@@ -345,7 +358,7 @@ fn input_from_flags(a: &CoefficientsArgs) -> Result<DeviceInput> {
         contact_damping_ratio: a
             .contact_damping_ratio
             .unwrap_or_else(|| device::damping_ratio_from_restitution(a.restitution)),
-        linearisation_overlap_m: a.linearisation_overlap_m,
+        linearisation_overlap_m: a.linearisation_overlap_m.unwrap_or(1e-6),
         excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * a.frequency_hz,
         gravity_m_per_s2: a.gravity_m_per_s2,
     })
@@ -384,6 +397,10 @@ pub struct RmsArgs {
         conflicts_with = "s0"
     )]
     scene: Option<PathBuf>,
+    /// With --calibration --scene: warn instead of refusing when the scene's device, particles,
+    /// material, cavity or structure differ from the calibration's.
+    #[arg(long, requires = "scene")]
+    allow_other_device: bool,
     #[command(flatten)]
     excitation: ExcitationArgs,
     /// How σ is evaluated.
@@ -410,27 +427,19 @@ fn calibrated(
 fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
     use pidlab_model::history::GroundSpectrum;
     let (cal, pid) = calibrated(path)?;
+    let mut used_scene = None;
     let spectrum = match (&a.scene, a.s0) {
         (Some(scene), _) => {
             let (loaded, valid) = crate::run_cmd::load(scene, &[], false)?;
-            let dev = valid.sim.inertance_kg();
-            if (dev / cal.meta.device.inertance_kg - 1.0).abs() > 1e-9
-                || loaded.scene.damper.count != cal.meta.device.count
-                || loaded.scene.damper.series_stiffness_n_per_m
-                    != cal.meta.device.series_stiffness_n_per_m
-            {
-                anyhow::bail!(
-                    "--scene {}: its damper (inertance {} kg, {} PIDs, k_s {:?} N/m) is not the \
-                     calibration's ({} kg, {} PIDs, k_s {:?} N/m)",
-                    scene.display(),
-                    sig(dev, 6),
-                    loaded.scene.damper.count,
-                    loaded.scene.damper.series_stiffness_n_per_m,
-                    sig(cal.meta.device.inertance_kg, 6),
-                    cal.meta.device.count,
-                    cal.meta.device.series_stiffness_n_per_m
-                );
-            }
+            crate::calibrate_cmd::same_device(
+                &cal,
+                path,
+                &loaded,
+                &valid,
+                pidlab_calibrate::compatible::Aspects::ALL,
+                a.allow_other_device,
+            )?;
+            used_scene = Some((loaded.scene.name.clone(), loaded.hash()));
             pidlab_calibrate::linearise::scene_spectrum(&loaded, &valid).ok_or_else(|| {
                 anyhow::anyhow!(
                     "--scene {}: excitation.kind is not \"white-noise\" or \"kanai-tajimi\" (a \
@@ -462,16 +471,22 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
         #[derive(Serialize)]
         struct Out<'a> {
             calibration: String,
-            scene: &'a str,
-            scene_hash: &'a str,
+            /// The calibration's scene.
+            calibration_scene: &'a str,
+            calibration_scene_hash: &'a str,
+            /// The --scene whose spectrum was used (null with --s0).
+            scene: Option<&'a str>,
+            scene_hash: Option<&'a str>,
             spectrum: pidlab_model::history::GroundSpectrum,
             #[serde(flatten)]
             r: pidlab_calibrate::linearise::StochasticSolution,
         }
         return print_json(&Out {
             calibration: path.display().to_string(),
-            scene: &cal.meta.scene,
-            scene_hash: &cal.meta.scene_hash,
+            calibration_scene: &cal.meta.scene,
+            calibration_scene_hash: &cal.meta.scene_hash,
+            scene: used_scene.as_ref().map(|s| s.0.as_str()),
+            scene_hash: used_scene.as_ref().map(|s| s.1.as_str()),
             spectrum,
             r,
         });
@@ -511,7 +526,7 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
     println!("{t}");
     println!(
         "calibration {} of {} (hash {}); statistical equivalent linearisation (Caughey 1963) \
-         under {:?}",
+         under {}",
         path.display(),
         cal.meta.scene,
         cal.meta.scene_hash,
@@ -641,6 +656,9 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
     use pidlab_calibrate::Particles;
     use pidlab_calibrate::linearise::harmonic;
     let (cal, pid) = calibrated(path)?;
+    if transfer_outputs(a)? {
+        return Ok(());
+    }
     let Some(amp) = a.ground_amplitude_m_per_s2 else {
         anyhow::bail!(
             "--calibration needs --ground-amplitude-m-per-s2 A: the calibrated response depends on it"
@@ -748,9 +766,24 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
     Ok(())
 }
 
+/// `--csv` and `--svg` go into folders that exist, and neither overwrites the other.
+fn transfer_outputs(a: &TransferArgs) -> Result<bool> {
+    pidlab_run::OutputPaths::new()
+        .output("--csv", a.csv.as_deref())
+        .output("--svg", a.svg.as_deref())
+        .check()?;
+    Ok(crate::output::dry_run_stops(format_args!(
+        "compute {} points of the transfer function",
+        a.points
+    )))
+}
+
 fn transfer_cmd(a: TransferArgs) -> Result<()> {
     if let Some(path) = a.calibration.clone() {
         return calibrated_transfer_cmd(&a, &path);
+    }
+    if transfer_outputs(&a)? {
+        return Ok(());
     }
     let Some(params) = a.params.clone() else {
         anyhow::bail!(
@@ -866,6 +899,16 @@ pub struct MapArgs {
 }
 
 fn map_cmd(a: MapArgs) -> Result<()> {
+    pidlab_run::OutputPaths::new()
+        .folder("--out-dir", Some(&a.out_dir))
+        .check()?;
+    if crate::output::dry_run_stops(format_args!(
+        "evaluate a {0} x {0} map of gamma_U and write it into {1}",
+        a.points,
+        a.out_dir.display()
+    )) {
+        return Ok(());
+    }
     let axis = match a.figure {
         Figure::Six => ThirdAxis::Delta2 {
             delta1: a.fixed.unwrap_or(0.1),

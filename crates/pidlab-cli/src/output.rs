@@ -2,6 +2,31 @@
 
 use comfy_table::{Table, presets};
 use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// `pidlab --dry-run …`: every command checks its inputs and outputs, says what it would
+/// compute, and stops before computing.
+static DRY_RUN: AtomicBool = AtomicBool::new(false);
+
+/// Sets `--dry-run` for this process.
+pub fn set_dry_run(on: bool) {
+    DRY_RUN.store(on, Ordering::SeqCst);
+}
+
+/// Whether `--dry-run` was given.
+pub fn dry_run_enabled() -> bool {
+    DRY_RUN.load(Ordering::SeqCst)
+}
+
+/// With `--dry-run`, prints what the command would compute (every input and output was checked
+/// before this is called) and returns true: the caller returns without computing.
+pub fn dry_run_stops(what: impl std::fmt::Display) -> bool {
+    let on = DRY_RUN.load(Ordering::SeqCst);
+    if on {
+        println!("dry run: inputs and outputs checked; would {what}; nothing computed");
+    }
+    on
+}
 
 /// Turns a model error into a message that names the command-line flag (`--delta1`) rather
 /// than the API field (`delta1`).
@@ -67,3 +92,79 @@ pub fn table(header: &[&str]) -> Table {
 
 /// Formats a number with `digits` significant digits (shared with the reports).
 pub use pidlab_plot::sig;
+
+/// Progress of a long command counted in whole units (DEM runs, grid points): a bar with the
+/// count, the time spent and the time left on a terminal; on anything else (a log file, a CI
+/// job) one line per unit done, so a long command is never silent.
+pub struct Progress {
+    bar: indicatif::ProgressBar,
+    plain: Option<std::sync::Mutex<u64>>,
+    what: String,
+    len: u64,
+    start: std::time::Instant,
+}
+
+/// 42 s, 3 min 5 s, 1 h 12 min.
+pub fn duration_words(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    match s {
+        0..60 => format!("{s} s"),
+        60..3600 => format!("{} min {} s", s / 60, s % 60),
+        _ => format!("{} h {} min", s / 3600, (s % 3600) / 60),
+    }
+}
+
+impl Progress {
+    /// `len` units of `what` ("calibration points", "coupled DEM runs").
+    pub fn new(len: u64, what: &str) -> Self {
+        use std::io::IsTerminal as _;
+        let terminal = std::io::stderr().is_terminal();
+        let bar = if terminal {
+            let b = indicatif::ProgressBar::new(len);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} {msg} [{bar:40}] {pos}/{len}, {elapsed} spent, about {eta} left",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.set_message(what.to_string());
+            b.enable_steady_tick(std::time::Duration::from_millis(250));
+            b
+        } else {
+            eprintln!("{what}: 0 of {len} done");
+            indicatif::ProgressBar::hidden()
+        };
+        Self {
+            bar,
+            plain: (!terminal).then(|| std::sync::Mutex::new(0)),
+            what: what.to_string(),
+            len,
+            start: std::time::Instant::now(),
+        }
+    }
+
+    /// One more unit done.
+    pub fn inc(&self) {
+        self.bar.inc(1);
+        if let Some(m) = &self.plain
+            && let Ok(mut done) = m.lock()
+        {
+            *done += 1;
+            let spent = self.start.elapsed().as_secs_f64();
+            let left = spent / *done as f64 * self.len.saturating_sub(*done) as f64;
+            eprintln!(
+                "{}: {} of {} done, {} spent, about {} left",
+                self.what,
+                *done,
+                self.len,
+                duration_words(spent),
+                duration_words(left)
+            );
+        }
+    }
+
+    /// Clears the bar.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}

@@ -37,7 +37,26 @@ fn top_view(a: TopViewArgs) -> Result<()> {
         .input("log", &a.log)
         .output("--out", Some(&a.out))
         .check()?;
+    if crate::output::dry_run_stops(format_args!(
+        "draw {} instant(s) of {} into {}",
+        a.times_s.len(),
+        a.log.display(),
+        a.out.display()
+    )) {
+        return Ok(());
+    }
     let views = pidlab_log::check::top_views(&a.log, &a.times_s).map_err(anyhow::Error::msg)?;
+    // Each panel is the last particle message at or before its time: say so where that is far
+    // from the time asked for (beyond the log's end, or between sparse particle messages).
+    for (t, v) in a.times_s.iter().zip(&views) {
+        if (t - v.t_s).abs() > 0.05 {
+            eprintln!(
+                "note: --times-s {t}: the log's particles nearest before it are at {:.3} s; drew \
+                 those",
+                v.t_s
+            );
+        }
+    }
     let panels: Vec<pidlab_plot::TopPanel> = views
         .iter()
         .map(|v| pidlab_plot::TopPanel {

@@ -195,17 +195,22 @@ fn inputs(loaded: &LoadedScene, scene_path: &Path) -> OutputPaths {
 
 pub fn run(a: RunArgs) -> Result<()> {
     let (loaded, valid) = load(&a.scene, &a.sets, a.force)?;
-    // Before the first step: no output may name an input or another output.
+    // Before the first step: no output may name an input or another output, and every file
+    // goes into a folder that exists.
     inputs(&loaded, &a.scene)
         .output("--out", a.out.as_deref())
         .output("--summary", a.summary.as_deref())
         .output("--csv", a.csv.as_deref())
         .check()?;
+    #[cfg(feature = "live")]
+    if a.live.is_some() && a.out.is_none() {
+        anyhow::bail!("--live needs --out (the live view streams the log as it is written)");
+    }
     for w in &valid.warnings {
         eprintln!("warning: {}: {w}", a.scene.display());
     }
     let d = valid.derived;
-    if !a.quiet {
+    if !a.quiet || crate::output::dry_run_enabled() {
         let cost = pidlab_run::estimate(&valid, COST_BUDGET)
             .map_err(|e| anyhow::anyhow!("{}: {e}", a.scene.display()))?;
         eprintln!(
@@ -216,6 +221,19 @@ pub fn run(a: RunArgs) -> Result<()> {
             d.steps,
             d.particle_steps,
             human_duration(cost.wall_s)
+        );
+    }
+    if crate::output::dry_run_stops(format_args!(
+        "settle and run {} for {} s",
+        a.scene.display(),
+        valid.duration_s
+    )) {
+        return Ok(());
+    }
+    if !a.quiet && a.out.is_none() && a.summary.is_none() && a.csv.is_none() {
+        eprintln!(
+            "note: no --out, --summary or --csv: nothing is written; the summary is printed at \
+             the end"
         );
     }
 
@@ -279,16 +297,28 @@ pub fn run(a: RunArgs) -> Result<()> {
         if let Some(p) = mcap.as_ref().and_then(|m| m.written.as_ref()) {
             eprintln!("wrote {}", p.display());
         }
+        // A prescribed drive has no structure: its u is no result, and its force is the drive's.
+        let response = if loaded.scene.structure.is_some() {
+            format!(
+                "u_rms = {} m, F_rms = {} N (one PID)",
+                sig(summary.u_rms_m, 4),
+                sig(summary.force_rms_n, 4)
+            )
+        } else {
+            format!(
+                "no structure (prescribed drive); the drive's force F_rms = {} N, T_p rms = {} N m",
+                sig(summary.force_rms_n, 4),
+                sig(summary.torque_rms_n_m, 4)
+            )
+        };
         eprintln!(
-            "{}: {} at t = {:.4} s, {} steps in {:.1} s ({:.2} M particle-steps/s); u_rms = {} m, F_rms = {} N, energy closure {:.2e}",
+            "{}: {} at t = {:.4} s, {} steps in {:.1} s ({:.2} M particle-steps/s); {response}, energy closure {:.2e}",
             summary.scene,
             summary.status.as_str(),
             summary.duration_s,
             summary.steps,
             summary.wall_time_s + summary.settle_wall_time_s,
             summary.particle_steps_per_s / 1e6,
-            sig(summary.u_rms_m, 4),
-            sig(summary.force_rms_n, 4),
             summary.energy_closure_error
         );
     }

@@ -214,11 +214,23 @@ fn plan(a: PlanArgs) -> Result<()> {
 
 fn sweep_run(a: SweepRunArgs) -> Result<()> {
     let (_, plan) = load(&a.sweep)?;
+    pidlab_run::OutputPaths::new()
+        .input("sweep", &a.sweep)
+        .folder("--out", Some(&a.out))
+        .check()?;
     let selection = match (&a.shard, &a.task) {
         (Some(s), _) => Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
         (None, Some(id)) => Selection::Task(id.clone()),
         (None, None) => Selection::All,
     };
+    if crate::output::dry_run_stops(format_args!(
+        "run the sweep's {} tasks ({:?}) into {}",
+        plan.tasks.len(),
+        selection,
+        a.out.display()
+    )) {
+        return Ok(());
+    }
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -280,6 +292,18 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
 }
 
 fn collect(a: CollectArgs) -> Result<()> {
+    if !a.dir.is_dir() {
+        anyhow::bail!(
+            "{}: not a folder (the --out DIR of `pidlab sweep run`)",
+            a.dir.display()
+        );
+    }
+    if crate::output::dry_run_stops(format_args!(
+        "collect the summaries in {} into results.csv, results.arrow, timing.csv and plots",
+        a.dir.display()
+    )) {
+        return Ok(());
+    }
     let c = pidlab_sweep::collect(&a.dir).map_err(|e| anyhow::anyhow!("{e}"))?;
     if a.json {
         #[derive(serde::Serialize)]
@@ -319,8 +343,9 @@ fn collect(a: CollectArgs) -> Result<()> {
         println!("  failed {id}: {e}");
     }
     println!(
-        "wrote {} and {}",
+        "wrote {}, {} (the same table, typed, for pandas, polars or R) and {}",
         c.results_csv.display(),
+        c.results_arrow.display(),
         c.timing_csv.display()
     );
     for p in &c.plots {
@@ -335,6 +360,9 @@ fn absolute(p: &Path) -> Result<PathBuf> {
 
 fn slurm(a: SlurmArgs) -> Result<()> {
     let (_, plan) = load(&a.sweep)?;
+    pidlab_run::OutputPaths::new()
+        .folder("--out", Some(&a.out))
+        .check()?;
     if a.cpus_per_task == 0 {
         anyhow::bail!("--cpus-per-task = 0 is out of range: allowed >= 1");
     }
@@ -347,6 +375,13 @@ fn slurm(a: SlurmArgs) -> Result<()> {
         time: a.time,
         cpus_per_task: a.cpus_per_task,
     };
+    if crate::output::dry_run_stops(format_args!(
+        "write the Slurm job array ({} shards) into {}",
+        s.shards,
+        s.out.display()
+    )) {
+        return Ok(());
+    }
     let w = s.write().map_err(|e| anyhow::anyhow!("{e}"))?;
     for f in &w.files {
         println!("wrote {}", f.display());
@@ -358,6 +393,9 @@ fn slurm(a: SlurmArgs) -> Result<()> {
 
 fn k8s(a: K8sArgs) -> Result<()> {
     let (_, plan) = load(&a.sweep)?;
+    pidlab_run::OutputPaths::new()
+        .folder("--out", Some(&a.out))
+        .check()?;
     let name = a
         .sweep
         .file_name()
@@ -375,6 +413,13 @@ fn k8s(a: K8sArgs) -> Result<()> {
         cpus_per_task: a.cpus_per_task,
         name: a.name,
     };
+    if crate::output::dry_run_stops(format_args!(
+        "write the Kubernetes Indexed Job ({} shards) into {}",
+        k.shards,
+        a.out.display()
+    )) {
+        return Ok(());
+    }
     let w = k.write(&a.out).map_err(|e| anyhow::anyhow!("{e}"))?;
     for f in &w.files {
         println!("wrote {}", f.display());
@@ -395,6 +440,15 @@ pub fn settle(a: SettleArgs) -> Result<()> {
         .input("scene", &a.scene)
         .output("--out", Some(&a.out))
         .check()?;
+    if crate::output::dry_run_stops(format_args!(
+        "settle {} particles of {} for {} s and write {}",
+        valid.derived.particles,
+        a.scene.display(),
+        valid.settle_s,
+        a.out.display()
+    )) {
+        return Ok(());
+    }
     if !a.quiet {
         eprintln!(
             "settling {} particles of {} for {} s…",

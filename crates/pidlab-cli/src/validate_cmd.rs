@@ -48,7 +48,7 @@ pub struct ValidateArgs {
     /// V3 runs at once (default: one per core).
     #[arg(long, default_value_t = 0)]
     jobs: usize,
-    /// Also run the V3 grid over N seeds (the scene's seed + 0..N, each its own packing and
+    /// Also run the V3 grid over N seeds (the scene's seed and the N − 1 after it, each its own packing and
     /// bed) and report each coefficient's mean over the seeds with its interval (N ≥ 2).
     #[arg(long, value_name = "N")]
     seeds: Option<u64>,
@@ -87,7 +87,7 @@ pub fn tasks_v3(
     loaded: &LoadedScene,
     valid: &pidlab_scene::ValidScene,
     grid: &Grid,
-    bar: &indicatif::ProgressBar,
+    bar: &crate::output::Progress,
     what: &str,
     then: &str,
 ) -> Result<
@@ -97,11 +97,11 @@ pub fn tasks_v3(
     )>,
 > {
     let (selection, jobs) = shard_and_jobs(shard, jobs)?;
-    match pidlab_sweep::grid::v3(dir, loaded, valid, grid, &selection, jobs, &|| bar.inc(1))
+    match pidlab_sweep::grid::v3(dir, loaded, valid, grid, &selection, jobs, &|| bar.inc())
         .map_err(|e| anyhow::anyhow!("{e}"))?
     {
         pidlab_sweep::grid::V3::Partial { done, total } => {
-            bar.finish_and_clear();
+            bar.finish();
             eprintln!(
                 "{}: {done} of {total} {what} done in {}; {then}",
                 loaded.file,
@@ -121,21 +121,39 @@ fn load(scene: &Path, sets: &[String]) -> Result<(LoadedScene, pidlab_scene::Val
 pub fn run(a: ValidateArgs) -> Result<()> {
     let grid = Grid::new(a.frequencies_hz.clone(), a.amplitudes_m.clone(), a.cycles)?;
     let (loaded, valid) = load(&a.scene, &a.sets)?;
-    if let Some(dir) = &a.report {
-        pidlab_run::OutputPaths::new()
-            .input("scene", &a.scene)
-            .output("--report", Some(&dir.join("report.json")))
-            .check()?;
+    pidlab_run::OutputPaths::new()
+        .input("scene", &a.scene)
+        .folder("--report", a.report.as_deref())
+        .folder("--tasks", a.tasks.as_deref())
+        .check()?;
+    let seeds = match a.seeds {
+        None => None,
+        Some(n) if n >= 2 => Some(pidlab_scene::ensemble_seeds(valid.sim.seed, n)),
+        Some(n) => {
+            anyhow::bail!("--seeds = {n} is out of range: allowed >= 2 (one seed has no scatter)")
+        }
+    };
+    let budget_runs = if a.no_budget {
+        0
+    } else {
+        report::budget_runs(&valid.sim)
+    };
+    let ensemble_runs = seeds.as_ref().map_or(0, |s| s.len() * grid.len());
+    if crate::output::dry_run_stops(format_args!(
+        "make {} DEM runs ({} V3 grid points and V1/V2, {ensemble_runs} over seeds, {budget_runs} \
+         for the error budget){}",
+        grid.len() + 1 + ensemble_runs + budget_runs,
+        grid.len(),
+        a.report.as_ref().map_or(String::new(), |d| format!(
+            " and write the report into {}",
+            d.display()
+        ))
+    )) {
+        return Ok(());
     }
-    let bar = indicatif::ProgressBar::new(grid.len() as u64 + 1);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} validation [{bar:40}] {pos}/{len} runs, ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = crate::output::Progress::new(grid.len() as u64 + 1, "validation runs");
     let (report, extras) = match &a.tasks {
-        None => report::validate(&loaded, &valid, &grid, &|| bar.inc(1)).context("validation")?,
+        None => report::validate(&loaded, &valid, &grid, &|| bar.inc()).context("validation")?,
         Some(dir) => {
             let t0 = std::time::Instant::now();
             let then = format!(
@@ -157,32 +175,27 @@ pub fn run(a: ValidateArgs) -> Result<()> {
             )? {
                 None => return Ok(()),
                 Some((rows, loops)) => {
-                    report::validate_given(&loaded, &valid, &grid, rows, loops, t0, &|| bar.inc(1))
+                    report::validate_given(&loaded, &valid, &grid, rows, loops, t0, &|| bar.inc())
                         .context("validation")?
                 }
             }
         }
     };
-    bar.finish_and_clear();
+    bar.finish();
     let mut report = report;
-    if let Some(n) = a.seeds {
-        if n < 2 {
-            anyhow::bail!("--seeds = {n} is out of range: allowed >= 2 (one seed has no scatter)");
-        }
-        let seeds: Vec<u64> = (0..n).map(|k| valid.sim.seed.wrapping_add(k)).collect();
-        let bar = indicatif::ProgressBar::new(n * grid.len() as u64);
-        report.ensemble =
-            report::ensemble(&valid.sim, valid.settle_s, &grid, &seeds, &|| bar.inc(1))
-                .context("the ensemble over seeds")?;
-        bar.finish_and_clear();
+    if let Some(seeds) = &seeds {
+        let bar = crate::output::Progress::new(ensemble_runs as u64, "ensemble runs over seeds");
+        report.ensemble = report::ensemble(&valid.sim, valid.settle_s, &grid, seeds, &|| bar.inc())
+            .context("the ensemble over seeds")?;
+        bar.finish();
     }
     if !a.no_budget {
-        let bar = indicatif::ProgressBar::new(report::budget_runs(&valid.sim) as u64);
+        let bar = crate::output::Progress::new(budget_runs as u64, "error-budget runs");
         report.budget = Some(
-            report::budget(&valid.sim, valid.settle_s, &grid, &|| bar.inc(1))
+            report::budget(&valid.sim, valid.settle_s, &grid, &|| bar.inc())
                 .context("the error budget (dt/2; E = 1e8, 1e9, 1e10 Pa)")?,
         );
-        bar.finish_and_clear();
+        bar.finish();
     }
     if let Some(dir) = &a.report {
         let figures = pidlab_validate::render::write(dir, &report, &extras)
@@ -250,13 +263,17 @@ pub struct CompareArgs {
     /// Peak ground accelerations the records are scaled to, m/s².
     #[arg(long, value_delimiter = ',', default_values_t = [0.5, 1.0], requires = "records", value_parser = finite)]
     intensities_m_per_s2: Vec<f64>,
-    /// With --calibration: seeds per excitation (the scene's seed + 0..N; at least 2 for an
+    /// With --calibration: seeds per excitation (the scene's seed and the N − 1 after it; at least 2 for an
     /// interval).
     #[arg(long, default_value_t = 2, requires = "calibration")]
     seeds: u64,
     /// With --calibration: write comparison.md, comparison.json and a figure into DIR.
     #[arg(long, value_name = "DIR", requires = "calibration")]
     report: Option<PathBuf>,
+    /// With --calibration: warn instead of refusing when the scene's device, particles,
+    /// material, cavity or structure differ from the calibration's.
+    #[arg(long, requires = "calibration")]
+    allow_other_device: bool,
 }
 
 /// What `compare --calibration` was asked for.
@@ -277,6 +294,8 @@ pub struct CheckArgs<'a> {
     pub report: Option<&'a Path>,
     /// JSON on stdout.
     pub json: bool,
+    /// Warn instead of refusing a calibration of another device.
+    pub allow_other_device: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -289,6 +308,12 @@ struct CompareReport {
 
 pub fn compare(a: CompareArgs) -> Result<()> {
     let (base, _) = load(&a.scene, &a.sets)?;
+    pidlab_run::OutputPaths::new()
+        .input("scene", &a.scene)
+        .folder("--plot", a.plot.as_deref())
+        .folder("--tasks", a.tasks.as_deref())
+        .folder("--report", a.report.as_deref())
+        .check()?;
     let Some(st) = &base.scene.structure else {
         anyhow::bail!(
             "{}: compare needs a [structure] and drive.kind = \"coupled\"",
@@ -312,6 +337,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
                 seeds: a.seeds,
                 report: a.report.as_deref(),
                 json: a.json,
+                allow_other_device: a.allow_other_device,
             },
         );
     }
@@ -336,6 +362,15 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             a.sweep,
             dir.display()
         );
+        return Ok(());
+    }
+    if crate::output::dry_run_stops(format_args!(
+        "run {} coupled DEM runs ({} excitation(s), {} stepped-sine points{})",
+        1 + if a.all_excitations { 3 } else { 0 } + alphas.len() + if a.identify { 2 } else { 0 },
+        1 + if a.all_excitations { 3 } else { 0 },
+        alphas.len(),
+        if a.identify { ", 2 to identify" } else { "" }
+    )) {
         return Ok(());
     }
     let mut variants = vec![Excitation::Scene];
@@ -485,13 +520,18 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             100.0 * r.particles_effect_on_u
         );
     }
+    // |H_U| as `pidlab model transfer` gives it, |U| w^2 / A (dimensionless), beside the
+    // steady |u| over the peak |a_g| (s^2) that report.json carries.
     for p in &report.transfer {
+        let w = 2.0 * std::f64::consts::PI * p.alpha * f_s;
         println!(
-            "alpha = {:.3}: |H_U| DEM {}, linear paper {}, inertance only {}",
+            "alpha = {:.3}: |H_U| = |U| w^2/A: DEM {}, linear paper {}, inertance only {} (|U|/A: \
+             DEM {} s^2)",
             p.alpha,
+            sig(p.h_u_dem * w * w, 4),
+            sig(p.h_u_linear_paper * w * w, 4),
+            sig(p.h_u_linear_inertance_only * w * w, 4),
             sig(p.h_u_dem, 4),
-            sig(p.h_u_linear_paper, 4),
-            sig(p.h_u_linear_inertance_only, 4)
         );
     }
     Ok(())

@@ -32,6 +32,24 @@ pub enum GroundSpectrum {
     },
 }
 
+impl std::fmt::Display for GroundSpectrum {
+    /// In words and units: `white noise, S0 = 4.97e-6 m^2/s^3`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GroundSpectrum::WhiteNoise { s0 } => write!(f, "white noise, S0 = {s0:.4e} m^2/s^3"),
+            GroundSpectrum::KanaiTajimi {
+                s0,
+                ground_frequency_rad_per_s,
+                ground_damping,
+            } => write!(
+                f,
+                "Kanai-Tajimi, S0 = {s0:.4e} m^2/s^3, omega_g = {ground_frequency_rad_per_s:.4} \
+                 rad/s, xi_g = {ground_damping}"
+            ),
+        }
+    }
+}
+
 /// The controlled structure (SDOF).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Structure {

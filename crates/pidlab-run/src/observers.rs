@@ -14,21 +14,23 @@ use std::collections::BTreeMap;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Columns of the CSV, in order (docs/cli.md).
+/// Columns of the CSV, in order (docs/cli.md): each name ends with its unit (`_m`, `_m_per_s`,
+/// `_rad`, `_n`, `_j`); `contacts` is a count and `max_overlap_ratio`, `energy_closure_error`
+/// are ratios.
 pub const CSV_COLUMNS: [&str; 25] = [
-    "t",
-    "u",
-    "v",
-    "a",
-    "a_abs",
-    "xd",
-    "vd",
-    "theta",
-    "omega",
-    "force_is",
-    "torque_particles",
-    "ag",
-    "ke_particles",
+    "t_s",
+    "u_m",
+    "v_m_per_s",
+    "a_m_per_s2",
+    "a_abs_m_per_s2",
+    "xd_m",
+    "vd_m_per_s",
+    "theta_rad",
+    "omega_rad_per_s",
+    "force_is_n",
+    "torque_particles_n_m",
+    "ag_m_per_s2",
+    "ke_particles_j",
     "contacts",
     "max_overlap_ratio",
     "input_j",
@@ -42,6 +44,9 @@ pub const CSV_COLUMNS: [&str; 25] = [
     "diss_contacts_j",
     "energy_closure_error",
 ];
+
+/// The columns of [`CSV_COLUMNS`] that hold whole numbers (written without a decimal point).
+const CSV_COUNT_COLUMNS: [&str; 1] = ["contacts"];
 
 /// One CSV row of a sample, in [`CSV_COLUMNS`] order.
 pub fn csv_row(s: &Sample) -> [f64; 25] {
@@ -98,7 +103,17 @@ impl CsvSeries {
 impl Observer for CsvSeries {
     fn sample(&mut self, s: &Sample) -> Result<()> {
         if let Some(w) = self.writer.as_mut() {
-            let line: Vec<String> = csv_row(s).iter().map(|v| format!("{v:.9e}")).collect();
+            let line: Vec<String> = csv_row(s)
+                .iter()
+                .zip(CSV_COLUMNS)
+                .map(|(v, name)| {
+                    if CSV_COUNT_COLUMNS.contains(&name) {
+                        format!("{v:.0}")
+                    } else {
+                        format!("{v:.9e}")
+                    }
+                })
+                .collect();
             writeln!(w, "{}", line.join(",")).map_err(|e| io_err(&partial_path(&self.path), e))?;
         }
         Ok(())

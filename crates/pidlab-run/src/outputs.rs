@@ -1,5 +1,6 @@
 //! Output paths are checked before the first step: none may name an input (the scene, a ground
-//! record) or another output, counting the `.partial` names they are written under.
+//! record) or another output, counting the `.partial` names they are written under; a file
+//! goes into a folder that exists, a folder output is one that can be made.
 
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -12,6 +13,15 @@ pub use pidlab_log::partial_path;
 pub struct OutputPaths {
     inputs: Vec<(String, PathBuf)>,
     outputs: Vec<(String, PathBuf)>,
+    folders: Vec<(String, PathBuf)>,
+}
+
+/// The folder a file output goes into (`.` for a bare name).
+fn parent_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
 }
 
 /// An absolute, normalised form of a path that may not exist yet: the canonical parent joined
@@ -56,9 +66,55 @@ impl OutputPaths {
         self
     }
 
-    /// Refuses an output that names an input or another output (final or `.partial` name), or
-    /// an existing directory.
+    /// A folder the command writes into (`--report DIR`): made when the command writes, so
+    /// it may not exist yet, but it may not be a file, and the folder it would be made in must
+    /// be a folder.
+    pub fn folder(mut self, what: &str, path: Option<&Path>) -> Self {
+        if let Some(p) = path {
+            self.folders.push((what.to_string(), p.to_path_buf()));
+        }
+        self
+    }
+
+    /// Refuses an output that names an input or another output (final or `.partial` name), an
+    /// existing directory, or a file whose folder does not exist; and a folder output that is a
+    /// file or lies under one. Nothing is created.
     pub fn check(&self) -> Result<()> {
+        for (flag, p) in &self.folders {
+            if p.exists() && !p.is_dir() {
+                return Err(Error::Paths(format!(
+                    "{flag} {}: is a file; allowed a folder (made if missing)",
+                    p.display()
+                )));
+            }
+            // The nearest part of the path that exists must be a folder.
+            let mut at = p.as_path();
+            while !at.exists() {
+                match at.parent() {
+                    Some(q) if !q.as_os_str().is_empty() => at = q,
+                    _ => break,
+                }
+            }
+            if at.exists() && !at.is_dir() {
+                return Err(Error::Paths(format!(
+                    "{flag} {}: {} is a file, so the folder cannot be made there",
+                    p.display(),
+                    at.display()
+                )));
+            }
+        }
+        for (flag, p) in &self.outputs {
+            let dir = parent_of(p);
+            if !dir.is_dir() {
+                return Err(Error::Paths(format!(
+                    "{flag} {}: the folder {} does not exist; allowed a file in an existing \
+                     folder (make it first: mkdir -p {})",
+                    p.display(),
+                    dir.display(),
+                    dir.display()
+                )));
+            }
+        }
         let inputs: Vec<(String, PathBuf, PathBuf)> = self
             .inputs
             .iter()
@@ -155,5 +211,48 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("directory"), "{e}");
+    }
+
+    #[test]
+    fn a_file_in_a_missing_folder_is_refused_and_a_folder_output_may_be_made() {
+        let d = dir("folders");
+        let e = OutputPaths::new()
+            .output("--summary", Some(&d.join("nodir/x.json")))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--summary")
+                && e.contains("the folder")
+                && e.contains("nodir does not exist"),
+            "{e}"
+        );
+        // A bare file name goes into the working directory, which exists.
+        assert!(
+            OutputPaths::new()
+                .output("--out", Some(Path::new("x.mcap")))
+                .check()
+                .is_ok()
+        );
+        // A report folder two levels down is made when written.
+        assert!(
+            OutputPaths::new()
+                .folder("--report", Some(&d.join("a/b")))
+                .check()
+                .is_ok()
+        );
+        std::fs::write(d.join("f"), "x").unwrap();
+        let e = OutputPaths::new()
+            .folder("--report", Some(&d.join("f")))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("is a file"), "{e}");
+        let e = OutputPaths::new()
+            .folder("--report", Some(&d.join("f/sub")))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cannot be made"), "{e}");
     }
 }
