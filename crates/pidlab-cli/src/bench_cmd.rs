@@ -18,6 +18,13 @@ pub enum BenchCommand {
 
 #[derive(Debug, Args)]
 pub struct DemArgs {
+    /// Time this scene instead of the annulus benchmark (its own particles, drive, step and
+    /// settling; a coupled scene's structure and ground motion included).
+    #[arg(long, value_name = "SCENE", conflicts_with_all = ["radius_m", "export_liggghts"])]
+    scene: Option<PathBuf>,
+    /// Override a key of --scene (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "scene")]
+    sets: Vec<String>,
     /// Number of particles (the cavity grows taller above 200: 0.02 m × N/200). Ignored with
     /// --radius-m.
     #[arg(long, default_value_t = 200)]
@@ -96,10 +103,20 @@ pub fn run(c: BenchCommand) -> Result<()> {
             a.steps
         );
     }
-    let cfg = match a.radius_m {
-        Some(r) if r > 0.0 && r <= 0.004 => bench_scene::annulus_riggle_at_radius(r, a.threads),
-        Some(r) => anyhow::bail!("--radius-m = {r} is out of range: allowed (0, 0.004]"),
-        None => bench_scene::annulus_riggle(a.particles, a.threads),
+    let mut settle_s = a.settle_s;
+    let cfg = match (&a.scene, a.radius_m) {
+        (Some(path), _) => {
+            let (_, valid) = crate::run_cmd::load(path, &a.sets, false)?;
+            settle_s = valid.settle_s;
+            let mut cfg = valid.sim;
+            cfg.solver.threads = a.threads;
+            cfg
+        }
+        (None, Some(r)) if r > 0.0 && r <= 0.004 => {
+            bench_scene::annulus_riggle_at_radius(r, a.threads)
+        }
+        (None, Some(r)) => anyhow::bail!("--radius-m = {r} is out of range: allowed (0, 0.004]"),
+        (None, None) => bench_scene::annulus_riggle(a.particles, a.threads),
     };
     let particles = cfg.species.iter().map(|s| s.count).sum::<u32>();
     if crate::output::dry_run_stops(format_args!(
@@ -129,11 +146,11 @@ pub fn run(c: BenchCommand) -> Result<()> {
         None => Simulation::new(cfg).context("building the benchmark scene")?,
     };
     if let Some(dir) = &a.export_liggghts {
-        pidlab_dem::liggghts::export(dir, &sim, a.settle_s, a.steps)
+        pidlab_dem::liggghts::export(dir, &sim, settle_s, a.steps)
             .with_context(|| format!("--export-liggghts {}", dir.display()))?;
     }
     if !from_bed {
-        sim.settle(a.settle_s).context("settling")?;
+        sim.settle(settle_s).context("settling")?;
         if let Some(p) = &a.bed {
             std::fs::write(p, serde_json::to_vec(&sim.bed())?)
                 .with_context(|| format!("writing --bed {}", p.display()))?;
