@@ -153,7 +153,7 @@ class Scene3D:
         self.tf = {}  # child -> (parent, [t], [Pose])
         self.entities = []  # (t, id, frame, locked, [(Pose, r, half_h)], [(Pose, half)])
         self.particles = []  # (t, frame, [(centre, radius)])
-        self.dem_overlap = 0.0
+        self.dem_overlap = {}  # ns -> the DEM's largest overlap ratio at that step
 
     def add_tf(self, t, ns):
         parent, times, poses = self.tf.setdefault(t.child_frame_id, (t.parent_frame_id, [], []))
@@ -205,9 +205,13 @@ class Scene3D:
         self.particles.append((ns, obj.frame_id, pts))
 
     def worst_reach(self):
-        """(the deepest reach of a sphere through a drawn wall over its radius, where)."""
-        worst = (-math.inf, "no sphere")
+        """(the deepest reach of a sphere through a drawn wall over its radius less the DEM's
+        own overlap at the particles' step (the largest in the log where none is logged then),
+        where, the reach, the allowed overlap)."""
+        largest = max(self.dem_overlap.values(), default=0.0)
+        worst = (-math.inf, "no sphere", 0.0, 0.0)
         for ns, frame, spheres in self.particles:
+            allowed = self.dem_overlap.get(ns, largest)
             current = {}
             for e in self.entities:  # log order: the latest at or before ns, else the first
                 if e[0] <= ns or e[1] not in current:
@@ -238,8 +242,9 @@ class Scene3D:
                         else:
                             v = r - math.sqrt(sum(max(x, 0.0) ** 2 for x in d))
                         reach = max(reach, v)
-                    if reach / r > worst[0]:
-                        worst = (reach / r, f"sphere {i} at {ns * 1e-9:.4f} s in {eid}")
+                    if reach / r - allowed > worst[0]:
+                        worst = (reach / r - allowed, f"sphere {i} at {ns * 1e-9:.4f} s in {eid}",
+                                 reach / r, allowed)
         return worst
 
 
@@ -357,17 +362,17 @@ class Check:
         if e is not None:
             self.err(f"{topic}: does not match its schema: {e.message}")
         elif topic == "/damper/state" and isinstance(value.get("max_overlap_ratio"), (int, float)):
-            self.scene3d.dem_overlap = max(self.scene3d.dem_overlap, value["max_overlap_ratio"])
+            self.scene3d.dem_overlap[message.log_time] = value["max_overlap_ratio"]
 
     def geometry(self) -> None:
         if not self.scene3d.particles or not self.scene3d.entities:
             return
-        ratio, where = self.scene3d.worst_reach()
-        self.reach = (ratio, self.scene3d.dem_overlap)
+        excess, where, ratio, allowed = self.scene3d.worst_reach()
+        self.reach = (ratio, allowed)
         # 1e-5 R: the f32 rounding of a point cloud's coordinates (~0.1 m x 2^-24 against R ~ mm).
-        if ratio > self.scene3d.dem_overlap + 1e-5:
+        if excess > 1e-5:
             self.err(f"a sphere reaches {ratio:.3e} R through a drawn wall ({where}), beyond the "
-                     f"DEM's own largest overlap {self.scene3d.dem_overlap:.3e} R")
+                     f"DEM's own overlap at that step, {allowed:.3e} R")
 
     def linear(self, f, st) -> None:
         f.seek(0)
@@ -438,8 +443,9 @@ def main(argv=None) -> int:
             n = sum(r["messages"].values())
             reach = ""
             if r["max_reach_ratio"] is not None:
-                reach = (f"; deepest drawn reach through a wall {r['max_reach_ratio']:.4f} R, "
-                         f"the DEM's own overlap {r['dem_overlap_ratio']:.4f} R")
+                reach = (f"; the sphere furthest beyond its step's own overlap reaches "
+                         f"{r['max_reach_ratio']:.4f} R through a drawn wall, the DEM's overlap "
+                         f"then {r['dem_overlap_ratio']:.4f} R")
             print(f"{r['file']}: {'OK' if r['ok'] else 'FAILED'} ({n} messages, "
                   f"{len(r['messages'])} topics{reach})")
             for e in r["errors"]:

@@ -259,7 +259,13 @@ impl<'a> Runner<'a> {
         let n_particles = self.sim.particle_count();
         let out = &self.scene.scene.output;
         let every = ((1.0 / (out.rate_hz * dt)).round() as u64).max(1);
-        let every_p = ((1.0 / (out.particles_rate_hz * dt)).round() as u64).max(1);
+        // The particles are taken on scalar samples (a whole number of them apart, at least
+        // one): each drawn bed has the sample of its own step beside it, with the largest
+        // overlap the DEM computed from those very positions.
+        let every_p = {
+            let raw = (1.0 / (out.particles_rate_hz * dt)).round().max(1.0);
+            ((raw / every as f64).round() as u64).max(1) * every
+        };
         let steps_total = self.steps();
         let stopped =
             |s: &Option<Arc<AtomicBool>>| s.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));

@@ -237,9 +237,9 @@ pub(crate) struct Drawing {
     tf: BTreeMap<String, (String, Vec<(u64, Rigid)>)>,
     pub(crate) entities: Vec<Entity>,
     pub(crate) particles: Vec<Particles>,
-    /// The DEM's own largest overlap ratio (overlap over the smaller radius) over the log, from
-    /// `/damper/state.max_overlap_ratio`.
-    dem_overlap_ratio: Option<f64>,
+    /// The DEM's own largest overlap ratio (overlap over the smaller radius) at each time
+    /// `/damper/state` gives one (`max_overlap_ratio`). ns → ratio.
+    dem_overlap: BTreeMap<u64, f64>,
 }
 
 impl Drawing {
@@ -347,12 +347,12 @@ impl Drawing {
     }
 
     /// A `/damper/state` message: the DEM's largest overlap at that instant.
-    pub(crate) fn damper_state(&mut self, v: &serde_json::Value) {
+    pub(crate) fn damper_state(&mut self, v: &serde_json::Value, ns: u64) {
         if let Some(r) = v
             .get("max_overlap_ratio")
             .and_then(serde_json::Value::as_f64)
         {
-            self.dem_overlap_ratio = Some(self.dem_overlap_ratio.map_or(r, |m: f64| m.max(r)));
+            self.dem_overlap.insert(ns, r);
         }
     }
 
@@ -408,14 +408,18 @@ impl Drawing {
 
     /// Places every sphere through /tf at its time and measures how far it reaches through any
     /// drawn wall. A log fails where one reaches further than the DEM's own largest overlap
-    /// (`/damper/state.max_overlap_ratio`, 0 without it) allows, plus the rounding of what was
-    /// logged: 1e-9 of the radius, and f32's 2^-23 of the coordinates for a point cloud.
+    /// allows, plus the rounding of what was logged (1e-9 of the radius, and f32's 2^-23 of the
+    /// coordinates for a point cloud): the overlap of the particles' own step where
+    /// `/damper/state` has it (pidlab takes the particles on scalar samples), else the largest
+    /// in the log, else none.
     pub(crate) fn finish(&self, report: &mut CheckReport) {
-        let allowed = self.dem_overlap_ratio.unwrap_or(0.0);
+        let largest = self.dem_overlap.values().copied().fold(0.0, f64::max);
+        let allowed_at = |ns: u64| self.dem_overlap.get(&ns).copied().unwrap_or(largest);
         let (mut over, mut checked) = (0u64, 0u64);
         let mut worst = Worst::default();
         let mut first_over: Option<String> = None;
         for (k, p) in self.particles.iter().enumerate() {
+            let allowed = allowed_at(p.ns);
             for e in self.entities_at(p.ns) {
                 let local = self.in_entity_frame(k, e);
                 for (i, (c, r)) in local.iter().zip(&p.radii).enumerate() {
@@ -452,13 +456,13 @@ impl Drawing {
         }
         report.particles_checked = checked;
         report.max_reach_ratio = worst.ratio;
-        report.dem_overlap_ratio = allowed;
+        report.dem_overlap_ratio = largest;
         if over > 0 {
             report.errors.push(format!(
                 "{over} sphere placements reach through a wall as the 3D panel draws them further \
-                 than the DEM's own largest overlap ({allowed:.3e} R): the first {}; the worst {} \
-                 (are the particles logged in the frame the DEM computes them in, and the \
-                 geometry frame-locked to the frame it turns with?)",
+                 than the DEM's own overlap at their step (at most {largest:.3e} R in the log): \
+                 the first {}; the worst {} (are the particles logged in the frame the DEM \
+                 computes them in, and the geometry frame-locked to the frame it turns with?)",
                 first_over.unwrap_or_default(),
                 worst.text
             ));

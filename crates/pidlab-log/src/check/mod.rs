@@ -99,8 +99,8 @@ pub struct CheckReport {
     pub particles_checked: u64,
     /// The deepest reach of a sphere through a drawn wall, over its radius (≤ 0: none touches).
     pub max_reach_ratio: f64,
-    /// The DEM's own largest overlap over the smaller radius in the log (`/damper/state`), the
-    /// most a drawn sphere may reach through a wall.
+    /// The DEM's own largest overlap over the smaller radius in the log (`/damper/state`); a
+    /// drawn sphere may reach through a wall by at most the overlap of its own step.
     pub dem_overlap_ratio: f64,
     /// Problems that make the log wrong or unreadable in Foxglove.
     pub errors: Vec<String>,
@@ -506,7 +506,7 @@ fn check_bytes(bytes: &[u8], req: &Requirements, report: &mut CheckReport) {
                     Ok(value) => match v.iter_errors(&value).next() {
                         None => {
                             if topic == "/damper/state" {
-                                drawing.damper_state(&value);
+                                drawing.damper_state(&value, m.log_time);
                             }
                             true
                         }
