@@ -81,7 +81,7 @@ fn bench_dem_reports_stages_and_memory_per_particle() {
         "candidates_s",
         "contacts_s",
         "drive_audit_s",
-        "rapier_s",
+        "integrate_s",
     ]
     .iter()
     .map(|k| st[k].as_f64().unwrap())

@@ -195,7 +195,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
         ("candidates", st.candidates_s),
         ("contacts", st.contacts_s),
         ("drive, audit", st.drive_audit_s),
-        ("rapier", st.rapier_s),
+        ("integrate", st.integrate_s),
     ] {
         println!(
             "  {name:<14} {:>9.2} {:>6.1} %",

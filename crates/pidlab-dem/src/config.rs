@@ -298,6 +298,20 @@ impl Threads {
     }
 }
 
+/// What holds and integrates the particles (docs/dem.md, "Who integrates the particles").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ParticleHost {
+    /// pidlab's own flat arrays and symplectic Euler (the default): rapier keeps the device's
+    /// rigid bodies (the flywheel) only.
+    #[default]
+    Arrays,
+    /// One rapier dynamic body per particle, integrated by rapier's pipeline (one solver
+    /// iteration: symplectic Euler): the original design, kept as the independent check of
+    /// the arrays' integrator.
+    Rapier,
+}
+
 /// Solver settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SolverConfig {
@@ -307,6 +321,9 @@ pub struct SolverConfig {
     pub max_overlap_ratio: f64,
     /// Threads of the contact loop (results are bit-identical whatever the count).
     pub threads: Threads,
+    /// What holds and integrates the particles.
+    #[serde(default)]
+    pub particles: ParticleHost,
     /// Largest impact speed the auto step must resolve; `None` = estimated from the drive. m/s.
     pub impact_speed_m_per_s: Option<f64>,
 }
@@ -319,6 +336,7 @@ impl Default for SolverConfig {
             },
             max_overlap_ratio: 0.05,
             threads: Threads::Auto,
+            particles: ParticleHost::Arrays,
             impact_speed_m_per_s: None,
         }
     }

@@ -1,8 +1,11 @@
 //! Discrete-element simulation of the particle-inertial damper (docs/dem.md).
 //!
-//! rapier3d-f64 hosts the bodies, the integration (symplectic Euler) and the broad phase; this
-//! crate owns the contact law and its history ([`contact`]), the analytic cavity walls
-//! ([`cavity`]), the torque on the flywheel and the structure/screw equations ([`Simulation`]).
+//! The particles live in this crate's flat arrays and are integrated here (symplectic Euler);
+//! rapier3d-f64 hosts the device's rigid bodies (the flywheel), and can host the particles
+//! too (`solver.particles = "rapier"`, the independent check of the arrays' integrator). This
+//! crate owns the candidate list, the contact law and its history ([`contact`]), the analytic
+//! cavity walls ([`cavity`]), the torque on the flywheel and the structure/screw equations
+//! ([`Simulation`]).
 //! SI units throughout; world frame z up, the flywheel turns about z.
 #![warn(missing_docs)]
 
@@ -20,7 +23,7 @@ pub mod timestep;
 
 pub use config::{
     CavityConfig, Drive, GroundAcceleration, Housing, HousingMount, InitialParticle, Material,
-    Placement, SimConfig, SolverConfig, Species, Threads, TimeStep,
+    ParticleHost, Placement, SimConfig, SolverConfig, Species, Threads, TimeStep,
 };
 pub use energy::EnergyTerms;
 pub use error::{Error, Result};

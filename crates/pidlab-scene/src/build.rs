@@ -212,6 +212,10 @@ impl Scene {
                     (None, Some(false)) => Threads::Fixed(1),
                     _ => Threads::Auto,
                 },
+                particles: match self.solver.particles {
+                    crate::ParticlesHostKind::Arrays => pidlab_dem::ParticleHost::Arrays,
+                    crate::ParticlesHostKind::Rapier => pidlab_dem::ParticleHost::Rapier,
+                },
                 impact_speed_m_per_s: None,
             },
         })

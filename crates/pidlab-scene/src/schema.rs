@@ -467,6 +467,20 @@ pub struct SolverSec {
     /// Older spelling: `true` = `threads = "auto"`, `false` = `threads = 1`.
     #[serde(default)]
     pub parallel: Option<bool>,
+    /// What holds and integrates the particles: `"arrays"` (default) or `"rapier"`.
+    #[serde(default)]
+    pub particles: ParticlesHostKind,
+}
+
+/// `solver.particles`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ParticlesHostKind {
+    /// pidlab's flat arrays and integrator.
+    #[default]
+    Arrays,
+    /// One rapier body per particle, integrated by rapier.
+    Rapier,
 }
 
 /// `solver.threads`: `"auto"` or a count.
@@ -497,6 +511,7 @@ impl Default for SolverSec {
             max_overlap_ratio: default_overlap(),
             threads: None,
             parallel: None,
+            particles: ParticlesHostKind::Arrays,
         }
     }
 }

@@ -90,22 +90,16 @@ fn unpack(v: &[f64; 8]) -> History {
 impl Simulation {
     /// The bed as it stands (call after [`Simulation::settle`]).
     pub fn bed(&self) -> Bed {
-        let fly = self.flywheel;
         let particles = self
-            .world
-            .bodies
-            .iter()
-            .filter(|(h, _)| *h != fly)
+            .held_state()
+            .into_iter()
             .zip(&self.species)
-            .map(|((_, b), &species)| {
-                let q = b.rotation();
-                BedParticle {
-                    species,
-                    position_m: b.translation().to_array(),
-                    velocity_m_per_s: b.linvel().to_array(),
-                    angular_velocity_rad_per_s: b.angvel().to_array(),
-                    orientation: [q.x, q.y, q.z, q.w],
-                }
+            .map(|((p, v, w, q), &species)| BedParticle {
+                species,
+                position_m: p.to_array(),
+                velocity_m_per_s: v.to_array(),
+                angular_velocity_rad_per_s: w.to_array(),
+                orientation: [q.x, q.y, q.z, q.w],
             })
             .collect();
         let pair_history = self
@@ -171,11 +165,11 @@ impl Simulation {
         };
         let mut sim = Simulation::new(cfg)?;
         let n = sim.radius.len();
-        let fly = sim.flywheel;
-        let particles = sim.world.bodies.iter_mut().filter(|(h, _)| *h != fly);
-        for ((_, b), p) in particles.zip(&bed.particles) {
+        // rapier keeps orientations (its world inertia of a sphere is rotated with them); the
+        // arrays keep none.
+        for (h, p) in sim.handles.iter().zip(&bed.particles) {
             let [x, y, z, w] = p.orientation;
-            b.set_rotation(DQuat::from_xyzw(x, y, z, w), false);
+            sim.world.bodies[*h].set_rotation(DQuat::from_xyzw(x, y, z, w), false);
         }
         sim.pw_hist.iter_mut().for_each(Vec::clear);
         // The bed's pairs and histories become the candidate list, marked stale: the next

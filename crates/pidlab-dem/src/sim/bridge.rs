@@ -1,6 +1,16 @@
-//! The rapier bridge: building the world, reading the state back, integrating one step.
+//! Who holds and integrates the particles (docs/dem.md, "Who integrates the particles"):
+//! pidlab's flat arrays and symplectic Euler ([`ParticleHost::Arrays`], the default), or one
+//! rapier body per particle integrated by rapier's pipeline ([`ParticleHost::Rapier`], the
+//! original design and the independent check). rapier's world holds the device's rigid bodies
+//! in either case: the kinematic flywheel.
+//!
+//! Either host keeps the same contract with the step: at the start of a step `read_state`
+//! makes `pos`, `vel`, `omg` the state at t (the sample's instant, which `particles()` reads
+//! until the next step), and `integrate` takes the forces and torques of t to the state at
+//! t + dt, which the host holds apart (rapier's bodies, or the arrays' `next_*`) until then.
 
 use super::Simulation;
+use crate::config::ParticleHost;
 use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
 
@@ -8,12 +18,15 @@ pub(super) fn quat_z(theta: f64) -> DQuat {
     DQuat::from_rotation_z(theta)
 }
 
-/// The rapier world of one damper: a kinematic (position-based) flywheel and one dynamic body
-/// per particle, with no collider (the contact law and the candidate list are ours, so rapier's
-/// broad phase would only cost: it was a fifth of the step on a 4000-particle bed); settings as measured on rapier 0.36 (docs/dem.md): `length_unit` ≈ the smallest
-/// radius (capped at `length_cap_m`), no velocity cap, no CCD, one solver iteration (exactly
-/// symplectic Euler), no contact recycling or clustering, gravity applied with our forces.
+/// The rapier world of one damper: a kinematic (position-based) flywheel and, for the rapier
+/// host, one dynamic body per particle, with no collider (the contact law and the candidate
+/// list are ours, so rapier's broad phase would only cost: it was a fifth of the step on a
+/// 4000-particle bed); settings as measured on rapier 0.36 (docs/dem.md): `length_unit` ≈ the
+/// smallest radius (capped at `length_cap_m`), no velocity cap, no CCD, one solver iteration
+/// (exactly symplectic Euler), no contact recycling or clustering, gravity applied with our
+/// forces.
 pub(super) fn build_world(
+    host: ParticleHost,
     dt_s: f64,
     length_cap_m: f64,
     radius: &[f64],
@@ -38,6 +51,9 @@ pub(super) fn build_world(
             .can_sleep(false)
             .build(),
     );
+    if host == ParticleHost::Arrays {
+        return (world, flywheel, Vec::new());
+    }
     let mut handles = Vec::with_capacity(n);
     for i in 0..n {
         let body = RigidBodyBuilder::dynamic()
@@ -71,24 +87,70 @@ pub(super) fn build_world(
 }
 
 impl Simulation {
-    /// Reads positions, velocities and spins back from rapier's bodies.
+    /// Makes `pos`, `vel`, `omg` the current state: the arrays take the step's results
+    /// (a swap, no copy), or they are read back from rapier's bodies.
     ///
-    /// The bodies are walked in rapier's arena order, which is the particles' id order (they
+    /// rapier's bodies are walked in its arena order, which is the particles' id order (they
     /// were inserted in that order into a fresh world, after the flywheel; `build_world` checks
     /// it): a handle lookup per body was a twentieth of the step.
     pub(super) fn read_state(&mut self) {
-        let fly = self.flywheel;
-        let particles = self.world.bodies.iter().filter(|(h, _)| *h != fly);
-        for (i, (_, b)) in particles.enumerate() {
-            self.pos[i] = b.translation();
-            self.vel[i] = b.linvel();
-            self.omg[i] = b.angvel();
+        match self.cfg.solver.particles {
+            ParticleHost::Arrays => {
+                if self.next_fresh {
+                    std::mem::swap(&mut self.pos, &mut self.next_pos);
+                    std::mem::swap(&mut self.vel, &mut self.next_vel);
+                    std::mem::swap(&mut self.omg, &mut self.next_omg);
+                    self.next_fresh = false;
+                }
+            }
+            ParticleHost::Rapier => {
+                let fly = self.flywheel;
+                let particles = self.world.bodies.iter().filter(|(h, _)| *h != fly);
+                for (i, (_, b)) in particles.enumerate() {
+                    self.pos[i] = b.translation();
+                    self.vel[i] = b.linvel();
+                    self.omg[i] = b.angvel();
+                }
+            }
+        }
+    }
+
+    /// Takes this step's forces and torques to the state at t + dt, and the flywheel to the
+    /// new θ.
+    pub(super) fn integrate(&mut self) {
+        match self.cfg.solver.particles {
+            ParticleHost::Arrays => self.integrate_arrays(),
+            ParticleHost::Rapier => self.integrate_rapier(),
+        }
+    }
+
+    /// Symplectic Euler on the arrays, with rapier's arithmetic for the translation (its
+    /// velocity increment `F * (1/m) * dt`, then `x + v dt`; docs/dem.md): v_{n+1} = v_n +
+    /// (F_n/m) dt, x_{n+1} = x_n + v_{n+1} dt, ω_{n+1} = ω_n + (T_n/I) dt. A sphere's
+    /// orientation enters nothing, so it is not kept.
+    fn integrate_arrays(&mut self) {
+        let dt = self.derived.dt_s;
+        let n = self.radius.len();
+        self.next_pos.resize(n, DVec3::ZERO);
+        self.next_vel.resize(n, DVec3::ZERO);
+        self.next_omg.resize(n, DVec3::ZERO);
+        for i in 0..n {
+            let v = self.vel[i] + self.force[i] * DVec3::splat(self.inv_mass[i]) * dt;
+            self.next_vel[i] = v;
+            self.next_omg[i] = self.omg[i] + self.torque[i] * self.inv_inertia[i] * dt;
+            self.next_pos[i] = self.pos[i] + v * dt;
+        }
+        self.next_fresh = true;
+        // The flywheel is kinematic: its pose is θ, set directly (nothing in the world to step).
+        let theta = self.theta;
+        if let Some(b) = self.world.bodies.get_mut(self.flywheel) {
+            b.set_rotation(quat_z(theta), false);
         }
     }
 
     /// Hands this step's forces and torques to rapier, moves the kinematic flywheel to the new
     /// θ and lets rapier integrate one step (symplectic Euler with one solver iteration).
-    pub(super) fn integrate(&mut self) {
+    fn integrate_rapier(&mut self) {
         let fly = self.flywheel;
         let theta = self.theta;
         let mut i = 0;
@@ -106,5 +168,30 @@ impl Simulation {
             i += 1;
         }
         self.world.step();
+    }
+
+    /// The state the host holds now (after the last step: t + dt), particle i: position,
+    /// velocity, spin and orientation (identity on the arrays, which keep none).
+    pub(super) fn held_state(&self) -> Vec<(DVec3, DVec3, DVec3, DQuat)> {
+        match self.cfg.solver.particles {
+            ParticleHost::Arrays => {
+                let (p, v, w) = if self.next_fresh {
+                    (&self.next_pos, &self.next_vel, &self.next_omg)
+                } else {
+                    (&self.pos, &self.vel, &self.omg)
+                };
+                (0..self.radius.len())
+                    .map(|i| (p[i], v[i], w[i], DQuat::IDENTITY))
+                    .collect()
+            }
+            ParticleHost::Rapier => self
+                .handles
+                .iter()
+                .map(|h| {
+                    let b = &self.world.bodies[*h];
+                    (b.translation(), b.linvel(), b.angvel(), *b.rotation())
+                })
+                .collect(),
+        }
     }
 }

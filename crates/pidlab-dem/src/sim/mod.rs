@@ -1,16 +1,17 @@
-//! The stepping loop. rapier owns the bodies and the integration (`PhysicsPipeline::step` with
-//! one solver iteration = symplectic Euler); this module owns the overlaps (recomputed from
-//! current positions), the candidate list, the contact law and its history, the analytic walls,
-//! the torque on the flywheel and the structure/screw equations, integrated with the same
-//! scheme (docs/dem.md §5).
+//! The stepping loop. The particles live in flat arrays and are integrated here (symplectic
+//! Euler), or, as an independent check, by rapier's pipeline (one body each, one solver
+//! iteration: the same scheme); rapier's world holds the flywheel either way. This module owns
+//! the overlaps (recomputed from current positions), the candidate list, the contact law and
+//! its history, the analytic walls, the torque on the flywheel and the structure/screw
+//! equations, integrated with the same scheme (docs/dem.md §5).
 //!
 //! Candidate pairs: the particles have no rapier colliders (rapier's broad and narrow phase were
 //! a fifth to a half of the step for pairs the contact law recomputes anyway); a Verlet list
 //! comes from a BVH of the particles built at each rebuild, rebuilt only when a particle has
 //! moved by half the skin since the last one (no pair outside the list can touch before then).
 //!
-//! Files by stage, as rapier splits its pipeline: [`bridge`] (the rapier world, reading the
-//! state back, integrating), [`candidates`] (the Verlet list), [`forces`] (the contact loop and
+//! Files by stage, as rapier splits its pipeline: [`bridge`] (the particles' host: the arrays
+//! or rapier's world; reading the state, integrating), [`candidates`] (the Verlet list), [`forces`] (the contact loop and
 //! the analytic walls), [`drive`] (prescribed kinematics and the coupled structure/screw
 //! update), [`audit`] (the energy terms), [`derive`] (contact properties, time step) and
 //! [`sample`] (what a step reports).
@@ -105,10 +106,19 @@ pub struct Simulation {
     species: Vec<u16>,
     pp_props: Vec<PairProps>, // species × species
     pw_props: Vec<PairProps>, // per species
-    // Cached state at the current step.
+    /// 1/m and 1/I of each particle (the arrays' integrator).
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
+    // The state at the current step (t).
     pos: Vec<DVec3>,
     vel: Vec<DVec3>,
     omg: Vec<DVec3>,
+    /// The arrays host's state at t + dt, written by the step and taken at the next one.
+    next_pos: Vec<DVec3>,
+    next_vel: Vec<DVec3>,
+    next_omg: Vec<DVec3>,
+    /// `next_*` hold a state not yet taken.
+    next_fresh: bool,
     force: Vec<DVec3>,
     torque: Vec<DVec3>,
     pairs: Vec<(u32, u32)>,
@@ -239,6 +249,7 @@ impl Simulation {
 
         // rapier world (settings measured on rapier 0.36: docs/dem.md, "What rapier does").
         let (world, flywheel, handles) = build_world(
+            cfg.solver.particles,
             derived.dt_s,
             0.1 * cfg.cavity.height_m,
             &radius,
@@ -261,6 +272,8 @@ impl Simulation {
         } else {
             None
         };
+        let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
+        let inv_inertia = inertia.iter().map(|i| 1.0 / i).collect();
         let mut sim = Self {
             derived,
             world,
@@ -274,9 +287,15 @@ impl Simulation {
             species,
             pp_props,
             pw_props,
+            inv_mass,
+            inv_inertia,
             pos: positions,
             vel: velocities,
             omg: spins,
+            next_pos: Vec::new(),
+            next_vel: Vec::new(),
+            next_omg: Vec::new(),
+            next_fresh: false,
             force: vec![DVec3::ZERO; n],
             torque: vec![DVec3::ZERO; n],
             pairs: Vec::new(),
@@ -548,9 +567,9 @@ impl Simulation {
         self.energy = e;
         lap(self, &mut clock, |s| &mut s.drive_audit_s);
 
-        // Hand the forces to rapier and integrate.
+        // The host integrates: the arrays, or rapier's pipeline.
         self.integrate();
-        lap(self, &mut clock, |s| &mut s.rapier_s);
+        lap(self, &mut clock, |s| &mut s.integrate_s);
         if let Some(st) = self.stages.as_mut() {
             st.steps += 1;
         }
@@ -596,9 +615,8 @@ impl Simulation {
                 h = h.wrapping_mul(0x0000_0100_0000_01b3);
             }
         };
-        for h_body in &self.handles {
-            let b = &self.world.bodies[*h_body];
-            for v in [b.translation(), b.linvel(), b.angvel()] {
+        for (p, v, w, _) in self.held_state() {
+            for v in [p, v, w] {
                 eat(v.x);
                 eat(v.y);
                 eat(v.z);

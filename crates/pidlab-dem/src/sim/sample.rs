@@ -89,8 +89,8 @@ pub struct ParticleState {
 pub struct StageTimes {
     /// Steps timed.
     pub steps: u64,
-    /// Reading positions, velocities and spins back from rapier's bodies, and the finiteness
-    /// check. s.
+    /// Taking the state of t from the host (the arrays' swap, or reading rapier's bodies), and
+    /// the finiteness check. s.
     pub read_state_s: f64,
     /// The candidate list: the staleness test and the rebuilds (BVH, pairs, adjacency). s.
     pub candidates_s: f64,
@@ -98,13 +98,19 @@ pub struct StageTimes {
     pub contacts_s: f64,
     /// The drive (prescribed or coupled) and the energy audit. s.
     pub drive_audit_s: f64,
-    /// rapier: handing the forces to the bodies and `PhysicsPipeline::step`. s.
-    pub rapier_s: f64,
+    /// Integration by the particles' host: the arrays' symplectic Euler, or handing the forces
+    /// to rapier's bodies and `PhysicsPipeline::step`. s.
+    #[serde(alias = "rapier_s")]
+    pub integrate_s: f64,
 }
 
 impl StageTimes {
     /// Total of the stages. s.
     pub fn total_s(&self) -> f64 {
-        self.read_state_s + self.candidates_s + self.contacts_s + self.drive_audit_s + self.rapier_s
+        self.read_state_s
+            + self.candidates_s
+            + self.contacts_s
+            + self.drive_audit_s
+            + self.integrate_s
     }
 }
