@@ -152,11 +152,7 @@ pub fn scene(c: SceneCommand) -> Result<()> {
         ("particles", d.particles.to_string(), "-"),
         ("steps (settling + run)", format!("{:.0}", d.steps), "-"),
         ("particle-steps", format!("{:.3e}", d.particle_steps), "-"),
-        (
-            "estimated wall time here (at least)",
-            human_duration(cost.wall_s),
-            "",
-        ),
+        ("estimated wall time here", human_duration(cost.wall_s), ""),
     ] {
         t.add_row(vec![k.to_string(), v, u.to_string()]);
     }
@@ -214,7 +210,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         let cost = pidlab_run::estimate(&valid, COST_BUDGET)
             .map_err(|e| anyhow::anyhow!("{}: {e}", a.scene.display()))?;
         eprintln!(
-            "{}: {} particles, dt = {:.3e} s, {:.0} steps ({:.3e} particle-steps), at least {} here",
+            "{}: {} particles, dt = {:.3e} s, {:.0} steps ({:.3e} particle-steps), about {} here",
             a.scene.display(),
             d.particles,
             d.dt_s,

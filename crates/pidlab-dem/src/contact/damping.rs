@@ -7,31 +7,23 @@ use super::{DampingLaw, NormalLaw, PairProps, RestitutionVariant};
 /// Damping coefficients of one contact at its current stiffness.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Coefficients {
-    /// Normal dashpot c_n (F_d = c_n δ̇). N s/m.
+    /// Normal dashpot c_n (F_d = c_n δ̇). N s/m. The tangential dashpot has the same form with
+    /// S_t for S_n (`tangential::mindlin`).
     pub normal_n_s_per_m: f64,
-    /// Factor f of the tangential dashpot γ_t = f √(S_t m*).
-    pub tangential_factor: f64,
 }
 
-/// c_n and the tangential factor: restitution-based −2√(5/6) β √(S_n m*) (Hertz) or
-/// −2 β √(k m*) (linear, exact restitution for a spring–dashpot); the paper's 2ζ√(m* S_n).
+/// c_n: restitution-based −2√(5/6) β √(S_n m*) (Hertz) or −2 β √(k m*) (linear, exact
+/// restitution for a spring–dashpot); the paper's 2ζ√(m* S_n).
 pub fn coefficients(law: &DampingLaw, normal: &NormalLaw, p: &PairProps, s_n: f64) -> Coefficients {
-    match *law {
-        DampingLaw::Restitution { .. } => {
-            let f = if matches!(normal, NormalLaw::Linear { .. }) {
-                2.0
-            } else {
-                2.0 * (5.0f64 / 6.0).sqrt()
-            };
-            Coefficients {
-                normal_n_s_per_m: -f * p.beta * (s_n * p.m_star).sqrt(),
-                tangential_factor: -f * p.beta,
-            }
+    let f = match *law {
+        DampingLaw::Restitution { .. } if matches!(normal, NormalLaw::Linear { .. }) => {
+            -2.0 * p.beta
         }
-        DampingLaw::Paper { damping_ratio } => Coefficients {
-            normal_n_s_per_m: 2.0 * damping_ratio * (p.m_star * s_n).sqrt(),
-            tangential_factor: 2.0 * damping_ratio,
-        },
+        DampingLaw::Restitution { .. } => -2.0 * (5.0f64 / 6.0).sqrt() * p.beta,
+        DampingLaw::Paper { damping_ratio } => 2.0 * damping_ratio,
+    };
+    Coefficients {
+        normal_n_s_per_m: f * (s_n * p.m_star).sqrt(),
     }
 }
 

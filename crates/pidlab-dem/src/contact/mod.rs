@@ -105,9 +105,43 @@ pub struct PairProps {
     pub i_star: f64,
     /// β of the restitution damping (≤ 0), already recalibrated for the clipped variant.
     pub beta: f64,
+    /// The pair's constants of the contact law, computed once ([`PairProps::new`]).
+    pub k: PairConstants,
+}
+
+/// What the contact law computes once per pair rather than at every contact.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PairConstants {
+    /// k_H = (4/3) E* √R* of F = k_H δ^{3/2} (Hertz, Eq. 17). N/m^1.5.
+    pub hertz_n_per_m1_5: f64,
+    /// S_t / S_n = 4 G*/E*: the Mindlin tangential stiffness over the normal tangent stiffness
+    /// (Hertz: 8 G* √(R* δ) over 2 E* √(R* δ); the same ratio for the linear law).
+    pub tangential_ratio: f64,
+    /// √(S_t / S_n): the tangential dashpot over the normal one.
+    pub sqrt_tangential_ratio: f64,
 }
 
 impl PairProps {
+    /// A pair's properties and its constants of the contact law.
+    pub fn new(e_star: f64, g_star: f64, r_star: f64, m_star: f64, i_star: f64, beta: f64) -> Self {
+        let tangential_ratio = 4.0 * g_star / e_star;
+        Self {
+            e_star,
+            g_star,
+            r_star,
+            m_star,
+            i_star,
+            beta,
+            k: PairConstants {
+                hertz_n_per_m1_5: pidlab_model::device::hertz_coefficient_n_per_m1_5(
+                    e_star, r_star,
+                ),
+                tangential_ratio,
+                sqrt_tangential_ratio: tangential_ratio.sqrt(),
+            },
+        }
+    }
+
     /// 1/E* = (1−ν_i²)/E_i + (1−ν_j²)/E_j ; 1/G* = 2(2−ν_i)(1+ν_i)/E_i + 2(2−ν_j)(1+ν_j)/E_j.
     pub fn moduli(e_i: f64, nu_i: f64, e_j: f64, nu_j: f64) -> (f64, f64) {
         // One definition of E* and G* for the DEM and the equivalent model.
@@ -185,11 +219,15 @@ pub struct ContactForce {
 }
 
 /// A history vector turned into the plane normal to `n`, keeping its length (the contact
-/// frame rotates between steps).
+/// frame rotates between steps): one square root, of |v|²/|p|².
 pub(crate) fn rotate_into_plane(v: DVec3, n: DVec3) -> DVec3 {
     let p = v - v.dot(n) * n;
-    let l = p.length();
-    if l > 0.0 { p * (v.length() / l) } else { p }
+    let l2 = p.length_squared();
+    if l2 > 0.0 {
+        p * (v.length_squared() / l2).sqrt()
+    } else {
+        p
+    }
 }
 
 /// Evaluates one contact. `h` is updated in place (rotate, accumulate, truncate).
@@ -220,10 +258,9 @@ pub fn evaluate(
             law,
             p,
             &el,
-            dm.tangential_factor,
+            dm.normal_n_s_per_m,
             k.v_rel - vn * n,
             n,
-            d,
             nf.total_n,
             dt,
             h,
@@ -277,14 +314,7 @@ mod tests {
             rolling_friction: 0.0,
         };
         let (e, g) = PairProps::moduli(1e8, 0.3, 1e8, 0.3);
-        let p = PairProps {
-            e_star: e,
-            g_star: g,
-            r_star: 0.004,
-            m_star: 2e-3,
-            i_star: 1e-8,
-            beta: beta_of_restitution(0.9),
-        };
+        let p = PairProps::new(e, g, 0.004, 2e-3, 1e-8, beta_of_restitution(0.9));
         let v = DVec3::new(0.5, 0.0, 0.0);
         let k = Kinematics {
             overlap_m: 1e-5,

@@ -17,12 +17,15 @@ pub struct Elastic {
 pub fn elastic(law: &NormalLaw, p: &PairProps, d: f64) -> Elastic {
     match *law {
         NormalLaw::Hertz => {
-            let kh = pidlab_model::device::hertz_coefficient_n_per_m1_5(p.e_star, p.r_star);
+            let kh = p.k.hertz_n_per_m1_5;
             let sq = d.sqrt();
+            let f = kh * d * sq;
             Elastic {
-                force_n: kh * d * sq,
-                stiffness_n_per_m: 2.0 * p.e_star * (p.r_star * d).sqrt(),
-                energy_j: 0.4 * kh * d * d * sq,
+                force_n: f,
+                // dF/dδ = 1.5 k_H √δ = 2 E* √(R* δ) (pidlab_model::device::
+                // hertz_tangent_stiffness_n_per_m, with √δ shared).
+                stiffness_n_per_m: 1.5 * kh * sq,
+                energy_j: 0.4 * f * d,
             }
         }
         NormalLaw::Linear {

@@ -3,7 +3,7 @@
 //! |F_t| ≤ μ_s |F_n| (the spring is truncated when sliding; the energy lost is friction).
 
 use super::normal::Elastic;
-use super::{ContactLaw, History, NormalLaw, PairProps, rotate_into_plane};
+use super::{ContactLaw, History, PairProps, rotate_into_plane};
 use rapier3d_f64::glamx::DVec3;
 
 /// The tangential force of one step and its energy terms.
@@ -19,32 +19,30 @@ pub struct Tangential {
     pub dissipated_j: f64,
 }
 
-/// One step of the Mindlin spring (updates `h.xi_t`, `h.u_t`).
+/// One step of the Mindlin spring (updates `h.xi_t`, `h.u_t`). S_t = (4 G*/E*) S_n: Hertz
+/// 8 G* √(R* δ) (S_n = 2 E* √(R* δ)), the linear law's stiffness times the same ratio; the
+/// tangential dashpot γ_t = √(S_t/S_n) c_n, the normal one's form with S_t for S_n.
 #[allow(clippy::too_many_arguments)]
 pub fn mindlin(
     law: &ContactLaw,
     p: &PairProps,
     el: &Elastic,
-    damping_factor: f64,
+    normal_damping_n_s_per_m: f64,
     v_t: DVec3,
     n: DVec3,
-    d: f64,
     normal_force_n: f64,
     dt: f64,
     h: &mut History,
 ) -> Tangential {
     let mut xi = rotate_into_plane(h.xi_t, n);
     xi += v_t * dt;
-    let s_t = if matches!(law.normal, NormalLaw::Linear { .. }) {
-        el.stiffness_n_per_m * 4.0 * p.g_star / p.e_star
-    } else {
-        8.0 * p.g_star * (p.r_star * d).sqrt()
-    };
-    let gamma_t = damping_factor * (s_t * p.m_star).sqrt();
+    let s_t = el.stiffness_n_per_m * p.k.tangential_ratio;
+    let gamma_t = p.k.sqrt_tangential_ratio * normal_damping_n_s_per_m;
     let mut f_t = -s_t * xi - gamma_t * v_t;
     let cap = law.sliding_friction * normal_force_n.abs();
-    let mag = f_t.length();
-    if mag > cap {
+    let mag2 = f_t.length_squared();
+    if mag2 > cap * cap {
+        let mag = mag2.sqrt();
         f_t *= if mag > 0.0 { cap / mag } else { 0.0 };
         xi = if s_t > 0.0 { -f_t / s_t } else { DVec3::ZERO };
     }

@@ -33,14 +33,14 @@ pub(super) fn contact_props(cfg: &SimConfig) -> Result<(f64, Vec<PairProps>, Vec
             );
             let (ma, mb) = (a.mass_kg(), b.mass_kg());
             let (ia, ib) = (a.inertia_kg_m2(), b.inertia_kg_m2());
-            pp_props.push(PairProps {
-                e_star: e,
-                g_star: g,
-                r_star: a.radius_m * b.radius_m / (a.radius_m + b.radius_m),
-                m_star: ma * mb / (ma + mb),
-                i_star: ia * ib / (ia + ib),
+            pp_props.push(PairProps::new(
+                e,
+                g,
+                a.radius_m * b.radius_m / (a.radius_m + b.radius_m),
+                ma * mb / (ma + mb),
+                ia * ib / (ia + ib),
                 beta,
-            });
+            ));
         }
     }
     let pw_props: Vec<PairProps> = cfg
@@ -53,14 +53,7 @@ pub(super) fn contact_props(cfg: &SimConfig) -> Result<(f64, Vec<PairProps>, Vec
                 cfg.wall.youngs_modulus_pa,
                 cfg.wall.poisson_ratio,
             );
-            PairProps {
-                e_star: e,
-                g_star: g,
-                r_star: a.radius_m,
-                m_star: a.mass_kg(),
-                i_star: a.inertia_kg_m2(),
-                beta,
-            }
+            PairProps::new(e, g, a.radius_m, a.mass_kg(), a.inertia_kg_m2(), beta)
         })
         .collect();
     Ok((beta, pp_props, pw_props))

@@ -11,11 +11,10 @@
 //! have grown.
 
 use super::Simulation;
-use super::bridge::quat_z;
 use crate::cavity::{FeatureId, WallHit};
 use crate::contact::{self, ContactForce, ContactLaw, History, Kinematics};
 use crate::{Error, Result};
-use rapier3d_f64::glamx::{DQuat, DVec3};
+use rapier3d_f64::glamx::DVec3;
 
 /// One candidate pair at this step (the parallel loop's buffer, aligned with the pairs).
 #[derive(Debug, Clone, Copy, Default)]
@@ -32,10 +31,9 @@ impl Simulation {
     /// particles on the flywheel, the stored contact energy and the dissipation of this step,
     /// the contact count and the largest overlap ratio.
     pub(super) fn contacts(&mut self, theta: f64, theta_dot: f64, dt: f64) -> Result<StepContacts> {
-        let (rot, rot_inv) = (quat_z(theta), quat_z(-theta));
+        let (sin, cos) = theta.sin_cos();
         let frame = WallFrame {
-            rot,
-            rot_inv,
+            rot: ZRotation { cos, sin },
             w_wall: DVec3::new(0.0, 0.0, theta_dot),
             dt,
             law: self.law,
@@ -261,8 +259,14 @@ impl Simulation {
     ) -> Option<(ContactForce, History, DVec3, f64)> {
         let (iu, ju) = (i as usize, j as usize);
         let d = self.pos[ju] - self.pos[iu];
-        let dist = d.length();
-        let overlap = self.radius[iu] + self.radius[ju] - dist;
+        // Most candidates do not touch: told apart without a square root.
+        let reach = self.radius[iu] + self.radius[ju];
+        let d2 = d.length_squared();
+        if d2 >= reach * reach {
+            return None;
+        }
+        let dist = d2.sqrt();
+        let overlap = reach - dist;
         if overlap <= 0.0 || dist <= 0.0 {
             return None;
         }
@@ -295,11 +299,11 @@ impl Simulation {
     ) {
         hits.clear();
         self.cavity
-            .hits(fr.rot_inv * self.pos[i], self.radius[i], hits);
+            .hits(fr.rot.inverse_apply(self.pos[i]), self.radius[i], hits);
         let props = &self.pw_props[self.species[i] as usize];
         let first = list.len();
         for hit in hits.iter() {
-            let nrm = fr.rot * hit.normal;
+            let nrm = fr.rot.apply(hit.normal);
             let c = self.pos[i] + nrm * (self.radius[i] - hit.overlap_m);
             let v_wall = fr.w_wall.cross(c);
             let v_rel = self.vel[i] + self.omg[i].cross(c - self.pos[i]) - v_wall;
@@ -362,10 +366,38 @@ type ParticleShare<'a> = (
     ),
 );
 
+/// A rotation by θ about z, as its cosine and sine (a wall contact turns two vectors a step:
+/// four products each, where a quaternion takes about twenty).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ZRotation {
+    cos: f64,
+    sin: f64,
+}
+
+impl ZRotation {
+    /// A vector of the flywheel frame in the housing's.
+    fn apply(&self, v: DVec3) -> DVec3 {
+        DVec3::new(
+            self.cos * v.x - self.sin * v.y,
+            self.sin * v.x + self.cos * v.y,
+            v.z,
+        )
+    }
+
+    /// A vector of the housing's frame in the flywheel's.
+    fn inverse_apply(&self, v: DVec3) -> DVec3 {
+        DVec3::new(
+            self.cos * v.x + self.sin * v.y,
+            -self.sin * v.x + self.cos * v.y,
+            v.z,
+        )
+    }
+}
+
 /// The flywheel frame of one step, for the wall contacts.
 pub(super) struct WallFrame {
-    rot: DQuat,
-    rot_inv: DQuat,
+    /// The flywheel's rotation θ about z.
+    rot: ZRotation,
     w_wall: DVec3,
     dt: f64,
     law: ContactLaw,
