@@ -50,12 +50,6 @@ impl Cavity {
     /// `r`) overlaps. Only the two baffles bounding the sphere's sector are examined.
     pub fn hits(&self, p: DVec3, r: f64, out: &mut Vec<WallHit>) {
         let c = &self.cfg;
-        let rho = (p.x * p.x + p.y * p.y).sqrt();
-        let radial = if rho > 0.0 {
-            DVec3::new(p.x / rho, p.y / rho, 0.0)
-        } else {
-            DVec3::X
-        };
         let mut push = |feature: FeatureId, dist: f64, normal: DVec3| {
             if dist < r {
                 out.push(WallHit {
@@ -65,8 +59,20 @@ impl Cavity {
                 });
             }
         };
-        push(0, rho - c.inner_radius_m, -radial);
-        push(1, c.outer_radius_m - rho, radial);
+        // The cylinders only where the sphere can reach them (ρ² against the squared reach:
+        // most particles are clear of both, and need no square root).
+        let rho2 = p.x * p.x + p.y * p.y;
+        let outer_reach = (c.outer_radius_m - r).max(0.0);
+        if rho2 < (c.inner_radius_m + r).powi(2) || rho2 > outer_reach * outer_reach {
+            let rho = rho2.sqrt();
+            let radial = if rho > 0.0 {
+                DVec3::new(p.x / rho, p.y / rho, 0.0)
+            } else {
+                DVec3::X
+            };
+            push(0, rho - c.inner_radius_m, -radial);
+            push(1, c.outer_radius_m - rho, radial);
+        }
         push(2, p.z, -DVec3::Z);
         push(3, c.height_m - p.z, DVec3::Z);
         // Every baffle: a sphere near the plate of baffle k lies within the plate's radial span

@@ -184,7 +184,9 @@ pub struct Kinematics {
     pub w_rel: DVec3,
 }
 
-/// Forces of one contact and its energy terms over the step.
+/// Forces of one contact and what the energy audit needs of it. What the contact dissipates
+/// is not here: the audit takes it from these forces over the step's actual displacement
+/// (`sim/audit.rs`), the work the integrator does.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ContactForce {
     /// The unit normal used (from i towards j or the wall).
@@ -197,25 +199,15 @@ pub struct ContactForce {
     pub couple_on_i: DVec3,
     /// |F_n|, the total normal force (may be negative for the LIGGGHTS variant). N.
     pub normal_force_n: f64,
-    /// Normal elastic energy stored now. J.
-    pub u_normal_j: f64,
     /// Normal damping force actually applied (after clipping), along the normal: the damping
     /// part of `normal_force_n`. N.
     pub damping_normal_n: f64,
+    /// Elastic energy stored now: normal, tangential and rolling springs. J.
+    pub stored_j: f64,
     /// Change of the tangential spring energy over this evaluation. J.
     pub du_tangential_j: f64,
     /// Change of the rolling spring energy over this evaluation. J.
     pub du_rolling_j: f64,
-    /// Energy dissipated this step by normal damping, with the velocities given. J.
-    pub diss_normal_j: f64,
-    /// Energy dissipated this step by tangential friction and tangential damping. J.
-    pub diss_tangential_j: f64,
-    /// Energy dissipated this step by rolling resistance. J.
-    pub diss_rolling_j: f64,
-    /// Tangential elastic energy now (also stored in the history). J.
-    pub u_tangential_j: f64,
-    /// Rolling elastic energy now (EPSD). J.
-    pub u_rolling_j: f64,
 }
 
 /// A history vector turned into the plane normal to `n`, keeping its length (the contact
@@ -248,8 +240,7 @@ pub fn evaluate(
         normal: n,
         normal_force_n: nf.total_n,
         damping_normal_n: nf.damping_n,
-        diss_normal_j: nf.damping_n * vn * dt,
-        u_normal_j: el.energy_j,
+        stored_j: el.energy_j,
         ..Default::default()
     };
     let mut force = -nf.total_n * n;
@@ -265,9 +256,8 @@ pub fn evaluate(
             dt,
             h,
         );
-        out.diss_tangential_j = t.dissipated_j;
         out.du_tangential_j = t.du_j;
-        out.u_tangential_j = t.energy_j;
+        out.stored_j += t.energy_j;
         out.tangential_on_i = t.force_n;
         force += t.force_n;
     }
@@ -282,9 +272,8 @@ pub fn evaluate(
             }
         };
         out.couple_on_i = r.couple_n_m;
-        out.diss_rolling_j = r.dissipated_j;
         out.du_rolling_j = r.du_j;
-        out.u_rolling_j = r.energy_j;
+        out.stored_j += r.energy_j;
     }
     out.force_on_i = force;
     out
@@ -327,7 +316,8 @@ mod tests {
         for _ in 0..1000 {
             let f = evaluate(&law, &p, &k, 1e-5, &mut h);
             assert!(f.tangential_on_i.length() <= 0.3 * f.normal_force_n.abs() * (1.0 + 1e-12));
-            diss += f.diss_tangential_j;
+            // The work the tangential force takes over the step, less what its spring stores.
+            diss += -f.tangential_on_i.dot(v) * 1e-5 - f.du_tangential_j;
         }
         assert!(diss > 0.0);
     }

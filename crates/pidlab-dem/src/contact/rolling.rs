@@ -14,8 +14,6 @@ pub struct Couple {
     pub energy_j: f64,
     /// Change of the spring energy. J.
     pub du_j: f64,
-    /// Dissipated over the step. J.
-    pub dissipated_j: f64,
 }
 
 /// CDT: M_r = −μ_r R* |F_n| ω̂_t, capped at the couple that would just stop the relative
@@ -27,7 +25,6 @@ pub fn cdt(p: &PairProps, w_t: DVec3, m_max: f64, dt: f64) -> Couple {
         let c = -m * w_t / w;
         Couple {
             couple_n_m: c,
-            dissipated_j: -c.dot(w_t) * dt,
             ..Couple::default()
         }
     } else {
@@ -64,7 +61,6 @@ pub fn epsd_ai(
         couple_n_m: m,
         energy_j: u_r,
         du_j: u_r - h.u_r,
-        dissipated_j: -m.dot(w_t) * dt - (u_r - h.u_r),
     };
     h.m_roll = m;
     h.u_r = u_r;

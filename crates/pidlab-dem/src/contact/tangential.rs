@@ -15,8 +15,6 @@ pub struct Tangential {
     pub energy_j: f64,
     /// Change of the spring energy over the step. J.
     pub du_j: f64,
-    /// Dissipated by friction and the dashpot over the step. J.
-    pub dissipated_j: f64,
 }
 
 /// One step of the Mindlin spring (updates `h.xi_t`, `h.u_t`). S_t = (4 G*/E*) S_n: Hertz
@@ -51,13 +49,10 @@ pub fn mindlin(
     } else {
         0.0
     };
-    // Energy taken from the bodies by the tangential force over the step, less what the spring
-    // now stores more than before: friction and tangential damping.
     let out = Tangential {
         force_n: f_t,
         energy_j: u_t,
         du_j: u_t - h.u_t,
-        dissipated_j: -f_t.dot(v_t) * dt - (u_t - h.u_t),
     };
     h.xi_t = xi;
     h.u_t = u_t;

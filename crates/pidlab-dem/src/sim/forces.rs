@@ -440,9 +440,6 @@ impl Record {
 pub(super) struct StepContacts {
     pub(super) torque: f64,
     pub(super) stored: f64,
-    pub(super) diss_normal: f64,
-    pub(super) diss_tangential: f64,
-    pub(super) diss_rolling: f64,
     pub(super) count: u32,
     pub(super) max_ratio: f64,
 }
@@ -454,10 +451,7 @@ impl StepContacts {
     }
 
     pub(super) fn add(&mut self, f: &ContactForce, ratio: f64) {
-        self.stored += f.u_normal_j + f.u_tangential_j + f.u_rolling_j;
-        self.diss_normal += f.diss_normal_j;
-        self.diss_tangential += f.diss_tangential_j;
-        self.diss_rolling += f.diss_rolling_j;
+        self.stored += f.stored_j;
         self.count += 1;
         self.max_ratio = self.max_ratio.max(ratio);
     }
