@@ -223,6 +223,7 @@ pub(crate) fn rotate_into_plane(v: DVec3, n: DVec3) -> DVec3 {
 }
 
 /// Evaluates one contact. `h` is updated in place (rotate, accumulate, truncate).
+#[inline(always)]
 pub fn evaluate(
     law: &ContactLaw,
     p: &PairProps,

@@ -21,6 +21,7 @@ pub struct Tangential {
 /// 8 G* √(R* δ) (S_n = 2 E* √(R* δ)), the linear law's stiffness times the same ratio; the
 /// tangential dashpot γ_t = √(S_t/S_n) c_n, the normal one's form with S_t for S_n.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn mindlin(
     law: &ContactLaw,
     p: &PairProps,

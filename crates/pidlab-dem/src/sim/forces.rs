@@ -103,22 +103,30 @@ impl Simulation {
         self.pair_hist = hist;
 
         let mut hist = std::mem::take(&mut self.pw_hist);
-        let (mut hits, mut list) = (Vec::with_capacity(8), Vec::with_capacity(8));
+        let mut force = std::mem::take(&mut self.force);
+        let mut torque = std::mem::take(&mut self.torque);
+        let mut records = std::mem::take(&mut self.records);
+        let mut scratch = std::mem::take(&mut self.wall_scratch);
+        let mut hits = Vec::with_capacity(8);
         for (i, h) in hist.iter_mut().enumerate() {
-            list.clear();
-            self.wall_contacts(i, fr, h, &mut hits, &mut list);
-            for &(feature, f, _, c, ratio) in &list {
-                self.force[i] += f.force_on_i;
-                self.torque[i] += (c - self.pos[i]).cross(f.tangential_on_i) + f.couple_on_i;
-                out.add_wall(&f, c);
-                out.add(&f, ratio);
-                self.records.push(Record::new(i, None, c, &f));
+            let x = self.pos[i];
+            let (f_i, t_i) = (&mut force[i], &mut torque[i]);
+            self.wall_contacts(i, fr, h, &mut scratch, &mut hits, |feature, f, c, ratio| {
+                *f_i += f.force_on_i;
+                *t_i += (c - x).cross(f.tangential_on_i) + f.couple_on_i;
+                out.add_wall(f, c);
+                out.add(f, ratio);
+                records.push(Record::new(i, None, c, f));
                 if ratio > worst.0 {
                     *worst = (ratio, i as u32, u32::from(feature), true);
                 }
-            }
+            });
         }
         self.pw_hist = hist;
+        self.force = force;
+        self.torque = torque;
+        self.records = records;
+        self.wall_scratch = scratch;
     }
 
     /// The parallel loop, two passes over `pool` and the calling thread: the pairs into the
@@ -172,6 +180,7 @@ impl Simulation {
             let len = n.div_ceil(shares).max(1);
             let pass = |(k0, (((force, torque), wall_hist), walls)): ParticleShare| {
                 let mut hits = Vec::with_capacity(8);
+                let mut scratch = Vec::with_capacity(8);
                 let each = force.iter_mut().zip(torque).zip(wall_hist).zip(walls);
                 for (dk, (((f_k, t_k), wh), list)) in each.enumerate() {
                     let k = k0 + dk;
@@ -194,11 +203,11 @@ impl Simulation {
                         }
                     }
                     list.clear();
-                    this.wall_contacts(k, fr, wh, &mut hits, list);
-                    for (_, wf, _, c, _) in list.iter() {
+                    this.wall_contacts(k, fr, wh, &mut scratch, &mut hits, |feature, wf, c, r| {
                         f += wf.force_on_i;
-                        t += (*c - x).cross(wf.tangential_on_i) + wf.couple_on_i;
-                    }
+                        t += (c - x).cross(wf.tangential_on_i) + wf.couple_on_i;
+                        list.push((feature, *wf, c, r));
+                    });
                     *f_k = f;
                     *t_k = t;
                 }
@@ -236,7 +245,7 @@ impl Simulation {
             }
         }
         for (i, list) in self.wall_buf.iter().enumerate() {
-            for &(feature, f, _, c, ratio) in list {
+            for &(feature, f, c, ratio) in list {
                 out.add_wall(&f, c);
                 out.add(&f, ratio);
                 self.records.push(Record::new(i, None, c, &f));
@@ -250,6 +259,7 @@ impl Simulation {
     /// One particle–particle contact of the candidate pair (i, j) at the current state (pure:
     /// reads the state; `old` is the pair's history), or `None` when the pair does not touch.
     /// Returns the force, the new history, the contact point and the overlap ratio.
+    #[inline(always)]
     fn pair_contact(
         &self,
         ns: usize,
@@ -287,21 +297,24 @@ impl Simulation {
         Some((f, h, c, ratio))
     }
 
-    /// The contacts of particle i with the cavity walls (reads the state), appended to `list`;
-    /// `hist` is the particle's wall history, replaced by the new one; `hits` is scratch space.
+    /// The contacts of particle i with the cavity walls (reads the state), each handed to
+    /// `sink` (feature, force, contact point, overlap ratio); `hist` is the particle's wall
+    /// history, replaced by the new one; `scratch` and `hits` are scratch space.
+    #[allow(clippy::too_many_arguments)]
     fn wall_contacts(
         &self,
         i: usize,
         fr: &WallFrame,
         hist: &mut Vec<(FeatureId, History)>,
+        scratch: &mut Vec<(FeatureId, History)>,
         hits: &mut Vec<WallHit>,
-        list: &mut Vec<WallContact>,
+        mut sink: impl FnMut(FeatureId, &ContactForce, DVec3, f64),
     ) {
         hits.clear();
         self.cavity
             .hits(fr.rot.inverse_apply(self.pos[i]), self.radius[i], hits);
         let props = &self.pw_props[self.species[i] as usize];
-        let first = list.len();
+        scratch.clear();
         for hit in hits.iter() {
             let nrm = fr.rot.apply(hit.normal);
             let c = self.pos[i] + nrm * (self.radius[i] - hit.overlap_m);
@@ -319,10 +332,12 @@ impl Simulation {
                 w_rel: self.omg[i] - fr.w_wall,
             };
             let f = contact::evaluate(&fr.law, props, &k, fr.dt, &mut h);
-            list.push((hit.feature, f, h, c, hit.overlap_m / self.radius[i]));
+            sink(hit.feature, &f, c, hit.overlap_m / self.radius[i]);
+            scratch.push((hit.feature, h));
         }
-        hist.clear();
-        hist.extend(list[first..].iter().map(|w| (w.0, w.2)));
+        // The touching features' histories replace the old ones (two buffers swapped: no
+        // allocation once they have grown).
+        std::mem::swap(hist, scratch);
     }
 }
 
@@ -403,8 +418,8 @@ pub(super) struct WallFrame {
     law: ContactLaw,
 }
 
-/// One wall contact: feature, force, new history, contact point, overlap ratio.
-pub(super) type WallContact = (FeatureId, ContactForce, History, DVec3, f64);
+/// One wall contact of the parallel loop's buffer: feature, force, contact point, overlap ratio.
+pub(super) type WallContact = (FeatureId, ContactForce, DVec3, f64);
 
 /// What the energy audit needs of one active contact after the forces are known.
 #[derive(Debug, Clone, Copy)]

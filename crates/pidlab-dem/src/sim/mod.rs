@@ -142,6 +142,8 @@ pub struct Simulation {
     pair_buf: Vec<PairContact>,
     pair_active: Vec<bool>,
     wall_buf: Vec<Vec<WallContact>>,
+    /// The serial loop's scratch for a particle's new wall histories.
+    wall_scratch: Vec<(FeatureId, History)>,
     /// The contact loop's other threads when more than one (`None`: the serial loop; the
     /// calling thread works beside the pool's).
     pool: Option<rayon::ThreadPool>,
@@ -310,6 +312,7 @@ impl Simulation {
             pair_buf: Vec::new(),
             pair_active: Vec::new(),
             wall_buf: Vec::new(),
+            wall_scratch: Vec::new(),
             trial: (pool.is_some() && matches!(cfg.solver.threads, crate::Threads::Auto))
                 .then(ThreadTrial::default),
             pool,
