@@ -42,18 +42,26 @@ impl Simulation {
         (dn, dtg, dr)
     }
 
-    /// Work of the housing's frame force −m_i a over this step, on the half steps around t_n
-    /// (as the dissipation is taken, so that the discrete kinetic energy balances it). J.
-    pub(super) fn frame_work(&self, dt: f64) -> f64 {
-        if self.frame_acc == DVec3::ZERO {
-            return 0.0;
+    /// The particles' books of this step ([`ParticleBooks`]), their next velocities and spins
+    /// computed as the integrator computes them (the arrays host sums them as it integrates;
+    /// this is the same sum for the rapier host and for a state that is not stepped, `dt` = 0).
+    pub(super) fn particle_books(&self, dt: f64) -> ParticleBooks {
+        let mut b = ParticleBooks::default();
+        for i in 0..self.radius.len() {
+            let (v_next, w_next) = self.next_velocities(i, dt);
+            b.add(self, i, v_next, w_next, dt);
         }
-        (0..self.radius.len())
-            .map(|i| {
-                let v_next = self.vel[i] + self.force[i] * (dt / self.mass[i]);
-                -self.mass[i] * self.frame_acc.dot(0.5 * (self.vel[i] + v_next)) * dt
-            })
-            .sum()
+        b
+    }
+
+    /// Particle i's velocity and spin after a step of `dt` under this step's force and torque:
+    /// the arrays' symplectic Euler (rapier's arithmetic for the velocity).
+    #[inline(always)]
+    pub(super) fn next_velocities(&self, i: usize, dt: f64) -> (DVec3, DVec3) {
+        (
+            self.vel[i] + self.force[i] * DVec3::splat(self.inv_mass[i]) * dt,
+            self.omg[i] + self.torque[i] * self.inv_inertia[i] * dt,
+        )
     }
 
     /// Stored energy terms at the current (cached) state, with the accumulators of `acc`.
@@ -68,6 +76,7 @@ impl Simulation {
         contacts_j: f64,
         dt: f64,
         accel: (f64, f64),
+        books: &ParticleBooks,
     ) -> EnergyTerms {
         let mut e = acc;
         let nn = match &self.cfg.drive {
@@ -76,17 +85,8 @@ impl Simulation {
             }
             _ => 1.0,
         };
-        let mut ke = 0.0;
-        let mut pe = 0.0;
-        for i in 0..self.radius.len() {
-            let v_next = self.vel[i] + self.force[i] * (dt / self.mass[i]);
-            let w_next = self.omg[i] + self.torque[i] * (dt / self.inertia[i]);
-            ke += 0.5 * self.mass[i] * self.vel[i].dot(v_next)
-                + 0.5 * self.inertia[i] * self.omg[i].dot(w_next);
-            pe -= self.mass[i] * self.gravity.dot(self.pos[i]);
-        }
-        e.ke_particles_j = nn * ke;
-        e.potential_particles_j = nn * pe;
+        e.ke_particles_j = nn * books.ke_j;
+        e.potential_particles_j = nn * books.pe_j;
         e.elastic_contacts_j = nn * contacts_j;
         if let (
             Phase::Running,
@@ -129,9 +129,32 @@ impl Simulation {
         s.torque_particles_n_m = sc.torque;
         s.contacts = sc.count;
         s.max_overlap_ratio = sc.max_ratio;
-        s.energy = self.stored_energy(self.energy, sc.stored, 0.0, (0.0, 0.0));
+        let books = self.particle_books(0.0);
+        s.energy = self.stored_energy(self.energy, sc.stored, 0.0, (0.0, 0.0), &books);
         s.energy_closure_error = 0.0;
         self.last = s;
         Ok(())
+    }
+}
+
+/// What the energy books need of the particles at one step: Σ ½ m v_n·v_{n+1} + ½ I ω_n·ω_{n+1}
+/// (the kinetic energy consistent with U(x_n), see [`Simulation::stored_energy`]), Σ −m g·x_n,
+/// and the work of the housing's frame force −m a over the half steps around t_n (as the
+/// dissipation is taken, so that the discrete kinetic energy balances it).
+#[derive(Debug, Default, Clone, Copy)]
+pub(super) struct ParticleBooks {
+    pub(super) ke_j: f64,
+    pub(super) pe_j: f64,
+    pub(super) frame_work_j: f64,
+}
+
+impl ParticleBooks {
+    /// Particle i's share, given its velocity and spin after the step.
+    #[inline(always)]
+    pub(super) fn add(&mut self, sim: &Simulation, i: usize, v_next: DVec3, w_next: DVec3, dt: f64) {
+        let (m, v) = (sim.mass[i], sim.vel[i]);
+        self.ke_j += 0.5 * m * v.dot(v_next) + 0.5 * sim.inertia[i] * sim.omg[i].dot(w_next);
+        self.pe_j -= m * sim.gravity.dot(sim.pos[i]);
+        self.frame_work_j -= m * sim.frame_acc.dot(0.5 * (v + v_next)) * dt;
     }
 }

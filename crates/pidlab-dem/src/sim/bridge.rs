@@ -10,6 +10,7 @@
 //! t + dt, which the host holds apart (rapier's bodies, or the arrays' `next_*`) until then.
 
 use super::Simulation;
+use super::audit::ParticleBooks;
 use crate::config::ParticleHost;
 use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
@@ -115,37 +116,67 @@ impl Simulation {
         }
     }
 
-    /// Takes this step's forces and torques to the state at t + dt, and the flywheel to the
-    /// new θ.
-    pub(super) fn integrate(&mut self) {
+    /// The particles' step, as soon as their forces are known: the arrays integrate now
+    /// (the state of t stays in place for the books) and sum the particles' books as they go;
+    /// rapier integrates at the end of the step with the flywheel ([`Self::finish_step`]), so
+    /// its books are summed apart, with the same arithmetic.
+    pub(super) fn integrate_particles(&mut self, dt: f64) -> ParticleBooks {
         match self.cfg.solver.particles {
-            ParticleHost::Arrays => self.integrate_arrays(),
+            ParticleHost::Arrays => self.integrate_arrays(dt),
+            ParticleHost::Rapier => self.particle_books(dt),
+        }
+    }
+
+    /// The end of the step: the flywheel to the new θ (and, for rapier, the particles'
+    /// integration with it).
+    pub(super) fn finish_step(&mut self) {
+        match self.cfg.solver.particles {
+            ParticleHost::Arrays => {
+                // The flywheel is kinematic: its pose is θ, set directly (nothing in the world
+                // to step).
+                let theta = self.theta;
+                if let Some(b) = self.world.bodies.get_mut(self.flywheel) {
+                    b.set_rotation(quat_z(theta), false);
+                }
+            }
             ParticleHost::Rapier => self.integrate_rapier(),
         }
     }
 
     /// Symplectic Euler on the arrays, with rapier's arithmetic for the translation (its
     /// velocity increment `F * (1/m) * dt`, then `x + v dt`; docs/dem.md): v_{n+1} = v_n +
-    /// (F_n/m) dt, x_{n+1} = x_n + v_{n+1} dt, ω_{n+1} = ω_n + (T_n/I) dt. A sphere's
+    /// (F_n/m) dt, x_{n+1} = x_n + v_{n+1} dt, ω_{n+1} = ω_n + (T_n/I) dt, the books summed in
+    /// the same pass and the new state checked finite (reported at the next step). A sphere's
     /// orientation enters nothing, so it is not kept.
-    fn integrate_arrays(&mut self) {
-        let dt = self.derived.dt_s;
+    fn integrate_arrays(&mut self, dt: f64) -> ParticleBooks {
         let n = self.radius.len();
-        self.next_pos.resize(n, DVec3::ZERO);
-        self.next_vel.resize(n, DVec3::ZERO);
-        self.next_omg.resize(n, DVec3::ZERO);
+        let mut next_pos = std::mem::take(&mut self.next_pos);
+        let mut next_vel = std::mem::take(&mut self.next_vel);
+        let mut next_omg = std::mem::take(&mut self.next_omg);
+        next_pos.resize(n, DVec3::ZERO);
+        next_vel.resize(n, DVec3::ZERO);
+        next_omg.resize(n, DVec3::ZERO);
+        let mut books = ParticleBooks::default();
+        let mut finite = true;
         for i in 0..n {
-            let v = self.vel[i] + self.force[i] * DVec3::splat(self.inv_mass[i]) * dt;
-            self.next_vel[i] = v;
-            self.next_omg[i] = self.omg[i] + self.torque[i] * self.inv_inertia[i] * dt;
-            self.next_pos[i] = self.pos[i] + v * dt;
+            let (v, w) = self.next_velocities(i, dt);
+            let x = self.pos[i] + v * dt;
+            books.add(self, i, v, w, dt);
+            finite &= x.is_finite() & v.is_finite() & w.is_finite();
+            next_vel[i] = v;
+            next_omg[i] = w;
+            next_pos[i] = x;
         }
+        if !finite && self.nonfinite.is_none() {
+            self.nonfinite = (0..n).find(|&i| {
+                !(next_pos[i].is_finite() && next_vel[i].is_finite() && next_omg[i].is_finite())
+            });
+        }
+        self.next_pos = next_pos;
+        self.next_vel = next_vel;
+        self.next_omg = next_omg;
         self.next_fresh = true;
-        // The flywheel is kinematic: its pose is θ, set directly (nothing in the world to step).
-        let theta = self.theta;
-        if let Some(b) = self.world.bodies.get_mut(self.flywheel) {
-            b.set_rotation(quat_z(theta), false);
-        }
+        books
     }
 
     /// Hands this step's forces and torques to rapier, moves the kinematic flywheel to the new

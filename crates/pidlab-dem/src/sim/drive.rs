@@ -1,6 +1,7 @@
 //! The drives: prescribed flywheel kinematics (θ, θ̇, θ̈) with the optional cosine ramp, and
 //! the coupled structure/screw update.
 
+use super::audit::ParticleBooks;
 use super::forces::StepContacts;
 use super::{Phase, Sample, Simulation};
 use crate::config::{Drive, HousingMount};
@@ -117,6 +118,7 @@ impl Simulation {
         e: &mut EnergyTerms,
         sc: &StepContacts,
         theta_ddot_prescribed: f64,
+        books: &ParticleBooks,
     ) {
         let dt = self.derived.dt_s;
         let t = self.time_s;
@@ -137,7 +139,7 @@ impl Simulation {
                 let f_is = ks * (self.u - self.xd);
                 let ad = (f_is + k2 * sc.torque) / m_in;
                 // Stored energies from the state at t, accumulators up to t.
-                s.energy = self.stored_energy(self.energy, sc.stored, dt, (a, ad));
+                s.energy = self.stored_energy(self.energy, sc.stored, dt, (a, ad), books);
                 s.u_m = self.u;
                 s.v_m_per_s = self.v;
                 s.a_m_per_s2 = a;
@@ -166,7 +168,7 @@ impl Simulation {
             }
             _ => {
                 let ad = theta_ddot_prescribed / k2;
-                s.energy = self.stored_energy(self.energy, sc.stored, dt, (0.0, 0.0));
+                s.energy = self.stored_energy(self.energy, sc.stored, dt, (0.0, 0.0), books);
                 s.xd_m = theta / k2;
                 s.vd_m_per_s = theta_dot / k2;
                 s.ad_m_per_s2 = ad;

@@ -119,6 +119,8 @@ pub struct Simulation {
     next_omg: Vec<DVec3>,
     /// `next_*` hold a state not yet taken.
     next_fresh: bool,
+    /// The first particle whose integrated state was not finite (the arrays host).
+    nonfinite: Option<usize>,
     force: Vec<DVec3>,
     torque: Vec<DVec3>,
     pairs: Vec<(u32, u32)>,
@@ -298,6 +300,7 @@ impl Simulation {
             next_vel: Vec::new(),
             next_omg: Vec::new(),
             next_fresh: false,
+            nonfinite: None,
             force: vec![DVec3::ZERO; n],
             torque: vec![DVec3::ZERO; n],
             pairs: Vec::new(),
@@ -525,6 +528,9 @@ impl Simulation {
         self.body_acc = self.gravity - self.frame_acc;
         let sc = self.contacts(theta, theta_dot, dt)?;
         lap(self, &mut clock, |s| &mut s.contacts_s);
+        // The arrays integrate the particles now (the state of t stays for the books).
+        let books = self.integrate_particles(dt);
+        lap(self, &mut clock, |s| &mut s.integrate_s);
         // Structure and screw (coupled), same symplectic Euler as rapier's.
         let mut s = Sample {
             t_s: t,
@@ -536,7 +542,7 @@ impl Simulation {
             ..Default::default()
         };
         let mut e = self.energy;
-        self.advance_drive(&mut s, &mut e, &sc, theta_ddot_prescribed);
+        self.advance_drive(&mut s, &mut e, &sc, theta_ddot_prescribed, &books);
         // Contact dissipation: the work of the damping, friction and rolling forces of step n
         // over the displacement of that step (the velocities of n + ½), less the spring energy
         // they stored. This is the work the integrator actually does.
@@ -547,7 +553,7 @@ impl Simulation {
         let (dn, dtg, dr) =
             self.half_step_dissipation(dt, (self.theta - self.theta_prev) / (2.0 * dt));
         self.theta_prev = theta;
-        e.input_j += nn * self.frame_work(dt);
+        e.input_j += nn * books.frame_work_j;
         e.diss_normal_j += nn * dn;
         e.diss_tangential_j += nn * dtg;
         e.diss_rolling_j += nn * dr;
@@ -570,8 +576,8 @@ impl Simulation {
         self.energy = e;
         lap(self, &mut clock, |s| &mut s.drive_audit_s);
 
-        // The host integrates: the arrays, or rapier's pipeline.
-        self.integrate();
+        // The flywheel to its new angle (rapier's pipeline integrates its particles with it).
+        self.finish_step();
         lap(self, &mut clock, |s| &mut s.integrate_s);
         if let Some(st) = self.stages.as_mut() {
             st.steps += 1;
@@ -581,15 +587,19 @@ impl Simulation {
         Ok(())
     }
 
-    /// Checks the state for non-finite values.
+    /// Checks the state for non-finite values (the arrays checked theirs as they integrated).
     pub fn check_finite(&self) -> Result<()> {
-        for i in 0..self.radius.len() {
-            if !(self.pos[i].is_finite() && self.vel[i].is_finite() && self.omg[i].is_finite()) {
-                return Err(Error::NonFinite {
-                    time_s: self.time_s,
-                    what: format!("particle {i}"),
-                });
-            }
+        let bad = match self.cfg.solver.particles {
+            crate::ParticleHost::Arrays => self.nonfinite,
+            crate::ParticleHost::Rapier => (0..self.radius.len()).find(|&i| {
+                !(self.pos[i].is_finite() && self.vel[i].is_finite() && self.omg[i].is_finite())
+            }),
+        };
+        if let Some(i) = bad {
+            return Err(Error::NonFinite {
+                time_s: self.time_s,
+                what: format!("particle {i}"),
+            });
         }
         for (name, v) in [
             ("u", self.u),
