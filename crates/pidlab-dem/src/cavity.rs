@@ -26,6 +26,11 @@ pub struct Cavity {
     cfg: CavityConfig,
     /// (cos, sin) of each baffle angle.
     dirs: Vec<(f64, f64)>,
+    /// The largest sphere radius for which a sphere whose centre lies between baffles k and
+    /// k + 1 can touch no other baffle (the chord between two neighbours at the inner wall is
+    /// at least its diameter plus a baffle's thickness): only then are the two bounding
+    /// baffles all a sphere is tested against ([`Cavity::hits_in_sector`]). m.
+    sector_radius_m: f64,
 }
 
 impl Cavity {
@@ -38,7 +43,17 @@ impl Cavity {
                 (a.cos(), a.sin())
             })
             .collect();
-        Self { cfg, dirs }
+        let sector_radius_m = if n >= 2 {
+            let chord = 2.0 * cfg.inner_radius_m * (std::f64::consts::PI / n as f64).sin();
+            0.5 * (chord - cfg.baffle_thickness_m)
+        } else {
+            0.0
+        };
+        Self {
+            cfg,
+            dirs,
+            sector_radius_m,
+        }
     }
 
     /// The configuration.
@@ -46,9 +61,71 @@ impl Cavity {
         &self.cfg
     }
 
-    /// Appends to `out` every wall feature the sphere (centre `p` in the flywheel frame, radius
-    /// `r`) overlaps. Only the two baffles bounding the sphere's sector are examined.
-    pub fn hits(&self, p: DVec3, r: f64, out: &mut Vec<WallHit>) {
+    /// [`Cavity::hits`], with the baffles found through the sector the sphere's centre lies in
+    /// (between baffles k and k + 1): `sector` is the last one known for this sphere, updated
+    /// here by walking to the neighbouring sector until the centre lies in it (a sphere moves
+    /// little in a step). The same hits as [`Cavity::hits`] wherever the sectors are wide
+    /// enough that a sphere can touch only its two bounding baffles; elsewhere it is
+    /// [`Cavity::hits`].
+    pub fn hits_in_sector(&self, p: DVec3, r: f64, sector: &mut u16, out: &mut Vec<WallHit>) {
+        let n = self.dirs.len();
+        if r > self.sector_radius_m || n < 2 {
+            return self.hits(p, r, out);
+        }
+        self.cylinders_floor_lid(p, r, out);
+        let across = |k: usize| {
+            let (cs, sn) = self.dirs[k];
+            -p.x * sn + p.y * cs
+        };
+        let mut k = usize::from(*sector).min(n - 1);
+        // In sector k: on the increasing-angle side of baffle k, not of baffle k + 1.
+        for _ in 0..n {
+            if across(k) < 0.0 {
+                k = (k + n - 1) % n;
+            } else if across((k + 1) % n) > 0.0 {
+                k = (k + 1) % n;
+            } else {
+                break;
+            }
+        }
+        *sector = k as u16;
+        // The two bounding baffles, in index order as the loop over every baffle takes them.
+        let pair = if k + 1 == n { [0, k] } else { [k, k + 1] };
+        for b in pair {
+            self.baffle(b, p, r, out);
+        }
+    }
+
+    /// Baffle k's face on the sphere's side, if the sphere overlaps it: a sphere near the plate
+    /// lies within the plate's radial span and closer to its mid-plane than r + t_b/2 (two dot
+    /// products, no atan2).
+    #[inline]
+    fn baffle(&self, k: usize, p: DVec3, r: f64, out: &mut Vec<WallHit>) {
+        let c = &self.cfg;
+        let (cs, sn) = self.dirs[k];
+        let along = p.x * cs + p.y * sn;
+        if along < c.inner_radius_m - r || along > c.outer_radius_m + r {
+            return;
+        }
+        let across = -p.x * sn + p.y * cs; // > 0 on the increasing-angle side
+        let e_n = DVec3::new(-sn, cs, 0.0);
+        let dist = across.abs() - 0.5 * c.baffle_thickness_m;
+        if dist < r {
+            let (feature, normal) = if across >= 0.0 {
+                (4 + 2 * k as FeatureId, -e_n)
+            } else {
+                (5 + 2 * k as FeatureId, e_n)
+            };
+            out.push(WallHit {
+                feature,
+                overlap_m: r - dist,
+                normal,
+            });
+        }
+    }
+
+    /// The inner and outer cylinders, the floor and the lid.
+    fn cylinders_floor_lid(&self, p: DVec3, r: f64, out: &mut Vec<WallHit>) {
         let c = &self.cfg;
         let mut push = |feature: FeatureId, dist: f64, normal: DVec3| {
             if dist < r {
@@ -75,21 +152,14 @@ impl Cavity {
         }
         push(2, p.z, -DVec3::Z);
         push(3, c.height_m - p.z, DVec3::Z);
-        // Every baffle: a sphere near the plate of baffle k lies within the plate's radial span
-        // and closer to its mid-plane than r + t_b/2 (two dot products a baffle, no atan2).
-        for (k, &(cs, sn)) in self.dirs.iter().enumerate() {
-            let along = p.x * cs + p.y * sn;
-            if along < c.inner_radius_m - r || along > c.outer_radius_m + r {
-                continue;
-            }
-            let across = -p.x * sn + p.y * cs; // > 0 on the increasing-angle side
-            let e_n = DVec3::new(-sn, cs, 0.0);
-            let dist = across.abs() - 0.5 * c.baffle_thickness_m;
-            if across >= 0.0 {
-                push(4 + 2 * k as FeatureId, dist, -e_n);
-            } else {
-                push(5 + 2 * k as FeatureId, dist, e_n);
-            }
+    }
+
+    /// Appends to `out` every wall feature the sphere (centre `p` in the flywheel frame, radius
+    /// `r`) overlaps: the cylinders, the floor, the lid, and every baffle.
+    pub fn hits(&self, p: DVec3, r: f64, out: &mut Vec<WallHit>) {
+        self.cylinders_floor_lid(p, r, out);
+        for k in 0..self.dirs.len() {
+            self.baffle(k, p, r, out);
         }
     }
 
@@ -155,5 +225,48 @@ mod tests {
         assert_eq!(v.len(), 1);
         assert!(v[0].feature == 1 && (v[0].overlap_m - 3e-6).abs() < 1e-12);
         assert!(c.fits(DVec3::new(0.055 * a.cos(), 0.055 * a.sin(), 0.01), 0.004));
+    }
+
+    #[test]
+    fn the_sector_search_finds_exactly_the_hits_of_the_loop_over_every_baffle() {
+        // Points over the whole annulus and heights, spheres of 1 to 4 mm, the search started
+        // from every sector: the same hits in the same order as testing every baffle.
+        let c = cav();
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let mut touching = 0;
+        for _ in 0..20_000 {
+            let r = 0.001 + 0.003 * next();
+            let rho = 0.03 - r + (0.05 + 2.0 * r) * next();
+            let phi = 2.0 * std::f64::consts::PI * next();
+            let p = DVec3::new(rho * phi.cos(), rho * phi.sin(), 0.02 * next());
+            a.clear();
+            c.hits(p, r, &mut a);
+            for start in 0..8u16 {
+                let mut sector = start;
+                b.clear();
+                c.hits_in_sector(p, r, &mut sector, &mut b);
+                assert_eq!(a, b, "p {p:?}, r {r}, from sector {start}");
+            }
+            touching += usize::from(a.iter().any(|h| h.feature >= 4));
+        }
+        assert!(touching > 1000, "{touching} points touched a baffle");
+        // Sectors too narrow for the sphere: the search is the loop.
+        let narrow = Cavity::new(CavityConfig {
+            baffles: 64,
+            ..*c.config()
+        });
+        assert!(narrow.sector_radius_m < 0.002);
+        let p = DVec3::new(0.05, 0.0005, 0.01);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        narrow.hits(p, 0.004, &mut a);
+        narrow.hits_in_sector(p, 0.004, &mut 0, &mut b);
+        assert_eq!(a, b);
     }
 }

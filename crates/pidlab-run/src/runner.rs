@@ -293,11 +293,12 @@ impl<'a> Runner<'a> {
                     result = Err(e);
                     break;
                 }
-                let s = *self.sim.sample();
-                stats.add(&s);
+                // Read in place: a sample is a few hundred bytes, and this runs every step.
+                let s = self.sim.sample();
+                stats.add(s);
                 if k % every == 0 {
                     for o in observers.iter_mut() {
-                        if let Err(e) = o.sample(&s) {
+                        if let Err(e) = o.sample(s) {
                             observer_errors.push(e);
                         }
                     }

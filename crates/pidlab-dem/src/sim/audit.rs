@@ -15,18 +15,13 @@ impl Simulation {
     /// rate (θ_{n+1} − θ_{n−1})/(2 dt)).
     pub(super) fn half_step_dissipation(&self, dt: f64, wall_rate: f64) -> (f64, f64, f64) {
         let w_wall = DVec3::new(0.0, 0.0, wall_rate);
-        let next = |i: usize| {
-            (
-                self.vel[i] + self.force[i] * (0.5 * dt / self.mass[i]),
-                self.omg[i] + self.torque[i] * (0.5 * dt / self.inertia[i]),
-            )
-        };
+        let half = 0.5 * dt;
         let (mut dn, mut dtg, mut dr) = (0.0, 0.0, 0.0);
         for r in &self.records {
-            let (vi, wi) = next(r.i);
+            let (vi, wi) = self.next_velocities(r.i, half);
             let (vj, wj) = match r.j {
                 Some(j) => {
-                    let (v, w) = next(j);
+                    let (v, w) = self.next_velocities(j, half);
                     (v + w.cross(r.c - self.pos[j]), w)
                 }
                 None => (w_wall.cross(r.c), w_wall),
@@ -151,7 +146,14 @@ pub(super) struct ParticleBooks {
 impl ParticleBooks {
     /// Particle i's share, given its velocity and spin after the step.
     #[inline(always)]
-    pub(super) fn add(&mut self, sim: &Simulation, i: usize, v_next: DVec3, w_next: DVec3, dt: f64) {
+    pub(super) fn add(
+        &mut self,
+        sim: &Simulation,
+        i: usize,
+        v_next: DVec3,
+        w_next: DVec3,
+        dt: f64,
+    ) {
         let (m, v) = (sim.mass[i], sim.vel[i]);
         self.ke_j += 0.5 * m * v.dot(v_next) + 0.5 * sim.inertia[i] * sim.omg[i].dot(w_next);
         self.pe_j -= m * sim.gravity.dot(sim.pos[i]);

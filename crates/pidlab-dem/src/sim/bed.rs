@@ -109,8 +109,8 @@ impl Simulation {
             .filter_map(|(&(i, j), h)| h.as_ref().map(|h| (i, j, pack(h))))
             .collect();
         let mut wall_history = Vec::new();
-        for (i, list) in self.pw_hist.iter().enumerate() {
-            for (f, h) in list {
+        for (i, w) in self.pw_hist.iter().enumerate() {
+            for (f, h) in &w.contacts {
                 wall_history.push((i as u32, *f, pack(h)));
             }
         }
@@ -171,7 +171,7 @@ impl Simulation {
             let [x, y, z, w] = p.orientation;
             sim.world.bodies[*h].set_rotation(DQuat::from_xyzw(x, y, z, w), false);
         }
-        sim.pw_hist.iter_mut().for_each(Vec::clear);
+        sim.pw_hist.iter_mut().for_each(|w| w.contacts.clear());
         // The bed's pairs and histories become the candidate list, marked stale: the next
         // rebuild (at the start of the run) carries the histories over to the fresh list.
         let mut pairs = Vec::with_capacity(bed.pair_history.len());
@@ -194,7 +194,7 @@ impl Simulation {
             if i >= n {
                 return Err(Error::config("bed.wall_history", i, format!("< {n}")));
             }
-            sim.pw_hist[i].push((*f, unpack(h)));
+            sim.pw_hist[i].contacts.push((*f, unpack(h)));
         }
         sim.theta = bed.theta_rad;
         sim.settled_s = bed.settled_s;

@@ -10,7 +10,7 @@
 //! bit-identical whatever the thread count; nothing is allocated in the step once the buffers
 //! have grown.
 
-use super::Simulation;
+use super::{Simulation, WallState};
 use crate::cavity::{FeatureId, WallHit};
 use crate::contact::{self, ContactForce, ContactLaw, History, Kinematics};
 use crate::{Error, Result};
@@ -305,14 +305,19 @@ impl Simulation {
         &self,
         i: usize,
         fr: &WallFrame,
-        hist: &mut Vec<(FeatureId, History)>,
+        state: &mut WallState,
         scratch: &mut Vec<(FeatureId, History)>,
         hits: &mut Vec<WallHit>,
         mut sink: impl FnMut(FeatureId, &ContactForce, DVec3, f64),
     ) {
         hits.clear();
-        self.cavity
-            .hits(fr.rot.inverse_apply(self.pos[i]), self.radius[i], hits);
+        self.cavity.hits_in_sector(
+            fr.rot.inverse_apply(self.pos[i]),
+            self.radius[i],
+            &mut state.sector,
+            hits,
+        );
+        let hist = &mut state.contacts;
         let props = &self.pw_props[self.species[i] as usize];
         scratch.clear();
         for hit in hits.iter() {
@@ -373,10 +378,7 @@ type PairShare<'a> = (
 type ParticleShare<'a> = (
     usize,
     (
-        (
-            (&'a mut [DVec3], &'a mut [DVec3]),
-            &'a mut [Vec<(FeatureId, History)>],
-        ),
+        ((&'a mut [DVec3], &'a mut [DVec3]), &'a mut [WallState]),
         &'a mut [Vec<WallContact>],
     ),
 );

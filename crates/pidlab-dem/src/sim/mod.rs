@@ -42,6 +42,15 @@ use forces::{PairContact, Record, WallContact};
 use rapier3d_f64::glamx::DVec3;
 use rapier3d_f64::prelude::*;
 
+/// One particle's state against the walls: the histories of the features it touches, and the
+/// sector (between baffles k and k + 1) its centre was last found in, where the next step's
+/// search for its bounding baffles starts.
+#[derive(Debug, Clone, Default)]
+struct WallState {
+    contacts: Vec<(FeatureId, History)>,
+    sector: u16,
+}
+
 /// Verlet skin as a fraction of the largest radius: pairs closer than R_i + R_j + skin at a
 /// rebuild are candidates until some particle has moved by skin/2.
 const SKIN: f64 = 0.25;
@@ -139,7 +148,7 @@ pub struct Simulation {
     /// History of each candidate pair (aligned with `pairs`; `None`: not touching).
     pair_hist: Vec<Option<History>>,
     /// Per particle, the histories of its wall contacts.
-    pw_hist: Vec<Vec<(FeatureId, History)>>,
+    pw_hist: Vec<WallState>,
     /// The parallel loop's buffers (kept from step to step).
     pair_buf: Vec<PairContact>,
     pair_active: Vec<bool>,
@@ -311,7 +320,7 @@ impl Simulation {
             adjacency: Vec::new(),
             records: Vec::new(),
             pair_hist: Vec::new(),
-            pw_hist: vec![Vec::new(); n],
+            pw_hist: vec![WallState::default(); n],
             pair_buf: Vec::new(),
             pair_active: Vec::new(),
             wall_buf: Vec::new(),
