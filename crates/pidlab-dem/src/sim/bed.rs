@@ -110,8 +110,8 @@ impl Simulation {
             .collect();
         let mut wall_history = Vec::new();
         for (i, w) in self.pw_hist.iter().enumerate() {
-            for (f, h) in &w.contacts {
-                wall_history.push((i as u32, *f, pack(h)));
+            for (f, h) in w.contacts.iter() {
+                wall_history.push((i as u32, f, pack(h)));
             }
         }
         Bed {
@@ -194,7 +194,7 @@ impl Simulation {
             if i >= n {
                 return Err(Error::config("bed.wall_history", i, format!("< {n}")));
             }
-            sim.pw_hist[i].contacts.push((*f, unpack(h)));
+            sim.pw_hist[i].contacts.push(*f, unpack(h));
         }
         sim.theta = bed.theta_rad;
         sim.settled_s = bed.settled_s;

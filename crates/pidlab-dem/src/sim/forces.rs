@@ -10,7 +10,7 @@
 //! bit-identical whatever the thread count; nothing is allocated in the step once the buffers
 //! have grown.
 
-use super::{Simulation, WallState};
+use super::{Simulation, WallHistories, WallState};
 use crate::cavity::{FeatureId, WallHit};
 use crate::contact::{self, ContactForce, ContactLaw, History, Kinematics};
 use crate::{Error, Result};
@@ -83,11 +83,9 @@ impl Simulation {
         let pairs = std::mem::take(&mut self.pairs);
         let mut hist = std::mem::take(&mut self.pair_hist);
         for (p, &(i, j)) in pairs.iter().enumerate() {
-            let Some((f, h, c, ratio)) = self.pair_contact(ns, fr, (i, j), hist[p]) else {
-                hist[p] = None;
+            let Some((f, c, ratio)) = self.pair_contact(ns, fr, (i, j), &mut hist[p]) else {
                 continue;
             };
-            hist[p] = Some(h);
             let (iu, ju) = (i as usize, j as usize);
             self.force[iu] += f.force_on_i;
             self.force[ju] -= f.force_on_i;
@@ -149,16 +147,12 @@ impl Simulation {
             let len = np.div_ceil(shares).max(1);
             let pass = |(((buf, active), hist), pairs): PairShare| {
                 for (((slot, on), h), &pair) in buf.iter_mut().zip(active).zip(hist).zip(pairs) {
-                    match this.pair_contact(ns, fr, pair, *h) {
-                        Some((force, new, c, ratio)) => {
-                            *h = Some(new);
+                    match this.pair_contact(ns, fr, pair, h) {
+                        Some((force, c, ratio)) => {
                             *on = true;
                             *slot = PairContact { force, c, ratio };
                         }
-                        None => {
-                            *h = None;
-                            *on = false;
-                        }
+                        None => *on = false,
                     }
                 }
             };
@@ -180,7 +174,7 @@ impl Simulation {
             let len = n.div_ceil(shares).max(1);
             let pass = |(k0, (((force, torque), wall_hist), walls)): ParticleShare| {
                 let mut hits = Vec::with_capacity(8);
-                let mut scratch = Vec::with_capacity(8);
+                let mut scratch = WallHistories::default();
                 let each = force.iter_mut().zip(torque).zip(wall_hist).zip(walls);
                 for (dk, (((f_k, t_k), wh), list)) in each.enumerate() {
                     let k = k0 + dk;
@@ -256,28 +250,31 @@ impl Simulation {
         }
     }
 
-    /// One particle–particle contact of the candidate pair (i, j) at the current state (pure:
-    /// reads the state; `old` is the pair's history), or `None` when the pair does not touch.
-    /// Returns the force, the new history, the contact point and the overlap ratio.
+    /// One particle–particle contact of the candidate pair (i, j) at the current state (reads
+    /// the state; `hist` is the pair's history, updated in place, and `None` when the pair does
+    /// not touch), or `None` when the pair does not touch. Returns the force, the contact point
+    /// and the overlap ratio.
     #[inline(always)]
     fn pair_contact(
         &self,
         ns: usize,
         fr: &WallFrame,
         (i, j): (u32, u32),
-        old: Option<History>,
-    ) -> Option<(ContactForce, History, DVec3, f64)> {
+        hist: &mut Option<History>,
+    ) -> Option<(ContactForce, DVec3, f64)> {
         let (iu, ju) = (i as usize, j as usize);
         let d = self.pos[ju] - self.pos[iu];
         // Most candidates do not touch: told apart without a square root.
         let reach = self.radius[iu] + self.radius[ju];
         let d2 = d.length_squared();
         if d2 >= reach * reach {
+            *hist = None;
             return None;
         }
         let dist = d2.sqrt();
         let overlap = reach - dist;
         if overlap <= 0.0 || dist <= 0.0 {
+            *hist = None;
             return None;
         }
         let nrm = d / dist;
@@ -285,16 +282,18 @@ impl Simulation {
         let v_rel = (self.vel[iu] + self.omg[iu].cross(c - self.pos[iu]))
             - (self.vel[ju] + self.omg[ju].cross(c - self.pos[ju]));
         let props = &self.pp_props[self.species[iu] as usize * ns + self.species[ju] as usize];
-        let mut h = old.unwrap_or_default();
         let k = Kinematics {
             overlap_m: overlap,
             normal: nrm,
             v_rel,
             w_rel: self.omg[iu] - self.omg[ju],
         };
-        let f = contact::evaluate(&fr.law, props, &k, fr.dt, &mut h);
+        // Evaluated on the history where it lives (a copy through the stack and back stalled
+        // the loop).
+        let h = hist.get_or_insert_with(History::default);
+        let f = contact::evaluate(&fr.law, props, &k, fr.dt, h);
         let ratio = overlap / self.radius[iu].min(self.radius[ju]);
-        Some((f, h, c, ratio))
+        Some((f, c, ratio))
     }
 
     /// The contacts of particle i with the cavity walls (reads the state), each handed to
@@ -306,7 +305,7 @@ impl Simulation {
         i: usize,
         fr: &WallFrame,
         state: &mut WallState,
-        scratch: &mut Vec<(FeatureId, History)>,
+        scratch: &mut WallHistories,
         hits: &mut Vec<WallHit>,
         mut sink: impl FnMut(FeatureId, &ContactForce, DVec3, f64),
     ) {
@@ -325,20 +324,18 @@ impl Simulation {
             let c = self.pos[i] + nrm * (self.radius[i] - hit.overlap_m);
             let v_wall = fr.w_wall.cross(c);
             let v_rel = self.vel[i] + self.omg[i].cross(c - self.pos[i]) - v_wall;
-            let mut h = hist
-                .iter()
-                .find(|e| e.0 == hit.feature)
-                .map(|e| e.1)
-                .unwrap_or_default();
+            let old = hist.get(hit.feature).copied().unwrap_or_default();
             let k = Kinematics {
                 overlap_m: hit.overlap_m,
                 normal: nrm,
                 v_rel,
                 w_rel: self.omg[i] - fr.w_wall,
             };
-            let f = contact::evaluate(&fr.law, props, &k, fr.dt, &mut h);
+            // Evaluated on the new history's own slot (no copy through the stack).
+            scratch.push(hit.feature, old);
+            let slot = scratch.histories.len() - 1;
+            let f = contact::evaluate(&fr.law, props, &k, fr.dt, &mut scratch.histories[slot]);
             sink(hit.feature, &f, c, hit.overlap_m / self.radius[i]);
-            scratch.push((hit.feature, h));
         }
         // The touching features' histories replace the old ones (two buffers swapped: no
         // allocation once they have grown).

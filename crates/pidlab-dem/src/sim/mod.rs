@@ -47,8 +47,38 @@ use rapier3d_f64::prelude::*;
 /// search for its bounding baffles starts.
 #[derive(Debug, Clone, Default)]
 struct WallState {
-    contacts: Vec<(FeatureId, History)>,
+    contacts: WallHistories,
     sector: u16,
+}
+
+/// The histories of a particle's wall contacts, feature by feature (two arrays: a history is
+/// written where it lives, never through a tuple on the stack).
+#[derive(Debug, Clone, Default)]
+struct WallHistories {
+    features: Vec<FeatureId>,
+    histories: Vec<History>,
+}
+
+impl WallHistories {
+    fn clear(&mut self) {
+        self.features.clear();
+        self.histories.clear();
+    }
+
+    fn push(&mut self, feature: FeatureId, h: History) {
+        self.features.push(feature);
+        self.histories.push(h);
+    }
+
+    /// The history of `feature`, if it touched.
+    fn get(&self, feature: FeatureId) -> Option<&History> {
+        let k = self.features.iter().position(|&f| f == feature)?;
+        self.histories.get(k)
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (FeatureId, &History)> {
+        self.features.iter().copied().zip(&self.histories)
+    }
 }
 
 /// Verlet skin as a fraction of the largest radius: pairs closer than R_i + R_j + skin at a
@@ -154,7 +184,7 @@ pub struct Simulation {
     pair_active: Vec<bool>,
     wall_buf: Vec<Vec<WallContact>>,
     /// The serial loop's scratch for a particle's new wall histories.
-    wall_scratch: Vec<(FeatureId, History)>,
+    wall_scratch: WallHistories,
     /// The contact loop's other threads when more than one (`None`: the serial loop; the
     /// calling thread works beside the pool's).
     pool: Option<rayon::ThreadPool>,
@@ -324,7 +354,7 @@ impl Simulation {
             pair_buf: Vec::new(),
             pair_active: Vec::new(),
             wall_buf: Vec::new(),
-            wall_scratch: Vec::new(),
+            wall_scratch: WallHistories::default(),
             trial: (pool.is_some() && matches!(cfg.solver.threads, crate::Threads::Auto))
                 .then(ThreadTrial::default),
             pool,
