@@ -37,6 +37,10 @@ pub struct DemArgs {
     /// particles up to the cores) or a count (1 = the serial loop). Results are bit-identical.
     #[arg(long, default_value = "auto", value_parser = parse_threads)]
     threads: Threads,
+    /// Who holds and integrates the particles: "arrays" (pidlab's, the default) or "rapier"
+    /// (one rapier body each, the independent check).
+    #[arg(long, default_value = "arrays", value_parser = parse_host)]
+    host: pidlab_dem::ParticleHost,
     /// Timed steps after settling.
     #[arg(long, default_value_t = 20_000)]
     steps: u64,
@@ -58,6 +62,8 @@ pub struct DemArgs {
 #[derive(Debug, Serialize)]
 struct Out {
     particles: u32,
+    /// Who held and integrated the particles.
+    host: pidlab_dem::ParticleHost,
     threads: usize,
     steps: u64,
     dt_s: f64,
@@ -71,6 +77,17 @@ struct Out {
     peak_rss_bytes: Option<u64>,
     /// `peak_rss_bytes` over the particles. bytes.
     bytes_per_particle: Option<f64>,
+}
+
+/// "arrays" or "rapier".
+fn parse_host(s: &str) -> std::result::Result<pidlab_dem::ParticleHost, String> {
+    match s {
+        "arrays" => Ok(pidlab_dem::ParticleHost::Arrays),
+        "rapier" => Ok(pidlab_dem::ParticleHost::Rapier),
+        _ => Err(format!(
+            "{s:?} is out of range: allowed \"arrays\" or \"rapier\""
+        )),
+    }
 }
 
 /// "auto" or a thread count ≥ 1.
@@ -118,6 +135,8 @@ pub fn run(c: BenchCommand) -> Result<()> {
         (None, Some(r)) => anyhow::bail!("--radius-m = {r} is out of range: allowed (0, 0.004]"),
         (None, None) => bench_scene::annulus_riggle(a.particles, a.threads),
     };
+    let mut cfg = cfg;
+    cfg.solver.particles = a.host;
     let particles = cfg.species.iter().map(|s| s.count).sum::<u32>();
     if crate::output::dry_run_stops(format_args!(
         "settle and step the annulus benchmark of {particles} particles for {} steps",
@@ -160,6 +179,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
     let peak = peak_rss_bytes();
     let o = Out {
         particles,
+        host: a.host,
         threads: m.threads,
         steps: m.steps,
         dt_s: m.dt_s,

@@ -42,6 +42,23 @@ pub struct Bed {
     /// How long it was settled under gravity with the flywheel held. s.
     #[serde(default)]
     pub settled_s: f64,
+    /// The candidate list as it stood, so that a run from the bed continues to the bit (the
+    /// particles are reordered, and the list rebuilt, at the same steps as the run that settled
+    /// it). Absent in older beds: the list is then rebuilt at the start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub candidates: Option<CandidateList>,
+}
+
+/// The candidate list of a bed: the particles' order in memory, the candidate pairs in that
+/// order, and the positions at the last rebuild.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateList {
+    /// The particle (id) in each slot.
+    pub order: Vec<u32>,
+    /// The candidate pairs (slot i < slot j), sorted.
+    pub pairs: Vec<(u32, u32)>,
+    /// Each slot's position at the last rebuild. m.
+    pub reference_m: Vec<[f64; 3]>,
 }
 
 impl Bed {
@@ -90,11 +107,12 @@ fn unpack(v: &[f64; 8]) -> History {
 impl Simulation {
     /// The bed as it stands (call after [`Simulation::settle`]).
     pub fn bed(&self) -> Bed {
+        let species: Vec<u16> = self.slots_by_id().map(|k| self.species[k]).collect();
         let particles = self
             .held_state()
             .into_iter()
-            .zip(&self.species)
-            .map(|((p, v, w, q), &species)| BedParticle {
+            .zip(species)
+            .map(|((p, v, w, q), species)| BedParticle {
                 species,
                 position_m: p.to_array(),
                 velocity_m_per_s: v.to_array(),
@@ -102,16 +120,21 @@ impl Simulation {
                 orientation: [q.x, q.y, q.z, q.w],
             })
             .collect();
+        // Histories by particle id (the arrays are in Morton order).
+        let id = |k: u32| self.id[k as usize];
         let pair_history = self
             .pairs
             .iter()
             .zip(&self.pair_hist)
-            .filter_map(|(&(i, j), h)| h.as_ref().map(|h| (i, j, pack(h))))
+            .filter_map(|(&(i, j), h)| {
+                let (a, b) = (id(i), id(j));
+                h.as_ref().map(|h| (a.min(b), a.max(b), pack(h)))
+            })
             .collect();
         let mut wall_history = Vec::new();
-        for (i, w) in self.pw_hist.iter().enumerate() {
+        for (k, w) in self.pw_hist.iter().enumerate() {
             for (f, h) in w.contacts.iter() {
-                wall_history.push((i as u32, f, pack(h)));
+                wall_history.push((self.id[k], f, pack(h)));
             }
         }
         Bed {
@@ -124,6 +147,11 @@ impl Simulation {
                 .clone()
                 .unwrap_or_else(|| fingerprint(&self.cfg, self.derived.dt_s)),
             settled_s: self.settled_s,
+            candidates: (self.verlet_ref.len() == self.id.len()).then(|| CandidateList {
+                order: self.id.clone(),
+                pairs: self.pairs.clone(),
+                reference_m: self.verlet_ref.iter().map(|p| p.to_array()).collect(),
+            }),
         }
     }
 
@@ -165,16 +193,36 @@ impl Simulation {
         };
         let mut sim = Simulation::new(cfg)?;
         let n = sim.radius.len();
+        // The bed's order in memory (else the one the construction gave).
+        let list = bed
+            .candidates
+            .as_ref()
+            .filter(|c| c.order.len() == n && c.reference_m.len() == n);
+        if let Some(c) = list {
+            let mut seen = vec![false; n];
+            for &id in &c.order {
+                if id as usize >= n || std::mem::replace(&mut seen[id as usize], true) {
+                    return Err(Error::config(
+                        "bed.candidates.order",
+                        id,
+                        format!("a permutation of 0..{n}"),
+                    ));
+                }
+            }
+            sim.apply_order(&c.order);
+        }
+        let mut slot = vec![0u32; n];
+        for (k, &id) in sim.id.iter().enumerate() {
+            slot[id as usize] = k as u32;
+        }
         // rapier keeps orientations (its world inertia of a sphere is rotated with them); the
         // arrays keep none.
-        for (h, p) in sim.handles.iter().zip(&bed.particles) {
-            let [x, y, z, w] = p.orientation;
+        for (k, h) in sim.handles.iter().enumerate() {
+            let [x, y, z, w] = bed.particles[sim.id[k] as usize].orientation;
             sim.world.bodies[*h].set_rotation(DQuat::from_xyzw(x, y, z, w), false);
         }
         sim.pw_hist.iter_mut().for_each(|w| w.contacts.clear());
-        // The bed's pairs and histories become the candidate list, marked stale: the next
-        // rebuild (at the start of the run) carries the histories over to the fresh list.
-        let mut pairs = Vec::with_capacity(bed.pair_history.len());
+        let mut touching = Vec::with_capacity(bed.pair_history.len());
         for (i, j, h) in &bed.pair_history {
             let (i, j) = (*i as usize, *j as usize);
             if i >= n || j >= n {
@@ -184,17 +232,45 @@ impl Simulation {
                     format!("< {n}"),
                 ));
             }
-            pairs.push(((i as u32, j as u32), unpack(h)));
+            let (a, b) = (slot[i], slot[j]);
+            touching.push(((a.min(b), a.max(b)), unpack(h)));
         }
-        pairs.sort_by_key(|p| p.0);
-        (sim.pairs, sim.pair_hist) = pairs.into_iter().map(|(p, h)| (p, Some(h))).unzip();
-        sim.verlet_ref.clear();
+        touching.sort_by_key(|p| p.0);
+        match list {
+            // The list as it stood: the run continues to the bit.
+            Some(c) => {
+                sim.pairs.clone_from(&c.pairs);
+                sim.pair_hist = sim
+                    .pairs
+                    .iter()
+                    .map(|p| {
+                        touching
+                            .binary_search_by_key(p, |t| t.0)
+                            .ok()
+                            .map(|k| touching[k].1)
+                    })
+                    .collect();
+                sim.verlet_ref = c
+                    .reference_m
+                    .iter()
+                    .map(|p| DVec3::from_array(*p))
+                    .collect();
+                sim.rebuild_adjacency();
+            }
+            // The touching pairs become the candidate list, marked stale: the next rebuild (at
+            // the start of the run) carries the histories over to the fresh list.
+            None => {
+                (sim.pairs, sim.pair_hist) =
+                    touching.into_iter().map(|(p, h)| (p, Some(h))).unzip();
+                sim.verlet_ref.clear();
+            }
+        }
         for (i, f, h) in &bed.wall_history {
             let i = *i as usize;
             if i >= n {
                 return Err(Error::config("bed.wall_history", i, format!("< {n}")));
             }
-            sim.pw_hist[i].contacts.push(*f, unpack(h));
+            sim.pw_hist[slot[i] as usize].contacts.push(*f, unpack(h));
         }
         sim.theta = bed.theta_rad;
         sim.settled_s = bed.settled_s;

@@ -105,9 +105,9 @@ impl Simulation {
                 }
             }
             ParticleHost::Rapier => {
-                let fly = self.flywheel;
-                let particles = self.world.bodies.iter().filter(|(h, _)| *h != fly);
-                for (i, (_, b)) in particles.enumerate() {
+                // Slot i's body (the arrays are in Morton order, the arena in id order).
+                for (i, h) in self.handles.iter().enumerate() {
+                    let b = &self.world.bodies[*h];
                     self.pos[i] = b.translation();
                     self.vel[i] = b.linvel();
                     self.omg[i] = b.angvel();
@@ -182,47 +182,39 @@ impl Simulation {
     /// Hands this step's forces and torques to rapier, moves the kinematic flywheel to the new
     /// θ and lets rapier integrate one step (symplectic Euler with one solver iteration).
     fn integrate_rapier(&mut self) {
-        let fly = self.flywheel;
         let theta = self.theta;
-        let mut i = 0;
-        // `iter_mut` marks every body modified once (rapier's own change tracking), in arena
-        // order, as `IndexMut` per handle did with a lookup and a duplicate check each.
-        for (h, b) in self.world.bodies.iter_mut() {
-            if h == fly {
-                b.set_next_kinematic_rotation(quat_z(theta));
-                continue;
-            }
+        if let Some(b) = self.world.bodies.get_mut(self.flywheel) {
+            b.set_next_kinematic_rotation(quat_z(theta));
+        }
+        // Slot i's body (the arrays are in Morton order).
+        for (i, h) in self.handles.iter().enumerate() {
+            let b = &mut self.world.bodies[*h];
             b.reset_forces(false);
             b.reset_torques(false);
             b.add_force(self.force[i], false);
             b.add_torque(self.torque[i], false);
-            i += 1;
         }
         self.world.step();
     }
 
-    /// The state the host holds now (after the last step: t + dt), particle i: position,
+    /// The state the host holds now (after the last step: t + dt), in id order: position,
     /// velocity, spin and orientation (identity on the arrays, which keep none).
     pub(super) fn held_state(&self) -> Vec<(DVec3, DVec3, DVec3, DQuat)> {
-        match self.cfg.solver.particles {
-            ParticleHost::Arrays => {
-                let (p, v, w) = if self.next_fresh {
-                    (&self.next_pos, &self.next_vel, &self.next_omg)
-                } else {
-                    (&self.pos, &self.vel, &self.omg)
-                };
-                (0..self.radius.len())
-                    .map(|i| (p[i], v[i], w[i], DQuat::IDENTITY))
-                    .collect()
-            }
-            ParticleHost::Rapier => self
-                .handles
-                .iter()
-                .map(|h| {
-                    let b = &self.world.bodies[*h];
+        self.slots_by_id()
+            .map(|i| match self.cfg.solver.particles {
+                ParticleHost::Arrays => {
+                    let (p, v, w) = if self.next_fresh {
+                        (&self.next_pos, &self.next_vel, &self.next_omg)
+                    } else {
+                        (&self.pos, &self.vel, &self.omg)
+                    };
+                    (p[i], v[i], w[i], DQuat::IDENTITY)
+                }
+                ParticleHost::Rapier => {
+                    let b = &self.world.bodies[self.handles[i]];
                     (b.translation(), b.linvel(), b.angvel(), *b.rotation())
-                })
-                .collect(),
-        }
+                }
+            })
+            .collect()
     }
 }

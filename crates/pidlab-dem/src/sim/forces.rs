@@ -51,10 +51,12 @@ impl Simulation {
             None => self.contacts_serial(&frame, &mut out, &mut worst),
         }
         if worst.0 > self.cfg.solver.max_overlap_ratio {
+            // Named by their ids (the arrays are in Morton order).
+            let id = |k: u32| self.id[k as usize];
             let what = if worst.3 {
-                format!("particle {} and wall feature {}", worst.1, worst.2)
+                format!("particle {} and wall feature {}", id(worst.1), worst.2)
             } else {
-                format!("particles {} and {}", worst.1, worst.2)
+                format!("particles {} and {}", id(worst.1), id(worst.2))
             };
             return Err(Error::Overlap {
                 time_s: self.time_s,

@@ -138,7 +138,9 @@ pub struct Simulation {
     handles: Vec<RigidBodyHandle>,
     cavity: Cavity,
     law: ContactLaw,
-    // Static particle data.
+    // Static particle data, in the current order (the particles are put in Morton order at each
+    // candidate rebuild; `id` is each slot's particle).
+    id: Vec<u32>,
     radius: Vec<f64>,
     mass: Vec<f64>,
     inertia: Vec<f64>,
@@ -185,6 +187,9 @@ pub struct Simulation {
     wall_buf: Vec<Vec<WallContact>>,
     /// The serial loop's scratch for a particle's new wall histories.
     wall_scratch: WallHistories,
+    /// The cell list of the candidate rebuilds and the reordering's scratch.
+    cells: candidates::CellList,
+    wall_scratch_states: Vec<WallState>,
     /// The contact loop's other threads when more than one (`None`: the serial loop; the
     /// calling thread works beside the pool's).
     pool: Option<rayon::ThreadPool>,
@@ -318,6 +323,7 @@ impl Simulation {
         let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
         let inv_inertia = inertia.iter().map(|i| 1.0 / i).collect();
         let mut sim = Self {
+            id: (0..n as u32).collect(),
             derived,
             world,
             flywheel,
@@ -355,6 +361,8 @@ impl Simulation {
             pair_active: Vec::new(),
             wall_buf: Vec::new(),
             wall_scratch: WallHistories::default(),
+            cells: candidates::CellList::default(),
+            wall_scratch_states: Vec::new(),
             trial: (pool.is_some() && matches!(cfg.solver.threads, crate::Threads::Auto))
                 .then(ThreadTrial::default),
             pool,
@@ -444,9 +452,9 @@ impl Simulation {
 
     /// Particle states at `sample().t_s` (the start of the last step), in id order.
     pub fn particles(&self) -> Vec<ParticleState> {
-        (0..self.radius.len())
+        self.slots_by_id()
             .map(|i| ParticleState {
-                id: i as u32,
+                id: self.id[i],
                 species: self.species[i],
                 radius_m: self.radius[i],
                 position_m: self.pos[i].to_array(),
@@ -454,6 +462,15 @@ impl Simulation {
                 angular_velocity_rad_per_s: self.omg[i].to_array(),
             })
             .collect()
+    }
+
+    /// The slots of the particles in id order (the arrays are in Morton order).
+    fn slots_by_id(&self) -> impl Iterator<Item = usize> + '_ {
+        let mut slot = vec![0usize; self.id.len()];
+        for (k, &id) in self.id.iter().enumerate() {
+            slot[id as usize] = k;
+        }
+        slot.into_iter()
     }
 
     /// Settles the particles under gravity with the flywheel held, for `duration_s`; then the
@@ -637,7 +654,7 @@ impl Simulation {
         if let Some(i) = bad {
             return Err(Error::NonFinite {
                 time_s: self.time_s,
-                what: format!("particle {i}"),
+                what: format!("particle {}", self.id[i]),
             });
         }
         for (name, v) in [
