@@ -21,11 +21,18 @@ pub struct Cost {
     pub wall_s: f64,
 }
 
-/// Measures the step rate of the scene's bed in contact and scales it to the whole run. A copy
-/// of the scene first settles for as long as its particles take to fall onto the floor (or
-/// starts from the scene's settled bed), within `budget`: a bed not yet in contact steps several
-/// times faster than a settled one, so measuring it read a quarter to two fifths low. Then
-/// `budget` more of stepping (20 to 4000 steps) gives the rate.
+/// Contacts a particle carries in a driven bed: the turning cavity piles the bed against its
+/// baffles and outer wall, where a bed at rest lies on its floor (measured on the shipped
+/// scenes, docs/dem.md "What a run costs": 2.1 to 2.4 over a run against 1.2 at rest).
+pub const DRIVEN_CONTACTS_PER_PARTICLE: f64 = 2.2;
+
+/// Measures what a step costs on this machine and scales it to the whole run. A copy of the
+/// scene first settles for as long as its particles take to fall onto the floor (or starts
+/// from the scene's settled bed), then steps for `budget` more, in five blocks whose median
+/// rate, that of the bed at rest, prices the settling. A step's cost is mostly its contacts' (docs/dem.md,
+/// "What a run costs"), so a step of a driven run is priced at that rate times K_run / K_rest,
+/// K_run the larger of the contacts measured and [`DRIVEN_CONTACTS_PER_PARTICLE`] a particle
+/// (timing a bed at rest alone read a quarter to a half low).
 pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem::Error> {
     let d = &valid.derived;
     let mut sim = match valid.bed.as_deref() {
@@ -52,18 +59,37 @@ pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem
             t += dt;
         }
     }
-    let start = Instant::now();
-    let mut n = 0u64;
-    while n < 4000 && (n < 20 || start.elapsed() < budget) {
-        sim.step()?;
-        n += 1;
+    // Five blocks of a fifth of the budget each; the median block's rate (a block that a
+    // busy machine slowed does not set the estimate).
+    let (mut n, mut contacts) = (0u64, 0.0);
+    let mut rates = Vec::with_capacity(5);
+    for _ in 0..5 {
+        let start = Instant::now();
+        let mut k = 0u64;
+        while k < 20 || start.elapsed() < budget / 5 {
+            sim.step()?;
+            contacts += f64::from(sim.sample().contacts);
+            k += 1;
+        }
+        rates.push(k as f64 / start.elapsed().as_secs_f64().max(1e-9));
+        n += k;
     }
-    let rate = n as f64 / start.elapsed().as_secs_f64().max(1e-9);
+    rates.sort_by(f64::total_cmp);
+    let rate = rates[2];
+    let k_rest = (contacts / n.max(1) as f64).max(1.0);
+    let driven = !matches!(valid.sim.drive, pidlab_dem::Drive::Fixed) && d.particles >= 20;
+    let k_run = if driven {
+        k_rest.max(DRIVEN_CONTACTS_PER_PARTICLE * d.particles as f64)
+    } else {
+        k_rest
+    };
+    let settle_steps = (valid.settle_s / d.dt_s).round().min(d.steps);
+    let run_steps = d.steps - settle_steps;
     Ok(Cost {
         steps: d.steps,
         particle_steps: d.particle_steps,
         measured_steps_per_s: rate,
         measured_steps: n,
-        wall_s: d.steps / rate,
+        wall_s: (settle_steps + run_steps * k_run / k_rest) / rate,
     })
 }
