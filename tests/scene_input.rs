@@ -121,7 +121,7 @@ fn inconsistent_geometry_is_refused() {
 
 #[test]
 fn time_step_above_the_stability_limit_is_refused() {
-    let t = quickstart().replace("[output]", "[solver]\ndt_s = 1e-3\n\n[output]");
+    let t = quickstart().replace("[solver]\n", "[solver]\ndt_s = 1e-3\n");
     let e = error_of(&t);
     assert!(
         e.contains("solver.dt_s = 0.001")

@@ -29,8 +29,9 @@ pub const DRIVEN_CONTACTS_PER_PARTICLE: f64 = 2.2;
 /// Measures what a step costs on this machine and scales it to the whole run. A copy of the
 /// scene first settles for as long as its particles take to fall onto the floor (or starts
 /// from the scene's settled bed), then steps for `budget` more, in five blocks whose median
-/// rate, that of the bed at rest, prices the settling. A step's cost is mostly its contacts' (docs/dem.md,
-/// "What a run costs"), so a step of a driven run is priced at that rate times K_run / K_rest,
+/// rate, that of the bed at rest, prices the settling. A step's cost is mostly its contacts'
+/// (docs/dem.md, "What a run costs"): a step of a driven run is priced at that rate with the
+/// stages that grow with the contacts (timed in the same blocks) scaled by K_run / K_rest,
 /// K_run the larger of the contacts measured and [`DRIVEN_CONTACTS_PER_PARTICLE`] a particle
 /// (timing a bed at rest alone read a quarter to a half low).
 pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem::Error> {
@@ -63,6 +64,7 @@ pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem
     // busy machine slowed does not set the estimate).
     let (mut n, mut contacts) = (0u64, 0.0);
     let mut rates = Vec::with_capacity(5);
+    sim.time_stages();
     for _ in 0..5 {
         let start = Instant::now();
         let mut k = 0u64;
@@ -83,6 +85,12 @@ pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem
     } else {
         k_rest
     };
+    // The share of the step that grows with the contacts: the contact loop, and the drive and
+    // audit, which sum each contact's elastic energy (measured: both about double from a bed
+    // at rest to a driven one, the candidates and the integration stay; docs/dem.md).
+    let stages = sim.stage_times().expect("timed above");
+    let grows = (stages.contacts_s + stages.drive_audit_s) / stages.total_s().max(1e-12);
+    let driven_step = (1.0 - grows) + grows * k_run / k_rest;
     let settle_steps = (valid.settle_s / d.dt_s).round().min(d.steps);
     let run_steps = d.steps - settle_steps;
     Ok(Cost {
@@ -90,6 +98,6 @@ pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem
         particle_steps: d.particle_steps,
         measured_steps_per_s: rate,
         measured_steps: n,
-        wall_s: (settle_steps + run_steps * k_run / k_rest) / rate,
+        wall_s: (settle_steps + run_steps * driven_step) / rate,
     })
 }
