@@ -60,7 +60,8 @@ fn riggle(c: &mut Criterion) {
 }
 
 fn section_3_3(c: &mut Criterion) {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-sec33-white-noise.toml");
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/paper-sec33-white-noise.toml");
     let loaded = pidlab_scene::LoadedScene::load(&path, &[]).expect("shipped scene");
     let valid = loaded.validate().expect("shipped scene is valid");
     let mut g = c.benchmark_group("dem_sec33_white_noise_step");

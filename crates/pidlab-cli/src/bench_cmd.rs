@@ -33,8 +33,9 @@ pub struct DemArgs {
     /// (200 × (4 mm/R)³ particles: 1600 at 2 mm, 12800 at 1 mm), m.
     #[arg(long, value_name = "R", value_parser = crate::args::finite)]
     radius_m: Option<f64>,
-    /// Threads of the contact loop: "auto" (one below 1200 particles, else one per 600
-    /// particles up to the cores) or a count (1 = the serial loop). Results are bit-identical.
+    /// Threads of the contact loop: "auto" (one below 1000 particles, else a timed trial of
+    /// one against min(cores, N/500) that keeps the faster) or a count (1 = the serial loop).
+    /// Results are bit-identical.
     #[arg(long, default_value = "auto", value_parser = parse_threads)]
     threads: Threads,
     /// Who holds and integrates the particles: "arrays" (pidlab's, the default) or "rapier"
@@ -47,6 +48,10 @@ pub struct DemArgs {
     /// Settling time before the timed steps, s (not timed).
     #[arg(long, default_value_t = 0.2)]
     settle_s: f64,
+    /// Run this long after settling, untimed, before the timed steps: a driven bed in motion,
+    /// as over a record (a bed just settled carries about half the contacts), s.
+    #[arg(long, default_value_t = 0.0, value_parser = crate::args::finite)]
+    after_s: f64,
     /// Start from the settled bed in FILE (made once: if FILE does not exist, the scene is
     /// settled and its bed written there; a bed of another configuration is refused).
     #[arg(long, value_name = "FILE")]
@@ -65,6 +70,8 @@ struct Out {
     /// Who held and integrated the particles.
     host: pidlab_dem::ParticleHost,
     threads: usize,
+    /// Untimed run time before the timed steps. s.
+    after_s: f64,
     steps: u64,
     dt_s: f64,
     wall_time_s: f64,
@@ -113,6 +120,9 @@ fn peak_rss_bytes() -> Option<u64> {
 
 pub fn run(c: BenchCommand) -> Result<()> {
     let BenchCommand::Dem(a) = c;
+    if a.after_s < 0.0 {
+        anyhow::bail!("--after-s = {} is out of range: allowed >= 0", a.after_s);
+    }
     if (a.radius_m.is_none() && a.particles == 0) || a.steps == 0 {
         anyhow::bail!(
             "--particles and --steps must be >= 1 (got {} and {})",
@@ -138,9 +148,13 @@ pub fn run(c: BenchCommand) -> Result<()> {
     let mut cfg = cfg;
     cfg.solver.particles = a.host;
     let particles = cfg.species.iter().map(|s| s.count).sum::<u32>();
+    let what = match &a.scene {
+        Some(p) => format!("the scene {}", p.display()),
+        None => "the annulus benchmark".to_string(),
+    };
     if crate::output::dry_run_stops(format_args!(
-        "settle and step the annulus benchmark of {particles} particles for {} steps",
-        a.steps
+        "settle {what} of {particles} particles, run {} s untimed, then time {} steps",
+        a.after_s, a.steps
     )) {
         return Ok(());
     }
@@ -175,12 +189,16 @@ pub fn run(c: BenchCommand) -> Result<()> {
                 .with_context(|| format!("writing --bed {}", p.display()))?;
         }
     }
+    while sim.time_s() < a.after_s {
+        sim.step().context("stepping --after-s")?;
+    }
     let m = bench_scene::measure(&mut sim, 0.0, a.steps).context("timing the DEM")?;
     let peak = peak_rss_bytes();
     let o = Out {
         particles,
         host: a.host,
         threads: m.threads,
+        after_s: a.after_s,
         steps: m.steps,
         dt_s: m.dt_s,
         wall_time_s: m.wall_time_s,

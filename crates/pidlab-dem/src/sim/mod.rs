@@ -295,7 +295,7 @@ impl Simulation {
                 }
             };
 
-        // rapier world (settings measured on rapier 0.36: docs/dem.md, "What rapier does").
+        // rapier world (settings measured on rapier 0.36: docs/dem.md, "Who integrates the particles").
         let (world, flywheel, handles) = build_world(
             cfg.solver.particles,
             derived.dt_s,
