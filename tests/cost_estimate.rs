@@ -5,11 +5,9 @@
 //! (measured here), so each scene gets three tries and passes if one lands within the band;
 //! the ratios of every try are printed.
 //!
-//! A ratio of timings is only meaningful in the build users run: in the test profile (our
-//! crates at opt-level 1, the dependencies at 3) the contact loop's per-particle part weighs
-//! more against its per-contact part than in release, and the riggle read 1.24-1.68. So the
-//! test runs in an optimised build only: `.ci/run` runs
-//! `cargo test --release --features live --test cost_estimate`.
+//! A ratio of timings is only meaningful in the mix of stages users run: the test profile
+//! builds pidlab-dem at opt-level 3 (Cargo.toml) for this; at opt-level 1 the contact loop's
+//! per-particle part weighed more against its per-contact part and the riggle read 1.24-1.68.
 //!
 //! The runs are driven long enough for the bed to pile against the baffles, the state the
 //! estimate prices a driven run in: the riggle as shipped (2 s), the quickstart's first 3 s.
@@ -33,10 +31,6 @@ fn ratio(name: &str, sets: &[&str]) -> f64 {
 }
 
 #[test]
-#[cfg_attr(
-    debug_assertions,
-    ignore = "a timing ratio, meaningful in an optimised build: cargo test --release --test cost_estimate"
-)]
 fn the_cost_estimate_lies_within_30_percent_of_a_measured_run() {
     for (name, sets) in [
         ("annulus-riggle.toml", vec![]),

@@ -145,6 +145,8 @@ async def main_async(a, out, failures):
         # 3: a client that drops without closing, once the run has logged the cavity (so the
         # next client joins after everything logged once was sent).
         dropper, _, dch = await connect(url)
+        # 7, while the run is surely live (a fast run can end before the late client is done).
+        await refused_v1_client(url, failures)
         by_sub0 = await subscribe_all(dropper, dch)
         seen = {}
         deadline = time.monotonic() + a.timeout
@@ -164,7 +166,6 @@ async def main_async(a, out, failures):
             failures.append(f"serverInfo capabilities {info.get('capabilities')}: no 'time'")
         by_sub = await subscribe_all(ws, channels)
         got, first = await collect(ws, by_sub, a.listen)
-        await refused_v1_client(url, failures)
         await stay_to_the_end(ws, by_sub, a.duration, a.timeout, failures)
         for t in ("/damper/geometry", "/run/info"):
             if got.get(t, 0) == 0:
@@ -204,7 +205,7 @@ def main():
     ap.add_argument("--scene", default=os.path.join(os.path.dirname(__file__), "..", "scenes",
                                                      "quickstart.toml"))
     ap.add_argument("--port", type=int, default=8765)
-    ap.add_argument("--duration", type=float, default=1.5, help="simulated seconds")
+    ap.add_argument("--duration", type=float, default=4.0, help="simulated seconds (the run must outlast --late and --listen: about 2.4 s of wall time a simulated second on one core)")
     ap.add_argument("--late", type=float, default=2.0, help="seconds before the late client joins")
     ap.add_argument("--listen", type=float, default=3.0, help="seconds the late client listens")
     ap.add_argument("--timeout", type=float, default=600.0)
