@@ -196,19 +196,31 @@ fn elastic_frictionless_bed_conserves_energy() {
     // energy above the resting floor level, which turns into motion and back).
     let mut cfg = base(40, 8, 0.04);
     cfg.contact = law(1.0, 0.0, 0.0, RestitutionVariant::Liggghts);
+    // Nothing dissipates, so the spheres keep meeting at up to ~1.8 m/s (two that fell 4 cm,
+    // head on): Hertz's closed form gives δ/R = 4.0 % at 0.9 m/s and 6.9 % at 1.8 m/s for
+    // E = 1e8 Pa, on both sides of the default 5 % guard (measured: 5.2 %; under 5 % before a
+    // rounding-level change of the contact arithmetic). The guard (a time step too coarse for
+    // the impacts) is not what this case tests; it is set above what the bed can reach, and
+    // the largest overlap is reported.
+    cfg.solver.max_overlap_ratio = 0.15;
     let mut sim = new_sim(cfg).unwrap();
     let e0 = total_energy(&sim);
     let floor: f64 = sim.particles().iter().map(|_| mass() * 9.81 * R).sum();
     let scale = e0 - floor;
     let mut worst: f64 = 0.0;
+    let mut overlap: f64 = 0.0;
     for k in 0..100_000 {
         sim.step().unwrap();
+        overlap = overlap.max(sim.sample().max_overlap_ratio);
         if k % 50 == 0 {
             worst = worst.max((total_energy(&sim) - e0).abs() / scale);
         }
     }
     assert!(worst < 0.005, "energy drift {worst}");
-    eprintln!("elastic bed: worst energy error {worst:.2e} of the falling energy over 1e5 steps");
+    eprintln!(
+        "elastic bed: worst energy error {worst:.2e} of the falling energy over 1e5 steps, largest overlap {:.1} % of R",
+        100.0 * overlap
+    );
 }
 
 #[test]

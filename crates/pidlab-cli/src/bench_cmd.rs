@@ -77,6 +77,10 @@ struct Out {
     wall_time_s: f64,
     particle_steps_per_s: f64,
     mean_contacts: f64,
+    /// Particle–wall contacts per step, on average (the rest of `mean_contacts` are pairs).
+    mean_wall_contacts: f64,
+    /// Pairs in the candidate list per step, on average.
+    mean_candidate_pairs: f64,
     candidate_rebuilds: u64,
     /// Wall time of each stage over the timed steps.
     stages: pidlab_dem::StageTimes,
@@ -204,6 +208,8 @@ pub fn run(c: BenchCommand) -> Result<()> {
         wall_time_s: m.wall_time_s,
         particle_steps_per_s: m.particle_steps_per_s,
         mean_contacts: m.mean_contacts,
+        mean_wall_contacts: m.mean_wall_contacts,
+        mean_candidate_pairs: m.mean_candidate_pairs,
         candidate_rebuilds: m.candidate_rebuilds,
         stages: m.stages,
         peak_rss_bytes: peak,
@@ -213,7 +219,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
         return print_json(&o);
     }
     println!(
-        "pidlab DEM: {} particles, {} steps of {:.3e} s in {:.2} s: {:.3} M particle-steps/s ({} thread{}; {:.0} contacts on average, candidate list rebuilt {} times)",
+        "pidlab DEM: {} particles, {} steps of {:.3e} s in {:.2} s: {:.3} M particle-steps/s ({} thread{}; {:.0} contacts a step on average, {:.0} of them with walls; {:.0} candidate pairs; candidate list rebuilt {} times)",
         o.particles,
         o.steps,
         o.dt_s,
@@ -222,6 +228,8 @@ pub fn run(c: BenchCommand) -> Result<()> {
         o.threads,
         if o.threads == 1 { "" } else { "s" },
         o.mean_contacts,
+        o.mean_wall_contacts,
+        o.mean_candidate_pairs,
         o.candidate_rebuilds
     );
     let st = &o.stages;

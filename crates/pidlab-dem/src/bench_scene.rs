@@ -102,6 +102,10 @@ pub struct Measurement {
     pub particle_steps_per_s: f64,
     /// Contacts evaluated per step, on average.
     pub mean_contacts: f64,
+    /// Particle–wall contacts per step, on average (the rest of `mean_contacts` are pairs).
+    pub mean_wall_contacts: f64,
+    /// Pairs in the candidate list per step, on average.
+    pub mean_candidate_pairs: f64,
     /// Candidate-list rebuilds during the timed steps.
     pub candidate_rebuilds: u64,
     /// Threads of the contact loop.
@@ -120,10 +124,12 @@ pub fn measure(
     sim.time_stages();
     let rebuilds0 = sim.candidate_rebuilds();
     let t0 = std::time::Instant::now();
-    let mut contacts = 0u64;
+    let (mut contacts, mut walls, mut pairs) = (0u64, 0u64, 0u64);
     for _ in 0..steps {
         sim.step()?;
         contacts += u64::from(sim.sample().contacts);
+        walls += sim.wall_contact_count() as u64;
+        pairs += sim.candidate_pairs() as u64;
     }
     let wall = t0.elapsed().as_secs_f64();
     Ok(Measurement {
@@ -133,6 +139,8 @@ pub fn measure(
         wall_time_s: wall,
         particle_steps_per_s: sim.particle_count() as f64 * steps as f64 / wall.max(1e-12),
         mean_contacts: contacts as f64 / steps.max(1) as f64,
+        mean_wall_contacts: walls as f64 / steps.max(1) as f64,
+        mean_candidate_pairs: pairs as f64 / steps.max(1) as f64,
         candidate_rebuilds: sim.candidate_rebuilds() - rebuilds0,
         threads: sim.threads(),
         stages: sim.stage_times().unwrap_or_default(),

@@ -143,7 +143,8 @@ impl Cavity {
         if rho2 < (c.inner_radius_m + r).powi(2) || rho2 > outer_reach * outer_reach {
             let rho = rho2.sqrt();
             let radial = if rho > 0.0 {
-                DVec3::new(p.x / rho, p.y / rho, 0.0)
+                let inv = 1.0 / rho;
+                DVec3::new(p.x * inv, p.y * inv, 0.0)
             } else {
                 DVec3::X
             };

@@ -27,4 +27,7 @@ pub use config::{
 };
 pub use energy::EnergyTerms;
 pub use error::{Error, Result};
+/// The vector type of the DEM's public values (`contact::Kinematics`, states, beds): glam's, as
+/// rapier and parry use it.
+pub use rapier3d_f64::glamx::DVec3;
 pub use sim::{Bed, BedParticle, Derived, ParticleState, Sample, Simulation, StageTimes};

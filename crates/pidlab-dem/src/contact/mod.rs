@@ -211,15 +211,24 @@ pub struct ContactForce {
 }
 
 /// A history vector turned into the plane normal to `n`, keeping its length (the contact
-/// frame rotates between steps): one square root, of |v|²/|p|².
+/// frame rotates between steps): p = v − (v·n) n scaled by |v|/|p| = (1 − ε)^(−1/2), ε =
+/// (v·n)²/|v|². Between two steps the normal turns by ω dt, ε ~ 1e-8: there the series
+/// 1 + ε/2 + 3ε²/8 + 5ε³/16 (next term 35ε⁴/128 < 3e-17 for ε < 1e-4, below half an ulp)
+/// takes one division where √(|v|²/|p|²) takes a division and a square root, both on the
+/// contact's critical path; larger turns take the root.
 pub(crate) fn rotate_into_plane(v: DVec3, n: DVec3) -> DVec3 {
-    let p = v - v.dot(n) * n;
-    let l2 = p.length_squared();
-    if l2 > 0.0 {
-        p * (v.length_squared() / l2).sqrt()
-    } else {
-        p
+    let vn = v.dot(n);
+    let p = v - vn * n;
+    let v2 = v.length_squared();
+    if v2 == 0.0 {
+        return p;
     }
+    let e = vn * vn / v2;
+    if e < 1e-4 {
+        return p * (1.0 + e * (0.5 + e * (0.375 + e * 0.3125)));
+    }
+    let l2 = p.length_squared();
+    if l2 > 0.0 { p * (v2 / l2).sqrt() } else { p }
 }
 
 /// Evaluates one contact. `h` is updated in place (rotate, accumulate, truncate).
@@ -283,6 +292,29 @@ pub fn evaluate(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The series branch of `rotate_into_plane` against the square root, across its threshold:
+    /// the same vector to 4e-16 relative, in the plane, and the length kept.
+    #[test]
+    fn rotation_into_the_plane_keeps_length_on_both_branches() {
+        let v = DVec3::new(3e-6, -1e-6, 2e-6);
+        for k in 0..2000 {
+            // Tilts of the normal from 1e-7 to 0.5 rad away from v's plane.
+            let tilt = 1e-7 * (5e6f64).powf(k as f64 / 1999.0);
+            let t = DVec3::new(1.0, 2.0, -1.0).cross(v).normalize();
+            let n = (t * tilt.cos() + v.normalize() * tilt.sin()).normalize();
+            let r = rotate_into_plane(v, n);
+            let p = v - v.dot(n) * n;
+            let exact = p * (v.length_squared() / p.length_squared()).sqrt();
+            assert!(
+                (r - exact).length() <= 4e-16 * v.length(),
+                "tilt {tilt}: {r} vs {exact}"
+            );
+            assert!(r.dot(n).abs() <= 1e-15 * v.length());
+            assert!((r.length() / v.length() - 1.0).abs() <= 4e-16);
+        }
+        assert_eq!(rotate_into_plane(DVec3::ZERO, DVec3::Z), DVec3::ZERO);
+    }
 
     #[test]
     fn beta_closed_form() {

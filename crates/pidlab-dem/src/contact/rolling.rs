@@ -19,10 +19,13 @@ pub struct Couple {
 /// CDT: M_r = −μ_r R* |F_n| ω̂_t, capped at the couple that would just stop the relative
 /// rotation this step (so it cannot reverse it).
 pub fn cdt(p: &PairProps, w_t: DVec3, m_max: f64, dt: f64) -> Couple {
-    let w = w_t.length();
-    if w > 0.0 {
-        let m = m_max.min(p.i_star * w / dt);
-        let c = -m * w_t / w;
+    let w2 = w_t.length_squared();
+    if w2 > 0.0 {
+        // |M| = min(m_max, I* |ω_t|/dt) along −ω̂_t, i.e. −min(m_max/|ω_t|, I*/dt) ω_t: one
+        // square root and one division (1/dt is the same for every contact of the step and
+        // hoisted out of the loop), where the plain form takes a root and five divisions.
+        let inv_w = 1.0 / w2.sqrt();
+        let c = w_t * -(m_max * inv_w).min(p.i_star * (1.0 / dt));
         Couple {
             couple_n_m: c,
             ..Couple::default()

@@ -41,9 +41,17 @@ pub fn mindlin(
     let cap = law.sliding_friction * normal_force_n.abs();
     let mag2 = f_t.length_squared();
     if mag2 > cap * cap {
+        // Sliding: F_t scaled to the cap, the spring to what holds it (ξ = −F_t/S_t). One
+        // division serves both: q = 1/(|F_t| S_t) gives cap/|F_t| = cap S_t q and 1/S_t = |F_t| q.
         let mag = mag2.sqrt();
-        f_t *= if mag > 0.0 { cap / mag } else { 0.0 };
-        xi = if s_t > 0.0 { -f_t / s_t } else { DVec3::ZERO };
+        if s_t > 0.0 {
+            let q = 1.0 / (mag * s_t);
+            f_t *= cap * s_t * q;
+            xi = f_t * -(mag * q);
+        } else {
+            f_t *= cap / mag;
+            xi = DVec3::ZERO;
+        }
     }
     let u_t = if s_t > 0.0 {
         0.5 * s_t * xi.length_squared()

@@ -331,4 +331,14 @@ impl Simulation {
     pub fn candidate_rebuilds(&self) -> u64 {
         self.rebuilds
     }
+
+    /// Pairs in the candidate list now (closer than R_i + R_j + skin at its last rebuild).
+    pub fn candidate_pairs(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// Particle–wall contacts of the last step (the rest of `Sample::contacts` are pairs).
+    pub fn wall_contact_count(&self) -> usize {
+        self.records.iter().filter(|r| r.j.is_none()).count()
+    }
 }

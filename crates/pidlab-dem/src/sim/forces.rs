@@ -279,7 +279,8 @@ impl Simulation {
             *hist = None;
             return None;
         }
-        let nrm = d / dist;
+        // One division, not three (the divider is what the contact loop waits on).
+        let nrm = d * (1.0 / dist);
         let c = self.pos[iu] + nrm * (self.radius[iu] - 0.5 * overlap);
         let v_rel = (self.vel[iu] + self.omg[iu].cross(c - self.pos[iu]))
             - (self.vel[ju] + self.omg[ju].cross(c - self.pos[ju]));
@@ -294,7 +295,10 @@ impl Simulation {
         // the loop).
         let h = hist.get_or_insert_with(History::default);
         let f = contact::evaluate(&fr.law, props, &k, fr.dt, h);
-        let ratio = overlap / self.radius[iu].min(self.radius[ju]);
+        // Over the smaller radius: the larger 1/R.
+        let inv_r = &self.inv_radius_by_species;
+        let ratio =
+            overlap * inv_r[self.species[iu] as usize].max(inv_r[self.species[ju] as usize]);
         Some((f, c, ratio))
     }
 
@@ -320,6 +324,7 @@ impl Simulation {
         );
         let hist = &mut state.contacts;
         let props = &self.pw_props[self.species[i] as usize];
+        let inv_r = self.inv_radius_by_species[self.species[i] as usize];
         scratch.clear();
         for hit in hits.iter() {
             let nrm = fr.rot.apply(hit.normal);
@@ -337,7 +342,7 @@ impl Simulation {
             scratch.push(hit.feature, old);
             let slot = scratch.histories.len() - 1;
             let f = contact::evaluate(&fr.law, props, &k, fr.dt, &mut scratch.histories[slot]);
-            sink(hit.feature, &f, c, hit.overlap_m / self.radius[i]);
+            sink(hit.feature, &f, c, hit.overlap_m * inv_r);
         }
         // The touching features' histories replace the old ones (two buffers swapped: no
         // allocation once they have grown).

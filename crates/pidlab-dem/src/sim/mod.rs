@@ -147,6 +147,8 @@ pub struct Simulation {
     species: Vec<u16>,
     pp_props: Vec<PairProps>, // species × species
     pw_props: Vec<PairProps>, // per species
+    /// 1/R of each species (the overlap ratio of a contact without a division).
+    inv_radius_by_species: Vec<f64>,
     /// 1/m and 1/I of each particle (the arrays' integrator).
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
@@ -322,6 +324,7 @@ impl Simulation {
         };
         let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
         let inv_inertia = inertia.iter().map(|i| 1.0 / i).collect();
+        let inv_radius_by_species = cfg.species.iter().map(|s| 1.0 / s.radius_m).collect();
         let mut sim = Self {
             id: (0..n as u32).collect(),
             derived,
@@ -336,6 +339,7 @@ impl Simulation {
             species,
             pp_props,
             pw_props,
+            inv_radius_by_species,
             inv_mass,
             inv_inertia,
             pos: positions,
