@@ -1,6 +1,7 @@
 //! The energy audit: stored energies at the current state and the dissipation of each step, in
 //! the form the symplectic integrator balances exactly (docs/dem.md, energy audit).
 
+use super::forces::StepContacts;
 use super::{Phase, Simulation};
 use crate::Result;
 use crate::config::Drive;
@@ -12,28 +13,29 @@ impl Simulation {
     /// the forces of step n times the mean of the velocities before (n − ½) and after (n + ½)
     /// the update, i.e. over the half steps on either side of t_n. This is the work that the
     /// discrete kinetic energy ½ m v_{n−½}·v_{n+½} balances (`wall_rate` is the flywheel's mean
-    /// rate (θ_{n+1} − θ_{n−1})/(2 dt)).
-    pub(super) fn half_step_dissipation(&self, dt: f64, wall_rate: f64) -> (f64, f64, f64) {
-        let w_wall = DVec3::new(0.0, 0.0, wall_rate);
+    /// rate (θ_{n+1} − θ_{n−1})/(2 dt)). Summed over the particles from the contact loop's
+    /// per-particle sums ([`super::forces::AuditSums`]): Σ_c f_c·v_rel,c = Σ_k (f_k·v̄_k +
+    /// m_k·ω̄_k) − Ω Σ_walls (c × f_c)_z, one pass over the particles rather than one over the
+    /// contacts that visits two particles each.
+    pub(super) fn half_step_dissipation(
+        &self,
+        dt: f64,
+        wall_rate: f64,
+        sc: &StepContacts,
+    ) -> (f64, f64, f64) {
         let half = 0.5 * dt;
-        let (mut dn, mut dtg, mut dr) = (0.0, 0.0, 0.0);
-        for r in &self.records {
-            let (vi, wi) = self.next_velocities(r.i, half);
-            let (vj, wj) = match r.j {
-                Some(j) => {
-                    let (v, w) = self.next_velocities(j, half);
-                    (v + w.cross(r.c - self.pos[j]), w)
-                }
-                None => (w_wall.cross(r.c), w_wall),
-            };
-            let v_rel = vi + wi.cross(r.c - self.pos[r.i]) - vj;
-            let w_rel = wi - wj;
-            let vn = v_rel.dot(r.normal);
-            dn += r.damping_n * vn * dt;
-            dtg += -r.tangential.dot(v_rel) * dt - r.du_t;
-            let w_t = w_rel - w_rel.dot(r.normal) * r.normal;
-            dr += -r.couple.dot(w_t) * dt - r.du_r;
+        let a = &self.audit;
+        let (mut pn, mut pt, mut pr) = (0.0, 0.0, 0.0);
+        for k in 0..self.radius.len() {
+            let (v, w) = self.next_velocities(k, half);
+            pn += a.normal[k].dot(v);
+            // F_t's moment about the centre: the torque less the couples.
+            pt += a.tangential[k].dot(v) + (self.torque[k] - a.couple[k]).dot(w);
+            pr += a.couple[k].dot(w);
         }
+        let dn = (pn - wall_rate * sc.wall_normal_n_m) * dt;
+        let dtg = -(pt - wall_rate * sc.wall_tangential_n_m) * dt - sc.du_tangential_j;
+        let dr = -(pr - wall_rate * sc.wall_couple_n_m) * dt - sc.du_rolling_j;
         (dn, dtg, dr)
     }
 

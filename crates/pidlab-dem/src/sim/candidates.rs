@@ -339,6 +339,6 @@ impl Simulation {
 
     /// Particle–wall contacts of the last step (the rest of `Sample::contacts` are pairs).
     pub fn wall_contact_count(&self) -> usize {
-        self.records.iter().filter(|r| r.j.is_none()).count()
+        self.last_wall_contacts as usize
     }
 }

@@ -38,7 +38,6 @@ impl Simulation {
             dt,
             law: self.law,
         };
-        self.records.clear();
         let mut out = StepContacts::default();
         // The largest overlap ratio and where it occurred: (ratio, i, j or feature, is_wall).
         let mut worst: (f64, u32, u32, bool) = (0.0, 0, 0, false);
@@ -81,6 +80,8 @@ impl Simulation {
             self.force[i] = self.mass[i] * self.body_acc;
             self.torque[i] = DVec3::ZERO;
         }
+        let mut aud = std::mem::take(&mut self.audit);
+        aud.reset(n);
         let ns = self.cfg.species.len();
         let pairs = std::mem::take(&mut self.pairs);
         let mut hist = std::mem::take(&mut self.pair_hist);
@@ -93,8 +94,8 @@ impl Simulation {
             self.force[ju] -= f.force_on_i;
             self.torque[iu] += (c - self.pos[iu]).cross(f.tangential_on_i) + f.couple_on_i;
             self.torque[ju] -= (c - self.pos[ju]).cross(f.tangential_on_i) + f.couple_on_i;
+            aud.add_pair(iu, ju, &f);
             out.add(&f, ratio);
-            self.records.push(Record::new(iu, Some(ju), c, &f));
             if ratio > worst.0 {
                 *worst = (ratio, i, j, false);
             }
@@ -105,18 +106,24 @@ impl Simulation {
         let mut hist = std::mem::take(&mut self.pw_hist);
         let mut force = std::mem::take(&mut self.force);
         let mut torque = std::mem::take(&mut self.torque);
-        let mut records = std::mem::take(&mut self.records);
         let mut scratch = std::mem::take(&mut self.wall_scratch);
         let mut hits = Vec::with_capacity(8);
         for (i, h) in hist.iter_mut().enumerate() {
             let x = self.pos[i];
             let (f_i, t_i) = (&mut force[i], &mut torque[i]);
+            let (an, at, ar) = (
+                &mut aud.normal[i],
+                &mut aud.tangential[i],
+                &mut aud.couple[i],
+            );
             self.wall_contacts(i, fr, h, &mut scratch, &mut hits, |feature, f, c, ratio| {
                 *f_i += f.force_on_i;
                 *t_i += (c - x).cross(f.tangential_on_i) + f.couple_on_i;
+                *an += f.damping_normal_n * f.normal;
+                *at += f.tangential_on_i;
+                *ar += f.couple_on_i;
                 out.add_wall(f, c);
                 out.add(f, ratio);
-                records.push(Record::new(i, None, c, f));
                 if ratio > worst.0 {
                     *worst = (ratio, i as u32, u32::from(feature), true);
                 }
@@ -125,7 +132,7 @@ impl Simulation {
         self.pw_hist = hist;
         self.force = force;
         self.torque = torque;
-        self.records = records;
+        self.audit = aud;
         self.wall_scratch = scratch;
     }
 
@@ -170,19 +177,25 @@ impl Simulation {
         walls.resize_with(n, Vec::new);
         let mut force = std::mem::take(&mut self.force);
         let mut torque = std::mem::take(&mut self.torque);
+        let mut aud = std::mem::take(&mut self.audit);
+        aud.reset(n);
         {
             let this = &*self;
             let (buf, active) = (&buf, &active);
             let len = n.div_ceil(shares).max(1);
-            let pass = |(k0, (((force, torque), wall_hist), walls)): ParticleShare| {
+            let pass = |(k0, ((((force, torque), wall_hist), walls), audit)): ParticleShare| {
                 let mut hits = Vec::with_capacity(8);
                 let mut scratch = WallHistories::default();
+                let (an, at, ar) = audit;
                 let each = force.iter_mut().zip(torque).zip(wall_hist).zip(walls);
-                for (dk, (((f_k, t_k), wh), list)) in each.enumerate() {
+                let each = each.zip(an.iter_mut().zip(at.iter_mut()).zip(ar.iter_mut()));
+                for (dk, ((((f_k, t_k), wh), list), ((an_k, at_k), ar_k))) in each.enumerate() {
                     let k = k0 + dk;
                     let x = this.pos[k];
                     let mut f = this.mass[k] * this.body_acc;
                     let mut t = DVec3::ZERO;
+                    // The audit's sums, in the order the single pass adds them.
+                    let (mut sn, mut st, mut sr) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
                     let (a, b) = (this.adjacency_start[k], this.adjacency_start[k + 1]);
                     for &(p, is_i) in &this.adjacency[a as usize..b as usize] {
                         if !active[p as usize] {
@@ -190,33 +203,52 @@ impl Simulation {
                         }
                         let s = &buf[p as usize];
                         let arm = (s.c - x).cross(s.force.tangential_on_i) + s.force.couple_on_i;
+                        let dn = s.force.damping_normal_n * s.force.normal;
                         if is_i {
                             f += s.force.force_on_i;
                             t += arm;
+                            sn += dn;
+                            st += s.force.tangential_on_i;
+                            sr += s.force.couple_on_i;
                         } else {
                             f -= s.force.force_on_i;
                             t -= arm;
+                            sn -= dn;
+                            st -= s.force.tangential_on_i;
+                            sr -= s.force.couple_on_i;
                         }
                     }
                     list.clear();
                     this.wall_contacts(k, fr, wh, &mut scratch, &mut hits, |feature, wf, c, r| {
                         f += wf.force_on_i;
                         t += (c - x).cross(wf.tangential_on_i) + wf.couple_on_i;
+                        sn += wf.damping_normal_n * wf.normal;
+                        st += wf.tangential_on_i;
+                        sr += wf.couple_on_i;
                         list.push((feature, *wf, c, r));
                     });
                     *f_k = f;
                     *t_k = t;
+                    (*an_k, *at_k, *ar_k) = (sn, st, sr);
                 }
             };
+            let audit_chunks = aud
+                .normal
+                .chunks_mut(len)
+                .zip(aud.tangential.chunks_mut(len))
+                .zip(aud.couple.chunks_mut(len))
+                .map(|((n, t), r)| (n, t, r));
             let chunks = force
                 .chunks_mut(len)
                 .zip(torque.chunks_mut(len))
                 .zip(wall_hist.chunks_mut(len))
                 .zip(walls.chunks_mut(len))
+                .zip(audit_chunks)
                 .enumerate()
                 .map(|(c, x)| (c * len, x));
             run_shares(pool, chunks, &pass);
         }
+        self.audit = aud;
         self.force = force;
         self.torque = torque;
         self.pair_buf = buf;
@@ -227,15 +259,13 @@ impl Simulation {
     }
 
     /// After the parallel loop: the sums over contacts (energies, torque on the flywheel, the
-    /// worst overlap) and the audit's records, in the single pass's order.
+    /// audit's wall terms, the worst overlap), in the single pass's order.
     fn tally(&mut self, out: &mut StepContacts, worst: &mut (f64, u32, u32, bool)) {
         for ((s, &on), &(i, j)) in self.pair_buf.iter().zip(&self.pair_active).zip(&self.pairs) {
             if !on {
                 continue;
             }
             out.add(&s.force, s.ratio);
-            self.records
-                .push(Record::new(i as usize, Some(j as usize), s.c, &s.force));
             if s.ratio > worst.0 {
                 *worst = (s.ratio, i, j, false);
             }
@@ -244,7 +274,6 @@ impl Simulation {
             for &(feature, f, c, ratio) in list {
                 out.add_wall(&f, c);
                 out.add(&f, ratio);
-                self.records.push(Record::new(i, None, c, &f));
                 if ratio > worst.0 {
                     *worst = (ratio, i as u32, u32::from(feature), true);
                 }
@@ -382,8 +411,11 @@ type PairShare<'a> = (
 type ParticleShare<'a> = (
     usize,
     (
-        ((&'a mut [DVec3], &'a mut [DVec3]), &'a mut [WallState]),
-        &'a mut [Vec<WallContact>],
+        (
+            ((&'a mut [DVec3], &'a mut [DVec3]), &'a mut [WallState]),
+            &'a mut [Vec<WallContact>],
+        ),
+        (&'a mut [DVec3], &'a mut [DVec3], &'a mut [DVec3]),
     ),
 );
 
@@ -427,33 +459,39 @@ pub(super) struct WallFrame {
 /// One wall contact of the parallel loop's buffer: feature, force, contact point, overlap ratio.
 pub(super) type WallContact = (FeatureId, ContactForce, DVec3, f64);
 
-/// What the energy audit needs of one active contact after the forces are known.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Record {
-    pub(super) i: usize,
-    pub(super) j: Option<usize>,
-    pub(super) c: DVec3,
-    pub(super) normal: DVec3,
-    pub(super) damping_n: f64,
-    pub(super) tangential: DVec3,
-    pub(super) couple: DVec3,
-    pub(super) du_t: f64,
-    pub(super) du_r: f64,
+/// What the energy audit needs of this step's contacts, per particle (docs/dem.md, energy
+/// audit): the sums over its contacts, signed as the forces on it, of the normal damping force
+/// d_n n, the tangential force F_t and the rolling couple M_r. A contact's dissipation is its
+/// force against the relative velocity at the contact point, which is linear in the particles'
+/// velocities and spins, so the sum over the contacts is a sum over the particles of these
+/// against each one's velocity and spin (F_t's moment about the centre is the torque less the
+/// couples; d_n n has none, c − x being along n; M_r lies in the tangent plane), plus the
+/// walls' motion, [`StepContacts`]' `wall_*` terms.
+#[derive(Debug, Default, Clone)]
+pub(super) struct AuditSums {
+    pub(super) normal: Vec<DVec3>,
+    pub(super) tangential: Vec<DVec3>,
+    pub(super) couple: Vec<DVec3>,
 }
 
-impl Record {
-    pub(super) fn new(i: usize, j: Option<usize>, c: DVec3, f: &ContactForce) -> Self {
-        Self {
-            i,
-            j,
-            c,
-            normal: f.normal,
-            damping_n: f.damping_normal_n,
-            tangential: f.tangential_on_i,
-            couple: f.couple_on_i,
-            du_t: f.du_tangential_j,
-            du_r: f.du_rolling_j,
+impl AuditSums {
+    fn reset(&mut self, n: usize) {
+        for a in [&mut self.normal, &mut self.tangential, &mut self.couple] {
+            a.clear();
+            a.resize(n, DVec3::ZERO);
         }
+    }
+
+    /// A pair's contact: + on i, − on j.
+    #[inline(always)]
+    fn add_pair(&mut self, i: usize, j: usize, f: &ContactForce) {
+        let dn = f.damping_normal_n * f.normal;
+        self.normal[i] += dn;
+        self.normal[j] -= dn;
+        self.tangential[i] += f.tangential_on_i;
+        self.tangential[j] -= f.tangential_on_i;
+        self.couple[i] += f.couple_on_i;
+        self.couple[j] -= f.couple_on_i;
     }
 }
 
@@ -462,18 +500,35 @@ pub(super) struct StepContacts {
     pub(super) torque: f64,
     pub(super) stored: f64,
     pub(super) count: u32,
+    /// Of `count`, the contacts with a wall.
+    pub(super) walls: u32,
     pub(super) max_ratio: f64,
+    /// Σ ΔU of the tangential and rolling springs this step. J.
+    pub(super) du_tangential_j: f64,
+    pub(super) du_rolling_j: f64,
+    /// Over the wall contacts, (c × d_n n)_z, (c × F_t)_z and M_r,z: times the wall's spin, what
+    /// the wall's own motion takes from the dissipation (the wall turns about z). N m.
+    pub(super) wall_normal_n_m: f64,
+    pub(super) wall_tangential_n_m: f64,
+    pub(super) wall_couple_n_m: f64,
 }
 
 impl StepContacts {
-    /// The wall feels −F at c and −couple: its part of T_p.
+    /// The wall feels −F at c and −couple: its part of T_p, and of the audit.
     fn add_wall(&mut self, f: &ContactForce, c: DVec3) {
         self.torque += c.cross(-f.force_on_i).z - f.couple_on_i.z;
+        self.walls += 1;
+        let dn = f.damping_normal_n * f.normal;
+        self.wall_normal_n_m += c.x * dn.y - c.y * dn.x;
+        self.wall_tangential_n_m += c.x * f.tangential_on_i.y - c.y * f.tangential_on_i.x;
+        self.wall_couple_n_m += f.couple_on_i.z;
     }
 
     pub(super) fn add(&mut self, f: &ContactForce, ratio: f64) {
         self.stored += f.stored_j;
         self.count += 1;
         self.max_ratio = self.max_ratio.max(ratio);
+        self.du_tangential_j += f.du_tangential_j;
+        self.du_rolling_j += f.du_rolling_j;
     }
 }

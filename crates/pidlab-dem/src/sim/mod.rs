@@ -38,7 +38,7 @@ use crate::packing;
 use crate::{Error, Result};
 use bridge::build_world;
 use derive::{contact_props, derive};
-use forces::{PairContact, Record, WallContact};
+use forces::{AuditSums, PairContact, WallContact};
 use rapier3d_f64::glamx::DVec3;
 use rapier3d_f64::prelude::*;
 
@@ -178,7 +178,10 @@ pub struct Simulation {
     /// list; the parallel loop gathers each particle's forces through it.
     adjacency_start: Vec<u32>,
     adjacency: Vec<(u32, bool)>,
-    records: Vec<Record>,
+    /// The energy audit's per-particle sums of this step's contacts.
+    audit: AuditSums,
+    /// Wall contacts of the last step.
+    last_wall_contacts: u32,
     /// History of each candidate pair (aligned with `pairs`; `None`: not touching).
     pair_hist: Vec<Option<History>>,
     /// Per particle, the histories of its wall contacts.
@@ -358,7 +361,8 @@ impl Simulation {
             rebuilds: 0,
             adjacency_start: Vec::new(),
             adjacency: Vec::new(),
-            records: Vec::new(),
+            audit: AuditSums::default(),
+            last_wall_contacts: 0,
             pair_hist: Vec::new(),
             pw_hist: vec![WallState::default(); n],
             pair_buf: Vec::new(),
@@ -611,7 +615,8 @@ impl Simulation {
             _ => 1.0,
         };
         let (dn, dtg, dr) =
-            self.half_step_dissipation(dt, (self.theta - self.theta_prev) / (2.0 * dt));
+            self.half_step_dissipation(dt, (self.theta - self.theta_prev) / (2.0 * dt), &sc);
+        self.last_wall_contacts = sc.walls;
         self.theta_prev = theta;
         e.input_j += nn * books.frame_work_j;
         e.diss_normal_j += nn * dn;
