@@ -465,7 +465,10 @@ fn coupled_system_without_particles_equals_linear_sdof_inerter() {
     );
 }
 
-fn hash_after(threads: usize, steps: usize) -> u64 {
+/// The state hash after `steps` driven steps, and the energy audit's books then (the audit is
+/// summed per particle in the contact loop, and is read by nothing that moves the bed: the
+/// state hash alone would not see it differ).
+fn hash_after(threads: usize, steps: usize) -> (u64, [u64; 4]) {
     let mut cfg = base(200, 8, 0.02);
     cfg.drive = Drive::Rotation {
         amplitude_rad: 0.5,
@@ -478,13 +481,16 @@ fn hash_after(threads: usize, steps: usize) -> u64 {
     for _ in 0..steps {
         sim.step().unwrap();
     }
-    sim.state_hash()
+    let e = &sim.sample().energy;
+    let books = [e.diss_normal_j, e.diss_tangential_j, e.diss_rolling_j, e.input_j];
+    (sim.state_hash(), books.map(f64::to_bits))
 }
 
 #[test]
 fn same_seed_same_state_on_any_thread_count() {
-    // The parallel loop gathers each particle's forces in the serial pass's order: the state
-    // must be the same to the last bit on 1, 2 and 3 threads, and from run to run.
+    // The parallel loop gathers each particle's forces and the audit's sums in the serial
+    // pass's order: the state and the energy books must be the same to the last bit on 1, 2
+    // and 3 threads, and from run to run.
     let a = hash_after(1, 600);
     let b = hash_after(1, 600);
     assert_eq!(a, b, "two serial runs differ");
@@ -505,7 +511,9 @@ fn same_seed_same_state_on_any_thread_count() {
     cfg.seed = 12;
     let mut sim = new_sim(cfg).unwrap();
     sim.settle(0.01).unwrap();
-    assert_ne!(sim.state_hash(), a);
+    assert_ne!(sim.state_hash(), a.0);
+    // The books are not trivially equal either: the bed dissipated.
+    assert!(a.1[..3].iter().all(|&b| f64::from_bits(b) > 0.0), "{:?}", a.1);
 }
 
 #[test]
