@@ -14,7 +14,7 @@ impl Simulation {
     /// the update, i.e. over the half steps on either side of t_n. This is the work that the
     /// discrete kinetic energy ½ m v_{n−½}·v_{n+½} balances (`wall_rate` is the flywheel's mean
     /// rate (θ_{n+1} − θ_{n−1})/(2 dt)). Summed over the particles from the contact loop's
-    /// per-particle sums ([`super::forces::AuditSums`]): Σ_c f_c·v_rel,c = Σ_k (f_k·v̄_k +
+    /// per-particle sums ([`super::forces::ParticleAudit`]): Σ_c f_c·v_rel,c = Σ_k (f_k·v̄_k +
     /// m_k·ω̄_k) − Ω Σ_walls (c × f_c)_z, one pass over the particles rather than one over the
     /// contacts that visits two particles each.
     pub(super) fn half_step_dissipation(
@@ -24,14 +24,13 @@ impl Simulation {
         sc: &StepContacts,
     ) -> (f64, f64, f64) {
         let half = 0.5 * dt;
-        let a = &self.audit;
         let (mut pn, mut pt, mut pr) = (0.0, 0.0, 0.0);
-        for k in 0..self.radius.len() {
+        for (k, a) in self.audit.iter().enumerate() {
             let (v, w) = self.next_velocities(k, half);
-            pn += a.normal[k].dot(v);
+            pn += a.normal.dot(v);
             // F_t's moment about the centre: the torque less the couples.
-            pt += a.tangential[k].dot(v) + (self.torque[k] - a.couple[k]).dot(w);
-            pr += a.couple[k].dot(w);
+            pt += a.tangential.dot(v) + (self.torque[k] - a.couple).dot(w);
+            pr += a.couple.dot(w);
         }
         let dn = (pn - wall_rate * sc.wall_normal_n_m) * dt;
         let dtg = -(pt - wall_rate * sc.wall_tangential_n_m) * dt - sc.du_tangential_j;

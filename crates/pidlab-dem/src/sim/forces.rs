@@ -81,7 +81,8 @@ impl Simulation {
             self.torque[i] = DVec3::ZERO;
         }
         let mut aud = std::mem::take(&mut self.audit);
-        aud.reset(n);
+        aud.clear();
+        aud.resize(n, ParticleAudit::default());
         let ns = self.cfg.species.len();
         let pairs = std::mem::take(&mut self.pairs);
         let mut hist = std::mem::take(&mut self.pair_hist);
@@ -94,7 +95,8 @@ impl Simulation {
             self.force[ju] -= f.force_on_i;
             self.torque[iu] += (c - self.pos[iu]).cross(f.tangential_on_i) + f.couple_on_i;
             self.torque[ju] -= (c - self.pos[ju]).cross(f.tangential_on_i) + f.couple_on_i;
-            aud.add_pair(iu, ju, &f);
+            aud[iu].add(&f);
+            aud[ju].sub(&f);
             out.add(&f, ratio);
             if ratio > worst.0 {
                 *worst = (ratio, i, j, false);
@@ -111,17 +113,11 @@ impl Simulation {
         for (i, h) in hist.iter_mut().enumerate() {
             let x = self.pos[i];
             let (f_i, t_i) = (&mut force[i], &mut torque[i]);
-            let (an, at, ar) = (
-                &mut aud.normal[i],
-                &mut aud.tangential[i],
-                &mut aud.couple[i],
-            );
+            let a_i = &mut aud[i];
             self.wall_contacts(i, fr, h, &mut scratch, &mut hits, |feature, f, c, ratio| {
                 *f_i += f.force_on_i;
                 *t_i += (c - x).cross(f.tangential_on_i) + f.couple_on_i;
-                *an += f.damping_normal_n * f.normal;
-                *at += f.tangential_on_i;
-                *ar += f.couple_on_i;
+                a_i.add(f);
                 out.add_wall(f, c);
                 out.add(f, ratio);
                 if ratio > worst.0 {
@@ -178,7 +174,8 @@ impl Simulation {
         let mut force = std::mem::take(&mut self.force);
         let mut torque = std::mem::take(&mut self.torque);
         let mut aud = std::mem::take(&mut self.audit);
-        aud.reset(n);
+        // Every particle's sums are written whole by the gather below.
+        aud.resize(n, ParticleAudit::default());
         {
             let this = &*self;
             let (buf, active) = (&buf, &active);
@@ -186,16 +183,19 @@ impl Simulation {
             let pass = |(k0, ((((force, torque), wall_hist), walls), audit)): ParticleShare| {
                 let mut hits = Vec::with_capacity(8);
                 let mut scratch = WallHistories::default();
-                let (an, at, ar) = audit;
-                let each = force.iter_mut().zip(torque).zip(wall_hist).zip(walls);
-                let each = each.zip(an.iter_mut().zip(at.iter_mut()).zip(ar.iter_mut()));
-                for (dk, ((((f_k, t_k), wh), list), ((an_k, at_k), ar_k))) in each.enumerate() {
+                let each = force
+                    .iter_mut()
+                    .zip(torque)
+                    .zip(wall_hist)
+                    .zip(walls)
+                    .zip(audit);
+                for (dk, ((((f_k, t_k), wh), list), a_k)) in each.enumerate() {
                     let k = k0 + dk;
                     let x = this.pos[k];
                     let mut f = this.mass[k] * this.body_acc;
                     let mut t = DVec3::ZERO;
                     // The audit's sums, in the order the single pass adds them.
-                    let (mut sn, mut st, mut sr) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+                    let mut au = ParticleAudit::default();
                     let (a, b) = (this.adjacency_start[k], this.adjacency_start[k + 1]);
                     for &(p, is_i) in &this.adjacency[a as usize..b as usize] {
                         if !active[p as usize] {
@@ -203,47 +203,34 @@ impl Simulation {
                         }
                         let s = &buf[p as usize];
                         let arm = (s.c - x).cross(s.force.tangential_on_i) + s.force.couple_on_i;
-                        let dn = s.force.damping_normal_n * s.force.normal;
                         if is_i {
                             f += s.force.force_on_i;
                             t += arm;
-                            sn += dn;
-                            st += s.force.tangential_on_i;
-                            sr += s.force.couple_on_i;
+                            au.add(&s.force);
                         } else {
                             f -= s.force.force_on_i;
                             t -= arm;
-                            sn -= dn;
-                            st -= s.force.tangential_on_i;
-                            sr -= s.force.couple_on_i;
+                            au.sub(&s.force);
                         }
                     }
                     list.clear();
                     this.wall_contacts(k, fr, wh, &mut scratch, &mut hits, |feature, wf, c, r| {
                         f += wf.force_on_i;
                         t += (c - x).cross(wf.tangential_on_i) + wf.couple_on_i;
-                        sn += wf.damping_normal_n * wf.normal;
-                        st += wf.tangential_on_i;
-                        sr += wf.couple_on_i;
+                        au.add(wf);
                         list.push((feature, *wf, c, r));
                     });
                     *f_k = f;
                     *t_k = t;
-                    (*an_k, *at_k, *ar_k) = (sn, st, sr);
+                    *a_k = au;
                 }
             };
-            let audit_chunks = aud
-                .normal
-                .chunks_mut(len)
-                .zip(aud.tangential.chunks_mut(len))
-                .zip(aud.couple.chunks_mut(len))
-                .map(|((n, t), r)| (n, t, r));
             let chunks = force
                 .chunks_mut(len)
                 .zip(torque.chunks_mut(len))
                 .zip(wall_hist.chunks_mut(len))
                 .zip(walls.chunks_mut(len))
-                .zip(audit_chunks)
+                .zip(aud.chunks_mut(len))
                 .enumerate()
                 .map(|(c, x)| (c * len, x));
             run_shares(pool, chunks, &pass);
@@ -415,7 +402,7 @@ type ParticleShare<'a> = (
             ((&'a mut [DVec3], &'a mut [DVec3]), &'a mut [WallState]),
             &'a mut [Vec<WallContact>],
         ),
-        (&'a mut [DVec3], &'a mut [DVec3], &'a mut [DVec3]),
+        &'a mut [ParticleAudit],
     ),
 );
 
@@ -459,7 +446,7 @@ pub(super) struct WallFrame {
 /// One wall contact of the parallel loop's buffer: feature, force, contact point, overlap ratio.
 pub(super) type WallContact = (FeatureId, ContactForce, DVec3, f64);
 
-/// What the energy audit needs of this step's contacts, per particle (docs/dem.md, energy
+/// What the energy audit needs of one particle's contacts this step (docs/dem.md, energy
 /// audit): the sums over its contacts, signed as the forces on it, of the normal damping force
 /// d_n n, the tangential force F_t and the rolling couple M_r. A contact's dissipation is its
 /// force against the relative velocity at the contact point, which is linear in the particles'
@@ -467,31 +454,28 @@ pub(super) type WallContact = (FeatureId, ContactForce, DVec3, f64);
 /// against each one's velocity and spin (F_t's moment about the centre is the torque less the
 /// couples; d_n n has none, c − x being along n; M_r lies in the tangent plane), plus the
 /// walls' motion, [`StepContacts`]' `wall_*` terms.
-#[derive(Debug, Default, Clone)]
-pub(super) struct AuditSums {
-    pub(super) normal: Vec<DVec3>,
-    pub(super) tangential: Vec<DVec3>,
-    pub(super) couple: Vec<DVec3>,
+#[derive(Debug, Default, Clone, Copy)]
+pub(super) struct ParticleAudit {
+    pub(super) normal: DVec3,
+    pub(super) tangential: DVec3,
+    pub(super) couple: DVec3,
 }
 
-impl AuditSums {
-    fn reset(&mut self, n: usize) {
-        for a in [&mut self.normal, &mut self.tangential, &mut self.couple] {
-            a.clear();
-            a.resize(n, DVec3::ZERO);
-        }
+impl ParticleAudit {
+    /// A contact's forces as on this particle (its i side, or a wall's).
+    #[inline(always)]
+    fn add(&mut self, f: &ContactForce) {
+        self.normal += f.damping_normal_n * f.normal;
+        self.tangential += f.tangential_on_i;
+        self.couple += f.couple_on_i;
     }
 
-    /// A pair's contact: + on i, − on j.
+    /// A pair's forces as on its j side.
     #[inline(always)]
-    fn add_pair(&mut self, i: usize, j: usize, f: &ContactForce) {
-        let dn = f.damping_normal_n * f.normal;
-        self.normal[i] += dn;
-        self.normal[j] -= dn;
-        self.tangential[i] += f.tangential_on_i;
-        self.tangential[j] -= f.tangential_on_i;
-        self.couple[i] += f.couple_on_i;
-        self.couple[j] -= f.couple_on_i;
+    fn sub(&mut self, f: &ContactForce) {
+        self.normal -= f.damping_normal_n * f.normal;
+        self.tangential -= f.tangential_on_i;
+        self.couple -= f.couple_on_i;
     }
 }
 

@@ -38,7 +38,7 @@ use crate::packing;
 use crate::{Error, Result};
 use bridge::build_world;
 use derive::{contact_props, derive};
-use forces::{AuditSums, PairContact, WallContact};
+use forces::{PairContact, ParticleAudit, WallContact};
 use rapier3d_f64::glamx::DVec3;
 use rapier3d_f64::prelude::*;
 
@@ -179,7 +179,7 @@ pub struct Simulation {
     adjacency_start: Vec<u32>,
     adjacency: Vec<(u32, bool)>,
     /// The energy audit's per-particle sums of this step's contacts.
-    audit: AuditSums,
+    audit: Vec<ParticleAudit>,
     /// Wall contacts of the last step.
     last_wall_contacts: u32,
     /// History of each candidate pair (aligned with `pairs`; `None`: not touching).
@@ -361,7 +361,7 @@ impl Simulation {
             rebuilds: 0,
             adjacency_start: Vec::new(),
             adjacency: Vec::new(),
-            audit: AuditSums::default(),
+            audit: Vec::new(),
             last_wall_contacts: 0,
             pair_hist: Vec::new(),
             pw_hist: vec![WallState::default(); n],
