@@ -15,39 +15,23 @@ impl Simulation {
     /// discrete kinetic energy ½ m v_{n−½}·v_{n+½} balances (`wall_rate` is the flywheel's mean
     /// rate (θ_{n+1} − θ_{n−1})/(2 dt)). Summed over the particles from the contact loop's
     /// per-particle sums ([`super::forces::ParticleAudit`]): Σ_c f_c·v_rel,c = Σ_k (f_k·v̄_k +
-    /// m_k·ω̄_k) − Ω Σ_walls (c × f_c)_z, one pass over the particles rather than one over the
-    /// contacts that visits two particles each.
+    /// m_k·ω̄_k) − Ω Σ_walls (c × f_c)_z, the particles' part taken in the integration's pass
+    /// ([`AuditPower`]) rather than in a pass over the contacts that visits two particles each.
     pub(super) fn half_step_dissipation(
         &self,
         dt: f64,
         wall_rate: f64,
         sc: &StepContacts,
     ) -> (f64, f64, f64) {
-        let half = 0.5 * dt;
-        let (mut pn, mut pt, mut pr) = (0.0, 0.0, 0.0);
-        for (k, a) in self.audit.iter().enumerate() {
-            let (v, w) = self.next_velocities(k, half);
-            pn += a.normal.dot(v);
-            // F_t's moment about the centre: the torque less the couples.
-            pt += a.tangential.dot(v) + (self.torque[k] - a.couple).dot(w);
-            pr += a.couple.dot(w);
-        }
+        let AuditPower {
+            normal: pn,
+            tangential: pt,
+            rolling: pr,
+        } = self.audit_power;
         let dn = (pn - wall_rate * sc.wall_normal_n_m) * dt;
         let dtg = -(pt - wall_rate * sc.wall_tangential_n_m) * dt - sc.du_tangential_j;
         let dr = -(pr - wall_rate * sc.wall_couple_n_m) * dt - sc.du_rolling_j;
         (dn, dtg, dr)
-    }
-
-    /// The particles' books of this step ([`ParticleBooks`]), their next velocities and spins
-    /// computed as the integrator computes them (the arrays host sums them as it integrates;
-    /// this is the same sum for the rapier host and for a state that is not stepped, `dt` = 0).
-    pub(super) fn particle_books(&self, dt: f64) -> ParticleBooks {
-        let mut b = ParticleBooks::default();
-        for i in 0..self.radius.len() {
-            let (v_next, w_next) = self.next_velocities(i, dt);
-            b.add(self, i, v_next, w_next, dt);
-        }
-        b
     }
 
     /// Particle i's velocity and spin after a step of `dt` under this step's force and torque:
@@ -125,11 +109,60 @@ impl Simulation {
         s.torque_particles_n_m = sc.torque;
         s.contacts = sc.count;
         s.max_overlap_ratio = sc.max_ratio;
-        let books = self.particle_books(0.0);
+        let books = self.particle_pass(0.0, false).0;
         s.energy = self.stored_energy(self.energy, sc.stored, 0.0, (0.0, 0.0), &books);
         s.energy_closure_error = 0.0;
         self.last = s;
         Ok(())
+    }
+}
+
+/// The particles' part of the audit's powers (docs/dem.md §6), Σ_k over the particles of
+/// their contacts' normal damping, tangential and rolling sums against the mean of their
+/// velocities and spins before and after the step: Σ d_n n·v̄, Σ F_t·v̄ + (T − ΣM_r)·ω̄ and Σ
+/// M_r·ω̄. W.
+#[derive(Debug, Default, Clone, Copy)]
+pub(super) struct AuditPower {
+    pub(super) normal: f64,
+    pub(super) tangential: f64,
+    pub(super) rolling: f64,
+}
+
+impl AuditPower {
+    /// Particle i's share over a step of `dt`.
+    #[inline(always)]
+    pub(super) fn add(&mut self, sim: &Simulation, i: usize, dt: f64) {
+        let au = &sim.audit[i];
+        let (v, w) = sim.next_velocities(i, 0.5 * dt);
+        self.normal += au.normal.dot(v);
+        // F_t's moment about the centre: the torque less the couples.
+        self.tangential += au.tangential.dot(v) + (sim.torque[i] - au.couple).dot(w);
+        self.rolling += au.couple.dot(w);
+    }
+
+    pub(super) fn merge(&mut self, o: &AuditPower) {
+        self.normal += o.normal;
+        self.tangential += o.tangential;
+        self.rolling += o.rolling;
+    }
+}
+
+/// One block's sums of the particles' pass: books, audit powers, and whether the new state is
+/// finite.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct BlockSums {
+    pub(super) books: ParticleBooks,
+    pub(super) power: AuditPower,
+    pub(super) finite: bool,
+}
+
+impl Default for BlockSums {
+    fn default() -> Self {
+        Self {
+            books: ParticleBooks::default(),
+            power: AuditPower::default(),
+            finite: true,
+        }
     }
 }
 
@@ -145,6 +178,13 @@ pub(super) struct ParticleBooks {
 }
 
 impl ParticleBooks {
+    /// Another block's books added to these.
+    pub(super) fn merge(&mut self, o: &ParticleBooks) {
+        self.ke_j += o.ke_j;
+        self.pe_j += o.pe_j;
+        self.frame_work_j += o.frame_work_j;
+    }
+
     /// Particle i's share, given its velocity and spin after the step.
     #[inline(always)]
     pub(super) fn add(

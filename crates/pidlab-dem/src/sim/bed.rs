@@ -255,7 +255,7 @@ impl Simulation {
                     .iter()
                     .map(|p| DVec3::from_array(*p))
                     .collect();
-                sim.rebuild_adjacency();
+                sim.index_pairs();
             }
             // The touching pairs become the candidate list, marked stale: the next rebuild (at
             // the start of the run) carries the histories over to the fresh list.

@@ -21,6 +21,8 @@ pub(super) struct CellList {
     items: Vec<u32>,
     /// The new slot of each old one (the inverse of the order).
     new_slot: Vec<u32>,
+    /// Per share of the particles, its part of the new list.
+    share_pairs: Vec<Vec<(u32, u32)>>,
     /// The old list's histories, renamed to the new slots.
     moved: Vec<((u32, u32), crate::contact::History)>,
     /// Scratch arrays of the reordering.
@@ -126,7 +128,7 @@ impl Simulation {
             (k < moved.len() && moved[k].0 == *p).then(|| moved[k].1)
         }));
         cells.moved = moved;
-        self.build_adjacency(&mut cells);
+        self.index_pairs();
         self.cells = cells;
         self.verlet_ref.clone_from(&self.pos);
         self.rebuilds += 1;
@@ -219,7 +221,7 @@ impl Simulation {
 
     /// The candidate pairs of the current order from a cell list: each particle against the
     /// particles after it in its own and the 26 neighbouring cells, kept when closer than
-    /// R_i + R_j + skin; sorted.
+    /// R_i + R_j + skin; sorted. In shares over the threads.
     fn find_pairs(&mut self, cells: &mut CellList, grid: &Grid) {
         let n = self.radius.len();
         let ncells = grid.cells();
@@ -248,29 +250,48 @@ impl Simulation {
             }
             cells.scratch_u32 = next;
         }
-        self.pairs.clear();
-        for i in 0..n {
-            let [cx, cy, cz] = grid.coords(self.pos[i]);
-            let first = self.pairs.len();
-            for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
-                for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
-                    for x in cx.saturating_sub(1)..=(cx + 1).min(dims[0] - 1) {
-                        let c = grid.linear([x, y, z]);
-                        for &j in &cells.items[cells.start[c] as usize..cells.start[c + 1] as usize]
-                        {
-                            let j = j as usize;
-                            if j > i
-                                && (self.pos[j] - self.pos[i]).length()
-                                    < self.radius[i] + self.radius[j] + self.skin_m
-                            {
-                                self.pairs.push((i as u32, j as u32));
+        // Each share of the particles lists its own pairs (i in the share, i < j, sorted), and
+        // the lists are joined in share order: the same list whatever the thread count.
+        let count = self.share_count();
+        let mut lists = std::mem::take(&mut cells.share_pairs);
+        lists.resize_with(count.max(lists.len()), Vec::new);
+        {
+            let (pos, radius, skin) = (&self.pos[..], &self.radius[..], self.skin_m);
+            let (start, items) = (&cells.start[..], &cells.items[..]);
+            let pass = |(s, list): (usize, &mut Vec<(u32, u32)>)| {
+                list.clear();
+                for i in super::shares::share_range(n, count, s) {
+                    let [cx, cy, cz] = grid.coords(pos[i]);
+                    let (xi, ri) = (pos[i], radius[i] + skin);
+                    let first = list.len();
+                    // A row of cells along x is a run of consecutive cells: one range of items.
+                    let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(dims[0] - 1));
+                    for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
+                        for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
+                            let (c0, c1) = (grid.linear([x0, y, z]), grid.linear([x1, y, z]));
+                            for &j in &items[start[c0] as usize..start[c1 + 1] as usize] {
+                                let ju = j as usize;
+                                let reach = ri + radius[ju];
+                                if ju > i && (pos[ju] - xi).length_squared() < reach * reach {
+                                    list.push((i as u32, j));
+                                }
                             }
                         }
                     }
+                    list[first..].sort_unstable();
                 }
-            }
-            self.pairs[first..].sort_unstable();
+            };
+            super::shares::run_shares(
+                self.pool.as_ref(),
+                lists[..count].iter_mut().enumerate(),
+                &pass,
+            );
         }
+        self.pairs.clear();
+        for l in &lists[..count] {
+            self.pairs.extend_from_slice(l);
+        }
+        cells.share_pairs = lists;
     }
 
     /// Puts the particles in the given order (the particle id of each slot), as a bed kept it.
@@ -291,40 +312,18 @@ impl Simulation {
         self.cells = cells;
     }
 
-    /// The adjacency of the current list (after a bed set it).
-    pub(super) fn rebuild_adjacency(&mut self) {
-        let mut cells = std::mem::take(&mut self.cells);
-        self.build_adjacency(&mut cells);
-        self.cells = cells;
-    }
-
-    /// Per particle, the pairs it is in, in pair order (counting sort over the sorted list).
-    fn build_adjacency(&mut self, cells: &mut CellList) {
+    /// Where each particle's pairs begin in the sorted list (`pair_start`; after a rebuild, or
+    /// after a bed set the list).
+    pub(super) fn index_pairs(&mut self) {
         let n = self.radius.len();
-        let mut start = std::mem::take(&mut self.adjacency_start);
-        start.clear();
-        start.resize(n + 1, 0);
-        for &(i, j) in &self.pairs {
-            start[i as usize + 1] += 1;
-            start[j as usize + 1] += 1;
+        self.pair_start.clear();
+        self.pair_start.resize(n + 1, 0);
+        for &(i, _) in &self.pairs {
+            self.pair_start[i as usize + 1] += 1;
         }
         for k in 0..n {
-            start[k + 1] += start[k];
+            self.pair_start[k + 1] += self.pair_start[k];
         }
-        let mut next = std::mem::take(&mut cells.scratch_u32);
-        next.clear();
-        next.extend_from_slice(&start);
-        self.adjacency.clear();
-        self.adjacency.resize(2 * self.pairs.len(), (0, false));
-        for (p, &(i, j)) in self.pairs.iter().enumerate() {
-            for (k, is_i) in [(i, true), (j, false)] {
-                let slot = &mut next[k as usize];
-                self.adjacency[*slot as usize] = (p as u32, is_i);
-                *slot += 1;
-            }
-        }
-        self.adjacency_start = start;
-        cells.scratch_u32 = next;
     }
 
     /// Candidate-list rebuilds so far.

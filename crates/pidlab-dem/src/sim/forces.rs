@@ -2,23 +2,29 @@
 //! against the analytic cavity in the flywheel frame, the torque T_p on the flywheel, the
 //! overlap guard.
 //!
-//! One thread: one pass over the pairs accumulating straight into the forces, then one over the
-//! particles for the walls. Several threads (docs/dem.md, "Threads"): the pairs are evaluated
-//! in parallel into a buffer kept from step to step, the walls in parallel per particle, and
-//! each particle then gathers its own contributions in pair order, walls last. That is the
-//! order in which the single pass adds them, so the forces, and every result, are
+//! One pass adds each pair's force into both particles as it comes, pairs in order, then each
+//! particle's walls. On several threads (docs/dem.md, "Threads") each thread takes a share of
+//! the particles (Morton order: most pairs lie within a share) and adds in that same order, the
+//! few pairs that cross into a later share evaluated beforehand; the sums over contacts are
+//! taken in blocks of fixed size, the same on one thread. So the forces, and every result, are
 //! bit-identical whatever the thread count; nothing is allocated in the step once the buffers
 //! have grown.
 
+use super::shares::{self, BLOCK, pieces, run_shares};
 use super::{Simulation, WallHistories, WallState};
 use crate::cavity::{FeatureId, WallHit};
 use crate::contact::{self, ContactForce, ContactLaw, History, Kinematics};
 use crate::{Error, Result};
 use rapier3d_f64::glamx::DVec3;
+use std::ops::Range;
 
-/// One candidate pair at this step (the parallel loop's buffer, aligned with the pairs).
-#[derive(Debug, Clone, Copy, Default)]
-pub(super) struct PairContact {
+/// A touching pair whose j lies in a later share than its i: evaluated by i's share before the
+/// shares' main pass, so that j's share can add it first, where the single pass adds it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct CrossContact {
+    /// The pair's index in the list.
+    p: u32,
+    j: u32,
     force: ContactForce,
     /// Contact point. m.
     c: DVec3,
@@ -26,10 +32,63 @@ pub(super) struct PairContact {
     ratio: f64,
 }
 
+/// A share's scratch, kept from step to step (nothing is allocated in the step once it has
+/// grown): its particles' new wall histories, the walls' hits, and the largest overlaps it
+/// found among its pairs and its wall contacts.
+#[derive(Debug, Default)]
+pub(super) struct ShareScratch {
+    walls: WallHistories,
+    hits: Vec<WallHit>,
+    worst_pair: Worst,
+    worst_wall: Worst,
+}
+
+/// The largest overlap ratio seen and where (particle i and particle j or wall feature): the
+/// first of equal ones in the single pass's order.
+#[derive(Debug, Default, Clone, Copy)]
+struct Worst {
+    ratio: f64,
+    i: u32,
+    other: u32,
+}
+
+impl Worst {
+    fn see(&mut self, ratio: f64, i: usize, other: u32) {
+        if ratio > self.ratio {
+            *self = Worst {
+                ratio,
+                i: i as u32,
+                other,
+            };
+        }
+    }
+}
+
+/// What one share of the main pass writes: its particles' forces, torques, audit sums and wall
+/// states, its pairs' histories, its blocks' partial sums, its scratch.
+struct ShareMut<'a> {
+    force: &'a mut [DVec3],
+    torque: &'a mut [DVec3],
+    audit: &'a mut [ParticleAudit],
+    walls: &'a mut [WallState],
+    pair_hist: &'a mut [Option<History>],
+    pair_sums: &'a mut [StepContacts],
+    wall_sums: &'a mut [StepContacts],
+    scratch: &'a mut ShareScratch,
+}
+
 impl Simulation {
     /// Computes every contact force at the current state. Returns the torque T_p of the
     /// particles on the flywheel, the stored contact energy and the dissipation of this step,
     /// the contact count and the largest overlap ratio.
+    ///
+    /// The particles are cut into shares of whole blocks ([`shares`]), one per thread. The
+    /// touching pairs whose j lies in a later share are evaluated first, each by its i's share;
+    /// then each share, on its own particles: those pairs' forces on its j's, its own pairs in
+    /// order (the later-share ones added at their place), its walls particle by particle. That
+    /// is the order in which one pass over all pairs and then all walls adds them, so every
+    /// force is bit-identical whatever the thread count; the sums over contacts are taken per
+    /// block (pairs, then walls) and the blocks added in order, on one thread as on several.
     pub(super) fn contacts(&mut self, theta: f64, theta_dot: f64, dt: f64) -> Result<StepContacts> {
         let (sin, cos) = theta.sin_cos();
         let frame = WallFrame {
@@ -38,28 +97,65 @@ impl Simulation {
             dt,
             law: self.law,
         };
-        let mut out = StepContacts::default();
-        // The largest overlap ratio and where it occurred: (ratio, i, j or feature, is_wall).
-        let mut worst: (f64, u32, u32, bool) = (0.0, 0, 0, false);
-        match self.pool.take() {
-            Some(pool) => {
-                self.contacts_parallel(&pool, &frame);
-                self.pool = Some(pool);
-                self.tally(&mut out, &mut worst);
-            }
-            None => self.contacts_serial(&frame, &mut out, &mut worst),
+        let n = self.radius.len();
+        let count = self.share_count();
+        let nb = shares::blocks(n);
+        let mut cross = std::mem::take(&mut self.cross);
+        cross.resize_with(count.max(cross.len()), Vec::new);
+        let mut scratch = std::mem::take(&mut self.share_scratch);
+        scratch.resize_with(count.max(scratch.len()), ShareScratch::default);
+        let mut pair_sums = std::mem::take(&mut self.pair_sums);
+        let mut wall_sums = std::mem::take(&mut self.wall_sums);
+        pair_sums.resize(nb, StepContacts::default());
+        wall_sums.resize(nb, StepContacts::default());
+        // Every particle's forces and sums are written whole by its share.
+        self.audit.resize(n, ParticleAudit::default());
+        let pool = self.pool.take();
+        if count > 1 {
+            self.cross_contacts(pool.as_ref(), count, &frame, &mut cross[..count]);
+        } else {
+            cross[0].clear();
         }
-        if worst.0 > self.cfg.solver.max_overlap_ratio {
+        self.share_contacts(
+            pool.as_ref(),
+            count,
+            &frame,
+            &cross[..count],
+            &mut scratch[..count],
+            (&mut pair_sums, &mut wall_sums),
+        );
+        self.pool = pool;
+        let mut out = StepContacts::default();
+        for s in pair_sums.iter().chain(&wall_sums) {
+            out.merge(s);
+        }
+        // The single pass's worst: the first largest among the pairs, then among the walls.
+        let (mut worst, mut on_wall) = (Worst::default(), false);
+        for w in scratch[..count].iter().map(|s| s.worst_pair) {
+            if w.ratio > worst.ratio {
+                worst = w;
+            }
+        }
+        for w in scratch[..count].iter().map(|s| s.worst_wall) {
+            if w.ratio > worst.ratio {
+                (worst, on_wall) = (w, true);
+            }
+        }
+        self.cross = cross;
+        self.share_scratch = scratch;
+        self.pair_sums = pair_sums;
+        self.wall_sums = wall_sums;
+        if worst.ratio > self.cfg.solver.max_overlap_ratio {
             // Named by their ids (the arrays are in Morton order).
             let id = |k: u32| self.id[k as usize];
-            let what = if worst.3 {
-                format!("particle {} and wall feature {}", id(worst.1), worst.2)
+            let what = if on_wall {
+                format!("particle {} and wall feature {}", id(worst.i), worst.other)
             } else {
-                format!("particles {} and {}", id(worst.1), id(worst.2))
+                format!("particles {} and {}", id(worst.i), id(worst.other))
             };
             return Err(Error::Overlap {
                 time_s: self.time_s,
-                ratio: worst.0,
+                ratio: worst.ratio,
                 limit: self.cfg.solver.max_overlap_ratio,
                 what,
             });
@@ -67,204 +163,220 @@ impl Simulation {
         Ok(out)
     }
 
-    /// The single pass: pairs in order, accumulated as they come, then the walls particle by
-    /// particle.
-    fn contacts_serial(
-        &mut self,
-        fr: &WallFrame,
-        out: &mut StepContacts,
-        worst: &mut (f64, u32, u32, bool),
-    ) {
-        let n = self.radius.len();
-        for i in 0..n {
-            self.force[i] = self.mass[i] * self.body_acc;
-            self.torque[i] = DVec3::ZERO;
-        }
-        let mut aud = std::mem::take(&mut self.audit);
-        aud.clear();
-        aud.resize(n, ParticleAudit::default());
-        let ns = self.cfg.species.len();
-        let pairs = std::mem::take(&mut self.pairs);
-        let mut hist = std::mem::take(&mut self.pair_hist);
-        for (p, &(i, j)) in pairs.iter().enumerate() {
-            let Some((f, c, ratio)) = self.pair_contact(ns, fr, (i, j), &mut hist[p]) else {
-                continue;
-            };
-            let (iu, ju) = (i as usize, j as usize);
-            self.force[iu] += f.force_on_i;
-            self.force[ju] -= f.force_on_i;
-            self.torque[iu] += (c - self.pos[iu]).cross(f.tangential_on_i) + f.couple_on_i;
-            self.torque[ju] -= (c - self.pos[ju]).cross(f.tangential_on_i) + f.couple_on_i;
-            aud[iu].add(&f);
-            aud[ju].sub(&f);
-            out.add(&f, ratio);
-            if ratio > worst.0 {
-                *worst = (ratio, i, j, false);
-            }
-        }
-        self.pairs = pairs;
-        self.pair_hist = hist;
+    /// Shares of the contact loop: the pool's threads and the calling one, at most one a block.
+    pub(super) fn share_count(&self) -> usize {
+        let threads = self
+            .pool
+            .as_ref()
+            .map_or(1, |p| p.current_num_threads() + 1);
+        threads.min(shares::blocks(self.radius.len())).max(1)
+    }
 
-        let mut hist = std::mem::take(&mut self.pw_hist);
-        let mut force = std::mem::take(&mut self.force);
-        let mut torque = std::mem::take(&mut self.torque);
-        let mut scratch = std::mem::take(&mut self.wall_scratch);
-        let mut hits = Vec::with_capacity(8);
-        for (i, h) in hist.iter_mut().enumerate() {
-            let x = self.pos[i];
-            let (f_i, t_i) = (&mut force[i], &mut torque[i]);
-            let a_i = &mut aud[i];
-            self.wall_contacts(i, fr, h, &mut scratch, &mut hits, |feature, f, c, ratio| {
-                *f_i += f.force_on_i;
-                *t_i += (c - x).cross(f.tangential_on_i) + f.couple_on_i;
-                a_i.add(f);
-                out.add_wall(f, c);
-                out.add(f, ratio);
-                if ratio > worst.0 {
-                    *worst = (ratio, i as u32, u32::from(feature), true);
+    /// The first pass (several shares only): each share's touching pairs whose j lies in a
+    /// later share, in pair order, into `cross[share]`.
+    fn cross_contacts(
+        &mut self,
+        pool: Option<&rayon::ThreadPool>,
+        count: usize,
+        fr: &WallFrame,
+        cross: &mut [Vec<CrossContact>],
+    ) {
+        let (n, ns) = (self.radius.len(), self.cfg.species.len());
+        let mut hist = std::mem::take(&mut self.pair_hist);
+        {
+            let this = &*self;
+            let ps = &this.pair_start;
+            let ends = (0..count).map(|s| ps[shares::share_range(n, count, s).end] as usize);
+            let parts = pieces(&mut hist, ends).zip(cross.iter_mut()).enumerate();
+            run_shares(pool, parts, &|(s, (hist, list)): (
+                usize,
+                (_, &mut Vec<_>),
+            )| {
+                let r = shares::share_range(n, count, s);
+                let p0 = ps[r.start] as usize;
+                list.clear();
+                for i in r.clone() {
+                    for p in ps[i] as usize..ps[i + 1] as usize {
+                        let j = this.pairs[p].1;
+                        if (j as usize) < r.end {
+                            continue;
+                        }
+                        let h = &mut hist[p - p0];
+                        if let Some((force, c, ratio)) = this.pair_contact(ns, fr, (i as u32, j), h)
+                        {
+                            list.push(CrossContact {
+                                p: p as u32,
+                                j,
+                                force,
+                                c,
+                                ratio,
+                            });
+                        }
+                    }
                 }
             });
         }
-        self.pw_hist = hist;
-        self.force = force;
-        self.torque = torque;
-        self.audit = aud;
-        self.wall_scratch = scratch;
+        self.pair_hist = hist;
     }
 
-    /// The parallel loop, two passes over `pool` and the calling thread: the pairs into the
-    /// buffer (only touching pairs write their slot), then per particle its wall contacts and
-    /// the gather of its forces, pairs in order, walls last. The calling thread takes the first
-    /// share of each pass itself (`in_place_scope`), so no step waits on a hand-off to the
-    /// pool and back.
-    fn contacts_parallel(&mut self, pool: &rayon::ThreadPool, fr: &WallFrame) {
-        let ns = self.cfg.species.len();
-        let np = self.pairs.len();
+    /// The main pass, one share a thread (see [`Simulation::contacts`]).
+    fn share_contacts(
+        &mut self,
+        pool: Option<&rayon::ThreadPool>,
+        count: usize,
+        fr: &WallFrame,
+        cross: &[Vec<CrossContact>],
+        scratch: &mut [ShareScratch],
+        (pair_sums, wall_sums): (&mut [StepContacts], &mut [StepContacts]),
+    ) {
         let n = self.radius.len();
-        let shares = pool.current_num_threads() + 1;
-        let mut buf = std::mem::take(&mut self.pair_buf);
-        let mut active = std::mem::take(&mut self.pair_active);
         let mut hist = std::mem::take(&mut self.pair_hist);
-        buf.resize(np, PairContact::default());
-        active.resize(np, false);
-        {
-            let this = &*self;
-            let len = np.div_ceil(shares).max(1);
-            let pass = |(((buf, active), hist), pairs): PairShare| {
-                for (((slot, on), h), &pair) in buf.iter_mut().zip(active).zip(hist).zip(pairs) {
-                    match this.pair_contact(ns, fr, pair, h) {
-                        Some((force, c, ratio)) => {
-                            *on = true;
-                            *slot = PairContact { force, c, ratio };
-                        }
-                        None => *on = false,
-                    }
-                }
-            };
-            let chunks = buf
-                .chunks_mut(len)
-                .zip(active.chunks_mut(len))
-                .zip(hist.chunks_mut(len))
-                .zip(this.pairs.chunks(len));
-            run_shares(pool, chunks, &pass);
-        }
-        let mut wall_hist = std::mem::take(&mut self.pw_hist);
-        let mut walls = std::mem::take(&mut self.wall_buf);
-        walls.resize_with(n, Vec::new);
+        let mut walls = std::mem::take(&mut self.pw_hist);
         let mut force = std::mem::take(&mut self.force);
         let mut torque = std::mem::take(&mut self.torque);
-        let mut aud = std::mem::take(&mut self.audit);
-        // Every particle's sums are written whole by the gather below.
-        aud.resize(n, ParticleAudit::default());
+        let mut audit = std::mem::take(&mut self.audit);
         {
             let this = &*self;
-            let (buf, active) = (&buf, &active);
-            let len = n.div_ceil(shares).max(1);
-            let pass = |(k0, ((((force, torque), wall_hist), walls), audit)): ParticleShare| {
-                let mut hits = Vec::with_capacity(8);
-                let mut scratch = WallHistories::default();
-                let each = force
-                    .iter_mut()
-                    .zip(torque)
-                    .zip(wall_hist)
-                    .zip(walls)
-                    .zip(audit);
-                for (dk, ((((f_k, t_k), wh), list), a_k)) in each.enumerate() {
-                    let k = k0 + dk;
-                    let x = this.pos[k];
-                    let mut f = this.mass[k] * this.body_acc;
-                    let mut t = DVec3::ZERO;
-                    // The audit's sums, in the order the single pass adds them.
-                    let mut au = ParticleAudit::default();
-                    let (a, b) = (this.adjacency_start[k], this.adjacency_start[k + 1]);
-                    for &(p, is_i) in &this.adjacency[a as usize..b as usize] {
-                        if !active[p as usize] {
-                            continue;
+            let ps = &this.pair_start;
+            let range = |s| shares::share_range(n, count, s);
+            let ends = || (0..count).map(move |s| range(s).end);
+            let block_ends = || ends().map(|e| e.div_ceil(BLOCK));
+            let parts = pieces(&mut force, ends())
+                .zip(pieces(&mut torque, ends()))
+                .zip(pieces(&mut audit, ends()))
+                .zip(pieces(&mut walls, ends()))
+                .zip(pieces(&mut hist, ends().map(|e| ps[e] as usize)))
+                .zip(pieces(pair_sums, block_ends()))
+                .zip(pieces(wall_sums, block_ends()))
+                .zip(scratch.iter_mut())
+                .map(
+                    |(
+                        ((((((force, torque), audit), walls), pair_hist), pair_sums), wall_sums),
+                        scratch,
+                    )| {
+                        ShareMut {
+                            force,
+                            torque,
+                            audit,
+                            walls,
+                            pair_hist,
+                            pair_sums,
+                            wall_sums,
+                            scratch,
                         }
-                        let s = &buf[p as usize];
-                        let arm = (s.c - x).cross(s.force.tangential_on_i) + s.force.couple_on_i;
-                        if is_i {
-                            f += s.force.force_on_i;
-                            t += arm;
-                            au.add(&s.force);
-                        } else {
-                            f -= s.force.force_on_i;
-                            t -= arm;
-                            au.sub(&s.force);
-                        }
-                    }
-                    list.clear();
-                    this.wall_contacts(k, fr, wh, &mut scratch, &mut hits, |feature, wf, c, r| {
-                        f += wf.force_on_i;
-                        t += (c - x).cross(wf.tangential_on_i) + wf.couple_on_i;
-                        au.add(wf);
-                        list.push((feature, *wf, c, r));
-                    });
-                    *f_k = f;
-                    *t_k = t;
-                    *a_k = au;
-                }
-            };
-            let chunks = force
-                .chunks_mut(len)
-                .zip(torque.chunks_mut(len))
-                .zip(wall_hist.chunks_mut(len))
-                .zip(walls.chunks_mut(len))
-                .zip(aud.chunks_mut(len))
-                .enumerate()
-                .map(|(c, x)| (c * len, x));
-            run_shares(pool, chunks, &pass);
+                    },
+                )
+                .enumerate();
+            run_shares(pool, parts, &|(s, m)| {
+                this.share_pass(fr, range(s), &cross[..s], &cross[s], m);
+            });
         }
-        self.audit = aud;
+        self.pair_hist = hist;
+        self.pw_hist = walls;
         self.force = force;
         self.torque = torque;
-        self.pair_buf = buf;
-        self.pair_active = active;
-        self.pair_hist = hist;
-        self.pw_hist = wall_hist;
-        self.wall_buf = walls;
+        self.audit = audit;
     }
 
-    /// After the parallel loop: the sums over contacts (energies, torque on the flywheel, the
-    /// audit's wall terms, the worst overlap), in the single pass's order.
-    fn tally(&mut self, out: &mut StepContacts, worst: &mut (f64, u32, u32, bool)) {
-        for ((s, &on), &(i, j)) in self.pair_buf.iter().zip(&self.pair_active).zip(&self.pairs) {
-            if !on {
-                continue;
-            }
-            out.add(&s.force, s.ratio);
-            if s.ratio > worst.0 {
-                *worst = (s.ratio, i, j, false);
+    /// One share's main pass over its particles `r`: the pairs of earlier shares that reach
+    /// them (`before`), its own pairs in order with its later-share ones (`own`, from the first
+    /// pass) at their place, then its walls.
+    fn share_pass(
+        &self,
+        fr: &WallFrame,
+        r: Range<usize>,
+        before: &[Vec<CrossContact>],
+        own: &[CrossContact],
+        m: ShareMut,
+    ) {
+        let ns = self.cfg.species.len();
+        let ps = &self.pair_start;
+        let (a, b) = (r.start, r.end);
+        let p0 = ps[a] as usize;
+        for k in r.clone() {
+            m.force[k - a] = self.mass[k] * self.body_acc;
+            m.torque[k - a] = DVec3::ZERO;
+            m.audit[k - a] = ParticleAudit::default();
+        }
+        // The pairs from earlier shares' particles come first in the single pass: their i's are
+        // all before this share's.
+        for x in before.iter().flatten() {
+            let j = x.j as usize;
+            if r.contains(&j) {
+                let k = j - a;
+                m.force[k] -= x.force.force_on_i;
+                m.torque[k] -=
+                    (x.c - self.pos[j]).cross(x.force.tangential_on_i) + x.force.couple_on_i;
+                m.audit[k].sub(&x.force);
             }
         }
-        for (i, list) in self.wall_buf.iter().enumerate() {
-            for &(feature, f, c, ratio) in list {
-                out.add_wall(&f, c);
-                out.add(&f, ratio);
-                if ratio > worst.0 {
-                    *worst = (ratio, i as u32, u32::from(feature), true);
+        let scr = m.scratch;
+        scr.worst_pair = Worst::default();
+        scr.worst_wall = Worst::default();
+        let mut q = 0;
+        for (blk, slot) in m.pair_sums.iter_mut().enumerate() {
+            let mut sum = StepContacts::default();
+            let start = a + blk * BLOCK;
+            let end = (start + BLOCK).min(b);
+            for p in ps[start] as usize..ps[end] as usize {
+                let (i, j) = self.pairs[p];
+                let (iu, ju) = (i as usize - a, j as usize - a);
+                if j as usize >= b {
+                    // A pair into a later share: evaluated by the first pass, added at its place.
+                    if let Some(x) = own.get(q).filter(|x| x.p as usize == p) {
+                        m.force[iu] += x.force.force_on_i;
+                        m.torque[iu] += (x.c - self.pos[i as usize]).cross(x.force.tangential_on_i)
+                            + x.force.couple_on_i;
+                        m.audit[iu].add(&x.force);
+                        sum.add(&x.force, x.ratio);
+                        scr.worst_pair.see(x.ratio, i as usize, j);
+                        q += 1;
+                    }
+                    continue;
                 }
+                let h = &mut m.pair_hist[p - p0];
+                let Some((f, c, ratio)) = self.pair_contact(ns, fr, (i, j), h) else {
+                    continue;
+                };
+                m.force[iu] += f.force_on_i;
+                m.force[ju] -= f.force_on_i;
+                m.torque[iu] += (c - self.pos[i as usize]).cross(f.tangential_on_i) + f.couple_on_i;
+                m.torque[ju] -= (c - self.pos[j as usize]).cross(f.tangential_on_i) + f.couple_on_i;
+                m.audit[iu].add(&f);
+                m.audit[ju].sub(&f);
+                sum.add(&f, ratio);
+                scr.worst_pair.see(ratio, i as usize, j);
             }
+            *slot = sum;
+        }
+        for (blk, slot) in m.wall_sums.iter_mut().enumerate() {
+            let mut sum = StepContacts::default();
+            let start = a + blk * BLOCK;
+            for i in start..(start + BLOCK).min(b) {
+                let x = self.pos[i];
+                let (f_i, t_i, a_i) = (
+                    &mut m.force[i - a],
+                    &mut m.torque[i - a],
+                    &mut m.audit[i - a],
+                );
+                let worst = &mut scr.worst_wall;
+                self.wall_contacts(
+                    i,
+                    fr,
+                    &mut m.walls[i - a],
+                    &mut scr.walls,
+                    &mut scr.hits,
+                    |feature, f, c, ratio| {
+                        *f_i += f.force_on_i;
+                        *t_i += (c - x).cross(f.tangential_on_i) + f.couple_on_i;
+                        a_i.add(f);
+                        sum.add_wall(f, c);
+                        sum.add(f, ratio);
+                        worst.see(ratio, i, u32::from(feature));
+                    },
+                );
+            }
+            *slot = sum;
         }
     }
 
@@ -366,46 +478,6 @@ impl Simulation {
     }
 }
 
-/// Runs `pass` on every share: the first on the calling thread, the others on `pool`
-/// (`in_place_scope`: the caller works beside the pool and returns when all are done).
-fn run_shares<C: Send>(
-    pool: &rayon::ThreadPool,
-    mut chunks: impl Iterator<Item = C>,
-    pass: &(impl Fn(C) + Sync),
-) {
-    let first = chunks.next();
-    pool.in_place_scope(|s| {
-        for c in chunks {
-            s.spawn(move |_| pass(c));
-        }
-        if let Some(c) = first {
-            pass(c);
-        }
-    });
-}
-
-/// One thread's share of the pair pass: slots, touching flags, histories, pairs.
-type PairShare<'a> = (
-    (
-        (&'a mut [PairContact], &'a mut [bool]),
-        &'a mut [Option<History>],
-    ),
-    &'a [(u32, u32)],
-);
-
-/// One thread's share of the particle pass: its first id, forces, torques, wall histories and
-/// this step's wall contacts.
-type ParticleShare<'a> = (
-    usize,
-    (
-        (
-            ((&'a mut [DVec3], &'a mut [DVec3]), &'a mut [WallState]),
-            &'a mut [Vec<WallContact>],
-        ),
-        &'a mut [ParticleAudit],
-    ),
-);
-
 /// A rotation by θ about z, as its cosine and sine (a wall contact turns two vectors a step:
 /// four products each, where a quaternion takes about twenty).
 #[derive(Debug, Clone, Copy)]
@@ -442,9 +514,6 @@ pub(super) struct WallFrame {
     dt: f64,
     law: ContactLaw,
 }
-
-/// One wall contact of the parallel loop's buffer: feature, force, contact point, overlap ratio.
-pub(super) type WallContact = (FeatureId, ContactForce, DVec3, f64);
 
 /// What the energy audit needs of one particle's contacts this step (docs/dem.md, energy
 /// audit): the sums over its contacts, signed as the forces on it, of the normal damping force
@@ -506,6 +575,20 @@ impl StepContacts {
         self.wall_normal_n_m += c.x * dn.y - c.y * dn.x;
         self.wall_tangential_n_m += c.x * f.tangential_on_i.y - c.y * f.tangential_on_i.x;
         self.wall_couple_n_m += f.couple_on_i.z;
+    }
+
+    /// Another block's sums added to these.
+    fn merge(&mut self, o: &StepContacts) {
+        self.torque += o.torque;
+        self.stored += o.stored;
+        self.count += o.count;
+        self.walls += o.walls;
+        self.max_ratio = self.max_ratio.max(o.max_ratio);
+        self.du_tangential_j += o.du_tangential_j;
+        self.du_rolling_j += o.du_rolling_j;
+        self.wall_normal_n_m += o.wall_normal_n_m;
+        self.wall_tangential_n_m += o.wall_tangential_n_m;
+        self.wall_couple_n_m += o.wall_couple_n_m;
     }
 
     pub(super) fn add(&mut self, f: &ContactForce, ratio: f64) {

@@ -24,6 +24,7 @@ mod derive;
 mod drive;
 mod forces;
 mod sample;
+mod shares;
 #[cfg(test)]
 mod tests;
 
@@ -38,7 +39,7 @@ use crate::packing;
 use crate::{Error, Result};
 use bridge::build_world;
 use derive::{contact_props, derive};
-use forces::{PairContact, ParticleAudit, WallContact};
+use forces::{CrossContact, ParticleAudit, ShareScratch, StepContacts};
 use rapier3d_f64::glamx::DVec3;
 use rapier3d_f64::prelude::*;
 
@@ -173,11 +174,9 @@ pub struct Simulation {
     skin_m: f64,
     /// Rebuilds so far.
     rebuilds: u64,
-    /// Per particle, the pairs it is in (index into `pairs`, and whether it is the pair's i),
-    /// in pair order: `adjacency[adjacency_start[k]..adjacency_start[k + 1]]`. Built with the
-    /// list; the parallel loop gathers each particle's forces through it.
-    adjacency_start: Vec<u32>,
-    adjacency: Vec<(u32, bool)>,
+    /// Where each particle's pairs (as i) begin in `pairs`: `pairs[pair_start[k]..pair_start[k
+    /// + 1]]` (the list is sorted). Built with the list.
+    pair_start: Vec<u32>,
     /// The energy audit's per-particle sums of this step's contacts.
     audit: Vec<ParticleAudit>,
     /// Wall contacts of the last step.
@@ -186,12 +185,15 @@ pub struct Simulation {
     pair_hist: Vec<Option<History>>,
     /// Per particle, the histories of its wall contacts.
     pw_hist: Vec<WallState>,
-    /// The parallel loop's buffers (kept from step to step).
-    pair_buf: Vec<PairContact>,
-    pair_active: Vec<bool>,
-    wall_buf: Vec<Vec<WallContact>>,
-    /// The serial loop's scratch for a particle's new wall histories.
-    wall_scratch: WallHistories,
+    /// The contact loop's buffers, kept from step to step: per share, its pairs that cross
+    /// into a later share and its scratch; per block, the partial sums of its pairs and walls.
+    cross: Vec<Vec<CrossContact>>,
+    share_scratch: Vec<ShareScratch>,
+    pair_sums: Vec<StepContacts>,
+    wall_sums: Vec<StepContacts>,
+    /// Per block, the sums of the particles' pass; and the audit's powers of this step.
+    book_sums: Vec<audit::BlockSums>,
+    audit_power: audit::AuditPower,
     /// The cell list of the candidate rebuilds and the reordering's scratch.
     cells: candidates::CellList,
     wall_scratch_states: Vec<WallState>,
@@ -359,16 +361,17 @@ impl Simulation {
             verlet_ref: Vec::new(),
             skin_m: SKIN * radius_max,
             rebuilds: 0,
-            adjacency_start: Vec::new(),
-            adjacency: Vec::new(),
+            pair_start: vec![0; n + 1],
             audit: Vec::new(),
             last_wall_contacts: 0,
             pair_hist: Vec::new(),
             pw_hist: vec![WallState::default(); n],
-            pair_buf: Vec::new(),
-            pair_active: Vec::new(),
-            wall_buf: Vec::new(),
-            wall_scratch: WallHistories::default(),
+            cross: Vec::new(),
+            share_scratch: Vec::new(),
+            pair_sums: Vec::new(),
+            wall_sums: Vec::new(),
+            book_sums: Vec::new(),
+            audit_power: audit::AuditPower::default(),
             cells: candidates::CellList::default(),
             wall_scratch_states: Vec::new(),
             trial: (pool.is_some() && matches!(cfg.solver.threads, crate::Threads::Auto))
