@@ -488,9 +488,11 @@ fn hash_after(threads: usize, steps: usize) -> (u64, [u64; 4]) {
 
 #[test]
 fn same_seed_same_state_on_any_thread_count() {
-    // The parallel loop gathers each particle's forces and the audit's sums in the serial
-    // pass's order: the state and the energy books must be the same to the last bit on 1, 2
-    // and 3 threads, and from run to run.
+    // Each thread's share adds its particles' forces and the audit's sums in the single pass's
+    // order (the pairs that cross into a later share among them: 200 particles are 4 blocks,
+    // so 2 and 3 threads have such pairs), and every sum is taken per block: the state and the
+    // energy books must be the same to the last bit on 1, 2 and 3 threads, and from run to
+    // run.
     let a = hash_after(1, 600);
     let b = hash_after(1, 600);
     assert_eq!(a, b, "two serial runs differ");

@@ -1,7 +1,7 @@
 //! The energy audit: stored energies at the current state and the dissipation of each step, in
 //! the form the symplectic integrator balances exactly (docs/dem.md, energy audit).
 
-use super::forces::StepContacts;
+use super::forces::{ParticleAudit, ParticleStep, StepContacts};
 use super::{Phase, Simulation};
 use crate::Result;
 use crate::config::Drive;
@@ -34,13 +34,13 @@ impl Simulation {
         (dn, dtg, dr)
     }
 
-    /// Particle i's velocity and spin after a step of `dt` under this step's force and torque:
-    /// the arrays' symplectic Euler (rapier's arithmetic for the velocity).
+    /// Particle i's velocity and spin after a step of `dt` under force `f` and torque `t`: the
+    /// arrays' symplectic Euler (rapier's arithmetic for the velocity).
     #[inline(always)]
-    pub(super) fn next_velocities(&self, i: usize, dt: f64) -> (DVec3, DVec3) {
+    pub(super) fn kicked(&self, i: usize, f: DVec3, t: DVec3, dt: f64) -> (DVec3, DVec3) {
         (
-            self.vel[i] + self.force[i] * DVec3::splat(self.inv_mass[i]) * dt,
-            self.omg[i] + self.torque[i] * self.inv_inertia[i] * dt,
+            self.vel[i] + f * DVec3::splat(self.inv_mass[i]) * dt,
+            self.omg[i] + t * self.inv_inertia[i] * dt,
         )
     }
 
@@ -100,7 +100,7 @@ impl Simulation {
         };
         // Evaluate with a zero step so that no history or dissipation advances.
         let saved = (self.pair_hist.clone(), self.pw_hist.clone());
-        let sc = self.contacts(theta, theta_dot, 0.0)?;
+        let (sc, books) = self.contacts(theta, theta_dot, 0.0, ParticleStep::Books)?;
         (self.pair_hist, self.pw_hist) = saved;
         let mut s = self.last;
         s.t_s = self.time_s;
@@ -109,7 +109,6 @@ impl Simulation {
         s.torque_particles_n_m = sc.torque;
         s.contacts = sc.count;
         s.max_overlap_ratio = sc.max_ratio;
-        let books = self.particle_pass(0.0, false).0;
         s.energy = self.stored_energy(self.energy, sc.stored, 0.0, (0.0, 0.0), &books);
         s.energy_closure_error = 0.0;
         self.last = s;
@@ -129,14 +128,13 @@ pub(super) struct AuditPower {
 }
 
 impl AuditPower {
-    /// Particle i's share over a step of `dt`.
+    /// A particle's share: its contacts' sums `au` and its torque `t`, against its velocity
+    /// and spin at the middle of the step (v̄ = v_n + (F/m) dt/2: the mean of before and after).
     #[inline(always)]
-    pub(super) fn add(&mut self, sim: &Simulation, i: usize, dt: f64) {
-        let au = &sim.audit[i];
-        let (v, w) = sim.next_velocities(i, 0.5 * dt);
+    pub(super) fn add(&mut self, au: &ParticleAudit, t: DVec3, v: DVec3, w: DVec3) {
         self.normal += au.normal.dot(v);
         // F_t's moment about the centre: the torque less the couples.
-        self.tangential += au.tangential.dot(v) + (sim.torque[i] - au.couple).dot(w);
+        self.tangential += au.tangential.dot(v) + (t - au.couple).dot(w);
         self.rolling += au.couple.dot(w);
     }
 
@@ -144,25 +142,6 @@ impl AuditPower {
         self.normal += o.normal;
         self.tangential += o.tangential;
         self.rolling += o.rolling;
-    }
-}
-
-/// One block's sums of the particles' pass: books, audit powers, and whether the new state is
-/// finite.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct BlockSums {
-    pub(super) books: ParticleBooks,
-    pub(super) power: AuditPower,
-    pub(super) finite: bool,
-}
-
-impl Default for BlockSums {
-    fn default() -> Self {
-        Self {
-            books: ParticleBooks::default(),
-            power: AuditPower::default(),
-            finite: true,
-        }
     }
 }
 

@@ -10,8 +10,6 @@
 //! t + dt, which the host holds apart (rapier's bodies, or the arrays' `next_*`) until then.
 
 use super::Simulation;
-use super::audit::{BlockSums, ParticleBooks};
-use super::shares::{self, BLOCK};
 use crate::config::ParticleHost;
 use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
@@ -103,6 +101,9 @@ impl Simulation {
                     std::mem::swap(&mut self.vel, &mut self.next_vel);
                     std::mem::swap(&mut self.omg, &mut self.next_omg);
                     self.next_fresh = false;
+                    // Whether a particle has moved by skin/2 since the last rebuild, found as the
+                    // new state was written.
+                    self.stale_hint = self.next_stale.take();
                 }
             }
             ParticleHost::Rapier => {
@@ -114,17 +115,6 @@ impl Simulation {
                     self.omg[i] = b.angvel();
                 }
             }
-        }
-    }
-
-    /// The particles' step, as soon as their forces are known: the arrays integrate now
-    /// (the state of t stays in place for the books) and sum the particles' books as they go;
-    /// rapier integrates at the end of the step with the flywheel ([`Self::finish_step`]), so
-    /// its books are summed apart, with the same arithmetic.
-    pub(super) fn integrate_particles(&mut self, dt: f64) -> ParticleBooks {
-        match self.cfg.solver.particles {
-            ParticleHost::Arrays => self.integrate_arrays(dt),
-            ParticleHost::Rapier => self.particle_pass(dt, false).0,
         }
     }
 
@@ -142,88 +132,6 @@ impl Simulation {
             }
             ParticleHost::Rapier => self.integrate_rapier(),
         }
-    }
-
-    /// Symplectic Euler on the arrays, with rapier's arithmetic for the translation (its
-    /// velocity increment `F * (1/m) * dt`, then `x + v dt`; docs/dem.md): v_{n+1} = v_n +
-    /// (F_n/m) dt, x_{n+1} = x_n + v_{n+1} dt, ω_{n+1} = ω_n + (T_n/I) dt, the books summed in
-    /// the same pass and the new state checked finite (reported at the next step). A sphere's
-    /// orientation enters nothing, so it is not kept. Shared over the threads by particles.
-    fn integrate_arrays(&mut self, dt: f64) -> ParticleBooks {
-        let n = self.radius.len();
-        for a in [&mut self.next_pos, &mut self.next_vel, &mut self.next_omg] {
-            a.resize(n, DVec3::ZERO);
-        }
-        let (books, finite) = self.particle_pass(dt, true);
-        if !finite && self.nonfinite.is_none() {
-            let (p, v, w) = (&self.next_pos, &self.next_vel, &self.next_omg);
-            self.nonfinite =
-                (0..n).find(|&i| !(p[i].is_finite() && v[i].is_finite() && w[i].is_finite()));
-        }
-        self.next_fresh = true;
-        books
-    }
-
-    /// One pass over the particles, in shares over the threads: the books of this step
-    /// ([`ParticleBooks`], their next velocities and spins computed as the integrator computes
-    /// them) and the audit's powers ([`super::audit::AuditPower`], kept for
-    /// [`Simulation::half_step_dissipation`]), summed per block and the blocks in order (the
-    /// same sums on any thread count, and for either host); with `integrate`, the arrays' next
-    /// state written as well, and whether it is finite.
-    pub(super) fn particle_pass(&mut self, dt: f64, integrate: bool) -> (ParticleBooks, bool) {
-        let n = self.radius.len();
-        let count = self.share_count();
-        let mut sums = std::mem::take(&mut self.book_sums);
-        sums.clear();
-        sums.resize(shares::blocks(n), BlockSums::default());
-        let (mut next_pos, mut next_vel, mut next_omg) = (
-            std::mem::take(&mut self.next_pos),
-            std::mem::take(&mut self.next_vel),
-            std::mem::take(&mut self.next_omg),
-        );
-        {
-            let this = &*self;
-            let range = |s| shares::share_range(n, count, s);
-            // Without `integrate` the next state is not written (nor sized): empty pieces.
-            let ends = move |len: usize| (0..count).map(move |s| range(s).end.min(len));
-            let lens = [next_pos.len(), next_vel.len(), next_omg.len()];
-            let parts = shares::pieces(&mut next_pos, ends(lens[0]))
-                .zip(shares::pieces(&mut next_vel, ends(lens[1])))
-                .zip(shares::pieces(&mut next_omg, ends(lens[2])))
-                .zip(shares::pieces(
-                    &mut sums,
-                    ends(n).map(|e| e.div_ceil(BLOCK)),
-                ))
-                .enumerate();
-            shares::run_shares(this.pool.as_ref(), parts, &|(s, (((p, v), w), sums))| {
-                let a = range(s).start;
-                for (blk, sum) in sums.iter_mut().enumerate() {
-                    let start = a + blk * BLOCK;
-                    let mut b = BlockSums::default();
-                    for i in start..(start + BLOCK).min(n) {
-                        let (vn, wn) = this.next_velocities(i, dt);
-                        b.books.add(this, i, vn, wn, dt);
-                        b.power.add(this, i, dt);
-                        if integrate {
-                            let x = this.pos[i] + vn * dt;
-                            b.finite &= x.is_finite() & vn.is_finite() & wn.is_finite();
-                            (p[i - a], v[i - a], w[i - a]) = (x, vn, wn);
-                        }
-                    }
-                    *sum = b;
-                }
-            });
-        }
-        (self.next_pos, self.next_vel, self.next_omg) = (next_pos, next_vel, next_omg);
-        let mut all = BlockSums::default();
-        for b in &sums {
-            all.books.merge(&b.books);
-            all.power.merge(&b.power);
-            all.finite &= b.finite;
-        }
-        self.book_sums = sums;
-        self.audit_power = all.power;
-        (all.books, all.finite)
     }
 
     /// Hands this step's forces and torques to rapier, moves the kinematic flywheel to the new

@@ -89,12 +89,15 @@ impl Simulation {
     pub(super) fn collect_pairs(&mut self) {
         let n = self.radius.len();
         let half = 0.5 * self.skin_m;
+        // The arrays' step tells as it writes the new state; otherwise one pass here.
+        let hint = self.stale_hint.take();
         let stale = self.verlet_ref.len() != n
-            || self
-                .pos
-                .iter()
-                .zip(&self.verlet_ref)
-                .any(|(p, q)| (*p - *q).length_squared() > half * half);
+            || hint.unwrap_or_else(|| {
+                self.pos
+                    .iter()
+                    .zip(&self.verlet_ref)
+                    .any(|(p, q)| (*p - *q).length_squared() > half * half)
+            });
         if !stale {
             return;
         }
@@ -184,6 +187,7 @@ impl Simulation {
     /// particle of slot `keys[k].1`) and records where each went (`cells.new_slot`).
     fn permute_particles(&mut self, cells: &mut CellList) {
         let n = self.radius.len();
+        self.stale_hint = None;
         let order = &cells.keys;
         cells.new_slot.clear();
         cells.new_slot.resize(n, 0);

@@ -10,6 +10,7 @@
 //! bit-identical whatever the thread count; nothing is allocated in the step once the buffers
 //! have grown.
 
+use super::audit::{AuditPower, ParticleBooks};
 use super::shares::{self, BLOCK, pieces, run_shares};
 use super::{Simulation, WallHistories, WallState};
 use crate::cavity::{FeatureId, WallHit};
@@ -17,6 +18,8 @@ use crate::contact::{self, ContactForce, ContactLaw, History, Kinematics};
 use crate::{Error, Result};
 use rapier3d_f64::glamx::DVec3;
 use std::ops::Range;
+use std::sync::RwLock;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A touching pair whose j lies in a later share than its i: evaluated by i's share before the
 /// shares' main pass, so that j's share can add it first, where the single pass adds it.
@@ -34,8 +37,11 @@ pub(super) struct CrossContact {
 
 /// A share's scratch, kept from step to step (nothing is allocated in the step once it has
 /// grown): its particles' new wall histories, the walls' hits, and the largest overlaps it
-/// found among its pairs and its wall contacts.
+/// found among its pairs and its wall contacts. Aligned to two cache lines, so that two
+/// shares' scratch never share one (each writes its own at every wall contact; sharing a line
+/// made two threads slower than one at 1600 particles).
 #[derive(Debug, Default)]
+#[repr(align(128))]
 pub(super) struct ShareScratch {
     walls: WallHistories,
     hits: Vec<WallHit>,
@@ -64,32 +70,109 @@ impl Worst {
     }
 }
 
-/// What one share of the main pass writes: its particles' forces, torques, audit sums and wall
-/// states, its pairs' histories, its blocks' partial sums, its scratch.
+/// What one share of the pass writes: its particles' forces, torques, audit sums, wall
+/// states and next state, its pairs' histories, its blocks' sums, its scratch.
 struct ShareMut<'a> {
     force: &'a mut [DVec3],
     torque: &'a mut [DVec3],
     audit: &'a mut [ParticleAudit],
     walls: &'a mut [WallState],
     pair_hist: &'a mut [Option<History>],
-    pair_sums: &'a mut [StepContacts],
-    wall_sums: &'a mut [StepContacts],
+    sums: &'a mut [BlockSums],
     scratch: &'a mut ShareScratch,
+    next: (&'a mut [DVec3], &'a mut [DVec3], &'a mut [DVec3]),
+}
+
+/// A share's pairs into later shares, published to them: written by the share before its main
+/// pass, then `ready`, then read by the later shares.
+#[derive(Debug, Default)]
+#[repr(align(128))]
+pub(super) struct CrossList {
+    list: RwLock<Vec<CrossContact>>,
+    ready: AtomicBool,
+}
+
+impl CrossList {
+    /// Until the share has published its list.
+    fn wait(&self) {
+        spin_until(&self.ready);
+    }
+}
+
+/// Until `flag` is set by another share: spinning (it is at work on another core, microseconds
+/// at most), then yielding the core if it is not.
+fn spin_until(flag: &AtomicBool) {
+    let mut spins = 0u32;
+    while !flag.load(Ordering::Acquire) {
+        if spins < 20_000 {
+            std::hint::spin_loop();
+            spins += 1;
+        } else {
+            std::thread::yield_now();
+        }
+    }
+}
+
+/// What the contact pass does with the particles once their forces are complete.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum ParticleStep {
+    /// The arrays' symplectic Euler step (the next state written, taken at the next step), the
+    /// books and the audit's powers.
+    Integrate,
+    /// The books and the audit's powers only (rapier integrates, or no step is taken).
+    Books,
+}
+
+/// One block's sums: its pairs' contacts and its walls' (kept apart: the single pass takes
+/// every pair before any wall), its particles' books and audit powers, and whether their new
+/// state is finite.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct BlockSums {
+    pairs: StepContacts,
+    walls: StepContacts,
+    books: ParticleBooks,
+    power: AuditPower,
+    finite: bool,
+    /// Some particle of the block has moved by more than skin/2 since the last rebuild.
+    moved_far: bool,
+}
+
+impl Default for BlockSums {
+    fn default() -> Self {
+        Self {
+            pairs: StepContacts::default(),
+            walls: StepContacts::default(),
+            books: ParticleBooks::default(),
+            power: AuditPower::default(),
+            finite: true,
+            moved_far: false,
+        }
+    }
 }
 
 impl Simulation {
-    /// Computes every contact force at the current state. Returns the torque T_p of the
-    /// particles on the flywheel, the stored contact energy and the dissipation of this step,
-    /// the contact count and the largest overlap ratio.
+    /// Computes every contact force at the current state, then the particles' part of the step
+    /// ([`ParticleStep`]: the arrays integrated, or the books only). Returns the torque T_p of
+    /// the particles on the flywheel, the stored contact energy and the dissipation of this
+    /// step, the contact count and the largest overlap ratio, with the particles' books (and
+    /// the audit's powers, kept for [`Simulation::half_step_dissipation`]).
     ///
-    /// The particles are cut into shares of whole blocks ([`shares`]), one per thread. The
-    /// touching pairs whose j lies in a later share are evaluated first, each by its i's share;
-    /// then each share, on its own particles: those pairs' forces on its j's, its own pairs in
-    /// order (the later-share ones added at their place), its walls particle by particle. That
-    /// is the order in which one pass over all pairs and then all walls adds them, so every
-    /// force is bit-identical whatever the thread count; the sums over contacts are taken per
-    /// block (pairs, then walls) and the blocks added in order, on one thread as on several.
-    pub(super) fn contacts(&mut self, theta: f64, theta_dot: f64, dt: f64) -> Result<StepContacts> {
+    /// The particles are cut into shares of whole blocks ([`shares`]), one per thread, in one
+    /// fork-join a step. Each share first evaluates its touching pairs whose j lies in a later
+    /// share and publishes them; then, on its own particles, it adds the earlier shares' such
+    /// pairs (waiting for them if need be: a share waits only on earlier ones), its own pairs
+    /// in order (the later-share ones at their place), its walls particle by particle, and as
+    /// soon as its forces are complete, its particles' step. That is the order in which one pass
+    /// over all pairs and then all walls adds the forces, so every force is bit-identical
+    /// whatever the thread count; every sum (over contacts, the books, the audit) is taken per
+    /// block and the blocks added in order, on one thread as on several.
+    pub(super) fn contacts(
+        &mut self,
+        theta: f64,
+        theta_dot: f64,
+        dt: f64,
+        step: ParticleStep,
+    ) -> Result<(StepContacts, ParticleBooks)> {
         let (sin, cos) = theta.sin_cos();
         let frame = WallFrame {
             rot: ZRotation { cos, sin },
@@ -101,34 +184,116 @@ impl Simulation {
         let count = self.share_count();
         let nb = shares::blocks(n);
         let mut cross = std::mem::take(&mut self.cross);
-        cross.resize_with(count.max(cross.len()), Vec::new);
+        cross.resize_with(count.max(cross.len()), CrossList::default);
+        for c in &cross {
+            c.ready.store(false, Ordering::Relaxed);
+        }
         let mut scratch = std::mem::take(&mut self.share_scratch);
         scratch.resize_with(count.max(scratch.len()), ShareScratch::default);
-        let mut pair_sums = std::mem::take(&mut self.pair_sums);
-        let mut wall_sums = std::mem::take(&mut self.wall_sums);
-        pair_sums.resize(nb, StepContacts::default());
-        wall_sums.resize(nb, StepContacts::default());
+        let mut sums = std::mem::take(&mut self.block_sums);
+        sums.resize(nb, BlockSums::default());
         // Every particle's forces and sums are written whole by its share.
         self.audit.resize(n, ParticleAudit::default());
-        let pool = self.pool.take();
-        if count > 1 {
-            self.cross_contacts(pool.as_ref(), count, &frame, &mut cross[..count]);
-        } else {
-            cross[0].clear();
+        if step == ParticleStep::Integrate {
+            for a in [&mut self.next_pos, &mut self.next_vel, &mut self.next_omg] {
+                a.resize(n, DVec3::ZERO);
+            }
         }
-        self.share_contacts(
-            pool.as_ref(),
-            count,
-            &frame,
-            &cross[..count],
-            &mut scratch[..count],
-            (&mut pair_sums, &mut wall_sums),
-        );
-        self.pool = pool;
+        let mut hist = std::mem::take(&mut self.pair_hist);
+        let mut walls = std::mem::take(&mut self.pw_hist);
+        let mut force = std::mem::take(&mut self.force);
+        let mut torque = std::mem::take(&mut self.torque);
+        let mut audit = std::mem::take(&mut self.audit);
+        // The particles' part of the calling thread's share (stage timing only). ns.
+        let particle_part_ns = std::sync::atomic::AtomicU64::new(0);
+        let mut next = [
+            std::mem::take(&mut self.next_pos),
+            std::mem::take(&mut self.next_vel),
+            std::mem::take(&mut self.next_omg),
+        ];
+        {
+            let this = &*self;
+            let ps = &this.pair_start;
+            let ends_now = &this.share_ends;
+            let range = |s: usize| {
+                if ends_now.len() == count {
+                    (if s == 0 { 0 } else { ends_now[s - 1] })..ends_now[s]
+                } else {
+                    shares::share_range(n, count, s)
+                }
+            };
+            let ends = || (0..count).map(move |s| range(s).end);
+            let block_ends = || ends().map(|e| e.div_ceil(BLOCK));
+            // Without integration the next state is not written (nor sized): empty pieces.
+            let lens = next.each_ref().map(|a| a.len());
+            let [np, nv, nw] = &mut next;
+            let parts = pieces(&mut force, ends())
+                .zip(pieces(&mut torque, ends()))
+                .zip(pieces(&mut audit, ends()))
+                .zip(pieces(&mut walls, ends()))
+                .zip(pieces(&mut hist, ends().map(|e| ps[e] as usize)))
+                .zip(pieces(&mut sums, block_ends()))
+                .zip(scratch.iter_mut())
+                .zip(pieces(np, ends().map(|e| e.min(lens[0]))))
+                .zip(pieces(nv, ends().map(|e| e.min(lens[1]))))
+                .zip(pieces(nw, ends().map(|e| e.min(lens[2]))))
+                .map(
+                    |(
+                        ((((((((force, torque), audit), walls), pair_hist), sums), scratch), p), v),
+                        w,
+                    )| {
+                        ShareMut {
+                            force,
+                            torque,
+                            audit,
+                            walls,
+                            pair_hist,
+                            sums,
+                            scratch,
+                            next: (p, v, w),
+                        }
+                    },
+                )
+                .enumerate();
+            let cross = &cross[..count];
+            let particle_part = &particle_part_ns;
+            run_shares(this.pool.as_ref(), parts, &|(s, m)| {
+                let r = range(s);
+                {
+                    let mut own = cross[s].list.write().unwrap_or_else(|e| e.into_inner());
+                    this.cross_pass(&frame, r.clone(), m.pair_hist, &mut own);
+                }
+                cross[s].ready.store(true, Ordering::Release);
+                let ns = this.share_pass(&frame, r.clone(), s, cross, m, step);
+                if s == 0 {
+                    particle_part.store(ns, Ordering::Relaxed);
+                }
+            });
+        }
+        [self.next_pos, self.next_vel, self.next_omg] = next;
+        self.pair_hist = hist;
+        self.pw_hist = walls;
+        self.force = force;
+        self.torque = torque;
+        self.audit = audit;
         let mut out = StepContacts::default();
-        for s in pair_sums.iter().chain(&wall_sums) {
-            out.merge(s);
+        for s in &sums {
+            out.merge(&s.pairs);
         }
+        for s in &sums {
+            out.merge(&s.walls);
+        }
+        let (mut books, mut power, mut finite) =
+            (ParticleBooks::default(), AuditPower::default(), true);
+        let mut moved_far = false;
+        for s in &sums {
+            books.merge(&s.books);
+            power.merge(&s.power);
+            finite &= s.finite;
+            moved_far |= s.moved_far;
+        }
+        self.audit_power = power;
+        self.particle_part_s = particle_part_ns.into_inner() as f64 * 1e-9;
         // The single pass's worst: the first largest among the pairs, then among the walls.
         let (mut worst, mut on_wall) = (Worst::default(), false);
         for w in scratch[..count].iter().map(|s| s.worst_pair) {
@@ -143,8 +308,26 @@ impl Simulation {
         }
         self.cross = cross;
         self.share_scratch = scratch;
-        self.pair_sums = pair_sums;
-        self.wall_sums = wall_sums;
+        // The next step's shares, balanced on this step's work per block (in about
+        // nanoseconds: measured costs of a candidate, a touching pair, a wall contact and a
+        // particle's own part, on the Section 3.3 scene and the riggle).
+        if count > 1 {
+            let mut w = std::mem::take(&mut self.block_weights);
+            w.clear();
+            w.extend(sums.iter().enumerate().map(|(b, s)| {
+                let (k0, k1) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
+                let candidates = f64::from(self.pair_start[k1] - self.pair_start[k0]);
+                5.0 * candidates
+                    + 40.0 * f64::from(s.pairs.count)
+                    + 85.0 * f64::from(s.walls.count)
+                    + 30.0 * (k1 - k0) as f64
+            }));
+            shares::balanced_ends(&w, n, count, &mut self.share_ends);
+            self.block_weights = w;
+        } else {
+            self.share_ends.clear();
+        }
+        self.block_sums = sums;
         if worst.ratio > self.cfg.solver.max_overlap_ratio {
             // Named by their ids (the arrays are in Morton order).
             let id = |k: u32| self.id[k as usize];
@@ -160,7 +343,17 @@ impl Simulation {
                 what,
             });
         }
-        Ok(out)
+        if step == ParticleStep::Integrate {
+            // The new state, taken at the next step, and whether it makes the list stale.
+            self.next_fresh = true;
+            self.next_stale = Some(moved_far);
+            if !finite && self.nonfinite.is_none() {
+                let (p, v, w) = (&self.next_pos, &self.next_vel, &self.next_omg);
+                self.nonfinite =
+                    (0..n).find(|&i| !(p[i].is_finite() && v[i].is_finite() && w[i].is_finite()));
+            }
+        }
+        Ok((out, books))
     }
 
     /// Shares of the contact loop: the pool's threads and the calling one, at most one a block.
@@ -172,123 +365,57 @@ impl Simulation {
         threads.min(shares::blocks(self.radius.len())).max(1)
     }
 
-    /// The first pass (several shares only): each share's touching pairs whose j lies in a
-    /// later share, in pair order, into `cross[share]`.
-    fn cross_contacts(
-        &mut self,
-        pool: Option<&rayon::ThreadPool>,
-        count: usize,
+    /// A share's touching pairs whose j lies in a later share (none when it is the last), in
+    /// pair order, into `list`; `hist` is the share's pairs' histories.
+    fn cross_pass(
+        &self,
         fr: &WallFrame,
-        cross: &mut [Vec<CrossContact>],
+        r: Range<usize>,
+        hist: &mut [Option<History>],
+        list: &mut Vec<CrossContact>,
     ) {
-        let (n, ns) = (self.radius.len(), self.cfg.species.len());
-        let mut hist = std::mem::take(&mut self.pair_hist);
-        {
-            let this = &*self;
-            let ps = &this.pair_start;
-            let ends = (0..count).map(|s| ps[shares::share_range(n, count, s).end] as usize);
-            let parts = pieces(&mut hist, ends).zip(cross.iter_mut()).enumerate();
-            run_shares(pool, parts, &|(s, (hist, list)): (
-                usize,
-                (_, &mut Vec<_>),
-            )| {
-                let r = shares::share_range(n, count, s);
-                let p0 = ps[r.start] as usize;
-                list.clear();
-                for i in r.clone() {
-                    for p in ps[i] as usize..ps[i + 1] as usize {
-                        let j = this.pairs[p].1;
-                        if (j as usize) < r.end {
-                            continue;
-                        }
-                        let h = &mut hist[p - p0];
-                        if let Some((force, c, ratio)) = this.pair_contact(ns, fr, (i as u32, j), h)
-                        {
-                            list.push(CrossContact {
-                                p: p as u32,
-                                j,
-                                force,
-                                c,
-                                ratio,
-                            });
-                        }
-                    }
+        let ns = self.cfg.species.len();
+        let ps = &self.pair_start;
+        let p0 = ps[r.start] as usize;
+        list.clear();
+        if r.end == self.radius.len() {
+            return;
+        }
+        for i in r.clone() {
+            for p in ps[i] as usize..ps[i + 1] as usize {
+                let j = self.pairs[p].1;
+                if (j as usize) < r.end {
+                    continue;
                 }
-            });
+                if let Some((force, c, ratio)) =
+                    self.pair_contact(ns, fr, (i as u32, j), &mut hist[p - p0])
+                {
+                    list.push(CrossContact {
+                        p: p as u32,
+                        j,
+                        force,
+                        c,
+                        ratio,
+                    });
+                }
+            }
         }
-        self.pair_hist = hist;
-    }
-
-    /// The main pass, one share a thread (see [`Simulation::contacts`]).
-    fn share_contacts(
-        &mut self,
-        pool: Option<&rayon::ThreadPool>,
-        count: usize,
-        fr: &WallFrame,
-        cross: &[Vec<CrossContact>],
-        scratch: &mut [ShareScratch],
-        (pair_sums, wall_sums): (&mut [StepContacts], &mut [StepContacts]),
-    ) {
-        let n = self.radius.len();
-        let mut hist = std::mem::take(&mut self.pair_hist);
-        let mut walls = std::mem::take(&mut self.pw_hist);
-        let mut force = std::mem::take(&mut self.force);
-        let mut torque = std::mem::take(&mut self.torque);
-        let mut audit = std::mem::take(&mut self.audit);
-        {
-            let this = &*self;
-            let ps = &this.pair_start;
-            let range = |s| shares::share_range(n, count, s);
-            let ends = || (0..count).map(move |s| range(s).end);
-            let block_ends = || ends().map(|e| e.div_ceil(BLOCK));
-            let parts = pieces(&mut force, ends())
-                .zip(pieces(&mut torque, ends()))
-                .zip(pieces(&mut audit, ends()))
-                .zip(pieces(&mut walls, ends()))
-                .zip(pieces(&mut hist, ends().map(|e| ps[e] as usize)))
-                .zip(pieces(pair_sums, block_ends()))
-                .zip(pieces(wall_sums, block_ends()))
-                .zip(scratch.iter_mut())
-                .map(
-                    |(
-                        ((((((force, torque), audit), walls), pair_hist), pair_sums), wall_sums),
-                        scratch,
-                    )| {
-                        ShareMut {
-                            force,
-                            torque,
-                            audit,
-                            walls,
-                            pair_hist,
-                            pair_sums,
-                            wall_sums,
-                            scratch,
-                        }
-                    },
-                )
-                .enumerate();
-            run_shares(pool, parts, &|(s, m)| {
-                this.share_pass(fr, range(s), &cross[..s], &cross[s], m);
-            });
-        }
-        self.pair_hist = hist;
-        self.pw_hist = walls;
-        self.force = force;
-        self.torque = torque;
-        self.audit = audit;
     }
 
     /// One share's main pass over its particles `r`: the pairs of earlier shares that reach
-    /// them (`before`), its own pairs in order with its later-share ones (`own`, from the first
-    /// pass) at their place, then its walls.
+    /// them (from `cross`, waiting until each is published), its own pairs in order with its
+    /// later-share ones (its own list in `cross`) at their place, its walls, then its
+    /// particles' step. Returns how long that step took when the stages are timed (else 0),
+    /// ns.
     fn share_pass(
         &self,
         fr: &WallFrame,
         r: Range<usize>,
-        before: &[Vec<CrossContact>],
-        own: &[CrossContact],
+        s: usize,
+        cross: &[CrossList],
         m: ShareMut,
-    ) {
+        step: ParticleStep,
+    ) -> u64 {
         let ns = self.cfg.species.len();
         let ps = &self.pair_start;
         let (a, b) = (r.start, r.end);
@@ -300,21 +427,26 @@ impl Simulation {
         }
         // The pairs from earlier shares' particles come first in the single pass: their i's are
         // all before this share's.
-        for x in before.iter().flatten() {
-            let j = x.j as usize;
-            if r.contains(&j) {
-                let k = j - a;
-                m.force[k] -= x.force.force_on_i;
-                m.torque[k] -=
-                    (x.c - self.pos[j]).cross(x.force.tangential_on_i) + x.force.couple_on_i;
-                m.audit[k].sub(&x.force);
+        for before in &cross[..s] {
+            before.wait();
+            let list = before.list.read().unwrap_or_else(|e| e.into_inner());
+            for x in list.iter() {
+                let j = x.j as usize;
+                if r.contains(&j) {
+                    let k = j - a;
+                    m.force[k] -= x.force.force_on_i;
+                    m.torque[k] -=
+                        (x.c - self.pos[j]).cross(x.force.tangential_on_i) + x.force.couple_on_i;
+                    m.audit[k].sub(&x.force);
+                }
             }
         }
+        let own = cross[s].list.read().unwrap_or_else(|e| e.into_inner());
         let scr = m.scratch;
         scr.worst_pair = Worst::default();
         scr.worst_wall = Worst::default();
         let mut q = 0;
-        for (blk, slot) in m.pair_sums.iter_mut().enumerate() {
+        for (blk, slot) in m.sums.iter_mut().enumerate() {
             let mut sum = StepContacts::default();
             let start = a + blk * BLOCK;
             let end = (start + BLOCK).min(b);
@@ -347,9 +479,9 @@ impl Simulation {
                 sum.add(&f, ratio);
                 scr.worst_pair.see(ratio, i as usize, j);
             }
-            *slot = sum;
+            slot.pairs = sum;
         }
-        for (blk, slot) in m.wall_sums.iter_mut().enumerate() {
+        for (blk, slot) in m.sums.iter_mut().enumerate() {
             let mut sum = StepContacts::default();
             let start = a + blk * BLOCK;
             for i in start..(start + BLOCK).min(b) {
@@ -376,8 +508,39 @@ impl Simulation {
                     },
                 );
             }
-            *slot = sum;
+            slot.walls = sum;
         }
+        // The forces are complete: the particles' step.
+        let clock = self.stages.map(|_| std::time::Instant::now());
+        let (np, nv, nw) = m.next;
+        let half_skin = 0.5 * self.skin_m;
+        let (far2, refs) = (half_skin * half_skin, &self.verlet_ref);
+        let listed = refs.len() == self.radius.len();
+        for (blk, slot) in m.sums.iter_mut().enumerate() {
+            let start = a + blk * BLOCK;
+            let (mut books, mut power, mut finite) =
+                (ParticleBooks::default(), AuditPower::default(), true);
+            let mut moved_far = !listed;
+            for i in start..(start + BLOCK).min(b) {
+                let k = i - a;
+                let (f, t) = (m.force[k], m.torque[k]);
+                let (vn, wn) = self.kicked(i, f, t, fr.dt);
+                books.add(self, i, vn, wn, fr.dt);
+                let (vh, wh) = self.kicked(i, f, t, 0.5 * fr.dt);
+                power.add(&m.audit[k], t, vh, wh);
+                if step == ParticleStep::Integrate {
+                    let x = self.pos[i] + vn * fr.dt;
+                    finite &= x.is_finite() & vn.is_finite() & wn.is_finite();
+                    (np[k], nv[k], nw[k]) = (x, vn, wn);
+                    if let Some(r) = refs.get(i) {
+                        moved_far |= (x - *r).length_squared() > far2;
+                    }
+                }
+            }
+            (slot.books, slot.power, slot.finite) = (books, power, finite);
+            slot.moved_far = moved_far;
+        }
+        clock.map_or(0, |t| t.elapsed().as_nanos() as u64)
     }
 
     /// One particle–particle contact of the candidate pair (i, j) at the current state (reads

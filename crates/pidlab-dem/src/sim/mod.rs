@@ -7,8 +7,12 @@
 //!
 //! Candidate pairs: the particles have no rapier colliders (rapier's broad and narrow phase were
 //! a fifth to a half of the step for pairs the contact law recomputes anyway); a Verlet list
-//! comes from a BVH of the particles built at each rebuild, rebuilt only when a particle has
-//! moved by half the skin since the last one (no pair outside the list can touch before then).
+//! comes from a cell list at each rebuild (the particles put in Morton order first), rebuilt
+//! only when a particle has moved by half the skin since the last one (no pair outside the list
+//! can touch before then).
+//!
+//! Threads: the particles are cut into shares of whole blocks ([`shares`]); every sum is taken
+//! per block, so results are bit-identical on any thread count (docs/dem.md, "Threads").
 //!
 //! Files by stage, as rapier splits its pipeline: [`bridge`] (the particles' host: the arrays
 //! or rapier's world; reading the state, integrating), [`candidates`] (the Verlet list), [`forces`] (the contact loop and
@@ -39,7 +43,7 @@ use crate::packing;
 use crate::{Error, Result};
 use bridge::build_world;
 use derive::{contact_props, derive};
-use forces::{CrossContact, ParticleAudit, ShareScratch, StepContacts};
+use forces::{BlockSums, CrossList, ParticleAudit, ParticleStep, ShareScratch};
 use rapier3d_f64::glamx::DVec3;
 use rapier3d_f64::prelude::*;
 
@@ -163,6 +167,10 @@ pub struct Simulation {
     next_omg: Vec<DVec3>,
     /// `next_*` hold a state not yet taken.
     next_fresh: bool,
+    /// Whether `next_pos` makes the candidate list stale (found as it was written), and the
+    /// same for `pos` once taken (`None`: not known, the list checks).
+    next_stale: Option<bool>,
+    stale_hint: Option<bool>,
     /// The first particle whose integrated state was not finite (the arrays host).
     nonfinite: Option<usize>,
     force: Vec<DVec3>,
@@ -186,13 +194,15 @@ pub struct Simulation {
     /// Per particle, the histories of its wall contacts.
     pw_hist: Vec<WallState>,
     /// The contact loop's buffers, kept from step to step: per share, its pairs that cross
-    /// into a later share and its scratch; per block, the partial sums of its pairs and walls.
-    cross: Vec<Vec<CrossContact>>,
+    /// into a later share and its scratch; per block, its sums.
+    cross: Vec<CrossList>,
     share_scratch: Vec<ShareScratch>,
-    pair_sums: Vec<StepContacts>,
-    wall_sums: Vec<StepContacts>,
-    /// Per block, the sums of the particles' pass; and the audit's powers of this step.
-    book_sums: Vec<audit::BlockSums>,
+    block_sums: Vec<BlockSums>,
+    /// Where each share of the next contact pass ends (balanced on the last step's work; empty:
+    /// even blocks), and the blocks' work they were balanced on.
+    share_ends: Vec<usize>,
+    block_weights: Vec<f64>,
+    /// The audit's powers of this step (the particles' part, from the contact pass).
     audit_power: audit::AuditPower,
     /// The cell list of the candidate rebuilds and the reordering's scratch.
     cells: candidates::CellList,
@@ -204,6 +214,8 @@ pub struct Simulation {
     trial: Option<ThreadTrial>,
     /// Stage timing, when asked for ([`Simulation::time_stages`]).
     stages: Option<StageTimes>,
+    /// The particles' part of the last contact pass on the calling thread (stage timing). s.
+    particle_part_s: f64,
     gravity: DVec3,
     /// Acceleration every particle feels this step: gravity less the housing's acceleration
     /// (docs/dem.md §2). m/s².
@@ -354,6 +366,8 @@ impl Simulation {
             next_vel: Vec::new(),
             next_omg: Vec::new(),
             next_fresh: false,
+            next_stale: None,
+            stale_hint: None,
             nonfinite: None,
             force: vec![DVec3::ZERO; n],
             torque: vec![DVec3::ZERO; n],
@@ -368,9 +382,9 @@ impl Simulation {
             pw_hist: vec![WallState::default(); n],
             cross: Vec::new(),
             share_scratch: Vec::new(),
-            pair_sums: Vec::new(),
-            wall_sums: Vec::new(),
-            book_sums: Vec::new(),
+            block_sums: Vec::new(),
+            share_ends: Vec::new(),
+            block_weights: Vec::new(),
             audit_power: audit::AuditPower::default(),
             cells: candidates::CellList::default(),
             wall_scratch_states: Vec::new(),
@@ -378,6 +392,7 @@ impl Simulation {
                 .then(ThreadTrial::default),
             pool,
             stages: None,
+            particle_part_s: 0.0,
             gravity: g,
             body_acc: g,
             frame_acc: DVec3::ZERO,
@@ -593,11 +608,21 @@ impl Simulation {
         // The housing's frame force (coupled runs): −m_i a_housing on every particle.
         self.frame_acc = self.frame_acceleration(t);
         self.body_acc = self.gravity - self.frame_acc;
-        let sc = self.contacts(theta, theta_dot, dt)?;
+        // The contacts, then each particle's step as soon as its forces are complete: the
+        // arrays integrate now (the state of t stays for the books); rapier integrates at the
+        // end of the step with the flywheel ([`Self::finish_step`]), its books summed here with
+        // the same arithmetic.
+        let step = match self.cfg.solver.particles {
+            crate::ParticleHost::Arrays => ParticleStep::Integrate,
+            crate::ParticleHost::Rapier => ParticleStep::Books,
+        };
+        let (sc, books) = self.contacts(theta, theta_dot, dt, step)?;
         lap(self, &mut clock, |s| &mut s.contacts_s);
-        // The arrays integrate the particles now (the state of t stays for the books).
-        let books = self.integrate_particles(dt);
-        lap(self, &mut clock, |s| &mut s.integrate_s);
+        if let Some(st) = self.stages.as_mut() {
+            // The particles' part of the pass is the integration's.
+            st.contacts_s -= self.particle_part_s;
+            st.integrate_s += self.particle_part_s;
+        }
         // Structure and screw (coupled), same symplectic Euler as rapier's.
         let mut s = Sample {
             t_s: t,

@@ -92,14 +92,18 @@ pub struct StageTimes {
     /// Taking the state of t from the host (the arrays' swap, or reading rapier's bodies), and
     /// the finiteness check. s.
     pub read_state_s: f64,
-    /// The candidate list: the staleness test and the rebuilds (BVH, pairs, adjacency). s.
+    /// The candidate list: the staleness test (rapier host; the arrays' step makes it as it
+    /// integrates) and the rebuilds (reordering, cell list, pairs). s.
     pub candidates_s: f64,
     /// The contact loop: particle–particle and particle–wall forces and torques. s.
     pub contacts_s: f64,
     /// The drive (prescribed or coupled) and the energy audit. s.
     pub drive_audit_s: f64,
-    /// Integration by the particles' host: the arrays' symplectic Euler, or handing the forces
-    /// to rapier's bodies and `PhysicsPipeline::step`. s.
+    /// Integration by the particles' host: the arrays' symplectic Euler with the books and the
+    /// audit's powers (a part of the contact pass, each share's particles as soon as their
+    /// forces are complete: timed on the calling thread's share, so on several threads it is
+    /// that share's time), or the books and then handing the forces to rapier's bodies and
+    /// `PhysicsPipeline::step`. s.
     #[serde(alias = "rapier_s")]
     pub integrate_s: f64,
 }
