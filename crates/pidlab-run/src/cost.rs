@@ -85,9 +85,9 @@ pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem
     } else {
         k_rest
     };
-    // The share of the step that grows with the contacts: the contact loop, and the drive and
-    // audit, which sum each contact's elastic energy (measured: both about double from a bed
-    // at rest to a driven one, the candidates and the integration stay; docs/dem.md).
+    // The share of the step that grows with the contacts: the contact loop, and the drive
+    // (small); the candidates and the integration, with the books and the audit's
+    // per-particle powers, stay (docs/dem.md).
     let stages = sim.stage_times().expect("timed above");
     let grows = (stages.contacts_s + stages.drive_audit_s) / stages.total_s().max(1e-12);
     let driven_step = (1.0 - grows) + grows * k_run / k_rest;
