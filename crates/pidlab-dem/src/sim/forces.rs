@@ -93,22 +93,17 @@ pub(super) struct CrossList {
 }
 
 impl CrossList {
-    /// Until the share has published its list.
+    /// Until the share has published its list: spinning (it is at work on another core,
+    /// microseconds at most), then yielding the core if it is not.
     fn wait(&self) {
-        spin_until(&self.ready);
-    }
-}
-
-/// Until `flag` is set by another share: spinning (it is at work on another core, microseconds
-/// at most), then yielding the core if it is not.
-fn spin_until(flag: &AtomicBool) {
-    let mut spins = 0u32;
-    while !flag.load(Ordering::Acquire) {
-        if spins < 20_000 {
-            std::hint::spin_loop();
-            spins += 1;
-        } else {
-            std::thread::yield_now();
+        let mut spins = 0u32;
+        while !self.ready.load(Ordering::Acquire) {
+            if spins < 20_000 {
+                std::hint::spin_loop();
+                spins += 1;
+            } else {
+                std::thread::yield_now();
+            }
         }
     }
 }
