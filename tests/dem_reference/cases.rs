@@ -489,7 +489,7 @@ fn hash_after(threads: usize, steps: usize) -> (u64, [u64; 4]) {
 #[test]
 fn same_seed_same_state_on_any_thread_count() {
     // Each thread's share adds its particles' forces and the audit's sums in the single pass's
-    // order (the pairs that cross into a later share among them: 200 particles are 4 blocks,
+    // order (the pairs that cross into a later share among them: 200 particles are 13 blocks,
     // so 2 and 3 threads have such pairs), and every sum is taken per block: the state and the
     // energy books must be the same to the last bit on 1, 2 and 3 threads, and from run to
     // run.
@@ -520,7 +520,7 @@ fn same_seed_same_state_on_any_thread_count() {
 
 #[test]
 fn automatic_thread_choice_changes_nothing_but_speed() {
-    // 1000 particles: "auto" times one thread against the pool over its first steps and keeps
+    // 1000 particles: "auto" times one thread against the team over its first steps and keeps
     // the faster; whichever it keeps, the state is the serial loop's to the last bit.
     let run = |threads| {
         let mut cfg = pidlab_dem::bench_scene::annulus_riggle(1000, threads);

@@ -280,7 +280,7 @@ pub enum Threads {
     /// `RAYON_NUM_THREADS` or the machine's), and the run keeps the faster by the median step.
     #[default]
     Auto,
-    /// Exactly this many (1: the serial loop, no thread pool).
+    /// Exactly this many (1: the serial loop, no worker threads).
     Fixed(usize),
 }
 

@@ -286,7 +286,7 @@ impl Simulation {
                 }
             };
             super::shares::run_shares(
-                self.pool.as_ref(),
+                self.team.as_ref(),
                 lists[..count].iter_mut().enumerate(),
                 &pass,
             );

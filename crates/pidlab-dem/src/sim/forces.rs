@@ -11,7 +11,7 @@
 //! have grown.
 
 use super::audit::{AuditPower, ParticleBooks};
-use super::shares::{self, BLOCK, pieces, run_shares};
+use super::shares::{self, pieces, run_shares};
 use super::{Simulation, WallHistories, WallState};
 use crate::cavity::{FeatureId, WallHit};
 use crate::contact::{self, ContactForce, ContactLaw, History, Kinematics};
@@ -218,7 +218,8 @@ impl Simulation {
                 }
             };
             let ends = || (0..count).map(move |s| range(s).end);
-            let block_ends = || ends().map(|e| e.div_ceil(BLOCK));
+            let bl = shares::block_len(n);
+            let block_ends = || ends().map(move |e| e.div_ceil(bl));
             // Without integration the next state is not written (nor sized): empty pieces.
             let lens = next.each_ref().map(|a| a.len());
             let [np, nv, nw] = &mut next;
@@ -252,7 +253,7 @@ impl Simulation {
                 .enumerate();
             let cross = &cross[..count];
             let particle_part = &particle_part_ns;
-            run_shares(this.pool.as_ref(), parts, &|(s, m)| {
+            run_shares(this.team.as_ref(), parts, &|(s, m)| {
                 let r = range(s);
                 {
                     let mut own = cross[s].list.write().unwrap_or_else(|e| e.into_inner());
@@ -310,7 +311,8 @@ impl Simulation {
             let mut w = std::mem::take(&mut self.block_weights);
             w.clear();
             w.extend(sums.iter().enumerate().map(|(b, s)| {
-                let (k0, k1) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
+                let bl = shares::block_len(n);
+                let (k0, k1) = (b * bl, ((b + 1) * bl).min(n));
                 let candidates = f64::from(self.pair_start[k1] - self.pair_start[k0]);
                 5.0 * candidates
                     + 40.0 * f64::from(s.pairs.count)
@@ -351,13 +353,10 @@ impl Simulation {
         Ok((out, books))
     }
 
-    /// Shares of the contact loop: the pool's threads and the calling one, at most one a block.
+    /// Shares of the contact loop: the team's threads (the calling one included), at most one
+    /// a block.
     pub(super) fn share_count(&self) -> usize {
-        let threads = self
-            .pool
-            .as_ref()
-            .map_or(1, |p| p.current_num_threads() + 1);
-        threads.min(shares::blocks(self.radius.len())).max(1)
+        self.threads().min(shares::blocks(self.radius.len())).max(1)
     }
 
     /// A share's touching pairs whose j lies in a later share (none when it is the last), in
@@ -414,6 +413,7 @@ impl Simulation {
         let ns = self.cfg.species.len();
         let ps = &self.pair_start;
         let (a, b) = (r.start, r.end);
+        let bl = shares::block_len(self.radius.len());
         let p0 = ps[a] as usize;
         for k in r.clone() {
             m.force[k - a] = self.mass[k] * self.body_acc;
@@ -443,8 +443,8 @@ impl Simulation {
         let mut q = 0;
         for (blk, slot) in m.sums.iter_mut().enumerate() {
             let mut sum = StepContacts::default();
-            let start = a + blk * BLOCK;
-            let end = (start + BLOCK).min(b);
+            let start = a + blk * bl;
+            let end = (start + bl).min(b);
             for p in ps[start] as usize..ps[end] as usize {
                 let (i, j) = self.pairs[p];
                 let (iu, ju) = (i as usize - a, j as usize - a);
@@ -478,8 +478,8 @@ impl Simulation {
         }
         for (blk, slot) in m.sums.iter_mut().enumerate() {
             let mut sum = StepContacts::default();
-            let start = a + blk * BLOCK;
-            for i in start..(start + BLOCK).min(b) {
+            let start = a + blk * bl;
+            for i in start..(start + bl).min(b) {
                 let x = self.pos[i];
                 let (f_i, t_i, a_i) = (
                     &mut m.force[i - a],
@@ -512,11 +512,11 @@ impl Simulation {
         let (far2, refs) = (half_skin * half_skin, &self.verlet_ref);
         let listed = refs.len() == self.radius.len();
         for (blk, slot) in m.sums.iter_mut().enumerate() {
-            let start = a + blk * BLOCK;
+            let start = a + blk * bl;
             let (mut books, mut power, mut finite) =
                 (ParticleBooks::default(), AuditPower::default(), true);
             let mut moved_far = !listed;
-            for i in start..(start + BLOCK).min(b) {
+            for i in start..(start + bl).min(b) {
                 let k = i - a;
                 let (f, t) = (m.force[k], m.torque[k]);
                 let (vn, wn) = self.kicked(i, f, t, fr.dt);

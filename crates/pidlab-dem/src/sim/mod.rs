@@ -29,6 +29,7 @@ mod drive;
 mod forces;
 mod sample;
 mod shares;
+mod team;
 #[cfg(test)]
 mod tests;
 
@@ -119,7 +120,7 @@ impl ThreadTrial {
         }
     }
 
-    /// `Some(true)`: keep the pool; `Some(false)`: one thread; `None`: still trying.
+    /// `Some(true)`: keep the team; `Some(false)`: one thread; `None`: still trying.
     fn verdict(&self) -> Option<bool> {
         let n = crate::config::AUTO_TRIAL_STEPS as usize;
         if self.serial_s.len() < n || self.pooled_s.len() < n {
@@ -208,8 +209,8 @@ pub struct Simulation {
     cells: candidates::CellList,
     wall_scratch_states: Vec<WallState>,
     /// The contact loop's other threads when more than one (`None`: the serial loop; the
-    /// calling thread works beside the pool's).
-    pool: Option<rayon::ThreadPool>,
+    /// calling thread works beside the team's workers).
+    team: Option<team::Team>,
     /// The trial of [`crate::Threads::Auto`] while it runs: step times (one thread, several).
     trial: Option<ThreadTrial>,
     /// Stage timing, when asked for ([`Simulation::time_stages`]).
@@ -328,12 +329,10 @@ impl Simulation {
 
         let g = DVec3::from_array(cfg.gravity_m_per_s2);
         let threads = cfg.solver.threads.resolve(n);
-        let pool = if threads > 1 {
+        let team = if threads > 1 {
             Some(
-                // The calling thread is the last of the `threads`.
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads - 1)
-                    .build()
+                // The calling thread is one of the `threads`.
+                team::Team::new(threads)
                     .map_err(|e| Error::config("solver.threads", threads, e.to_string()))?,
             )
         } else {
@@ -388,9 +387,9 @@ impl Simulation {
             audit_power: audit::AuditPower::default(),
             cells: candidates::CellList::default(),
             wall_scratch_states: Vec::new(),
-            trial: (pool.is_some() && matches!(cfg.solver.threads, crate::Threads::Auto))
+            trial: (team.is_some() && matches!(cfg.solver.threads, crate::Threads::Auto))
                 .then(ThreadTrial::default),
-            pool,
+            team,
             stages: None,
             particle_part_s: 0.0,
             gravity: g,
@@ -466,9 +465,7 @@ impl Simulation {
 
     /// Threads of the contact loop (1: the serial loop), as [`crate::Threads::resolve`] chose.
     pub fn threads(&self) -> usize {
-        self.pool
-            .as_ref()
-            .map_or(1, |p| p.current_num_threads() + 1)
+        self.team.as_ref().map_or(1, team::Team::threads)
     }
 
     /// Number of particles.
@@ -554,22 +551,22 @@ impl Simulation {
             return self.step_inner();
         }
         // The automatic thread choice (docs/dem.md, "Threads"): blocks of steps alternate
-        // between the serial loop and the pool; results do not depend on which runs.
+        // between the serial loop and the team; results do not depend on which runs.
         let mut trial = self.trial.take().expect("checked");
         let serial = trial.serial_turn();
-        let pool = if serial { self.pool.take() } else { None };
+        let team = if serial { self.team.take() } else { None };
         let t0 = std::time::Instant::now();
         let r = self.step_inner();
         let dt = t0.elapsed().as_secs_f64();
-        if let Some(p) = pool {
-            self.pool = Some(p);
+        if let Some(t) = team {
+            self.team = Some(t);
         }
         trial.record(serial, dt);
         match trial.verdict() {
             None => self.trial = Some(trial),
-            Some(keep_pool) => {
-                if !keep_pool {
-                    self.pool = None;
+            Some(keep_team) => {
+                if !keep_team {
+                    self.team = None;
                 }
             }
         }

@@ -1,27 +1,32 @@
 //! The step's work split over threads (docs/dem.md, "Threads"). The particles (in Morton order)
-//! are cut into blocks of [`BLOCK`] consecutive slots, and every sum over contacts or particles
+//! are cut into blocks of [`block_len`] consecutive slots, and every sum over contacts or particles
 //! is taken block by block, each block's partial in slot order, the partials then added in
 //! block order: on one thread as on several, so that every result is bit-identical whatever the
 //! thread count. A thread's share is a run of whole blocks.
 
+use super::team::Team;
 use std::ops::Range;
 
-/// Particles per block of the sums. Small enough that 1600 particles make 25 blocks (two shares
-/// balanced to within one block, 4 %), large enough that a block's partial sums cost nothing
-/// beside its contacts.
-pub(super) const BLOCK: usize = 64;
+/// Particles per block of the sums over `n` particles: 64 from 1024 particles up (1600 make 25
+/// blocks: two shares balanced to within one block, 4 %; a block's partial sums cost nothing
+/// beside its contacts), 16 below (200 make 13 blocks, where blocks of 64 made four, the last
+/// of 8, and so shares of 128 and 72 particles on two threads). A function of `n` alone, so
+/// that the sums, and every result, are the same on any thread count.
+pub(super) fn block_len(n: usize) -> usize {
+    if n >= 1024 { 64 } else { 16 }
+}
 
 /// Blocks over `n` particles.
 pub(super) fn blocks(n: usize) -> usize {
-    n.div_ceil(BLOCK)
+    n.div_ceil(block_len(n))
 }
 
 /// The particles of share `s` of `count` over `n` particles: whole blocks, shares as even as
 /// the blocks allow.
 pub(super) fn share_range(n: usize, count: usize, s: usize) -> Range<usize> {
-    let nb = blocks(n);
+    let (nb, bl) = (blocks(n), block_len(n));
     let (b0, b1) = (s * nb / count, (s + 1) * nb / count);
-    (b0 * BLOCK).min(n)..(b1 * BLOCK).min(n)
+    (b0 * bl).min(n)..(b1 * bl).min(n)
 }
 
 /// Share ends (particle indices, whole blocks) that split the blocks' `weights` (the work of
@@ -29,6 +34,7 @@ pub(super) fn share_range(n: usize, count: usize, s: usize) -> Range<usize> {
 /// last `n`). Which blocks a share takes changes no result, only how long the shares take.
 pub(super) fn balanced_ends(weights: &[f64], n: usize, count: usize, ends: &mut Vec<usize>) {
     ends.clear();
+    let bl = block_len(n);
     let total: f64 = weights.iter().sum();
     let mut acc = 0.0;
     let mut b = 0;
@@ -39,37 +45,27 @@ pub(super) fn balanced_ends(weights: &[f64], n: usize, count: usize, ends: &mut 
             acc += weights[b];
             b += 1;
         }
-        let at_least = ends.last().map_or(0, |&e: &usize| e.div_ceil(BLOCK)) + 1;
+        let at_least = ends.last().map_or(0, |&e: &usize| e.div_ceil(bl)) + 1;
         while b < at_least {
             acc += weights[b];
             b += 1;
         }
-        ends.push((b * BLOCK).min(n));
+        ends.push((b * bl).min(n));
     }
     ends.push(n);
 }
 
-/// Runs `pass` on every share: the first on the calling thread, the others on `pool`
-/// (`in_place_scope`: the caller works beside the pool and returns when all are done), or all
-/// on the calling thread without a pool.
+/// Runs `pass` on every share: the first on the calling thread, the others on the `team`'s
+/// workers, or all on the calling thread without a team.
 pub(super) fn run_shares<C: Send>(
-    pool: Option<&rayon::ThreadPool>,
-    mut shares: impl Iterator<Item = C>,
+    team: Option<&Team>,
+    shares: impl Iterator<Item = C> + Send,
     pass: &(impl Fn(C) + Sync),
 ) {
-    let Some(pool) = pool else {
-        shares.for_each(pass);
-        return;
-    };
-    let first = shares.next();
-    pool.in_place_scope(|s| {
-        for c in shares {
-            s.spawn(move |_| pass(c));
-        }
-        if let Some(c) = first {
-            pass(c);
-        }
-    });
+    match team {
+        Some(team) => team.run(shares, pass),
+        None => shares.for_each(pass),
+    }
 }
 
 /// Cuts `a` into the consecutive pieces that `ends` close (each piece ends where the next
@@ -99,19 +95,22 @@ mod tests {
                 for s in 0..count {
                     let r = share_range(n, count, s);
                     assert_eq!(r.start, next, "n {n}, count {count}, share {s}");
-                    assert!(r.start % BLOCK == 0 && (r.end % BLOCK == 0 || r.end == n));
+                    let bl = block_len(n);
+                    assert!(r.start % bl == 0 && (r.end % bl == 0 || r.end == n));
                     next = r.end;
                 }
                 assert_eq!(next, n);
             }
         }
-        // 25 blocks on two threads: 12 and 13.
-        assert_eq!(share_range(25 * BLOCK, 2, 0), 0..12 * BLOCK);
+        // 25 blocks on two threads: 12 and 13; 200 particles in 13 blocks of 16: 6 and 7.
+        assert_eq!(share_range(1600, 2, 0), 0..12 * 64);
+        assert_eq!((blocks(200), share_range(200, 2, 0)), (13, 0..6 * 16));
     }
 
     #[test]
     fn balanced_shares_split_the_work() {
         let mut ends = Vec::new();
+        const BLOCK: usize = 64;
         let n = 25 * BLOCK;
         // Even work: even blocks.
         balanced_ends(&[1.0; 25], n, 2, &mut ends);
@@ -123,9 +122,9 @@ mod tests {
         // All the work in the first block: every share still gets a block.
         let mut w = vec![0.0; 4];
         w[0] = 1.0;
-        let n = 4 * BLOCK - 8;
+        let n = 4 * 16 - 8;
         balanced_ends(&w, n, 3, &mut ends);
-        assert_eq!(ends, vec![BLOCK, 2 * BLOCK, n]);
+        assert_eq!(ends, vec![16, 2 * 16, n]);
     }
 
     #[test]
