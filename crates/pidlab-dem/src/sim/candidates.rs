@@ -186,6 +186,7 @@ impl Simulation {
     /// Moves every per-particle array to the order of `cells.keys` (the new slot k takes the
     /// particle of slot `keys[k].1`) and records where each went (`cells.new_slot`).
     fn permute_particles(&mut self, cells: &mut CellList) {
+        self.rebalance = true;
         let n = self.radius.len();
         self.stale_hint = None;
         let order = &cells.keys;

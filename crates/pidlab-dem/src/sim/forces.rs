@@ -90,6 +90,8 @@ struct ShareMut<'a> {
 pub(super) struct CrossList {
     list: RwLock<Vec<CrossContact>>,
     ready: AtomicBool,
+    /// How long the share's pass took, when there are several (the balance's measure). ns.
+    elapsed_ns: std::sync::atomic::AtomicU64,
 }
 
 impl CrossList {
@@ -253,7 +255,9 @@ impl Simulation {
                 .enumerate();
             let cross = &cross[..count];
             let particle_part = &particle_part_ns;
+            let timed = count > 1;
             run_shares(this.team.as_ref(), parts, &|(s, m)| {
+                let t0 = timed.then(std::time::Instant::now);
                 let r = range(s);
                 {
                     let mut own = cross[s].list.write().unwrap_or_else(|e| e.into_inner());
@@ -261,6 +265,11 @@ impl Simulation {
                 }
                 cross[s].ready.store(true, Ordering::Release);
                 let ns = this.share_pass(&frame, r.clone(), s, cross, m, step);
+                if let Some(t0) = t0 {
+                    cross[s]
+                        .elapsed_ns
+                        .store(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+                }
                 if s == 0 {
                     particle_part.store(ns, Ordering::Relaxed);
                 }
@@ -304,14 +313,17 @@ impl Simulation {
         }
         self.cross = cross;
         self.share_scratch = scratch;
-        // The next step's shares, balanced on this step's work per block (in about
-        // nanoseconds: measured costs of a candidate, a touching pair, a wall contact and a
-        // particle's own part, on the Section 3.3 scene and the riggle).
-        if count > 1 {
+        // The shares, balanced on this step's work per block (in about nanoseconds: measured
+        // costs of a candidate, a touching pair, a wall contact and a particle's own part, on
+        // the Section 3.3 scene and the riggle), kept until the next rebuild of the candidate
+        // list: moving a share's end moves its particles' data to another core, which cost more
+        // than the balance gained when it moved at every step.
+        if count > 1 && (self.rebalance || self.share_ends.len() != count) {
+            self.rebalance = false;
             let mut w = std::mem::take(&mut self.block_weights);
             w.clear();
+            let bl = shares::block_len(n);
             w.extend(sums.iter().enumerate().map(|(b, s)| {
-                let bl = shares::block_len(n);
                 let (k0, k1) = (b * bl, ((b + 1) * bl).min(n));
                 let candidates = f64::from(self.pair_start[k1] - self.pair_start[k0]);
                 5.0 * candidates
@@ -319,9 +331,29 @@ impl Simulation {
                     + 85.0 * f64::from(s.walls.count)
                     + 30.0 * (k1 - k0) as f64
             }));
+            // Each share's blocks scaled by what its thread measured against what the
+            // weights predicted: the threads do not run a unit of work equally fast (where
+            // their data lies, what else shares their core), and the balance is on time.
+            let mut b0 = 0;
+            for s in 0..count {
+                // This step's share ends (as `range` took them).
+                let end = if self.share_ends.len() == count {
+                    self.share_ends[s]
+                } else {
+                    shares::share_range(n, count, s).end
+                };
+                let b1 = end.div_ceil(bl).min(w.len());
+                let predicted: f64 = w[b0..b1].iter().sum();
+                let took = self.cross[s].elapsed_ns.load(Ordering::Relaxed) as f64;
+                if predicted > 0.0 && took > 0.0 {
+                    let k = took / predicted;
+                    w[b0..b1].iter_mut().for_each(|x| *x *= k);
+                }
+                b0 = b1;
+            }
             shares::balanced_ends(&w, n, count, &mut self.share_ends);
             self.block_weights = w;
-        } else {
+        } else if count == 1 {
             self.share_ends.clear();
         }
         self.block_sums = sums;
@@ -602,6 +634,8 @@ impl Simulation {
         mut sink: impl FnMut(FeatureId, &ContactForce, DVec3, f64),
     ) {
         hits.clear();
+        // Its own cache lines, as the histories' (room for any sphere's hits at once).
+        hits.reserve(64);
         self.cavity.hits_in_sector(
             fr.rot.inverse_apply(self.pos[i]),
             self.radius[i],

@@ -72,6 +72,13 @@ impl WallHistories {
     }
 
     fn push(&mut self, feature: FeatureId, h: History) {
+        if self.histories.len() == self.histories.capacity() {
+            // Room for a cache line of features and four histories at a time: the buffers move
+            // between particles (the swap in the contact loop) and so between threads, and two
+            // threads writing one cache line at every wall contact cost a tenth of the step.
+            self.features.reserve(32);
+            self.histories.reserve(4);
+        }
         self.features.push(feature);
         self.histories.push(h);
     }
@@ -202,6 +209,8 @@ pub struct Simulation {
     /// Where each share of the next contact pass ends (balanced on the last step's work; empty:
     /// even blocks), and the blocks' work they were balanced on.
     share_ends: Vec<usize>,
+    /// The candidate list was rebuilt (the particles reordered): the shares are balanced anew.
+    rebalance: bool,
     block_weights: Vec<f64>,
     /// The audit's powers of this step (the particles' part, from the contact pass).
     audit_power: audit::AuditPower,
@@ -383,6 +392,7 @@ impl Simulation {
             share_scratch: Vec::new(),
             block_sums: Vec::new(),
             share_ends: Vec::new(),
+            rebalance: true,
             block_weights: Vec::new(),
             audit_power: audit::AuditPower::default(),
             cells: candidates::CellList::default(),
