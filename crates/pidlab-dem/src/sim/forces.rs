@@ -40,13 +40,26 @@ pub(super) struct CrossContact {
 /// found among its pairs and its wall contacts. Aligned to two cache lines, so that two
 /// shares' scratch never share one (each writes its own at every wall contact; sharing a line
 /// made two threads slower than one at 1600 particles).
-#[derive(Debug, Default)]
+#[derive(Debug)]
 #[repr(align(128))]
 pub(super) struct ShareScratch {
     walls: WallHistories,
     hits: Vec<WallHit>,
     worst_pair: Worst,
     worst_wall: Worst,
+}
+
+impl Default for ShareScratch {
+    fn default() -> Self {
+        Self {
+            walls: WallHistories::default(),
+            // Room for any sphere's hits at once, made once: the buffer keeps its own cache
+            // lines, as the wall histories' do.
+            hits: Vec::with_capacity(64),
+            worst_pair: Worst::default(),
+            worst_wall: Worst::default(),
+        }
+    }
 }
 
 /// The largest overlap ratio seen and where (particle i and particle j or wall feature): the
@@ -255,7 +268,8 @@ impl Simulation {
                 .enumerate();
             let cross = &cross[..count];
             let particle_part = &particle_part_ns;
-            let timed = count > 1;
+            // The shares' pass times, read only where the shares are balanced anew (below).
+            let timed = count > 1 && (this.rebalance || this.share_ends.len() != count);
             run_shares(this.team.as_ref(), parts, &|(s, m)| {
                 let t0 = timed.then(std::time::Instant::now);
                 let r = range(s);
@@ -634,8 +648,6 @@ impl Simulation {
         mut sink: impl FnMut(FeatureId, &ContactForce, DVec3, f64),
     ) {
         hits.clear();
-        // Its own cache lines, as the histories' (room for any sphere's hits at once).
-        hits.reserve(64);
         self.cavity.hits_in_sector(
             fr.rot.inverse_apply(self.pos[i]),
             self.radius[i],
