@@ -81,7 +81,7 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     let out = ok(&pidlab()
         .args(["model", "rms", "--calibration"])
         .arg(&cal)
-        .args(["--s0", "1e-4", "--json"])
+        .args(["--s0", "1e-4", "--extrapolate", "--json"])
         .output()
         .unwrap());
     let r: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -93,7 +93,14 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     ok(&pidlab()
         .args(["model", "rms", "--calibration"])
         .arg(&cal)
-        .args(["--s0", "1e-4", "--excitation", "kanai-tajimi", "--json"])
+        .args([
+            "--s0",
+            "1e-4",
+            "--excitation",
+            "kanai-tajimi",
+            "--extrapolate",
+            "--json",
+        ])
         .output()
         .unwrap());
     // Harmonic: at resonance the calibrated structure responds less than the uncontrolled one.
@@ -109,6 +116,7 @@ fn calibrate_then_design_quantities_from_the_calibration() {
             "1.1",
             "--points",
             "3",
+            "--extrapolate",
             "--json",
         ])
         .output()
@@ -157,6 +165,43 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     assert!(row["u_rms_dem_m"]["ci95"].as_f64().unwrap() >= 0.0);
     assert!(rep.join("comparison.svg").exists() && rep.join("comparison.md").exists());
     assert!(row["dem_error"].is_null());
+    // The verdict that scales with c_eq: the particles' dissipation, the DEM's audit against
+    // the model's n c_eq ∫ ẋ_d² dt. On this light device (c_eq far below the flywheel branch's
+    // optimal damping) the stroke hardly moves with c, so the model's dissipation scales with
+    // c_eq to within 10 %: the ×0.5 and ×2 columns sit at half and twice the calibrated one,
+    // and a c_eq wrong by two would move the verdict by two.
+    let e = &row["energy"];
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let (dem, cal_e) = (f(&e["dem_j"]["value"]), f(&e["calibrated_j"]));
+    assert!(dem > 0.0 && cal_e > 0.0, "{e}");
+    let share = f(&e["particle_share_of_input"]);
+    assert!(share > 0.0 && share < 1.0, "{e}");
+    let r1 = f(&e["calibrated_over_dem"]["value"]);
+    let (half, double) = (
+        f(&e["half_c_over_dem"]) / r1,
+        f(&e["double_c_over_dem"]) / r1,
+    );
+    assert!((half / 0.5 - 1.0).abs() < 0.1, "{e}");
+    assert!((double / 2.0 - 1.0).abs() < 0.1, "{e}");
+    assert!(e["within_tolerance"].is_boolean());
+    // u_rms cannot tell c_eq from zero here (the model with c = 0 is as close to the DEM), and
+    // the row says so.
+    assert_eq!(row["sensitivity"]["resolution"], "not-informative", "{row}");
+    assert!((f(&row["sensitivity"]["no_damping_over_dem"]) - 1.0).abs() < 0.1);
+    // The stroke, DEM against model, and the prediction's weight against the grid.
+    assert!(f(&row["xd_rms_dem_m"]["value"]) > 0.0 && f(&row["xd_rms_calibrated_m"]) > 0.0);
+    for k in ["weight_below_grid", "weight_above_grid"] {
+        assert!((0.0..=1.0).contains(&f(&row[k])), "{k}: {row}");
+    }
+    let md = std::fs::read_to_string(rep.join("comparison.md")).unwrap();
+    for t in [
+        "tells c_eq from 0",
+        "not informative",
+        "The particles' dissipation",
+        "c × 2 / DEM",
+    ] {
+        assert!(md.contains(t), "{t}: {md}");
+    }
     // A motion that drives the softened contacts past the DEM's overlap guard marks its row
     // (the DEM stopped, and why) instead of ending the check.
     let out = ok(&pidlab()
@@ -166,7 +211,7 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         .args(PAST_THE_GUARD)
         .arg("--calibration")
         .arg(&cal)
-        .args(["--seeds", "1", "--json"])
+        .args(["--seeds", "1", "--extrapolate", "--json"])
         .output()
         .unwrap());
     let c: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -210,9 +255,21 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     if j["reached"] == true {
         assert!(g <= 0.99, "{g}");
     }
+    // Inside the calibration: a candidate whose stroke puts more than 5 % of its weight above
+    // the calibrated amplitudes is not a design (this small grid reaches 0.5 mm only).
+    assert_eq!(j["extrapolated"], false);
+    let above = |c: &serde_json::Value| {
+        c["predicted"]["coefficients"]["weight_above_grid"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(above(&j["chosen"]) <= 0.05, "{}", j["chosen"]);
+    assert!(j["left_outside_grid"].as_u64().unwrap() < j["evaluated"].as_u64().unwrap());
     // Never heavier than needed: the chosen design adds no more mass than the scene's own
-    // device when that already reaches the target.
-    if j["baseline"]["predicted"]["gamma_u"].as_f64().unwrap() <= 0.99 {
+    // device when that already reaches the target inside the calibration.
+    if j["baseline"]["predicted"]["gamma_u"].as_f64().unwrap() <= 0.99
+        && above(&j["baseline"]) <= 0.05
+    {
         assert!(
             j["chosen"]["added_mass_kg"].as_f64().unwrap()
                 <= j["baseline"]["added_mass_kg"].as_f64().unwrap() + 1e-9
@@ -263,7 +320,7 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         .arg("--calibration")
         .arg(&cal)
         .args(["--target-gamma-u", "0.99", "--s0", "1e-4", "--json"])
-        .args(["--confirm-seeds", "1"])
+        .args(["--confirm-seeds", "1", "--extrapolate"])
         .output()
         .unwrap());
     let j2: serde_json::Value = serde_json::from_str(&out).unwrap();

@@ -64,6 +64,82 @@ pub enum Error {
     /// The calibration does not describe the structure or device asked about.
     #[error("{0}")]
     Mismatch(String),
+    /// A prediction leans on the calibration beyond its largest amplitude for more than
+    /// [`ABOVE_GRID_LIMIT`] of its weight.
+    #[error(
+        "{what}: {:.0} % of the prediction's weight lies above the calibrated amplitudes (the \
+         largest is {top_m:.3e} m), where c_eq would be held at the top row's value; a grid \
+         reaching {needed_top_m:.3e} m would hold all but {:.0} % of it",
+        100.0 * share_above,
+        100.0 * ABOVE_GRID_LIMIT
+    )]
+    AboveGrid {
+        /// The prediction (an excitation, a seed, a frequency).
+        what: String,
+        /// Its weight above the grid.
+        share_above: f64,
+        /// The calibration's largest amplitude. m.
+        top_m: f64,
+        /// The largest amplitude a grid needs for this prediction. m.
+        needed_top_m: f64,
+    },
+}
+
+/// What to do with a prediction that lies above the calibrated amplitudes for more than
+/// [`ABOVE_GRID_LIMIT`] of its weight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GridPolicy {
+    /// Refuse it, saying how far the grid must reach ([`Error::AboveGrid`]).
+    #[default]
+    Refuse,
+    /// Take it with the top row's coefficients held, marked as extrapolated.
+    Extrapolate,
+}
+
+/// The largest amplitude a grid needs so that a Gaussian stroke of RMS `sigma_m` has no more
+/// than [`ABOVE_GRID_LIMIT`] of its Rayleigh weight X³ e^(−X²/2σ²) above it: a σ with
+/// (1 + a²/2) e^(−a²/2) = the limit (a = 3.080 for 5 %; bisection to 1e-12). m.
+pub fn rayleigh_top_m(sigma_m: f64) -> f64 {
+    let tail = |a: f64| (1.0 + 0.5 * a * a) * (-0.5 * a * a).exp();
+    let (mut lo, mut hi) = (0.0_f64, 40.0_f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if tail(mid) > ABOVE_GRID_LIMIT {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi) * sigma_m
+}
+
+impl Coefficients {
+    /// Whether the prediction these coefficients make lies above the grid for more than
+    /// [`ABOVE_GRID_LIMIT`] of its weight.
+    pub fn above_grid(&self) -> bool {
+        self.weight_above_grid > ABOVE_GRID_LIMIT
+    }
+
+    /// `Ok` when the prediction lies within the grid (or below it, where the smallest
+    /// amplitude's row holds) or the policy takes it anyway; [`Error::AboveGrid`] otherwise.
+    pub fn within_grid(
+        &self,
+        what: &str,
+        policy: GridPolicy,
+        top_m: f64,
+        needed_top_m: f64,
+    ) -> Result<(), Error> {
+        if self.above_grid() && policy == GridPolicy::Refuse {
+            return Err(Error::AboveGrid {
+                what: what.to_string(),
+                share_above: self.weight_above_grid,
+                top_m,
+                needed_top_m,
+            });
+        }
+        Ok(())
+    }
 }
 
 /// The device the calibration was made on (one PID; `count` of them act in parallel).
@@ -125,9 +201,27 @@ pub struct Coefficients {
     pub c_eq_ci95_n_s_per_m: f64,
     /// 95 % half-width of m_eq (NaN: none). kg.
     pub m_eq_ci95_kg: f64,
-    /// The point lay outside the calibrated grid and was clamped to its edge.
+    /// The prediction leans on the grid's edge where that is not conservative: more than
+    /// [`ABOVE_GRID_LIMIT`] of its weight lies above the largest calibrated amplitude (where
+    /// c_eq is held at the top row's value, though c·X still grows there), or its frequency lies
+    /// outside the calibrated ones. Below the grid the smallest amplitude's row holds (c_eq
+    /// falls with X, so holding it under-states the damping) and is not flagged; its share is
+    /// [`Coefficients::weight_below_grid`].
     pub clamped: bool,
+    /// Share of the prediction's weight below the smallest calibrated amplitude: 0 or 1 at one
+    /// amplitude, the Rayleigh weight X³ e^(−X²/2σ²) beyond the grid for a random stroke.
+    #[serde(default)]
+    pub weight_below_grid: f64,
+    /// Share of the weight above the largest calibrated amplitude (as
+    /// [`Coefficients::weight_below_grid`]).
+    #[serde(default)]
+    pub weight_above_grid: f64,
 }
+
+/// A prediction with more than this share of its weight above the calibrated amplitudes is
+/// [`Coefficients::clamped`]: 5 %, the share at which the grid's top row carries a twentieth of
+/// the Rayleigh average.
+pub const ABOVE_GRID_LIMIT: f64 = 0.05;
 
 impl Coefficients {
     /// No particles: every coefficient zero, no interval.
@@ -139,6 +233,8 @@ impl Coefficients {
             c_eq_ci95_n_s_per_m: f64::NAN,
             m_eq_ci95_kg: f64::NAN,
             clamped: false,
+            weight_below_grid: 0.0,
+            weight_above_grid: 0.0,
         }
     }
 }
@@ -421,6 +517,7 @@ impl Particles for Calibration {
             self.frequencies_hz[self.frequencies_hz.len() - 1],
         );
         let ci = |e: Estimate| if e.ci95.is_finite() { e.ci95 } else { f64::NAN };
+        let above = amplitude_m > x1 * (1.0 + 1e-12);
         Coefficients {
             m_eq_kg: self.interpolate(amplitude_m, frequency_hz, &|p| p.m_eq_kg.value),
             c_eq_n_s_per_m: self
@@ -429,10 +526,15 @@ impl Particles for Calibration {
             c_eq_ci95_n_s_per_m: self
                 .interpolate(amplitude_m, frequency_hz, &|p| ci(p.c_eq_n_s_per_m)),
             m_eq_ci95_kg: self.interpolate(amplitude_m, frequency_hz, &|p| ci(p.m_eq_kg)),
-            clamped: amplitude_m < x0 * (1.0 - 1e-12)
-                || amplitude_m > x1 * (1.0 + 1e-12)
+            clamped: above
                 || frequency_hz < f0 * (1.0 - 1e-12)
                 || frequency_hz > f1 * (1.0 + 1e-12),
+            weight_below_grid: if amplitude_m < x0 * (1.0 - 1e-12) {
+                1.0
+            } else {
+                0.0
+            },
+            weight_above_grid: if above { 1.0 } else { 0.0 },
         }
     }
 
@@ -685,6 +787,41 @@ mod tests {
     }
 
     #[test]
+    fn the_reach_a_gaussian_stroke_needs_leaves_the_limit_above_it() {
+        // (1 + a²/2) e^(−a²/2) = 0.05 at a = 3.08022 (an independent bisection in Python).
+        let tail = |a: f64| (1.0 + 0.5 * a * a) * (-0.5 * a * a).exp();
+        for sigma in [1e-4, 1.72e-3, 0.3] {
+            let top = rayleigh_top_m(sigma);
+            assert!(
+                (tail(top / sigma) - ABOVE_GRID_LIMIT).abs() < 1e-12,
+                "{top}"
+            );
+        }
+        assert!((rayleigh_top_m(1.0) - 3.080_215_745).abs() < 1e-8);
+        // Refused above the limit, naming the reach; taken under Extrapolate; a prediction
+        // below the grid is never refused.
+        let c = Coefficients {
+            weight_above_grid: 0.06,
+            ..Coefficients::none()
+        };
+        let e = c.within_grid("x", GridPolicy::Refuse, 5.2e-3, 5.3e-3);
+        assert!(matches!(e, Err(Error::AboveGrid { needed_top_m, .. }) if needed_top_m == 5.3e-3));
+        assert!(
+            c.within_grid("x", GridPolicy::Extrapolate, 5.2e-3, 5.3e-3)
+                .is_ok()
+        );
+        let below = Coefficients {
+            weight_below_grid: 1.0,
+            ..Coefficients::none()
+        };
+        assert!(
+            below
+                .within_grid("x", GridPolicy::Refuse, 5.2e-3, 1e-4)
+                .is_ok()
+        );
+    }
+
+    #[test]
     fn the_calibration_recovers_a_synthetic_damper_whose_coefficients_are_known() {
         // Noiseless: on the grid c_eq comes back to 1e-4 and m_eq to 1e-3 (a square wave
         // sampled 500 times a cycle: its switching samples carry the error), k_eq to 3 %
@@ -713,10 +850,19 @@ mod tests {
         }
         eprintln!("worst off-grid c_eq error {worst:.2e}");
         assert!(worst < 0.025, "{worst}");
-        // Outside the grid: clamped to the edge and said to be.
+        // Below the grid: the smallest amplitude's row holds, its whole weight is said to lie
+        // below, and it is not flagged (c_eq falls with X: holding the row under-states it).
         let c = cal.at(1e-4, 2.0);
-        assert!(c.clamped);
+        assert!(!c.clamped);
+        assert_eq!((c.weight_below_grid, c.weight_above_grid), (1.0, 0.0));
         assert!((c.c_eq_n_s_per_m / exact_c(2e-4, 2.0) - 1.0).abs() < 1e-4);
+        // Above it: held at the top row, and flagged; so is a frequency outside the grid.
+        let c = cal.at(3.2e-3, 2.0);
+        assert!(c.clamped);
+        assert_eq!((c.weight_below_grid, c.weight_above_grid), (0.0, 1.0));
+        assert!((c.c_eq_n_s_per_m / exact_c(1.6e-3, 2.0) - 1.0).abs() < 1e-4);
+        let c = cal.at(8e-4, 5.0);
+        assert!(c.clamped && c.weight_above_grid == 0.0);
         // With 5 % force noise the 95 % intervals hold the truth at (nearly) every point.
         let cal = synthetic_calibration(0.05, 7);
         let misses = cal

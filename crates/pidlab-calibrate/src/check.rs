@@ -4,8 +4,8 @@
 //! linear SDOF-PID with the calibrated particles (time-domain equivalent linearisation on the
 //! record that ran), with the paper's coefficients, and the uncontrolled structure.
 
-use crate::calibration::{Calibration, Error};
-use crate::linearise::{Stroke, calibrated_history, pid_of};
+use crate::calibration::{Calibration, Coefficients, Error, GridPolicy, Particles};
+use crate::linearise::{ModelHistory, Stroke, calibrated_history, model_history, pid_of};
 use pidlab_scene::LoadedScene;
 use pidlab_validate::coupled::{self, Identified};
 use pidlab_validate::identify::{Estimate, mean_ci95};
@@ -72,6 +72,63 @@ impl Case {
     }
 }
 
+/// The calibrated model's particle dissipation must match the DEM's within this: 20 %. The
+/// calibration's own 95 % intervals of c_eq are 1–18 % on the Section 3.3 grid
+/// (docs/calibration.md), and the energy scales one-to-one with c_eq, so a c_eq wrong by a
+/// factor of two (the ×0.5 and ×2 columns) lands at about half or twice the DEM's, far outside.
+pub const ENERGY_TOLERANCE: f64 = 0.20;
+
+/// Whether a row's u_rms can tell the calibrated c_eq from no particle damping at all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Resolution {
+    /// The model with c = 0 (flywheel + m_eq) misses the DEM's u_rms by more than
+    /// [`TOLERANCE`]: the row's agreement does test c_eq.
+    Informative,
+    /// The model with c = 0 is within [`TOLERANCE`] of the DEM too: the row's u_rms cannot tell
+    /// c_eq from zero (it tests m_eq and the inertance); only its energy verdict tests c_eq.
+    NotInformative,
+}
+
+/// u_rms of the calibrated model with its c_eq replaced, each over the DEM's (mean over seeds).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sensitivity {
+    /// Flywheel + m_eq (and k_eq), c = 0, over the DEM.
+    pub no_damping_over_dem: f64,
+    /// c_eq × 0.5, over the DEM.
+    pub half_c_over_dem: f64,
+    /// c_eq × 2, over the DEM.
+    pub double_c_over_dem: f64,
+    /// What the row can tell.
+    pub resolution: Resolution,
+}
+
+/// The particles' dissipation over the record: the DEM's energy audit against the calibrated
+/// model's n c_eq ∫ ẋ_d² dt ([`crate::linearise::ModelHistory::particle_dissipation_j`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EnergyCheck {
+    /// The DEM's particle dissipation (normal + tangential + rolling), all PIDs, over the seeds.
+    /// J.
+    pub dem_j: Estimate,
+    /// The ground's work on the structure in the DEM (mean over seeds). J.
+    pub input_dem_j: f64,
+    /// The DEM's particle dissipation over the ground's work (mean over seeds).
+    pub particle_share_of_input: f64,
+    /// The calibrated model's (mean over seeds). J.
+    pub calibrated_j: f64,
+    /// Half-width of the calibrated model's value from c_eq's 95 % interval (the model run at
+    /// c_eq ± its half-width; NaN when the calibration has no interval). J.
+    pub calibrated_ci95_j: f64,
+    /// Calibrated over DEM, per seed: mean and interval.
+    pub calibrated_over_dem: Estimate,
+    /// The model at c_eq × 0.5, over the DEM (mean over seeds).
+    pub half_c_over_dem: f64,
+    /// The model at c_eq × 2, over the DEM.
+    pub double_c_over_dem: f64,
+    /// |calibrated/DEM − 1| ≤ [`ENERGY_TOLERANCE`].
+    pub within_tolerance: bool,
+}
+
 /// One excitation's comparison: means over the seeds, the DEM's with its 95 % interval.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CheckRow {
@@ -97,19 +154,51 @@ pub struct CheckRow {
     pub u_rms_uncontrolled_m: f64,
     /// Peak |u| of the uncontrolled structure. m.
     pub u_peak_uncontrolled_m: f64,
-    /// u_rms with the flywheel's inertance only (no particle coefficients): what the particles'
-    /// coefficients change. m.
-    pub u_rms_inertance_only_m: f64,
+    /// u_rms with the flywheel's own inertance alone (no particles: no m_eq, no c_eq). m.
+    pub u_rms_flywheel_alone_m: f64,
+    /// u_rms of the calibrated model with c = 0: flywheel + m_eq (and k_eq). m.
+    pub u_rms_no_damping_m: f64,
+    /// u_rms of the calibrated model with c_eq × 0.5. m.
+    pub u_rms_half_c_m: f64,
+    /// u_rms of the calibrated model with c_eq × 2. m.
+    pub u_rms_double_c_m: f64,
     /// Calibrated u_rms over the DEM's, per seed, mean and interval.
     pub calibrated_over_dem: Estimate,
     /// |calibrated/DEM − 1| ≤ [`TOLERANCE`].
     pub within_tolerance: bool,
+    /// What the u_rms agreement can tell about c_eq.
+    pub sensitivity: Sensitivity,
+    /// The particles' dissipation, DEM against model: the verdict that scales with c_eq.
+    pub energy: EnergyCheck,
+    /// RMS of the stroke x_d of one PID, DEM, over the seeds. m.
+    pub xd_rms_dem_m: Estimate,
+    /// Peak |x_d|, DEM, over the seeds. m.
+    pub xd_peak_dem_m: Estimate,
+    /// RMS of x_d, calibrated model (mean over seeds). m.
+    pub xd_rms_calibrated_m: f64,
+    /// Peak |x_d|, calibrated model. m.
+    pub xd_peak_calibrated_m: f64,
+    /// Calibrated x_d RMS over the DEM's, per seed, mean and interval.
+    pub xd_calibrated_over_dem: Estimate,
     /// The calibrated c_eq the equivalent linearisation settled on (mean over seeds). N s/m.
     pub c_eq_n_s_per_m: f64,
+    /// Its 95 % half-width from the calibration (mean over seeds). N s/m.
+    pub c_eq_ci95_n_s_per_m: f64,
+    /// The calibrated m_eq (mean over seeds). kg.
+    pub m_eq_kg: f64,
     /// The stroke RMS it settled on. m.
     pub sigma_xd_m: f64,
-    /// The stroke left the calibrated amplitudes (clamped) for some seed.
+    /// Share of the prediction's weight below the calibrated amplitudes (largest over the
+    /// seeds; there the smallest amplitude's row holds).
+    pub weight_below_grid: f64,
+    /// Share above them (largest over the seeds).
+    pub weight_above_grid: f64,
+    /// More than [`crate::calibration::ABOVE_GRID_LIMIT`] of the weight lay above the grid (or
+    /// the frequency outside it) for some seed.
     pub clamped: bool,
+    /// More than [`crate::calibration::ABOVE_GRID_LIMIT`] of the weight lay above the grid for
+    /// some seed, and the check was told to take it (`GridPolicy::Extrapolate`).
+    pub extrapolated: bool,
     /// Why the DEM did not finish this excitation for some seed (the overlap guard, say): its
     /// numbers are then NaN (null) and the row says so, and the other rows stand.
     pub dem_error: Option<String>,
@@ -123,16 +212,43 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
-/// One (case, seed) run: (DEM u_rms, peak; calibrated u_rms, peak; paper u_rms, peak;
-/// uncontrolled u_rms, peak; inertance-only u_rms; c_eq, σ_xd, clamped, duration).
-type SeedRun = ([f64; 9], f64, f64, bool, f64);
+/// What one (case, seed) run gives.
+#[derive(Debug, Clone, Copy)]
+struct SeedRun {
+    duration_s: f64,
+    u_rms_dem: f64,
+    u_peak_dem: f64,
+    xd_rms_dem: f64,
+    xd_peak_dem: f64,
+    diss_dem: f64,
+    input_dem: f64,
+    u_rms_cal: f64,
+    u_peak_cal: f64,
+    xd_rms_cal: f64,
+    xd_peak_cal: f64,
+    diss_cal: f64,
+    /// Half-width of the model's dissipation from c_eq's interval (NaN: none).
+    diss_cal_ci95: f64,
+    u_rms_paper: f64,
+    u_peak_paper: f64,
+    u_rms_unc: f64,
+    u_peak_unc: f64,
+    u_rms_flywheel: f64,
+    u_rms_c0: f64,
+    u_rms_half: f64,
+    u_rms_double: f64,
+    diss_half: f64,
+    diss_double: f64,
+    coefficients: Coefficients,
+    sigma_xd: f64,
+}
 
-fn run_one(
+/// The scene of one (case, seed), validated like a file.
+fn variant(
     loaded: &LoadedScene,
-    cal: &Calibration,
     case: &Case,
     seed: u64,
-) -> Result<SeedRun, Error> {
+) -> Result<(LoadedScene, pidlab_scene::ValidScene), Error> {
     let mut sets = case.sets.clone();
     sets.push(format!("seed={seed}"));
     let variant =
@@ -141,40 +257,157 @@ fn run_one(
     let valid = variant
         .validate()
         .map_err(|e| Error::Mismatch(e.to_string()))?;
-    let (row, series) = coupled::compare(&variant, &valid, Identified::No)?;
-    let pid = pid_of(cal)?;
-    let kind = if case.kind == "harmonic" {
+    Ok((variant, valid))
+}
+
+fn stroke_kind(case: &Case) -> Stroke {
+    if case.kind == "harmonic" {
         Stroke::Harmonic
     } else {
         Stroke::Gaussian
-    };
-    let h = calibrated_history(&pid, cal, kind, series.dt_s, &series.ag_m_per_s2)?;
-    let u_unc = &series.uncontrolled_m;
-    Ok((
-        [
-            row.u_rms_dem_m,
-            row.u_peak_dem_m,
-            rms(&h.u_m),
-            peak(&h.u_m),
-            row.u_rms_linear_paper_m,
-            row.u_peak_linear_paper_m,
-            rms(u_unc),
-            peak(u_unc),
-            row.u_rms_linear_inertance_only_m,
-        ],
-        h.coefficients.c_eq_n_s_per_m,
-        h.sigma_xd_m,
-        h.coefficients.clamped,
-        row.duration_s,
-    ))
+    }
 }
 
-/// Every case × seed (in parallel), each case's row. `progress` is called per finished run.
+/// Step of the pre-flight prediction: the record as the DEM will read it (linear between its
+/// samples), at 1 ms, enough for the stroke's RMS to a fraction of a per cent at these
+/// frequencies (≤ 5 Hz: ≥ 200 samples a cycle).
+const PREFLIGHT_DT_S: f64 = 1e-3;
+
+/// The calibrated model's prediction for every (case, seed) on the record the DEM will run,
+/// before any DEM step: with `GridPolicy::Refuse`, a prediction above the calibrated
+/// amplitudes stops the check here, naming every such case and the amplitude the grid needs.
+pub fn preflight(
+    loaded: &LoadedScene,
+    cal: &Calibration,
+    cases: &[Case],
+    seeds: &[u64],
+    policy: GridPolicy,
+) -> Result<(), Error> {
+    if policy == GridPolicy::Extrapolate {
+        return Ok(());
+    }
+    let pid = pid_of(cal)?;
+    let above: Vec<(String, f64, f64)> = cases
+        .par_iter()
+        .flat_map(|case| seeds.par_iter().map(move |&s| (case, s)))
+        .map(
+            |(case, seed)| -> Result<Option<(String, f64, f64)>, Error> {
+                let (_, valid) = variant(loaded, case, seed)?;
+                let Some(rec) = &valid.record else {
+                    return Ok(None);
+                };
+                let n = (valid.duration_s / PREFLIGHT_DT_S).round() as usize;
+                let ag: Vec<f64> = (0..n).map(|k| rec.at(k as f64 * PREFLIGHT_DT_S)).collect();
+                let h = calibrated_history(&pid, cal, stroke_kind(case), PREFLIGHT_DT_S, &ag)?;
+                Ok(h.coefficients.above_grid().then(|| {
+                    (
+                        format!("{} (seed {seed})", case.label),
+                        h.coefficients.weight_above_grid,
+                        h.needed_top_m,
+                    )
+                }))
+            },
+        )
+        .filter_map(Result::transpose)
+        .collect::<Result<_, Error>>()?;
+    if above.is_empty() {
+        return Ok(());
+    }
+    let worst = above.iter().fold(0.0_f64, |m, a| m.max(a.1));
+    Err(Error::AboveGrid {
+        what: format!(
+            "{} of {} predictions ({})",
+            above.len(),
+            cases.len() * seeds.len(),
+            above
+                .iter()
+                .map(|a| format!("{}: {:.0} % above", a.0, 100.0 * a.1))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        share_above: worst,
+        top_m: cal.amplitude_range_m().1,
+        needed_top_m: above.iter().fold(0.0_f64, |m, a| m.max(a.2)),
+    })
+}
+
+fn run_one(
+    loaded: &LoadedScene,
+    cal: &Calibration,
+    case: &Case,
+    seed: u64,
+) -> Result<SeedRun, Error> {
+    let (variant, valid) = variant(loaded, case, seed)?;
+    let (row, series) = coupled::compare(&variant, &valid, Identified::No)?;
+    let pid = pid_of(cal)?;
+    let (dt, ag) = (series.dt_s, &series.ag_m_per_s2);
+    let h = calibrated_history(&pid, cal, stroke_kind(case), dt, ag)?;
+    let c = h.coefficients;
+    // The same model with c_eq replaced (the converged m_eq and k_eq kept): what the row's
+    // agreement would have been had c_eq been wrong.
+    let with_c = |c_eq: f64| -> Result<(ModelHistory, f64), Error> {
+        let scaled = Coefficients {
+            c_eq_n_s_per_m: c_eq,
+            ..c
+        };
+        let m = model_history(&pid, &scaled, dt, ag)?;
+        let e = m.particle_dissipation_j(pid.count, c_eq, dt);
+        Ok((m, e))
+    };
+    let diss_cal = h
+        .history
+        .particle_dissipation_j(pid.count, c.c_eq_n_s_per_m, dt);
+    let diss_cal_ci95 = if c.c_eq_ci95_n_s_per_m.is_finite() {
+        let ci = c.c_eq_ci95_n_s_per_m;
+        let (_, hi) = with_c(c.c_eq_n_s_per_m + ci)?;
+        let (_, lo) = with_c((c.c_eq_n_s_per_m - ci).max(0.0))?;
+        0.5 * (hi - lo)
+    } else {
+        f64::NAN
+    };
+    let (c0, _) = with_c(0.0)?;
+    let (half, diss_half) = with_c(0.5 * c.c_eq_n_s_per_m)?;
+    let (double, diss_double) = with_c(2.0 * c.c_eq_n_s_per_m)?;
+    let u_unc = &series.uncontrolled_m;
+    Ok(SeedRun {
+        duration_s: row.duration_s,
+        u_rms_dem: row.u_rms_dem_m,
+        u_peak_dem: row.u_peak_dem_m,
+        xd_rms_dem: row.xd_rms_dem_m,
+        xd_peak_dem: row.xd_peak_dem_m,
+        diss_dem: row.particle_dissipation_dem_j,
+        input_dem: row.energy_input_dem_j,
+        u_rms_cal: rms(&h.history.u_m),
+        u_peak_cal: peak(&h.history.u_m),
+        xd_rms_cal: rms(&h.history.xd_m),
+        xd_peak_cal: peak(&h.history.xd_m),
+        diss_cal,
+        diss_cal_ci95,
+        u_rms_paper: row.u_rms_linear_paper_m,
+        u_peak_paper: row.u_peak_linear_paper_m,
+        u_rms_unc: rms(u_unc),
+        u_peak_unc: peak(u_unc),
+        u_rms_flywheel: row.u_rms_linear_inertance_only_m,
+        u_rms_c0: rms(&c0.u_m),
+        u_rms_half: rms(&half.u_m),
+        u_rms_double: rms(&double.u_m),
+        diss_half,
+        diss_double,
+        coefficients: c,
+        sigma_xd: h.sigma_xd_m,
+    })
+}
+
+/// Every case × seed (in parallel), each case's row. Before any DEM run, the calibrated
+/// model predicts every case on its record ([`preflight`]): under `GridPolicy::Refuse` a
+/// prediction above the calibrated amplitudes stops the check there. `progress` is called per
+/// finished run.
 pub fn check(
     loaded: &LoadedScene,
     cal: &Calibration,
     cases: &[Case],
     seeds: &[u64],
+    policy: GridPolicy,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<CheckRow>, Error> {
     if loaded.scene.structure.is_none() {
@@ -183,6 +416,7 @@ pub fn check(
             loaded.file
         )));
     }
+    preflight(loaded, cal, cases, seeds, policy)?;
     let jobs: Vec<(usize, u64)> = (0..cases.len())
         .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
         .collect();
@@ -203,63 +437,148 @@ pub fn check(
             r
         })
         .collect::<Result<_, Error>>()?;
-    let mut rows = Vec::with_capacity(cases.len());
-    for (c, case) in cases.iter().enumerate() {
-        let results = &done[c * seeds.len()..(c + 1) * seeds.len()];
-        if let Some(e) = results.iter().find_map(|r| r.as_ref().err()) {
-            let nan = Estimate {
-                value: f64::NAN,
-                ci95: f64::NAN,
-            };
-            rows.push(CheckRow {
-                case: case.clone(),
-                seeds: seeds.to_vec(),
-                duration_s: f64::NAN,
-                u_rms_dem_m: nan,
-                u_peak_dem_m: nan,
-                u_rms_calibrated_m: f64::NAN,
-                u_peak_calibrated_m: f64::NAN,
-                u_rms_paper_m: f64::NAN,
-                u_peak_paper_m: f64::NAN,
-                u_rms_uncontrolled_m: f64::NAN,
-                u_peak_uncontrolled_m: f64::NAN,
-                u_rms_inertance_only_m: f64::NAN,
-                calibrated_over_dem: nan,
-                within_tolerance: false,
-                c_eq_n_s_per_m: f64::NAN,
-                sigma_xd_m: f64::NAN,
-                clamped: false,
-                dem_error: Some(e.clone()),
-            });
-            continue;
-        }
-        let runs: Vec<&SeedRun> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
-        let col = |k: usize| -> Vec<f64> { runs.iter().map(|r| r.0[k]).collect() };
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        let ratio: Vec<f64> = runs.iter().map(|r| r.0[2] / r.0[0]).collect();
-        let ratio = mean_ci95(&ratio);
-        rows.push(CheckRow {
-            case: case.clone(),
-            seeds: seeds.to_vec(),
-            duration_s: runs[0].4,
-            u_rms_dem_m: mean_ci95(&col(0)),
-            u_peak_dem_m: mean_ci95(&col(1)),
-            u_rms_calibrated_m: mean(&col(2)),
-            u_peak_calibrated_m: mean(&col(3)),
-            u_rms_paper_m: mean(&col(4)),
-            u_peak_paper_m: mean(&col(5)),
-            u_rms_uncontrolled_m: mean(&col(6)),
-            u_peak_uncontrolled_m: mean(&col(7)),
-            u_rms_inertance_only_m: mean(&col(8)),
-            within_tolerance: (ratio.value - 1.0).abs() <= TOLERANCE,
-            calibrated_over_dem: ratio,
-            c_eq_n_s_per_m: mean(&runs.iter().map(|r| r.1).collect::<Vec<_>>()),
-            sigma_xd_m: mean(&runs.iter().map(|r| r.2).collect::<Vec<_>>()),
-            clamped: runs.iter().any(|r| r.3),
-            dem_error: None,
-        });
+    Ok(cases
+        .iter()
+        .enumerate()
+        .map(|(c, case)| {
+            let results = &done[c * seeds.len()..(c + 1) * seeds.len()];
+            match results.iter().find_map(|r| r.as_ref().err()) {
+                Some(e) => stopped_row(case, seeds, e),
+                None => {
+                    let runs: Vec<&SeedRun> =
+                        results.iter().filter_map(|r| r.as_ref().ok()).collect();
+                    row(case, seeds, &runs)
+                }
+            }
+        })
+        .collect())
+}
+
+/// The row of an excitation the DEM did not finish on some seed: every number NaN (null).
+fn stopped_row(case: &Case, seeds: &[u64], e: &str) -> CheckRow {
+    let nan = Estimate {
+        value: f64::NAN,
+        ci95: f64::NAN,
+    };
+    CheckRow {
+        case: case.clone(),
+        seeds: seeds.to_vec(),
+        duration_s: f64::NAN,
+        u_rms_dem_m: nan,
+        u_peak_dem_m: nan,
+        u_rms_calibrated_m: f64::NAN,
+        u_peak_calibrated_m: f64::NAN,
+        u_rms_paper_m: f64::NAN,
+        u_peak_paper_m: f64::NAN,
+        u_rms_uncontrolled_m: f64::NAN,
+        u_peak_uncontrolled_m: f64::NAN,
+        u_rms_flywheel_alone_m: f64::NAN,
+        u_rms_no_damping_m: f64::NAN,
+        u_rms_half_c_m: f64::NAN,
+        u_rms_double_c_m: f64::NAN,
+        calibrated_over_dem: nan,
+        within_tolerance: false,
+        sensitivity: Sensitivity {
+            no_damping_over_dem: f64::NAN,
+            half_c_over_dem: f64::NAN,
+            double_c_over_dem: f64::NAN,
+            resolution: Resolution::NotInformative,
+        },
+        energy: EnergyCheck {
+            dem_j: nan,
+            input_dem_j: f64::NAN,
+            particle_share_of_input: f64::NAN,
+            calibrated_j: f64::NAN,
+            calibrated_ci95_j: f64::NAN,
+            calibrated_over_dem: nan,
+            half_c_over_dem: f64::NAN,
+            double_c_over_dem: f64::NAN,
+            within_tolerance: false,
+        },
+        xd_rms_dem_m: nan,
+        xd_peak_dem_m: nan,
+        xd_rms_calibrated_m: f64::NAN,
+        xd_peak_calibrated_m: f64::NAN,
+        xd_calibrated_over_dem: nan,
+        c_eq_n_s_per_m: f64::NAN,
+        c_eq_ci95_n_s_per_m: f64::NAN,
+        m_eq_kg: f64::NAN,
+        sigma_xd_m: f64::NAN,
+        weight_below_grid: f64::NAN,
+        weight_above_grid: f64::NAN,
+        clamped: false,
+        extrapolated: false,
+        dem_error: Some(e.to_string()),
     }
-    Ok(rows)
+}
+
+/// The row of an excitation from its seeds' runs: the DEM's numbers as mean ± interval over
+/// the seeds, the models' as means, and the ratios per seed.
+fn row(case: &Case, seeds: &[u64], runs: &[&SeedRun]) -> CheckRow {
+    let col = |g: &dyn Fn(&SeedRun) -> f64| -> Vec<f64> { runs.iter().map(|r| g(r)).collect() };
+    let mean = |g: &dyn Fn(&SeedRun) -> f64| {
+        let v = col(g);
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let most = |g: &dyn Fn(&SeedRun) -> f64| col(g).into_iter().fold(0.0_f64, f64::max);
+    let ratio = mean_ci95(&col(&|r| r.u_rms_cal / r.u_rms_dem));
+    let over_dem = |g: &dyn Fn(&SeedRun) -> f64| mean(&|r| g(r) / r.u_rms_dem);
+    let no_damping_over_dem = over_dem(&|r| r.u_rms_c0);
+    let energy_ratio = mean_ci95(&col(&|r| r.diss_cal / r.diss_dem));
+    CheckRow {
+        case: case.clone(),
+        seeds: seeds.to_vec(),
+        duration_s: runs[0].duration_s,
+        u_rms_dem_m: mean_ci95(&col(&|r| r.u_rms_dem)),
+        u_peak_dem_m: mean_ci95(&col(&|r| r.u_peak_dem)),
+        u_rms_calibrated_m: mean(&|r| r.u_rms_cal),
+        u_peak_calibrated_m: mean(&|r| r.u_peak_cal),
+        u_rms_paper_m: mean(&|r| r.u_rms_paper),
+        u_peak_paper_m: mean(&|r| r.u_peak_paper),
+        u_rms_uncontrolled_m: mean(&|r| r.u_rms_unc),
+        u_peak_uncontrolled_m: mean(&|r| r.u_peak_unc),
+        u_rms_flywheel_alone_m: mean(&|r| r.u_rms_flywheel),
+        u_rms_no_damping_m: mean(&|r| r.u_rms_c0),
+        u_rms_half_c_m: mean(&|r| r.u_rms_half),
+        u_rms_double_c_m: mean(&|r| r.u_rms_double),
+        within_tolerance: (ratio.value - 1.0).abs() <= TOLERANCE,
+        calibrated_over_dem: ratio,
+        sensitivity: Sensitivity {
+            no_damping_over_dem,
+            half_c_over_dem: over_dem(&|r| r.u_rms_half),
+            double_c_over_dem: over_dem(&|r| r.u_rms_double),
+            resolution: if (no_damping_over_dem - 1.0).abs() > TOLERANCE {
+                Resolution::Informative
+            } else {
+                Resolution::NotInformative
+            },
+        },
+        energy: EnergyCheck {
+            dem_j: mean_ci95(&col(&|r| r.diss_dem)),
+            input_dem_j: mean(&|r| r.input_dem),
+            particle_share_of_input: mean(&|r| r.diss_dem / r.input_dem),
+            calibrated_j: mean(&|r| r.diss_cal),
+            calibrated_ci95_j: mean(&|r| r.diss_cal_ci95),
+            within_tolerance: (energy_ratio.value - 1.0).abs() <= ENERGY_TOLERANCE,
+            calibrated_over_dem: energy_ratio,
+            half_c_over_dem: mean(&|r| r.diss_half / r.diss_dem),
+            double_c_over_dem: mean(&|r| r.diss_double / r.diss_dem),
+        },
+        xd_rms_dem_m: mean_ci95(&col(&|r| r.xd_rms_dem)),
+        xd_peak_dem_m: mean_ci95(&col(&|r| r.xd_peak_dem)),
+        xd_rms_calibrated_m: mean(&|r| r.xd_rms_cal),
+        xd_peak_calibrated_m: mean(&|r| r.xd_peak_cal),
+        xd_calibrated_over_dem: mean_ci95(&col(&|r| r.xd_rms_cal / r.xd_rms_dem)),
+        c_eq_n_s_per_m: mean(&|r| r.coefficients.c_eq_n_s_per_m),
+        c_eq_ci95_n_s_per_m: mean(&|r| r.coefficients.c_eq_ci95_n_s_per_m),
+        m_eq_kg: mean(&|r| r.coefficients.m_eq_kg),
+        sigma_xd_m: mean(&|r| r.sigma_xd),
+        weight_below_grid: most(&|r| r.coefficients.weight_below_grid),
+        weight_above_grid: most(&|r| r.coefficients.weight_above_grid),
+        clamped: runs.iter().any(|r| r.coefficients.clamped),
+        extrapolated: runs.iter().any(|r| r.coefficients.above_grid()),
+        dem_error: None,
+    }
 }
 
 /// The records of an index (docs/scenes.md, "Records index"; tools/fema-p695-records.py

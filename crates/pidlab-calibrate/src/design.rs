@@ -8,7 +8,7 @@
 //! its count over the count it was calibrated with (superposition: exact when the species do not
 //! interact, an assumption otherwise, which the confirming DEM run tests).
 
-use crate::calibration::{Calibration, Coefficients, Error, Particles};
+use crate::calibration::{Calibration, Coefficients, Error, GridPolicy, Particles};
 use crate::linearise::{Pid, StochasticSolution, pid_of, stochastic};
 use pidlab_model::history::GroundSpectrum;
 use pidlab_validate::identify::{Estimate, mean_ci95};
@@ -42,6 +42,8 @@ impl Particles for Mixture<'_> {
             c_eq_ci95_n_s_per_m: 0.0,
             m_eq_ci95_kg: 0.0,
             clamped: false,
+            weight_below_grid: 0.0,
+            weight_above_grid: 0.0,
         };
         let (mut vc, mut vm) = (0.0, 0.0);
         for (cal, s) in &self.parts {
@@ -55,6 +57,8 @@ impl Particles for Mixture<'_> {
             vc += (s * p.c_eq_ci95_n_s_per_m).powi(2);
             vm += (s * p.m_eq_ci95_kg).powi(2);
             c.clamped |= p.clamped;
+            c.weight_below_grid = c.weight_below_grid.max(p.weight_below_grid);
+            c.weight_above_grid = c.weight_above_grid.max(p.weight_above_grid);
         }
         c.c_eq_ci95_n_s_per_m = vc.sqrt();
         c.m_eq_ci95_kg = vm.sqrt();
@@ -124,6 +128,13 @@ pub struct Design {
     pub reached: bool,
     /// Candidates evaluated.
     pub evaluated: usize,
+    /// Candidates left out because their prediction put more than
+    /// [`crate::calibration::ABOVE_GRID_LIMIT`] of its weight above the calibrated amplitudes
+    /// (under `GridPolicy::Refuse`; 0 under `Extrapolate`).
+    pub left_outside_grid: usize,
+    /// The chosen design's prediction lies above the grid, taken under
+    /// `GridPolicy::Extrapolate`.
+    pub extrapolated: bool,
     /// The scene's own device, for comparison.
     pub baseline: Candidate,
 }
@@ -137,13 +148,17 @@ fn inertance_with(scene: &pidlab_scene::Scene, flywheel_mass_kg: f64) -> f64 {
 
 /// Searches `space` for the design with the least added mass that reaches `target_gamma_u`
 /// under `spectrum`. `species` are the shot sizes' calibrations (the first is the scene's own
-/// particles); all must be of the scene's device.
+/// particles); all must be of the scene's device. Under `GridPolicy::Refuse` a candidate whose
+/// prediction lies above the calibrated amplitudes is not a design (it is counted in
+/// [`Design::left_outside_grid`]); when every candidate is, the search is refused with the
+/// amplitude the grid would need.
 pub fn search(
     scene: &pidlab_scene::Scene,
     species: &[Calibration],
     spectrum: &GroundSpectrum,
     target_gamma_u: f64,
     space: &Space,
+    policy: GridPolicy,
 ) -> Result<Design, Error> {
     let first = species
         .first()
@@ -211,7 +226,9 @@ pub fn search(
     }
     let mut best_feasible: Option<Candidate> = None;
     let mut best_any: Option<Candidate> = None;
-    let mut evaluated = 0;
+    let (mut evaluated, mut left_outside_grid) = (0, 0);
+    // The candidate that needs the least reach of the grid, for the refusal's message.
+    let mut least_reach: Option<Candidate> = None;
     for &fm in &space.flywheel {
         for &km in &space.series_stiffness {
             for counts in &combos {
@@ -221,6 +238,16 @@ pub fn search(
                     Err(_) => continue,
                 };
                 evaluated += 1;
+                if policy == GridPolicy::Refuse && c.predicted.coefficients.above_grid() {
+                    left_outside_grid += 1;
+                    if least_reach
+                        .as_ref()
+                        .is_none_or(|b| c.predicted.sigma_xd_m < b.predicted.sigma_xd_m)
+                    {
+                        least_reach = Some(c);
+                    }
+                    continue;
+                }
                 let g = c.predicted.gamma_u;
                 if g <= target_gamma_u
                     && best_feasible.as_ref().is_none_or(|b| {
@@ -236,14 +263,26 @@ pub fn search(
         }
     }
     let reached = best_feasible.is_some();
-    let chosen = best_feasible
-        .or(best_any)
-        .ok_or_else(|| Error::Mismatch("no candidate design could be evaluated".into()))?;
+    let Some(chosen) = best_feasible.or(best_any) else {
+        if let Some(c) = least_reach {
+            // Every candidate was above the grid: refused with the least reach any needs.
+            c.predicted.within_grid(
+                &format!("every one of {evaluated} candidate designs"),
+                &Mixture::of(species, &c.counts),
+                GridPolicy::Refuse,
+            )?;
+        }
+        return Err(Error::Mismatch(
+            "no candidate design could be evaluated".into(),
+        ));
+    };
     Ok(Design {
         target_gamma_u,
+        extrapolated: chosen.predicted.coefficients.above_grid(),
         chosen,
         reached,
         evaluated,
+        left_outside_grid,
         baseline,
     })
 }
@@ -402,7 +441,7 @@ pub fn confirm(
                         u_rms_dem_m: row.u_rms_dem_m,
                         u_rms_uncontrolled_m: unc,
                         gamma_u_dem: row.u_rms_dem_m / unc,
-                        gamma_u_calibrated_on_record: rms(&h.u_m) / unc,
+                        gamma_u_calibrated_on_record: rms(&h.history.u_m) / unc,
                         gamma_u_paper_on_record: row.u_rms_linear_paper_m / unc,
                         wall_time_s,
                     },
@@ -506,7 +545,7 @@ pub fn record_scatter(
                 .column("u")
                 .ok_or_else(|| Error::Mismatch("the linear model has no output u".into()))?;
             Ok((
-                rms(&h.u_m) / rms(u0),
+                rms(&h.history.u_m) / rms(u0),
                 rec.dt_s * rec.values_m_per_s2.len() as f64,
             ))
         })

@@ -17,7 +17,7 @@
 //! σ comes from the exact stationary solution (Lyapunov) of `pidlab-model`, and the fixed point
 //! is iterated ([`stochastic`]).
 
-use crate::calibration::{Coefficients, Error, Particles};
+use crate::calibration::{Coefficients, Error, GridPolicy, Particles, rayleigh_top_m};
 use nalgebra::Complex;
 use pidlab_model::history::{Control, GroundSpectrum, LinearModel, PidDevice, Structure};
 use serde::{Deserialize, Serialize};
@@ -122,6 +122,24 @@ pub struct HarmonicSolution {
     pub iterations: usize,
 }
 
+impl HarmonicSolution {
+    /// `Ok` when the stroke amplitude lies inside (or below) the calibrated amplitudes, or
+    /// `policy` takes it anyway; [`Error::AboveGrid`] otherwise (naming `what`).
+    pub fn within_grid(
+        &self,
+        what: &str,
+        particles: &dyn Particles,
+        policy: GridPolicy,
+    ) -> Result<(), Error> {
+        self.coefficients.within_grid(
+            what,
+            policy,
+            particles.amplitude_range_m().1,
+            self.stroke_amplitude_m,
+        )
+    }
+}
+
 /// Harmonic equivalent linearisation of the SDOF-PID under a_g = A sin(2πft): starts from the
 /// stroke of the inertance-only device and iterates X_d to the fixed point. With several fixed
 /// points (a jump) this finds the one reached from that start.
@@ -153,20 +171,22 @@ pub fn harmonic(
 
 /// The Gaussian (statistical) equivalent of the harmonic coefficients for a stroke of RMS
 /// `sigma_m` at `frequency_hz`: each coefficient averaged over X ~ Rayleigh(σ) with weight X²
-/// (Simpson over X/σ ∈ [0, 8], 800 intervals; the weight beyond 8σ is e^(−32)). Returns the
-/// coefficients and the share of the weight that lies outside the calibrated amplitudes (where
-/// the calibration is clamped).
+/// (Simpson over X/σ ∈ [0, 8], 800 intervals; the weight beyond 8σ is e^(−32)). The
+/// coefficients carry the shares of the weight below and above the calibrated amplitudes, and
+/// are [`Coefficients::clamped`] when more than [`crate::calibration::ABOVE_GRID_LIMIT`] lies
+/// above (or the frequency is outside the grid).
 pub fn gaussian_equivalent(
     particles: &dyn Particles,
     sigma_m: f64,
     frequency_hz: f64,
-) -> (Coefficients, f64) {
+) -> Coefficients {
     let n = 800;
     let top = 8.0;
     let h = top / n as f64;
     let (x0, x1) = particles.amplitude_range_m();
-    let (mut sm, mut sc, mut sk, mut w_all, mut w_out) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut sm, mut sc, mut sk, mut w_all) = (0.0, 0.0, 0.0, 0.0);
     let (mut cc, mut cm) = (0.0, 0.0);
+    let mut off_frequency = false;
     for k in 1..=n {
         let s = k as f64 * h;
         let simpson = if k == n {
@@ -190,21 +210,31 @@ pub fn gaussian_equivalent(
             cm += w * c.m_eq_ci95_kg;
         }
         w_all += w;
-        if x < x0 || x > x1 {
-            w_out += w;
+        if (x0..=x1).contains(&x) {
+            // Inside the amplitudes a clamp can only be the frequency's.
+            off_frequency |= c.clamped;
         }
     }
-    (
-        Coefficients {
-            m_eq_kg: sm / w_all,
-            c_eq_n_s_per_m: sc / w_all,
-            k_eq_n_per_m: sk / w_all,
-            c_eq_ci95_n_s_per_m: cc / w_all,
-            m_eq_ci95_kg: cm / w_all,
-            clamped: w_out > 0.0,
-        },
-        w_out / w_all,
-    )
+    // The shares outside the grid in closed form (the quadrature's nodes would resolve the
+    // grid's edges only to a step): ∫_a^∞ s³ e^(−s²/2)/2 ds = (1 + a²/2) e^(−a²/2).
+    let tail = |a: f64| {
+        if a.is_finite() {
+            (1.0 + 0.5 * a * a) * (-0.5 * a * a).exp()
+        } else {
+            0.0
+        }
+    };
+    let (w_below, w_above) = (1.0 - tail(x0 / sigma_m), tail(x1 / sigma_m));
+    Coefficients {
+        m_eq_kg: sm / w_all,
+        c_eq_n_s_per_m: sc / w_all,
+        k_eq_n_per_m: sk / w_all,
+        c_eq_ci95_n_s_per_m: cc / w_all,
+        m_eq_ci95_kg: cm / w_all,
+        clamped: off_frequency || w_above > crate::calibration::ABOVE_GRID_LIMIT,
+        weight_below_grid: w_below,
+        weight_above_grid: w_above,
+    }
 }
 
 /// The stochastic equivalent linearisation at one spectrum.
@@ -220,7 +250,8 @@ pub struct StochasticSolution {
     pub stroke_frequency_hz: f64,
     /// The Gaussian equivalent coefficients.
     pub coefficients: Coefficients,
-    /// Share of the Rayleigh weight outside the calibrated amplitudes.
+    /// Share of the Rayleigh weight outside the calibrated amplitudes (below and above; each is
+    /// in the coefficients).
     pub weight_outside_calibration: f64,
     /// σ_u of the uncontrolled structure. m.
     pub sigma_u_uncontrolled_m: f64,
@@ -228,6 +259,25 @@ pub struct StochasticSolution {
     pub gamma_u: f64,
     /// Iterations to the fixed point.
     pub iterations: usize,
+}
+
+impl StochasticSolution {
+    /// `Ok` when no more than [`crate::calibration::ABOVE_GRID_LIMIT`] of the stroke's
+    /// Rayleigh weight lies above the calibrated amplitudes, or `policy` takes it anyway;
+    /// [`Error::AboveGrid`] otherwise, with the amplitude the grid would need.
+    pub fn within_grid(
+        &self,
+        what: &str,
+        particles: &dyn Particles,
+        policy: GridPolicy,
+    ) -> Result<(), Error> {
+        self.coefficients.within_grid(
+            what,
+            policy,
+            particles.amplitude_range_m().1,
+            rayleigh_top_m(self.sigma_xd_m),
+        )
+    }
 }
 
 /// Statistical equivalent linearisation of the SDOF-PID under a stationary ground spectrum:
@@ -257,12 +307,13 @@ pub fn stochastic(
     let (_, sx0, sv0) = rms(&bare)?;
     let mut freq = sv0 / (2.0 * PI * sx0);
     let (sigma, iterations) = fixed_point("statistical equivalent linearisation", sx0, &mut |s| {
-        let (c, _) = gaussian_equivalent(particles, s, freq);
+        let c = gaussian_equivalent(particles, s, freq);
         let (_, sx, sv) = rms(&c)?;
         freq = sv / (2.0 * PI * sx);
         Ok(sx)
     })?;
-    let (c, outside) = gaussian_equivalent(particles, sigma, freq);
+    let c = gaussian_equivalent(particles, sigma, freq);
+    let outside = c.weight_below_grid + c.weight_above_grid;
     let (su, sx, sv) = rms(&c)?;
     let unc = LinearModel::new(&pid.structure, &Control::None)?.stationary_rms_under(spectrum)?;
     Ok(StochasticSolution {
@@ -299,6 +350,8 @@ mod tests {
                 c_eq_ci95_n_s_per_m: f64::NAN,
                 m_eq_ci95_kg: f64::NAN,
                 clamped: false,
+                weight_below_grid: 0.0,
+                weight_above_grid: 0.0,
             }
         }
         fn amplitude_range_m(&self) -> (f64, f64) {
@@ -343,7 +396,8 @@ mod tests {
         };
         let (sigma, f) = (2e-3, 1.7);
         let sv = 2.0 * PI * f * sigma;
-        let (c, out) = gaussian_equivalent(&cd, sigma, f);
+        let c = gaussian_equivalent(&cd, sigma, f);
+        let out = c.weight_below_grid + c.weight_above_grid;
         let caughey = (2.0 / PI).sqrt() * 3.0 / sv;
         assert!(
             (c.c_eq_n_s_per_m / caughey - 1.0).abs() < 1e-6,
@@ -371,7 +425,7 @@ mod tests {
         // The SDOF's displacement and velocity RMS are σ_ẋ/ω_n and σ_ẋ: the mean frequency of x
         // is ω_n/2π.
         let (sx, _) = fixed_point("coulomb white noise", 1e-3, &mut |sx| {
-            let (c, _) = gaussian_equivalent(&cd, sx, wn / (2.0 * PI));
+            let c = gaussian_equivalent(&cd, sx, wn / (2.0 * PI));
             let sv = (PI * s0 * m / (2.0 * (c0 + c.c_eq_n_s_per_m))).sqrt();
             Ok(sv / wn)
         })
@@ -381,6 +435,103 @@ mod tests {
             "{} vs {exact_sv}",
             sx * wn
         );
+    }
+
+    /// Constant coefficients over the amplitudes [x0, x1] only.
+    struct Banded {
+        x0: f64,
+        x1: f64,
+    }
+
+    impl Particles for Banded {
+        fn at(&self, x: f64, _f: f64) -> Coefficients {
+            Coefficients {
+                m_eq_kg: 1.0,
+                c_eq_n_s_per_m: 10.0,
+                k_eq_n_per_m: 0.0,
+                c_eq_ci95_n_s_per_m: f64::NAN,
+                m_eq_ci95_kg: f64::NAN,
+                clamped: x > self.x1,
+                weight_below_grid: 0.0,
+                weight_above_grid: 0.0,
+            }
+        }
+        fn amplitude_range_m(&self) -> (f64, f64) {
+            (self.x0, self.x1)
+        }
+    }
+
+    #[test]
+    fn the_rayleigh_weight_below_and_above_the_grid_is_the_closed_form() {
+        // The shares of the normalised weight s³ e^(−s²/2)/2 (s = X/σ) below x0/σ and above
+        // x1/σ, against an independent trapezoid of 2e5 intervals over [0, 12] (its error is
+        // below 1e-9 here), to 1e-8.
+        let p = Banded { x0: 1e-3, x1: 4e-3 };
+        let trapezoid = |lo: f64, hi: f64| {
+            let n = 200_000;
+            let h = (hi - lo) / n as f64;
+            let g = |s: f64| 0.5 * s * s * s * (-0.5 * s * s).exp();
+            (0..=n)
+                .map(|k| {
+                    let w = if k == 0 || k == n { 0.5 } else { 1.0 };
+                    w * g(lo + k as f64 * h)
+                })
+                .sum::<f64>()
+                * h
+        };
+        for sigma in [2.5e-4, 1e-3, 2e-3, 4e-3] {
+            let c = gaussian_equivalent(&p, sigma, 1.0);
+            let below = trapezoid(0.0, p.x0 / sigma);
+            let above = trapezoid(p.x1 / sigma, 12.0_f64.max(p.x1 / sigma));
+            assert!(
+                (c.weight_below_grid - below).abs() < 1e-8,
+                "{sigma}: {c:?} {below}"
+            );
+            assert!(
+                (c.weight_above_grid - above).abs() < 1e-8,
+                "{sigma}: {c:?} {above}"
+            );
+            // Flagged exactly when more than 5 % lies above.
+            assert_eq!(c.clamped, above > crate::calibration::ABOVE_GRID_LIMIT);
+        }
+        // σ = x1/4: 0.3 % above, not flagged; σ = x1/2: 41 % above, flagged.
+        assert!(!gaussian_equivalent(&p, 1e-3, 1.0).clamped);
+        assert!(gaussian_equivalent(&p, 2e-3, 1.0).clamped);
+    }
+
+    #[test]
+    fn the_models_particle_dissipation_is_pi_c_omega_x_squared_a_cycle() {
+        // Steady harmonic stroke X_d sin ωt: the equivalent damper takes π c ω |X_d|² a cycle
+        // from each PID. Over 11 whole cycles (10 s at 1.1 Hz) after the transient has died
+        // (20 % structure damping, 50 s) the rectangle rule on 1 ms samples gives it to 1e-4.
+        let pid = Pid {
+            structure: Structure {
+                mass_kg: 1.0e4,
+                stiffness_n_per_m: 1.0e4 * (2.0 * PI).powi(2),
+                damping_ratio: 0.2,
+            },
+            count: 2,
+            inertance_kg: 200.0,
+            series_stiffness_n_per_m: 2.0e4,
+        };
+        let c = Coefficients {
+            c_eq_n_s_per_m: 900.0,
+            m_eq_kg: 30.0,
+            ..Coefficients::none()
+        };
+        let (f, a, dt) = (1.1, 0.3, 1e-3);
+        let w = 2.0 * PI * f;
+        let (_, xd) = pid.steady(&pid.device(&c), w, a);
+        let ag: Vec<f64> = (0..60_000).map(|k| a * (w * k as f64 * dt).sin()).collect();
+        let mut h = model_history(&pid, &c, dt, &ag).unwrap();
+        h.vd_m_per_s.drain(..50_000);
+        let e = h.particle_dissipation_j(pid.count, c.c_eq_n_s_per_m, dt);
+        let exact = 2.0 * 11.0 * PI * c.c_eq_n_s_per_m * w * xd.norm_sqr();
+        assert!((e / exact - 1.0).abs() < 1e-4, "{e} vs {exact}");
+        // It scales with c_eq at a given stroke, and is zero without it.
+        assert_eq!(h.particle_dissipation_j(pid.count, 0.0, dt), 0.0);
+        let e2 = h.particle_dissipation_j(pid.count, 2.0 * c.c_eq_n_s_per_m, dt);
+        assert!((e2 / e - 2.0).abs() < 1e-12);
     }
 
     #[test]
@@ -404,6 +555,8 @@ mod tests {
             c_eq_ci95_n_s_per_m: f64::NAN,
             m_eq_ci95_kg: f64::NAN,
             clamped: false,
+            weight_below_grid: 0.0,
+            weight_above_grid: 0.0,
         };
         let (f, a) = (1.1, 0.3);
         let w = 2.0 * PI * f;
@@ -506,22 +659,89 @@ pub enum Stroke {
     Gaussian,
 }
 
+/// The time history of the linear SDOF-PID with fixed particle coefficients: what the
+/// calibrated history is at its converged coefficients, and what the sensitivity columns of
+/// the check are at c_eq scaled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelHistory {
+    /// u. m.
+    pub u_m: Vec<f64>,
+    /// Stroke x_d of one PID. m.
+    pub xd_m: Vec<f64>,
+    /// ẋ_d. m/s.
+    pub vd_m_per_s: Vec<f64>,
+    /// Total damper force. N.
+    pub force_n: Vec<f64>,
+}
+
+impl ModelHistory {
+    /// The energy the particles' damping takes out over the record, n c_eq ∫ ẋ_d² dt (the
+    /// equivalent damper's power c ẋ_d², summed over the PIDs; the rectangle rule on the
+    /// samples, as the DEM's audit books each step): what the DEM's contact dissipation over
+    /// the same record must match if c_eq is right. J.
+    pub fn particle_dissipation_j(&self, count: u32, c_eq_n_s_per_m: f64, dt_s: f64) -> f64 {
+        f64::from(count)
+            * c_eq_n_s_per_m.max(0.0)
+            * self.vd_m_per_s.iter().map(|v| v * v).sum::<f64>()
+            * dt_s
+    }
+}
+
+/// [`ModelHistory`] of `pid` with the particle coefficients `c` under `ag` (m/s², every `dt_s`).
+pub fn model_history(
+    pid: &Pid,
+    c: &Coefficients,
+    dt_s: f64,
+    ag: &[f64],
+) -> Result<ModelHistory, Error> {
+    let h = LinearModel::new(&pid.structure, &Control::Pid(pid.device(c)))?.simulate(dt_s, ag)?;
+    let col = |n: &str| -> Result<Vec<f64>, Error> {
+        h.column(n)
+            .map(<[f64]>::to_vec)
+            .ok_or_else(|| Error::Mismatch(format!("linear model has no output {n}")))
+    };
+    Ok(ModelHistory {
+        u_m: col("u")?,
+        xd_m: col("xd")?,
+        vd_m_per_s: col("vd")?,
+        force_n: col("force_total")?,
+    })
+}
+
 /// A time history of the calibrated linear model under any ground record: the coefficients are
 /// those of the stroke's RMS over the record ([`Stroke`]: the describing function for a
 /// sinusoid, the Gaussian equivalent for a random stroke), iterated until they reproduce the
 /// RMS they came from (time-domain equivalent linearisation).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibratedHistory {
-    /// u. m.
-    pub u_m: Vec<f64>,
-    /// Total damper force. N.
-    pub force_n: Vec<f64>,
+    /// The history at the converged coefficients.
+    pub history: ModelHistory,
     /// The coefficients used.
     pub coefficients: Coefficients,
     /// σ of x_d over the record. m.
     pub sigma_xd_m: f64,
+    /// The largest amplitude a grid needs for this prediction (harmonic: the stroke amplitude
+    /// √2 σ; random: [`rayleigh_top_m`]). m.
+    pub needed_top_m: f64,
     /// Iterations.
     pub iterations: usize,
+}
+
+impl CalibratedHistory {
+    /// As [`StochasticSolution::within_grid`], for this record's prediction.
+    pub fn within_grid(
+        &self,
+        what: &str,
+        particles: &dyn Particles,
+        policy: GridPolicy,
+    ) -> Result<(), Error> {
+        self.coefficients.within_grid(
+            what,
+            policy,
+            particles.amplitude_range_m().1,
+            self.needed_top_m,
+        )
+    }
 }
 
 /// [`CalibratedHistory`] of `pid` under the samples `ag` (m/s², every `dt_s`).
@@ -534,42 +754,30 @@ pub fn calibrated_history(
 ) -> Result<CalibratedHistory, Error> {
     let equivalent = |s: f64, f: f64| match stroke_kind {
         Stroke::Harmonic => particles.at(2f64.sqrt() * s, f),
-        Stroke::Gaussian => gaussian_equivalent(particles, s, f).0,
-    };
-    let run = |c: &Coefficients| -> Result<pidlab_model::history::TimeHistory, Error> {
-        Ok(LinearModel::new(&pid.structure, &Control::Pid(pid.device(c)))?.simulate(dt_s, ag)?)
+        Stroke::Gaussian => gaussian_equivalent(particles, s, f),
     };
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
-    let stroke = |h: &pidlab_model::history::TimeHistory| -> Result<(f64, f64), Error> {
-        let x = h
-            .column("xd")
-            .ok_or_else(|| Error::Mismatch("linear model has no output xd".into()))?;
-        let v = h
-            .column("vd")
-            .ok_or_else(|| Error::Mismatch("linear model has no output vd".into()))?;
-        Ok((rms(x), rms(v)))
+    let stroke = |c: &Coefficients| -> Result<(f64, f64), Error> {
+        let h = model_history(pid, c, dt_s, ag)?;
+        Ok((rms(&h.xd_m), rms(&h.vd_m_per_s)))
     };
-    let bare = Coefficients::none();
-    let (sx0, sv0) = stroke(&run(&bare)?)?;
+    let (sx0, sv0) = stroke(&Coefficients::none())?;
     let mut freq = sv0 / (2.0 * PI * sx0);
     let (sigma, iterations) = fixed_point("time-domain equivalent linearisation", sx0, &mut |s| {
         let c = equivalent(s, freq);
-        let (sx, sv) = stroke(&run(&c)?)?;
+        let (sx, sv) = stroke(&c)?;
         freq = sv / (2.0 * PI * sx);
         Ok(sx)
     })?;
     let c = equivalent(sigma, freq);
-    let h = run(&c)?;
-    let col = |n: &str| -> Result<Vec<f64>, Error> {
-        h.column(n)
-            .map(<[f64]>::to_vec)
-            .ok_or_else(|| Error::Mismatch(format!("linear model has no output {n}")))
-    };
     Ok(CalibratedHistory {
-        u_m: col("u")?,
-        force_n: col("force_total")?,
+        history: model_history(pid, &c, dt_s, ag)?,
         coefficients: c,
         sigma_xd_m: sigma,
+        needed_top_m: match stroke_kind {
+            Stroke::Harmonic => 2f64.sqrt() * sigma,
+            Stroke::Gaussian => rayleigh_top_m(sigma),
+        },
         iterations,
     })
 }

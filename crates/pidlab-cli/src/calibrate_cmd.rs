@@ -255,6 +255,9 @@ pub fn check(
     }
     let seed0 = base.scene.seed;
     let seeds = pidlab_scene::ensemble_seeds(seed0, a.seeds);
+    let policy = crate::model_cmd::policy(a.extrapolate);
+    check::preflight(base, &cal, &cases, &seeds, policy)
+        .map_err(crate::model_cmd::above_grid_hint)?;
     if crate::output::dry_run_stops(format_args!(
         "run {} coupled DEM runs ({} excitations x {} seed(s)) against the calibration{}",
         cases.len() * seeds.len(),
@@ -266,7 +269,7 @@ pub fn check(
         return Ok(());
     }
     let bar = crate::output::Progress::new((cases.len() * seeds.len()) as u64, "coupled DEM runs");
-    let rows = check::check(base, &cal, &cases, &seeds, &|| bar.inc())?;
+    let rows = check::check(base, &cal, &cases, &seeds, policy, &|| bar.inc())?;
     bar.finish();
     #[derive(serde::Serialize)]
     struct Out<'a> {
@@ -275,6 +278,7 @@ pub fn check(
         calibration: String,
         calibration_scene_hash: &'a str,
         tolerance: f64,
+        energy_tolerance: f64,
         rows: &'a [check::CheckRow],
     }
     let out = Out {
@@ -283,6 +287,7 @@ pub fn check(
         calibration: cal_path.display().to_string(),
         calibration_scene_hash: &cal.meta.scene_hash,
         tolerance: check::TOLERANCE,
+        energy_tolerance: check::ENERGY_TOLERANCE,
         rows: &rows,
     };
     let md = check_markdown(&out.scene_hash, base, cal_path, &cal, &rows);
@@ -313,8 +318,10 @@ fn check_markdown(
     cal: &Calibration,
     rows: &[pidlab_calibrate::check::CheckRow],
 ) -> String {
+    use pidlab_calibrate::check::{ENERGY_TOLERANCE, Resolution, TOLERANCE};
     use std::fmt::Write as _;
     let pm = pidlab_validate::render::pm;
+    let pct = |x: f64| format!("{:.0} %", 100.0 * x);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -322,61 +329,217 @@ fn check_markdown(
          calibration {} (made on `{}`, hash {}). DEM: mean over {} seed(s) ± the 95 % interval \
          of that mean. Calibrated: the linear SDOF-PID with the particles' coefficients by \
          time-domain equivalent linearisation on each seed's record (harmonic: the describing \
-         function at the stroke amplitude; random: the Gaussian equivalent). It should lie \
-         within {:.0} % of the DEM's u_rms.\n",
+         function at the stroke amplitude; random: the Gaussian equivalent). Its u_rms should \
+         lie within {:.0} % of the DEM's, and the particles' dissipation it implies, \
+         n c_eq ∫ ẋ_d² dt, within {:.0} % of the DEM's energy audit (normal + tangential + \
+         rolling).\n",
         base.scene.name,
         cal_path.display(),
         cal.meta.scene,
         cal.meta.scene_hash,
         rows.first().map_or(0, |r| r.seeds.len()),
-        100.0 * pidlab_calibrate::check::TOLERANCE
+        100.0 * TOLERANCE,
+        100.0 * ENERGY_TOLERANCE,
+    );
+    let done: Vec<(usize, &pidlab_calibrate::check::CheckRow)> = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.dem_error.is_none())
+        .collect();
+    let table = |s: &mut String, head: &[&str], body: Vec<Vec<String>>| {
+        let _ = writeln!(s, "| {} |", head.join(" | "));
+        let _ = writeln!(s, "|{}", "---|".repeat(head.len()));
+        for r in body {
+            let _ = writeln!(s, "| {} |", r.join(" | "));
+        }
+        s.push('\n');
+    };
+    let _ = writeln!(
+        s,
+        "## u_rms, and what it can tell\n\nBeside the calibrated model: the same model with \
+         c = 0 (flywheel + m_eq, no particle damping), with c_eq × 0.5 and × 2, the paper's \
+         coefficients, the flywheel alone (no particles at all) and the uncontrolled \
+         structure. A row tells c_eq from zero only when the c = 0 model misses the DEM by \
+         more than {:.0} %.\n",
+        100.0 * TOLERANCE
+    );
+    table(
+        &mut s,
+        &[
+            "#",
+            "excitation",
+            "u_rms DEM (m)",
+            "calibrated",
+            "calibrated/DEM",
+            "within",
+            "c = 0 / DEM",
+            "c × 0.5 / DEM",
+            "c × 2 / DEM",
+            "tells c_eq from 0",
+            "paper",
+            "flywheel alone",
+            "uncontrolled",
+        ],
+        rows.iter()
+            .enumerate()
+            .map(|(k, r)| match &r.dem_error {
+                Some(e) => {
+                    let mut v = vec![
+                        (k + 1).to_string(),
+                        r.case.label.clone(),
+                        format!("DEM stopped: {}", e.replace('|', "/")),
+                    ];
+                    v.extend(std::iter::repeat_n(String::new(), 10));
+                    v
+                }
+                None => vec![
+                    (k + 1).to_string(),
+                    r.case.label.clone(),
+                    format!("{}{}", sig(r.u_rms_dem_m.value, 4), pm(r.u_rms_dem_m.ci95)),
+                    sig(r.u_rms_calibrated_m, 4),
+                    format!(
+                        "{}{}",
+                        sig(r.calibrated_over_dem.value, 3),
+                        pm(r.calibrated_over_dem.ci95)
+                    ),
+                    if r.within_tolerance { "yes" } else { "NO" }.into(),
+                    sig(r.sensitivity.no_damping_over_dem, 3),
+                    sig(r.sensitivity.half_c_over_dem, 3),
+                    sig(r.sensitivity.double_c_over_dem, 3),
+                    match r.sensitivity.resolution {
+                        Resolution::Informative => "yes".into(),
+                        Resolution::NotInformative => "not informative".into(),
+                    },
+                    sig(r.u_rms_paper_m, 4),
+                    sig(r.u_rms_flywheel_alone_m, 4),
+                    sig(r.u_rms_uncontrolled_m, 4),
+                ],
+            })
+            .collect(),
     );
     let _ = writeln!(
         s,
-        "| # | excitation | u_rms DEM (m) | calibrated | paper | inertance only | uncontrolled | calibrated/DEM | within | u_peak DEM (m) | calibrated | paper | uncontrolled | c_eq (N s/m) | σ_xd (m) |"
+        "## The particles' dissipation: the verdict that scales with c_eq\n\nThe DEM's \
+         dissipation by the particles' contacts over the record (all PIDs) against the \
+         calibrated model's n c_eq ∫ ẋ_d² dt (± from c_eq's own 95 % interval), and what \
+         c_eq × 0.5 and × 2 would have given.\n"
     );
-    let _ = writeln!(s, "|{}", "---|".repeat(15));
-    for (k, r) in rows.iter().enumerate() {
-        if let Some(e) = &r.dem_error {
-            let _ = writeln!(
-                s,
-                "| {} | {} | DEM stopped: {} |{}",
-                k + 1,
-                r.case.label,
-                e.replace('|', "/"),
-                " |".repeat(12)
-            );
-            continue;
-        }
-        let _ = writeln!(
-            s,
-            "| {} | {} | {}{} | {} | {} | {} | {} | {}{} | {} | {}{} | {} | {} | {} | {}{} | {} |",
-            k + 1,
-            r.case.label,
-            sig(r.u_rms_dem_m.value, 4),
-            pm(r.u_rms_dem_m.ci95),
-            sig(r.u_rms_calibrated_m, 4),
-            sig(r.u_rms_paper_m, 4),
-            sig(r.u_rms_inertance_only_m, 4),
-            sig(r.u_rms_uncontrolled_m, 4),
-            sig(r.calibrated_over_dem.value, 3),
-            pm(r.calibrated_over_dem.ci95),
-            if r.within_tolerance { "yes" } else { "NO" },
-            sig(r.u_peak_dem_m.value, 4),
-            pm(r.u_peak_dem_m.ci95),
-            sig(r.u_peak_calibrated_m, 4),
-            sig(r.u_peak_paper_m, 4),
-            sig(r.u_peak_uncontrolled_m, 4),
-            sig(r.c_eq_n_s_per_m, 4),
-            if r.clamped { " (clamped)" } else { "" },
-            sig(r.sigma_xd_m, 3),
-        );
-    }
-    let out: Vec<String> = rows
-        .iter()
-        .filter(|r| !r.within_tolerance && r.dem_error.is_none())
-        .map(|r| r.case.label.clone())
-        .collect();
+    table(
+        &mut s,
+        &[
+            "#",
+            "excitation",
+            "DEM (J)",
+            "share of the ground's work",
+            "calibrated (J)",
+            "calibrated/DEM",
+            "within",
+            "c × 0.5 / DEM",
+            "c × 2 / DEM",
+        ],
+        done.iter()
+            .map(|(k, r)| {
+                let e = &r.energy;
+                vec![
+                    (k + 1).to_string(),
+                    r.case.label.clone(),
+                    format!("{}{}", sig(e.dem_j.value, 3), pm(e.dem_j.ci95)),
+                    format!("{:.1} %", 100.0 * e.particle_share_of_input),
+                    format!("{}{}", sig(e.calibrated_j, 3), pm(e.calibrated_ci95_j)),
+                    format!(
+                        "{}{}",
+                        sig(e.calibrated_over_dem.value, 3),
+                        pm(e.calibrated_over_dem.ci95)
+                    ),
+                    if e.within_tolerance { "yes" } else { "NO" }.into(),
+                    sig(e.half_c_over_dem, 3),
+                    sig(e.double_c_over_dem, 3),
+                ]
+            })
+            .collect(),
+    );
+    let _ = writeln!(
+        s,
+        "## Stroke, peaks and the coefficients\n\nx_d of one PID; the weight of the \
+         prediction below and above the calibrated amplitudes (below, the smallest \
+         amplitude's row holds; above, the top row is held and the row says `clamped` beyond \
+         {:.0} %).\n",
+        100.0 * pidlab_calibrate::calibration::ABOVE_GRID_LIMIT
+    );
+    table(
+        &mut s,
+        &[
+            "#",
+            "excitation",
+            "x_d rms DEM (m)",
+            "calibrated",
+            "calibrated/DEM",
+            "x_d peak DEM (m)",
+            "calibrated",
+            "u_peak DEM (m)",
+            "calibrated",
+            "paper",
+            "uncontrolled",
+            "c_eq (N s/m)",
+            "m_eq (kg)",
+            "σ_xd (m)",
+            "weight below / above grid",
+        ],
+        done.iter()
+            .map(|(k, r)| {
+                vec![
+                    (k + 1).to_string(),
+                    r.case.label.clone(),
+                    format!(
+                        "{}{}",
+                        sig(r.xd_rms_dem_m.value, 4),
+                        pm(r.xd_rms_dem_m.ci95)
+                    ),
+                    sig(r.xd_rms_calibrated_m, 4),
+                    format!(
+                        "{}{}",
+                        sig(r.xd_calibrated_over_dem.value, 3),
+                        pm(r.xd_calibrated_over_dem.ci95)
+                    ),
+                    format!(
+                        "{}{}",
+                        sig(r.xd_peak_dem_m.value, 4),
+                        pm(r.xd_peak_dem_m.ci95)
+                    ),
+                    sig(r.xd_peak_calibrated_m, 4),
+                    format!(
+                        "{}{}",
+                        sig(r.u_peak_dem_m.value, 4),
+                        pm(r.u_peak_dem_m.ci95)
+                    ),
+                    sig(r.u_peak_calibrated_m, 4),
+                    sig(r.u_peak_paper_m, 4),
+                    sig(r.u_peak_uncontrolled_m, 4),
+                    format!("{}{}", sig(r.c_eq_n_s_per_m, 4), pm(r.c_eq_ci95_n_s_per_m)),
+                    sig(r.m_eq_kg, 4),
+                    sig(r.sigma_xd_m, 3),
+                    format!(
+                        "{} / {}{}",
+                        pct(r.weight_below_grid),
+                        pct(r.weight_above_grid),
+                        if r.extrapolated {
+                            " (extrapolated)"
+                        } else if r.clamped {
+                            " (clamped)"
+                        } else {
+                            ""
+                        }
+                    ),
+                ]
+            })
+            .collect(),
+    );
+    let names = |f: &dyn Fn(&pidlab_calibrate::check::CheckRow) -> bool| -> Vec<String> {
+        done.iter()
+            .filter(|(_, r)| f(r))
+            .map(|(_, r)| r.case.label.clone())
+            .collect()
+    };
     let stopped: Vec<String> = rows
         .iter()
         .filter(|r| r.dem_error.is_some())
@@ -385,21 +548,48 @@ fn check_markdown(
     if !stopped.is_empty() {
         let _ = writeln!(
             s,
-            "\nThe DEM stopped (outside the softened contact's validity) for: {}.",
+            "The DEM stopped (outside the softened contact's validity) for: {}.\n",
             stopped.join(", ")
         );
     }
+    let list = |v: &[String]| {
+        if v.is_empty() {
+            ".".to_string()
+        } else {
+            format!(": {}.", v.join(", "))
+        }
+    };
+    let out = names(&|r| !r.within_tolerance);
+    let informative = names(&|r| r.sensitivity.resolution == Resolution::Informative);
+    let energy_out = names(&|r| !r.energy.within_tolerance);
+    let n = done.len();
     let _ = writeln!(
         s,
-        "\n{} of {} excitations the DEM finished are within {:.0} %{}",
-        rows.len() - out.len() - stopped.len(),
-        rows.len() - stopped.len(),
-        100.0 * pidlab_calibrate::check::TOLERANCE,
+        "u_rms: {} of {n} excitations the DEM finished are within {:.0} %{}\n\n\
+         What that tests: {} of {n} rows can tell c_eq from zero{}\n\n\
+         The particles' dissipation: {} of {n} within {:.0} %{}",
+        n - out.len(),
+        100.0 * TOLERANCE,
         if out.is_empty() {
             ".".to_string()
         } else {
             format!("; outside: {}.", out.join(", "))
-        }
+        },
+        informative.len(),
+        if informative.is_empty() {
+            " (on every other row the model without particle damping agrees as well: \
+             the u_rms agreement there tests m_eq and the inertance, not c_eq)."
+                .to_string()
+        } else {
+            list(&informative)
+        },
+        n - energy_out.len(),
+        100.0 * ENERGY_TOLERANCE,
+        if energy_out.is_empty() {
+            ".".to_string()
+        } else {
+            format!("; outside: {}.", energy_out.join(", "))
+        },
     );
     s
 }
@@ -474,6 +664,11 @@ pub struct DesignArgs {
     /// Write design.toml (the scene with the design) and design.json into DIR.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Let candidates whose stroke puts more than 5 % of its weight above the calibrated
+    /// amplitudes (the top row held there) be designs, the chosen one marked `extrapolated`;
+    /// by default they are left out.
+    #[arg(long)]
+    extrapolate: bool,
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
@@ -555,7 +750,9 @@ pub fn design(a: DesignArgs) -> Result<()> {
         &spectrum,
         a.target_gamma_u,
         &design::Space::default(),
-    )?;
+        crate::model_cmd::policy(a.extrapolate),
+    )
+    .map_err(crate::model_cmd::above_grid_hint)?;
     let (sets, extra) = design::scene_keys(&d.chosen, &species);
     let text = loaded.text.clone() + &extra;
     let variant =
@@ -684,14 +881,35 @@ fn finish_design(
             sig(c.predicted.sigma_xd_m, 4),
         ),
         (
-            "Rayleigh weight outside the calibration",
-            format!("{:.0} %", 100.0 * b.predicted.weight_outside_calibration),
-            format!("{:.0} %", 100.0 * c.predicted.weight_outside_calibration),
+            "Rayleigh weight below / above the calibration",
+            format!(
+                "{:.0} % / {:.0} %",
+                100.0 * b.predicted.coefficients.weight_below_grid,
+                100.0 * b.predicted.coefficients.weight_above_grid
+            ),
+            format!(
+                "{:.0} % / {:.0} %{}",
+                100.0 * c.predicted.coefficients.weight_below_grid,
+                100.0 * c.predicted.coefficients.weight_above_grid,
+                if d.extrapolated {
+                    " (extrapolated)"
+                } else {
+                    ""
+                }
+            ),
         ),
     ] {
         t.add_row(vec![k.to_string(), x, y]);
     }
     println!("{t}");
+    if d.left_outside_grid > 0 {
+        println!(
+            "{} of {} candidates were left out: their stroke puts more than 5 % of its weight \
+             above the calibrated amplitudes (--extrapolate admits them; a calibration reaching \
+             further covers them)",
+            d.left_outside_grid, d.evaluated
+        );
+    }
     println!(
         "target gamma_u {}: {} ({} candidates evaluated)",
         d.target_gamma_u,

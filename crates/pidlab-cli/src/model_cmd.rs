@@ -397,6 +397,11 @@ pub struct RmsArgs {
         conflicts_with = "s0"
     )]
     scene: Option<PathBuf>,
+    /// With --calibration: take a prediction whose stroke puts more than 5 % of its weight
+    /// above the calibrated amplitudes (the top row's coefficients held there), marked
+    /// `extrapolated`, instead of refusing it.
+    #[arg(long, requires = "calibration")]
+    extrapolate: bool,
     /// With --calibration --scene: warn instead of refusing when the scene's device, particles,
     /// material, cavity or structure differ from the calibration's.
     #[arg(long, requires = "scene")]
@@ -409,6 +414,27 @@ pub struct RmsArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+/// The policy for predictions above the calibrated amplitudes.
+pub fn policy(extrapolate: bool) -> pidlab_calibrate::calibration::GridPolicy {
+    if extrapolate {
+        pidlab_calibrate::calibration::GridPolicy::Extrapolate
+    } else {
+        pidlab_calibrate::calibration::GridPolicy::Refuse
+    }
+}
+
+/// A refusal above the grid, with the flags that answer it.
+pub fn above_grid_hint(e: pidlab_calibrate::calibration::Error) -> anyhow::Error {
+    match e {
+        pidlab_calibrate::calibration::Error::AboveGrid { needed_top_m, .. } => anyhow::anyhow!(
+            "{e}: calibrate again with the amplitudes reaching it (pidlab calibrate SCENE \
+             --amplitudes-m …,{needed_top_m:.2e}), or take the prediction anyway, marked, with \
+             --extrapolate"
+        ),
+        e => e.into(),
+    }
 }
 
 /// The calibration's structure and PIDs, read and checked.
@@ -467,6 +493,9 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
         (None, None) => anyhow::bail!("--calibration needs --s0 S0 or --scene SCENE"),
     };
     let r = pidlab_calibrate::linearise::stochastic(&pid, &cal, &spectrum)?;
+    r.within_grid("the stationary prediction", &cal, policy(a.extrapolate))
+        .map_err(above_grid_hint)?;
+    let extrapolated = r.coefficients.above_grid();
     if a.json {
         #[derive(Serialize)]
         struct Out<'a> {
@@ -478,6 +507,8 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
             scene: Option<&'a str>,
             scene_hash: Option<&'a str>,
             spectrum: pidlab_model::history::GroundSpectrum,
+            /// Taken with more than 5 % of its weight above the grid (--extrapolate).
+            extrapolated: bool,
             #[serde(flatten)]
             r: pidlab_calibrate::linearise::StochasticSolution,
         }
@@ -488,6 +519,7 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
             scene: used_scene.as_ref().map(|s| s.0.as_str()),
             scene_hash: used_scene.as_ref().map(|s| s.1.as_str()),
             spectrum,
+            extrapolated,
             r,
         });
     }
@@ -516,8 +548,19 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
         ),
         ("k_eq (N/m)".into(), sig(c.k_eq_n_per_m, 4)),
         (
-            "Rayleigh weight outside the calibration".into(),
-            format!("{:.1} %", 100.0 * r.weight_outside_calibration),
+            "Rayleigh weight below / above the calibrated amplitudes".into(),
+            format!(
+                "{:.1} % / {:.1} %{}",
+                100.0 * c.weight_below_grid,
+                100.0 * c.weight_above_grid,
+                if extrapolated {
+                    " (extrapolated)"
+                } else if c.clamped {
+                    " (clamped)"
+                } else {
+                    ""
+                }
+            ),
         ),
         ("iterations".into(), r.iterations.to_string()),
     ] {
@@ -618,6 +661,11 @@ pub struct TransferArgs {
     /// With --calibration: the amplitude A of a_g = A sin(α ω t). m/s².
     #[arg(long, value_name = "A", requires = "calibration", value_parser = finite)]
     ground_amplitude_m_per_s2: Option<f64>,
+    /// With --calibration: take a prediction whose stroke puts more than 5 % of its weight
+    /// above the calibrated amplitudes (the top row's coefficients held there), marked
+    /// `extrapolated`, instead of refusing it.
+    #[arg(long, requires = "calibration")]
+    extrapolate: bool,
     /// Smallest frequency ratio α = ω0/ω (dimensionless, > 0).
     #[arg(long, default_value_t = 0.1, value_parser = finite)]
     alpha_min: f64,
@@ -685,6 +733,35 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
             h_u0: h0,
             solution: s,
         });
+    }
+    // Every α above the grid, named together, before anything is written.
+    let above: Vec<&CalibratedTransferPoint> = rows
+        .iter()
+        .filter(|r| r.solution.coefficients.above_grid())
+        .collect();
+    if !above.is_empty() && !a.extrapolate {
+        let worst = above
+            .iter()
+            .max_by(|x, y| {
+                x.solution
+                    .stroke_amplitude_m
+                    .total_cmp(&y.solution.stroke_amplitude_m)
+            })
+            .expect("not empty");
+        let what = format!(
+            "{} of {} points (α = {})",
+            above.len(),
+            rows.len(),
+            above
+                .iter()
+                .map(|r| format!("{:.3}", r.alpha))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        worst
+            .solution
+            .within_grid(&what, &cal, policy(false))
+            .map_err(above_grid_hint)?;
     }
     if let Some(p) = &a.csv {
         let mut out = String::from(

@@ -274,6 +274,11 @@ pub struct CompareArgs {
     /// material, cavity or structure differ from the calibration's.
     #[arg(long, requires = "calibration")]
     allow_other_device: bool,
+    /// With --calibration: take predictions whose stroke puts more than 5 % of its weight above
+    /// the calibrated amplitudes (the top row held there), marked `extrapolated`, instead of
+    /// refusing them before any run.
+    #[arg(long, requires = "calibration")]
+    extrapolate: bool,
 }
 
 /// What `compare --calibration` was asked for.
@@ -296,6 +301,8 @@ pub struct CheckArgs<'a> {
     pub json: bool,
     /// Warn instead of refusing a calibration of another device.
     pub allow_other_device: bool,
+    /// Take predictions above the calibrated amplitudes, marked.
+    pub extrapolate: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -338,6 +345,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
                 report: a.report.as_deref(),
                 json: a.json,
                 allow_other_device: a.allow_other_device,
+                extrapolate: a.extrapolate,
             },
         );
     }

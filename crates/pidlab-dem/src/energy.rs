@@ -83,4 +83,23 @@ impl EnergyTerms {
             .zip(start.terms())
             .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()))
     }
+
+    /// The change of every term since `start`: over a record, what was put in, what was
+    /// dissipated, and how the stored energies moved. J.
+    pub fn since(&self, start: &EnergyTerms) -> EnergyTerms {
+        EnergyTerms {
+            input_j: self.input_j - start.input_j,
+            ke_structure_j: self.ke_structure_j - start.ke_structure_j,
+            ke_flywheel_j: self.ke_flywheel_j - start.ke_flywheel_j,
+            ke_particles_j: self.ke_particles_j - start.ke_particles_j,
+            elastic_structure_j: self.elastic_structure_j - start.elastic_structure_j,
+            elastic_series_j: self.elastic_series_j - start.elastic_series_j,
+            elastic_contacts_j: self.elastic_contacts_j - start.elastic_contacts_j,
+            potential_particles_j: self.potential_particles_j - start.potential_particles_j,
+            diss_structure_j: self.diss_structure_j - start.diss_structure_j,
+            diss_normal_j: self.diss_normal_j - start.diss_normal_j,
+            diss_tangential_j: self.diss_tangential_j - start.diss_tangential_j,
+            diss_rolling_j: self.diss_rolling_j - start.diss_rolling_j,
+        }
+    }
 }

@@ -37,6 +37,17 @@ pub struct CoupledRow {
     pub u_rms_dem_m: f64,
     /// DEM peak |u|. m.
     pub u_peak_dem_m: f64,
+    /// DEM RMS of the stroke x_d of one PID. m.
+    pub xd_rms_dem_m: f64,
+    /// DEM peak |x_d|. m.
+    pub xd_peak_dem_m: f64,
+    /// The ground's work on the structure over the record (DEM). J.
+    pub energy_input_dem_j: f64,
+    /// What the particles' contacts dissipated over the record, all PIDs (DEM: normal,
+    /// tangential and rolling, from the energy audit). J.
+    pub particle_dissipation_dem_j: f64,
+    /// What the structure's own damping dissipated over the record (DEM). J.
+    pub structure_dissipation_dem_j: f64,
     /// DEM RMS of the total damper force. N.
     pub force_rms_dem_n: f64,
     /// DEM peak total damper force. N.
@@ -55,9 +66,10 @@ pub struct CoupledRow {
     pub force_rms_linear_identified_n: Option<f64>,
     /// The identified (m_eq, c_eq, k_eq) used, when any. kg, N s/m, N/m.
     pub identified_coefficients: Option<(f64, f64, f64)>,
-    /// Linear model with the flywheel inertance only: u_rms. m.
+    /// Linear model with the flywheel's own inertance alone (no particles: no added mass, no
+    /// damping, no stiffness): u_rms. m.
     pub u_rms_linear_inertance_only_m: f64,
-    /// Inertance only: peak |u|. m.
+    /// The flywheel alone: peak |u|. m.
     pub u_peak_linear_inertance_only_m: f64,
     /// Rigid-lock particles (added inertance only): u_rms. m.
     pub u_rms_linear_rigid_lock_m: f64,
@@ -80,9 +92,11 @@ pub struct CoupledSeries {
     pub dt_s: f64,
     /// u of the DEM. m.
     pub dem_m: Vec<f64>,
+    /// x_d of the DEM (one PID). m.
+    pub xd_dem_m: Vec<f64>,
     /// u of the linear model with the paper's coefficients. m.
     pub paper_m: Vec<f64>,
-    /// u with the inertance only. m.
+    /// u with the flywheel's own inertance alone (no particles). m.
     pub inertance_only_m: Vec<f64>,
     /// u of the uncontrolled structure. m.
     pub uncontrolled_m: Vec<f64>,
@@ -267,6 +281,11 @@ pub fn compare(
         ag_peak_m_per_s2: peak(&dem.ag_m_per_s2),
         u_rms_dem_m: rms(&dem.u_m),
         u_peak_dem_m: peak(&dem.u_m),
+        xd_rms_dem_m: rms(&dem.xd_m),
+        xd_peak_dem_m: peak(&dem.xd_m),
+        energy_input_dem_j: dem.energy.input_j,
+        particle_dissipation_dem_j: dem.particle_dissipation_j(),
+        structure_dissipation_dem_j: dem.energy.diss_structure_j,
         force_rms_dem_n: rms(&dem.force_n),
         force_peak_dem_n: peak(&dem.force_n),
         u_rms_linear_paper_m: rms(&u_p),
@@ -293,6 +312,7 @@ pub fn compare(
     let series = CoupledSeries {
         dt_s: dem.dt_s,
         dem_m: dem.u_m,
+        xd_dem_m: dem.xd_m,
         paper_m: u_p,
         inertance_only_m: u_0,
         uncontrolled_m: u_unc,

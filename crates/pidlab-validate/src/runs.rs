@@ -2,7 +2,7 @@
 //! (equivalent coefficients over an amplitude × frequency grid, runs in parallel).
 
 use crate::identify::{self, Estimate, HarmonicIdentification};
-use pidlab_dem::{Drive, SimConfig, Simulation};
+use pidlab_dem::{Drive, EnergyTerms, SimConfig, Simulation};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -661,17 +661,31 @@ pub fn shared_bed(
     Ok((grid, sim.bed()))
 }
 
-/// Time series of a coupled DEM run (V4), one sample per step.
+/// Time series of a coupled DEM run (V4), one sample per step, and its energy books.
 #[derive(Debug, Clone)]
 pub struct CoupledRun {
     /// Step. s.
     pub dt_s: f64,
     /// Structure displacement u. m.
     pub u_m: Vec<f64>,
+    /// Screw displacement x_d of one PID. m.
+    pub xd_m: Vec<f64>,
     /// Total damper force n k_s (u − x_d). N.
     pub force_n: Vec<f64>,
     /// Ground acceleration at each step. m/s².
     pub ag_m_per_s2: Vec<f64>,
+    /// The energy audit's terms at the end of the run less those at its start (after
+    /// settling), over all the PIDs: what the ground put in and what the structure and the
+    /// particles' contacts dissipated over the record. J.
+    pub energy: EnergyTerms,
+}
+
+impl CoupledRun {
+    /// The particles' dissipation over the record, over all the PIDs: normal damping,
+    /// tangential friction and damping, rolling resistance. J.
+    pub fn particle_dissipation_j(&self) -> f64 {
+        self.energy.diss_normal_j + self.energy.diss_tangential_j + self.energy.diss_rolling_j
+    }
 }
 
 /// Runs the coupled configuration `base` (drive must be coupled) for `duration_s` after
@@ -685,19 +699,26 @@ pub fn coupled(base: &SimConfig, settle_s: f64, duration_s: f64) -> Result<Coupl
     sim.settle(settle_s).map_err(err)?;
     let dt = sim.derived().dt_s;
     let steps = (duration_s / dt).round() as usize;
+    let start = sim.sample().energy;
     let mut r = CoupledRun {
         dt_s: dt,
         u_m: Vec::with_capacity(steps),
+        xd_m: Vec::with_capacity(steps),
         force_n: Vec::with_capacity(steps),
         ag_m_per_s2: Vec::with_capacity(steps),
+        energy: EnergyTerms::default(),
     };
+    let mut end = start;
     for _ in 0..steps {
         sim.step().map_err(err)?;
         let s = sim.sample();
         r.u_m.push(s.u_m);
+        r.xd_m.push(s.xd_m);
         r.force_n.push(f64::from(count) * s.force_is_n);
         r.ag_m_per_s2.push(s.ag_m_per_s2);
+        end = s.energy;
     }
+    r.energy = end.since(&start);
     Ok(r)
 }
 
