@@ -161,3 +161,94 @@ fn the_held_check_is_refused_before_any_dem_run_when_its_strokes_leave_the_grid(
     ]);
     assert!(ok && out.contains("dry run"), "{err}");
 }
+
+/// A small bed of the quickstart device (its harmonic at resonance strokes about 3.3 mm).
+const SMALL: [&str; 4] = [
+    "--set",
+    "particles.count=30",
+    "--set",
+    "particles.settle_s=0.05",
+];
+
+#[test]
+fn calibrate_cover_extends_the_grid_until_the_prediction_lies_inside() {
+    let d = std::env::temp_dir().join(format!("pidlab-i21-cover-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let (narrow, wide) = (d.join("narrow.json"), d.join("wide.json"));
+    let s = |p: &std::path::Path| p.display().to_string();
+    let calib = |out: &str, cover: bool| {
+        let mut a = vec!["calibrate", "scenes/quickstart.toml"];
+        a.extend(SMALL);
+        a.extend([
+            "--frequencies-hz",
+            "1.5,2.5",
+            "--amplitudes-m",
+            "0.0003,0.0005",
+            "--cycles",
+            "2",
+            "--out",
+            out,
+        ]);
+        if cover {
+            a.extend(["--cover", "scenes/quickstart.toml"]);
+        }
+        let (ok, out, err) = pidlab(&a);
+        assert!(ok, "{err}");
+        out
+    };
+    calib(&s(&narrow), false);
+    let out = calib(&s(&wide), true);
+    assert!(out.contains("weight above") && out.contains(" → "), "{out}");
+    // The check of the scene's own motion: refused on the narrow grid before any run, taken on
+    // the covered one.
+    let check = |cal: &str| {
+        let mut a = vec!["--dry-run", "compare", "scenes/quickstart.toml"];
+        a.extend(SMALL);
+        a.extend(["--calibration", cal, "--seeds", "1"]);
+        pidlab(&a)
+    };
+    let (ok, _, err) = check(&s(&narrow));
+    assert!(!ok && err.contains("100 % above"), "{err}");
+    let (ok, out, err) = check(&s(&wide));
+    assert!(ok && out.contains("dry run"), "{err}");
+    // The covered grid keeps the asked amplitudes and doubles up from the top, and its
+    // harmonic stroke lies inside it.
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&wide).unwrap()).unwrap();
+    let amps: Vec<f64> = v["amplitudes_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(&amps[..2], &[3e-4, 5e-4], "{amps:?}");
+    for w in amps[1..].windows(2) {
+        assert!((w[1] / w[0] - 2.0).abs() < 0.05, "{amps:?}");
+    }
+    // Bad --cover input is refused before any run: a records index without peaks, and a
+    // scene of another device, each named.
+    let (ok, _, err) = pidlab(
+        &[
+            &["calibrate", "scenes/quickstart.toml"][..],
+            &SMALL,
+            &["--out", &s(&d.join("x.json")), "--cover", "x/index.csv"],
+        ]
+        .concat(),
+    );
+    assert!(!ok && err.contains("--cover-peaks-m-per-s2"), "{err}");
+    let (ok, _, err) = pidlab(
+        &[
+            &["calibrate", "scenes/quickstart.toml"][..],
+            &SMALL,
+            &["--out", &s(&d.join("x.json")), "--cover", SEC33],
+        ]
+        .concat(),
+    );
+    assert!(
+        !ok && err.contains("not the device this calibration describes"),
+        "{err}"
+    );
+    assert!(!d.join("x.json").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

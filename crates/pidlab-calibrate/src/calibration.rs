@@ -98,20 +98,9 @@ pub enum GridPolicy {
 }
 
 /// The largest amplitude a grid needs so that a Gaussian stroke of RMS `sigma_m` has no more
-/// than [`ABOVE_GRID_LIMIT`] of its Rayleigh weight X³ e^(−X²/2σ²) above it: a σ with
-/// (1 + a²/2) e^(−a²/2) = the limit (a = 3.080 for 5 %; bisection to 1e-12). m.
+/// than [`ABOVE_GRID_LIMIT`] of its Rayleigh weight above it (3.080 σ for 5 %). m.
 pub fn rayleigh_top_m(sigma_m: f64) -> f64 {
-    let tail = |a: f64| (1.0 + 0.5 * a * a) * (-0.5 * a * a).exp();
-    let (mut lo, mut hi) = (0.0_f64, 40.0_f64);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if tail(mid) > ABOVE_GRID_LIMIT {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi) * sigma_m
+    crate::rayleigh::reach_above_m(sigma_m, ABOVE_GRID_LIMIT)
 }
 
 impl Coefficients {
@@ -787,16 +776,7 @@ mod tests {
     }
 
     #[test]
-    fn the_reach_a_gaussian_stroke_needs_leaves_the_limit_above_it() {
-        // (1 + a²/2) e^(−a²/2) = 0.05 at a = 3.08022 (an independent bisection in Python).
-        let tail = |a: f64| (1.0 + 0.5 * a * a) * (-0.5 * a * a).exp();
-        for sigma in [1e-4, 1.72e-3, 0.3] {
-            let top = rayleigh_top_m(sigma);
-            assert!(
-                (tail(top / sigma) - ABOVE_GRID_LIMIT).abs() < 1e-12,
-                "{top}"
-            );
-        }
+    fn a_prediction_above_the_grid_is_refused_with_the_reach_it_needs() {
         assert!((rayleigh_top_m(1.0) - 3.080_215_745).abs() < 1e-8);
         // Refused above the limit, naming the reach; taken under Extrapolate; a prediction
         // below the grid is never refused.

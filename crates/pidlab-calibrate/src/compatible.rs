@@ -85,6 +85,17 @@ pub fn differences(
     valid: &pidlab_scene::ValidScene,
     aspects: Aspects,
 ) -> Vec<Difference> {
+    differences_from(&cal.meta, loaded, valid, aspects)
+}
+
+/// [`differences`] from a calibration's description (its [`crate::calibration::Meta`]), before
+/// the calibration exists.
+pub fn differences_from(
+    meta: &crate::calibration::Meta,
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+    aspects: Aspects,
+) -> Vec<Difference> {
     let mut out = Vec::new();
     fn num(out: &mut Vec<Difference>, what: &str, c: f64, s: f64) {
         if differs(c, s) {
@@ -95,7 +106,7 @@ pub fn differences(
             });
         }
     }
-    let m = &cal.meta;
+    let m = meta;
     let scene = &loaded.scene;
     if aspects.device {
         let d = &m.device;

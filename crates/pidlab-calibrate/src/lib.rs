@@ -7,14 +7,18 @@
 //!   iterated until the coefficients and the response agree) and stationary random input
 //!   (Gaussian statistical linearisation through the harmonic coefficients, iterated to a
 //!   fixed point on the exact stationary RMS of `pidlab-model`).
+//! - [`check`]: the calibrated model held against the coupled DEM, with the energy verdict.
+//! - [`cover`]: a grid extended until the predictions it serves lie inside it.
 //! - [`interp`]: the monotone (PCHIP) and linear interpolation it uses.
 #![warn(missing_docs)]
 
 pub mod calibration;
 pub mod check;
 pub mod compatible;
+pub mod cover;
 pub mod design;
 pub mod interp;
 pub mod linearise;
+pub mod rayleigh;
 
 pub use calibration::{Calibration, Coefficients, Error, Particles, calibrate, default_grid};

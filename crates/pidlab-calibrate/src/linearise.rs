@@ -216,14 +216,8 @@ pub fn gaussian_equivalent(
         }
     }
     // The shares outside the grid in closed form (the quadrature's nodes would resolve the
-    // grid's edges only to a step): ∫_a^∞ s³ e^(−s²/2)/2 ds = (1 + a²/2) e^(−a²/2).
-    let tail = |a: f64| {
-        if a.is_finite() {
-            (1.0 + 0.5 * a * a) * (-0.5 * a * a).exp()
-        } else {
-            0.0
-        }
-    };
+    // grid's edges only to a step).
+    let tail = crate::rayleigh::tail;
     let (w_below, w_above) = (1.0 - tail(x0 / sigma_m), tail(x1 / sigma_m));
     Coefficients {
         m_eq_kg: sm / w_all,

@@ -42,12 +42,116 @@ pub struct CalibrateArgs {
     /// Runs at once with --tasks (default: one per core).
     #[arg(long, default_value_t = 0)]
     jobs: usize,
+    /// Extend the amplitudes until the predictions this calibration will serve have at least
+    /// 95 % of their weight inside them (repeatable): a coupled scene of this device (its
+    /// white noise or Kanai–Tajimi stationary; its harmonic or record motion on its record),
+    /// or a records index (its first --cover-records-count records, each scaled to every
+    /// --cover-peaks-m-per-s2 peak, on this scene's structure). A covered scene takes the same
+    /// --set overrides.
+    #[arg(long, value_name = "SCENE.toml|INDEX.csv", conflicts_with = "tasks")]
+    cover: Vec<PathBuf>,
+    /// With a records index in --cover: the peaks its records are scaled to. m/s².
+    #[arg(long, value_delimiter = ',', value_parser = finite)]
+    cover_peaks_m_per_s2: Vec<f64>,
+    /// With a records index in --cover: how many of its records.
+    #[arg(long, default_value_t = 10)]
+    cover_records_count: usize,
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
     /// Print the calibration as JSON on stdout too.
     #[arg(long)]
     json: bool,
+}
+
+/// Step of a covered prediction's record: 1 ms (as the held check's pre-flight).
+const COVER_DT_S: f64 = 1e-3;
+
+/// The predictions `--cover` names, each read and checked against the calibrated scene before
+/// any run.
+fn served(
+    a: &CalibrateArgs,
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+) -> Result<Vec<pidlab_calibrate::cover::Served>> {
+    use pidlab_calibrate::cover::Served;
+    use pidlab_calibrate::linearise::Stroke;
+    let sample = |rec: &pidlab_model::ground::Record, duration_s: f64| -> Vec<f64> {
+        let n = (duration_s / COVER_DT_S).round() as usize;
+        (0..n).map(|k| rec.at(k as f64 * COVER_DT_S)).collect()
+    };
+    let meta = calibration::meta(loaded, valid, vec![valid.sim.seed], a.cycles);
+    let mut out = Vec::new();
+    for p in &a.cover {
+        if p.extension().is_some_and(|e| e == "csv") {
+            if a.cover_peaks_m_per_s2.is_empty() {
+                anyhow::bail!(
+                    "--cover {}: a records index needs --cover-peaks-m-per-s2 A,B (the peaks \
+                     its records are scaled to, m/s²)",
+                    p.display()
+                );
+            }
+            if let Some(bad) = a.cover_peaks_m_per_s2.iter().find(|x| **x <= 0.0) {
+                anyhow::bail!("--cover-peaks-m-per-s2 = {bad} is out of range: allowed > 0 (m/s²)");
+            }
+            for (id, path) in pidlab_calibrate::check::records(p, a.cover_records_count)? {
+                let rec = pidlab_model::ground::read_record(&path, None)
+                    .with_context(|| format!("--cover {}: {}", p.display(), path.display()))?;
+                for &peak in &a.cover_peaks_m_per_s2 {
+                    let r = rec.clone().scaled_to_peak(peak)?;
+                    out.push(Served::Record {
+                        label: format!("{id} × {peak} m/s²"),
+                        stroke: Stroke::Gaussian,
+                        dt_s: COVER_DT_S,
+                        ag_m_per_s2: sample(&r, r.duration_s()),
+                    });
+                }
+            }
+            continue;
+        }
+        // The same overrides as the calibrated scene: a covered scene describes the same device.
+        let (l, v) = crate::run_cmd::load(p, &a.sets, false)?;
+        let diffs = pidlab_calibrate::compatible::differences_from(
+            &meta,
+            &l,
+            &v,
+            pidlab_calibrate::compatible::Aspects::ALL,
+        );
+        if !diffs.is_empty() {
+            anyhow::bail!(
+                "--cover {}: not the device this calibration describes ({}): {}",
+                p.display(),
+                loaded.file,
+                pidlab_calibrate::compatible::describe(&diffs)
+            );
+        }
+        let label = p.display().to_string();
+        if let Some(spectrum) = pidlab_calibrate::linearise::scene_spectrum(&l, &v) {
+            out.push(Served::Stationary { label, spectrum });
+        } else if let Some(rec) = &v.record {
+            let harmonic = l
+                .scene
+                .excitation
+                .as_ref()
+                .is_some_and(|e| e.kind == pidlab_scene::ExcitationKind::Harmonic);
+            out.push(Served::Record {
+                label,
+                stroke: if harmonic {
+                    Stroke::Harmonic
+                } else {
+                    Stroke::Gaussian
+                },
+                dt_s: COVER_DT_S,
+                ag_m_per_s2: sample(rec, v.duration_s),
+            });
+        } else {
+            anyhow::bail!(
+                "--cover {}: not a coupled scene with a ground motion (nothing to predict)",
+                p.display()
+            );
+        }
+    }
+    Ok(out)
 }
 
 pub fn run(a: CalibrateArgs) -> Result<()> {
@@ -72,15 +176,27 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
             anyhow::bail!("--seeds = {n} is out of range: allowed >= 2 (one seed has no scatter)")
         }
     };
+    let served = served(&a, &loaded, &valid)?;
     if crate::output::dry_run_stops(format_args!(
-        "run {} calibration points ({} frequencies x {} amplitudes x {} seed(s)) and write {}",
+        "run {} calibration points ({} frequencies x {} amplitudes x {} seed(s)){} and write {}",
         grid.len() * seeds.len(),
         grid.frequencies_hz.len(),
         grid.amplitudes_m.len(),
         seeds.len(),
+        if served.is_empty() {
+            String::new()
+        } else {
+            format!(
+                ", then more amplitudes until {} prediction(s) lie inside the grid",
+                served.len()
+            )
+        },
         a.out.display()
     )) {
         return Ok(());
+    }
+    if !served.is_empty() {
+        return cover_run(&a, &loaded, &valid, &grid, &seeds, &served);
     }
     let bar = crate::output::Progress::new(
         (grid.len() * seeds.len()) as u64,
@@ -629,6 +745,74 @@ fn check_figure(
         &ss,
         &ci,
     )?;
+    Ok(())
+}
+
+/// `calibrate --cover`: the grid calibrated, then extended until its predictions lie inside.
+fn cover_run(
+    a: &CalibrateArgs,
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+    grid: &Grid,
+    seeds: &[u64],
+    served: &[pidlab_calibrate::cover::Served],
+) -> Result<()> {
+    // The number of grids is not known ahead: a bar for each (each extension calibrates the
+    // whole grid again).
+    let bar: std::sync::Mutex<Option<crate::output::Progress>> = std::sync::Mutex::new(None);
+    let round = std::sync::atomic::AtomicUsize::new(0);
+    let started = |g: &Grid| {
+        let k = round.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if let Ok(mut b) = bar.lock() {
+            if let Some(old) = b.take() {
+                old.finish();
+            }
+            *b = Some(crate::output::Progress::new(
+                (g.len() * seeds.len()) as u64,
+                &format!(
+                    "calibration points (DEM runs), grid {k}: {} amplitudes",
+                    g.amplitudes_m.len()
+                ),
+            ));
+        }
+    };
+    let inc = || {
+        if let Ok(b) = bar.lock()
+            && let Some(b) = b.as_ref()
+        {
+            b.inc();
+        }
+    };
+    let c = pidlab_calibrate::cover::cover(loaded, valid, grid, seeds, served, &started, &inc)
+        .context("calibration with --cover")?;
+    if let Ok(mut b) = bar.lock()
+        && let Some(b) = b.take()
+    {
+        b.finish();
+    }
+    c.calibration.write(&a.out)?;
+    if a.json {
+        return print_json(&c.calibration);
+    }
+    let mut t = table(&["prediction", "sigma_xd (m)", "weight below", "weight above"]);
+    for r in &c.coverage {
+        t.add_row(vec![
+            r.label.clone(),
+            sig(r.sigma_xd_m, 3),
+            format!("{:.1} %", 100.0 * r.weight_below_grid),
+            format!("{:.1} %", 100.0 * r.weight_above_grid),
+        ]);
+    }
+    println!("{t}");
+    println!(
+        "amplitudes (m): {}; wrote {}",
+        c.grids_m
+            .iter()
+            .map(|g| g.iter().map(|x| sig(*x, 2)).collect::<Vec<_>>().join(", "))
+            .collect::<Vec<_>>()
+            .join(" → "),
+        a.out.display()
+    );
     Ok(())
 }
 

@@ -1,0 +1,224 @@
+//! A calibration grid extended until the predictions it will serve lie inside it
+//! (`pidlab calibrate --cover`, docs/calibration.md §1).
+//!
+//! Each served prediction (a stationary spectrum, or a ground record with its stroke's kind)
+//! is made with the calibration; while some prediction has more than
+//! [`crate::calibration::ABOVE_GRID_LIMIT`] of its weight outside the calibrated amplitudes
+//! (below and above together), each end it passes by more than half the limit is extended, by
+//! doubling (halving) the grid's outermost amplitude, past the amplitude that leaves half the
+//! limit beyond it, and the grid is calibrated again (the whole grid: its points share
+//! one settled bed and one time step, taken at the grid's most demanding point). The
+//! predictions change with the calibration, so this is iterated.
+
+use crate::calibration::{ABOVE_GRID_LIMIT, Calibration, Error, calibrate};
+use crate::linearise::{Pid, Stroke, calibrated_history, pid_of, stochastic};
+use pidlab_model::history::GroundSpectrum;
+use pidlab_validate::report::Grid;
+use serde::Serialize;
+
+/// A prediction the calibration will serve.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Served {
+    /// The stationary response to a spectrum (`model rms`, `design`).
+    Stationary {
+        /// What it is, for the report.
+        label: String,
+        /// The ground spectrum.
+        spectrum: GroundSpectrum,
+    },
+    /// The response to a ground record (`compare --calibration`).
+    Record {
+        /// What it is, for the report.
+        label: String,
+        /// How the stroke is distributed (a harmonic motion's is a sinusoid).
+        stroke: Stroke,
+        /// Sample spacing. s.
+        dt_s: f64,
+        /// The ground acceleration. m/s².
+        ag_m_per_s2: Vec<f64>,
+    },
+}
+
+impl Served {
+    fn label(&self) -> &str {
+        match self {
+            Served::Stationary { label, .. } | Served::Record { label, .. } => label,
+        }
+    }
+}
+
+/// Where one served prediction lies against the final grid.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Coverage {
+    /// The prediction.
+    pub label: String,
+    /// Its stroke RMS. m.
+    pub sigma_xd_m: f64,
+    /// Its weight below the calibrated amplitudes.
+    pub weight_below_grid: f64,
+    /// Its weight above them.
+    pub weight_above_grid: f64,
+}
+
+/// The extended calibration and how it got there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Covered {
+    /// The calibration on the final grid.
+    pub calibration: Calibration,
+    /// The amplitudes of every grid tried, the first the one asked for. m.
+    pub grids_m: Vec<Vec<f64>>,
+    /// Each served prediction against the final grid.
+    pub coverage: Vec<Coverage>,
+}
+
+/// Most grids tried before giving up (each is a whole calibration).
+pub const MAX_ROUNDS: usize = 6;
+
+/// The amplitude below which a prediction leaves `share` of its weight: a Gaussian stroke's
+/// by its Rayleigh weight, a sinusoid's amplitude X itself. m.
+fn reach_below(stroke: Stroke, sigma_m: f64, share: f64) -> f64 {
+    match stroke {
+        Stroke::Harmonic => 2f64.sqrt() * sigma_m,
+        Stroke::Gaussian => crate::rayleigh::reach_below_m(sigma_m, share),
+    }
+}
+
+/// The amplitude above which it leaves `share` of its weight. m.
+fn reach_above(stroke: Stroke, sigma_m: f64, share: f64) -> f64 {
+    match stroke {
+        Stroke::Harmonic => 2f64.sqrt() * sigma_m,
+        Stroke::Gaussian => crate::rayleigh::reach_above_m(sigma_m, share),
+    }
+}
+
+/// One served prediction with a calibration: (stroke kind, σ_xd, below, above).
+fn predict(pid: &Pid, cal: &Calibration, s: &Served) -> Result<(Stroke, f64, f64, f64), Error> {
+    match s {
+        Served::Stationary { spectrum, .. } => {
+            let r = stochastic(pid, cal, spectrum)?;
+            let c = r.coefficients;
+            Ok((
+                Stroke::Gaussian,
+                r.sigma_xd_m,
+                c.weight_below_grid,
+                c.weight_above_grid,
+            ))
+        }
+        Served::Record {
+            stroke,
+            dt_s,
+            ag_m_per_s2,
+            ..
+        } => {
+            let h = calibrated_history(pid, cal, *stroke, *dt_s, ag_m_per_s2)?;
+            let c = h.coefficients;
+            Ok((
+                *stroke,
+                h.sigma_xd_m,
+                c.weight_below_grid,
+                c.weight_above_grid,
+            ))
+        }
+    }
+}
+
+/// Rounds up (`up`) or down to two significant digits, as the default grid's amplitudes are.
+fn round2(v: f64, up: bool) -> f64 {
+    let e = 10f64.powf(v.abs().log10().floor() - 1.0);
+    if up {
+        (v / e).ceil() * e
+    } else {
+        (v / e).floor() * e
+    }
+}
+
+/// Calibrates `grid` and extends its amplitudes until every `served` prediction has at least
+/// 1 − [`ABOVE_GRID_LIMIT`] of its weight inside them. An end is extended by doubling (or
+/// halving) from the grid's last amplitude, the default grid's spacing, until it passes the
+/// reach. `grid_started` is called with each grid before it runs, `progress` per point run.
+pub fn cover(
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+    grid: &Grid,
+    seeds: &[u64],
+    served: &[Served],
+    grid_started: &dyn Fn(&Grid),
+    progress: &(dyn Fn() + Sync),
+) -> Result<Covered, Error> {
+    let mut amps = grid.amplitudes_m.clone();
+    let mut grids_m = Vec::new();
+    for _ in 0..MAX_ROUNDS {
+        grids_m.push(amps.clone());
+        let g = Grid::new(grid.frequencies_hz.clone(), amps.clone(), grid.cycles)?;
+        grid_started(&g);
+        let cal = calibrate(loaded, valid, &g, seeds, progress)?;
+        let pid = pid_of(&cal)?;
+        let mut coverage = Vec::with_capacity(served.len());
+        // The amplitudes the grid must reach: (lowest, highest).
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+        for s in served {
+            let (kind, sigma, below, above) = predict(&pid, &cal, s)?;
+            coverage.push(Coverage {
+                label: s.label().to_string(),
+                sigma_xd_m: sigma,
+                weight_below_grid: below,
+                weight_above_grid: above,
+            });
+            if below + above > ABOVE_GRID_LIMIT {
+                // Half the limit beyond each end the prediction reaches past.
+                if below > 0.5 * ABOVE_GRID_LIMIT || kind == Stroke::Harmonic && below > 0.0 {
+                    lo = lo.min(reach_below(kind, sigma, 0.5 * ABOVE_GRID_LIMIT));
+                }
+                if above > 0.5 * ABOVE_GRID_LIMIT || kind == Stroke::Harmonic && above > 0.0 {
+                    hi = hi.max(reach_above(kind, sigma, 0.5 * ABOVE_GRID_LIMIT));
+                }
+            }
+        }
+        let mut next = amps.clone();
+        while next[0] > lo {
+            next.insert(0, round2(0.5 * next[0], false));
+        }
+        while next[next.len() - 1] < hi {
+            let top = next[next.len() - 1];
+            next.push(round2(2.0 * top, true));
+        }
+        if next == amps {
+            return Ok(Covered {
+                calibration: cal,
+                grids_m,
+                coverage,
+            });
+        }
+        amps = next;
+    }
+    Err(Error::Mismatch(format!(
+        "the grid did not cover its predictions in {MAX_ROUNDS} calibrations (amplitudes tried: \
+         {}); the predictions {}",
+        grids_m
+            .iter()
+            .map(|g| format!("{g:?}"))
+            .collect::<Vec<_>>()
+            .join(" → "),
+        served
+            .iter()
+            .map(Served::label)
+            .collect::<Vec<_>>()
+            .join(", ")
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_grid_end_is_rounded_outward_to_two_digits() {
+        let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-12;
+        assert!(close(round2(5.289e-3, true), 5.3e-3));
+        assert!(close(round2(3.31e-4, false), 3.3e-4));
+        assert_eq!(
+            reach_above(Stroke::Harmonic, 1e-3, 0.025),
+            2f64.sqrt() * 1e-3
+        );
+    }
+}
