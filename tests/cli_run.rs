@@ -345,15 +345,34 @@ fn validate_writes_the_report_with_stable_keys() {
     }
     assert!(rows[0]["c_eq_ci95_n_s_per_m"].as_f64().unwrap() > 0.0);
     assert!(v["rolling_friction"]["ratio"].is_number());
-    // The error budget: the scene, dt/2, and the two moduli that are not the scene's 1e8 Pa.
-    let budget = &v["budget"];
+    // The error budget, at the grid's one amplitude (its middle and its largest): the scene,
+    // dt/2, the two moduli that are not the scene's 1e8 Pa, and the restitution (0.5) and the
+    // sliding friction (0.3) ± 0.1.
+    assert_eq!(v["budget"].as_array().unwrap().len(), 1);
+    let budget = &v["budget"][0];
     let variants: Vec<&str> = budget["rows"]
         .as_array()
         .unwrap()
         .iter()
         .map(|r| r["variant"].as_str().unwrap())
         .collect();
-    assert_eq!(variants, ["scene", "dt/2", "E = 1e9 Pa", "E = 1e10 Pa"]);
+    assert_eq!(
+        variants,
+        [
+            "scene",
+            "dt/2",
+            "E = 1e9 Pa",
+            "E = 1e10 Pa",
+            "e = 0.40",
+            "e = 0.60",
+            "μ_s = 0.20",
+            "μ_s = 0.40"
+        ]
+    );
+    for k in ["restitution_c_eq_change", "friction_c_eq_change"] {
+        assert!(budget[k].is_number(), "{k}: {budget}");
+    }
+    assert_eq!(budget["c_eq_curvature_told"].as_array().unwrap().len(), 2);
     assert!(budget["dt_c_eq_change"].is_number());
     assert_eq!(
         budget["steel_c_eq_change"].as_array().unwrap().len(),

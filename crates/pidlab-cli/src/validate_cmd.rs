@@ -52,8 +52,9 @@ pub struct ValidateArgs {
     /// bed) and report each coefficient's mean over the seeds with its interval (N ≥ 2).
     #[arg(long, value_name = "N")]
     seeds: Option<u64>,
-    /// Leave out the systematic-error budget (the coefficients at dt/2 and at E = 1e8, 1e9,
-    /// 1e10 Pa: six to eight more runs, the stiffest the longest).
+    /// Leave out the systematic-error budget (the coefficients at dt/2, at E = 1e8, 1e9 and
+    /// 1e10 Pa, and at the restitution and friction ± 0.1, at the grid's middle and largest
+    /// amplitudes: up to 32 more runs, the stiffest the longest).
     #[arg(long)]
     no_budget: bool,
 }
@@ -136,7 +137,7 @@ pub fn run(a: ValidateArgs) -> Result<()> {
     let budget_runs = if a.no_budget {
         0
     } else {
-        report::budget_runs(&valid.sim)
+        report::budget_runs(&valid.sim, &grid)
     };
     let ensemble_runs = seeds.as_ref().map_or(0, |s| s.len() * grid.len());
     if crate::output::dry_run_stops(format_args!(
@@ -192,8 +193,9 @@ pub fn run(a: ValidateArgs) -> Result<()> {
     if !a.no_budget {
         let bar = crate::output::Progress::new(budget_runs as u64, "error-budget runs");
         report.budget = Some(
-            report::budget(&valid.sim, valid.settle_s, &grid, &|| bar.inc())
-                .context("the error budget (dt/2; E = 1e8, 1e9, 1e10 Pa)")?,
+            report::budget(&valid.sim, valid.settle_s, &grid, &|| bar.inc()).context(
+                "the error budget (dt/2; E = 1e8, 1e9, 1e10 Pa; restitution and friction ± 0.1)",
+            )?,
         );
         bar.finish();
     }

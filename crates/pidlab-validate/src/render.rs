@@ -273,13 +273,18 @@ pub fn markdown(r: &Report) -> String {
             }),
         );
     }
-    if let Some(b) = &r.budget {
+    for (k, b) in r.budget.iter().flatten().enumerate() {
         let _ = writeln!(
             s,
-            "## Systematic-error budget\n\nAt X = {} m and f = {} Hz: the scene as it is, the \
-             time step halved, and the particles' and walls' Young's modulus at 1e8, 1e9 and \
-             1e10 Pa (the step shrinks with a stiffer contact). Changes are against the scene's \
-             row.\n",
+            "## Systematic-error budget{}\n\nAt X = {} m and f = {} Hz: the scene as it is, the \
+             time step halved, the particles' and walls' Young's modulus at 1e8, 1e9 and 1e10 \
+             Pa (the step shrinks with a stiffer contact), and the restitution and the sliding \
+             friction ± 0.1. Changes are against the scene's row.\n",
+            match (k, r.budget.as_ref().map_or(0, Vec::len)) {
+                (_, 1) => " (the grid's middle and largest amplitude)",
+                (0, _) => " (the grid's middle amplitude)",
+                _ => " (the grid's largest amplitude)",
+            },
             b.amplitude_m,
             b.frequencies_hz
                 .iter()

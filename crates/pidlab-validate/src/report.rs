@@ -121,8 +121,9 @@ pub struct Report {
     pub coupled: Vec<CoupledRow>,
     /// The V3 grid over an ensemble of seeds (packings), when asked: the run-to-run scatter.
     pub ensemble: Vec<EnsembleRow>,
-    /// The systematic-error budget (dt, E), when run.
-    pub budget: Option<Budget>,
+    /// The systematic-error budget (dt, E, restitution, friction), when run: at the grid's
+    /// middle amplitude and at its largest (one entry when they are the same).
+    pub budget: Option<Vec<Budget>>,
     /// Wall time. s.
     pub wall_time_s: f64,
 }
@@ -207,12 +208,39 @@ pub const BUDGET_YOUNGS_MODULI_PA: [f64; 3] = [1e8, 1e9, 1e10];
 /// Young's modulus of steel, the material the softened scenes stand for. Pa.
 pub const STEEL_YOUNGS_MODULUS_PA: f64 = 2.0e11;
 
+/// How far the budget moves the restitution and the sliding friction either way: ±0.1, about
+/// the spread of measured values for steel shot on steel (restitution 0.4–0.6 at these impact
+/// speeds, friction 0.2–0.4).
+pub const BUDGET_MATERIAL_STEP: f64 = 0.1;
+
+/// The exponent of the contact time's scaling with the stiffness, t_c ∝ E^(−2/5) (Hertz): the
+/// small parameter the softened coefficients are extrapolated in.
+pub const CONTACT_TIME_EXPONENT: f64 = -0.4;
+
+/// What a budget row changes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BudgetVariant {
+    /// The scene as it is: the reference.
+    Scene,
+    /// The time step halved.
+    HalfStep,
+    /// Another Young's modulus of the particles and walls.
+    YoungsModulus,
+    /// The restitution moved by ±[`BUDGET_MATERIAL_STEP`].
+    Restitution,
+    /// The sliding friction moved by ±[`BUDGET_MATERIAL_STEP`].
+    Friction,
+}
+
 /// One run pair of the error budget: c_eq at the budget's two frequencies, m_eq and k_eq from
 /// their split, under one variant of the time step or the stiffness.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BudgetRow {
-    /// What changed: `scene`, `dt/2` or `E = … Pa`.
+    /// What changed: `scene`, `dt/2`, `E = … Pa`, `e = …` or `μ_s = …`.
     pub variant: String,
+    /// Its kind.
+    pub kind: BudgetVariant,
     /// Time step. s.
     pub dt_s: f64,
     /// Young's modulus of the particles and walls. Pa.
@@ -232,17 +260,18 @@ pub struct BudgetRow {
     pub stopped: Option<String>,
 }
 
-/// The systematic-error budget: how far the V3 coefficients move when the time step is halved
-/// and when the particles' stiffness spans 1e8–1e10 Pa, at one amplitude (the grid's middle one)
-/// and the grid's lowest and highest frequencies; and the softened result's distance from steel,
-/// extrapolated linearly in log E from the three moduli.
+/// The systematic-error budget at one amplitude: how far the V3 coefficients move when the
+/// time step is halved, when the particles' stiffness spans 1e8–1e10 Pa, and when the
+/// restitution and the sliding friction move by ±0.1, at the grid's lowest and highest
+/// frequencies; and the softened result's distance from steel, extrapolated on
+/// y = y∞ + b E^(−2/5) (the contact time's scaling) through the moduli that ran.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Budget {
     /// Drive amplitude. m.
     pub amplitude_m: f64,
     /// Drive frequencies. Hz.
     pub frequencies_hz: Vec<f64>,
-    /// The scene, dt/2 and the three moduli.
+    /// The scene, dt/2, the moduli, the restitutions and the frictions.
     pub rows: Vec<BudgetRow>,
     /// Largest |Δc_eq|/c_eq from halving dt.
     pub dt_c_eq_change: f64,
@@ -252,11 +281,29 @@ pub struct Budget {
     pub youngs_c_eq_spread: f64,
     /// Largest |Δm_eq|/m_eq between any two of the three moduli.
     pub youngs_m_eq_spread: f64,
-    /// c_eq at steel, extrapolated in log E, over the scene's − 1: one per frequency.
+    /// Largest |Δc_eq|/c_eq from the restitution ± 0.1.
+    pub restitution_c_eq_change: f64,
+    /// Largest |Δm_eq|/m_eq from the restitution ± 0.1.
+    pub restitution_m_eq_change: f64,
+    /// Largest |Δc_eq|/c_eq from the sliding friction ± 0.1.
+    pub friction_c_eq_change: f64,
+    /// Largest |Δm_eq|/m_eq from the sliding friction ± 0.1.
+    pub friction_m_eq_change: f64,
+    /// c_eq at steel on y = y∞ + b E^(−2/5), over the scene's − 1: one per frequency.
     pub steel_c_eq_change: Vec<f64>,
-    /// m_eq at steel, extrapolated in log E, over the scene's − 1.
+    /// m_eq at steel on the same fit, over the scene's − 1.
     pub steel_m_eq_change: f64,
-    /// The budget in one sentence, for the report.
+    /// c_eq at steel on a straight line in log E (the budget's former extrapolation), over the
+    /// scene's − 1: how much the extrapolation's form alone moves it.
+    pub steel_c_eq_change_log_e: Vec<f64>,
+    /// Largest |residual| of the E^(−2/5) fit of c_eq over the moduli, per frequency, over the
+    /// scene's c_eq (NaN with fewer than three moduli: two points leave none).
+    pub c_eq_fit_residual: Vec<f64>,
+    /// Per frequency: whether the three moduli tell curvature in E^(−2/5) (the fit's residual
+    /// exceeds the points' cycle intervals combined). `false`: the straight form is assumed,
+    /// not shown.
+    pub c_eq_curvature_told: Vec<bool>,
+    /// The budget in words, for the report.
     pub statement: String,
 }
 
@@ -278,33 +325,64 @@ fn with_youngs_modulus(base: &pidlab_dem::SimConfig, dt0: f64, e: f64) -> pidlab
     cfg
 }
 
-/// Least-squares line y = a + b log10(E) through the points, evaluated at `at`.
-fn log_line(points: &[(f64, f64)], at: f64) -> f64 {
+/// Least-squares line y = a + b x through (x, y), evaluated at `at`, with the largest
+/// |residual| at the points.
+fn line_fit(points: &[(f64, f64)], at: f64) -> (f64, f64) {
     let n = points.len() as f64;
-    let xs: Vec<f64> = points.iter().map(|p| p.0.log10()).collect();
-    let mx = xs.iter().sum::<f64>() / n;
+    let mx = points.iter().map(|p| p.0).sum::<f64>() / n;
     let my = points.iter().map(|p| p.1).sum::<f64>() / n;
-    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
-    let sxy: f64 = xs
-        .iter()
-        .zip(points)
-        .map(|(x, p)| (x - mx) * (p.1 - my))
-        .sum();
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-    my + b * (at.log10() - mx)
+    let residual = points
+        .iter()
+        .map(|p| (p.1 - my - b * (p.0 - mx)).abs())
+        .fold(0.0, f64::max);
+    (my + b * (at - mx), residual)
 }
 
-/// The error budget ([`Budget`]) of the grid's coefficients on `base`.
+/// y = y∞ + b E^(−2/5) fitted to (E, y) and evaluated at `at_pa`, with the fit's largest
+/// |residual|.
+fn contact_time_fit(points: &[(f64, f64)], at_pa: f64) -> (f64, f64) {
+    let x: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| (p.0.powf(CONTACT_TIME_EXPONENT), p.1))
+        .collect();
+    line_fit(&x, at_pa.powf(CONTACT_TIME_EXPONENT))
+}
+
+/// A straight line in log10 E through (E, y), evaluated at `at_pa` (for comparison).
+fn log_e_fit(points: &[(f64, f64)], at_pa: f64) -> f64 {
+    let x: Vec<(f64, f64)> = points.iter().map(|p| (p.0.log10(), p.1)).collect();
+    line_fit(&x, at_pa.log10()).0
+}
+
+/// The error budget ([`Budget`]) of the grid's coefficients on `base`: at the grid's middle
+/// amplitude and at its largest (where the contacts are hardest), one budget when they are
+/// the same.
 pub fn budget(
     base: &pidlab_dem::SimConfig,
     settle_s: f64,
     grid: &Grid,
     progress: &(dyn Fn() + Sync),
-) -> Result<Budget, Error> {
-    budget_with(base, grid, &|cfg, freqs, amplitude| {
-        runs::coefficients(cfg, settle_s, freqs, &[amplitude], grid.cycles, progress)
-            .map(|(rows, _)| rows)
-    })
+) -> Result<Vec<Budget>, Error> {
+    budget_amplitudes(grid)
+        .into_iter()
+        .map(|x| {
+            budget_with(base, grid, x, &|cfg, freqs, amplitude| {
+                runs::coefficients(cfg, settle_s, freqs, &[amplitude], grid.cycles, progress)
+                    .map(|(rows, _)| rows)
+            })
+        })
+        .collect()
+}
+
+/// The amplitudes the budget is run at: the grid's middle one and its largest.
+fn budget_amplitudes(grid: &Grid) -> Vec<f64> {
+    let a = &grid.amplitudes_m;
+    let mut v = vec![a[a.len() / 2], a[a.len() - 1]];
+    v.dedup();
+    v
 }
 
 /// One variant's V3 rows at the budget's frequencies and amplitude.
@@ -315,9 +393,9 @@ type VariantRun<'a> =
 fn budget_with(
     base: &pidlab_dem::SimConfig,
     grid: &Grid,
+    amplitude: f64,
     run: &VariantRun<'_>,
 ) -> Result<Budget, Error> {
-    let amplitude = grid.amplitudes_m[grid.amplitudes_m.len() / 2];
     let freqs = vec![
         grid.frequencies_hz[0],
         grid.frequencies_hz[grid.frequencies_hz.len() - 1],
@@ -331,20 +409,43 @@ fn budget_with(
         .species
         .first()
         .map_or(f64::NAN, |s| s.material.youngs_modulus_pa);
-    let mut variants = vec![("scene".to_string(), scene_cfg.clone())];
+    let mut variants = vec![("scene".to_string(), BudgetVariant::Scene, scene_cfg.clone())];
     let mut half = scene_cfg.clone();
     half.solver.time_step = pidlab_dem::TimeStep::Fixed { dt_s: 0.5 * dt0 };
-    variants.push(("dt/2".to_string(), half));
+    variants.push(("dt/2".to_string(), BudgetVariant::HalfStep, half));
     for e in BUDGET_YOUNGS_MODULI_PA {
         if (e / e0 - 1.0).abs() > 1e-9 {
             variants.push((
                 format!("E = {e:.0e} Pa"),
+                BudgetVariant::YoungsModulus,
                 with_youngs_modulus(&scene_cfg, dt0, e),
             ));
         }
     }
+    // The restitution within (0, 1] and the friction ≥ 0: a step that would leave the range is
+    // not run.
+    let (rest, mu) = (
+        scene_cfg.contact.restitution,
+        scene_cfg.contact.sliding_friction,
+    );
+    for d in [-BUDGET_MATERIAL_STEP, BUDGET_MATERIAL_STEP] {
+        let r = rest + d;
+        if r > 0.0 && r <= 1.0 {
+            let mut c = scene_cfg.clone();
+            c.contact.restitution = r;
+            variants.push((format!("e = {r:.2}"), BudgetVariant::Restitution, c));
+        }
+    }
+    for d in [-BUDGET_MATERIAL_STEP, BUDGET_MATERIAL_STEP] {
+        let m = mu + d;
+        if m >= 0.0 {
+            let mut c = scene_cfg.clone();
+            c.contact.sliding_friction = m;
+            variants.push((format!("μ_s = {m:.2}"), BudgetVariant::Friction, c));
+        }
+    }
     let mut rows: Vec<BudgetRow> = Vec::with_capacity(variants.len());
-    for (name, cfg) in variants {
+    for (name, kind, cfg) in variants {
         let dt = match cfg.solver.time_step {
             pidlab_dem::TimeStep::Fixed { dt_s } => dt_s,
             pidlab_dem::TimeStep::Auto { .. } => dt0,
@@ -364,6 +465,7 @@ fn budget_with(
             }) if !rows.is_empty() => {
                 rows.push(BudgetRow {
                     variant: name,
+                    kind,
                     dt_s: dt,
                     youngs_modulus_pa,
                     c_eq_n_s_per_m: Vec::new(),
@@ -382,6 +484,7 @@ fn budget_with(
         };
         rows.push(BudgetRow {
             variant: name,
+            kind,
             dt_s: dt,
             youngs_modulus_pa,
             c_eq_n_s_per_m: r
@@ -421,7 +524,7 @@ fn budget_with(
         .iter()
         .filter_map(|&e| {
             rows.iter().find(|r| {
-                r.variant != "dt/2"
+                matches!(r.kind, BudgetVariant::Scene | BudgetVariant::YoungsModulus)
                     && r.stopped.is_none()
                     && (r.youngs_modulus_pa / e - 1.0).abs() < 1e-9
             })
@@ -441,18 +544,56 @@ fn budget_with(
         .fold(0.0, f64::max);
     let youngs_m_eq_spread = spread(&|r| r.m_eq_kg, m0);
     // Extrapolated only through at least two moduli.
-    let line = |g: &dyn Fn(&BudgetRow) -> f64| {
-        let pts: Vec<(f64, f64)> = at_e.iter().map(|r| (r.youngs_modulus_pa, g(r))).collect();
+    let points = |g: &dyn Fn(&BudgetRow) -> f64| -> Vec<(f64, f64)> {
+        at_e.iter().map(|r| (r.youngs_modulus_pa, g(r))).collect()
+    };
+    let fit = |g: &dyn Fn(&BudgetRow) -> f64| {
+        let pts = points(g);
         if pts.len() >= 2 {
-            log_line(&pts, STEEL_YOUNGS_MODULUS_PA)
+            let (at, residual) = contact_time_fit(&pts, STEEL_YOUNGS_MODULUS_PA);
+            (at, if pts.len() >= 3 { residual } else { f64::NAN })
         } else {
-            f64::NAN
+            (f64::NAN, f64::NAN)
         }
     };
-    let steel_c_eq_change: Vec<f64> = (0..freqs.len())
-        .map(|i| line(&|r| r.c_eq_n_s_per_m[i].value) / c0[i] - 1.0)
+    let c_fits: Vec<(f64, f64)> = (0..freqs.len())
+        .map(|i| fit(&|r| r.c_eq_n_s_per_m[i].value))
         .collect();
-    let steel_m_eq_change = line(&|r| r.m_eq_kg) / m0 - 1.0;
+    let steel_c_eq_change: Vec<f64> = c_fits.iter().zip(&c0).map(|(f, c)| f.0 / c - 1.0).collect();
+    let c_eq_fit_residual: Vec<f64> = c_fits.iter().zip(&c0).map(|(f, c)| f.1 / c).collect();
+    // Curvature is told when the straight form's residual exceeds what the points' own
+    // intervals allow (their largest half-width, combined over the three).
+    let c_eq_curvature_told: Vec<bool> = (0..freqs.len())
+        .map(|i| {
+            let ci = at_e
+                .iter()
+                .map(|r| r.c_eq_n_s_per_m[i].ci95)
+                .fold(0.0_f64, |m, c| m.hypot(c));
+            c_fits[i].1 > ci
+        })
+        .collect();
+    let steel_m_eq_change = fit(&|r| r.m_eq_kg).0 / m0 - 1.0;
+    let steel_c_eq_change_log_e: Vec<f64> = (0..freqs.len())
+        .map(|i| {
+            let pts = points(&|r| r.c_eq_n_s_per_m[i].value);
+            if pts.len() >= 2 {
+                log_e_fit(&pts, STEEL_YOUNGS_MODULUS_PA) / c0[i] - 1.0
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    // The material's share: the largest change over the two steps of each.
+    let most = |kind: BudgetVariant, g: &dyn Fn(&BudgetRow) -> f64| {
+        rows.iter()
+            .filter(|r| r.kind == kind && r.stopped.is_none())
+            .map(g)
+            .fold(f64::NAN, f64::max)
+    };
+    let restitution_c_eq_change = most(BudgetVariant::Restitution, &|r| r.c_eq_change);
+    let restitution_m_eq_change = most(BudgetVariant::Restitution, &|r| r.m_eq_change.abs());
+    let friction_c_eq_change = most(BudgetVariant::Friction, &|r| r.c_eq_change);
+    let friction_m_eq_change = most(BudgetVariant::Friction, &|r| r.m_eq_change.abs());
     let dt_row = &rows[1];
     // Whether a change is resolved: beyond the two runs' cycle intervals combined (NaN
     // intervals count as unresolved).
@@ -495,24 +636,58 @@ fn budget_with(
         )
     };
     let e_part = if at_e.len() >= 2 {
-        let steel = steel_c_eq_change
-            .iter()
-            .zip(&freqs)
-            .map(|(c, f)| format!("{:+.0} % at {f} Hz", 100.0 * c))
-            .collect::<Vec<_>>()
-            .join(", ");
+        let pct = |v: &[f64]| {
+            v.iter()
+                .zip(&freqs)
+                .map(|(c, f)| format!("{:+.0} % at {f} Hz", 100.0 * c))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        // Where steel lies beyond the last modulus, in the fit's variable.
+        let x = |e: f64| e.powf(CONTACT_TIME_EXPONENT);
+        let (lo, hi) = (x(BUDGET_YOUNGS_MODULI_PA[2]), x(BUDGET_YOUNGS_MODULI_PA[0]));
+        let beyond = (lo - x(STEEL_YOUNGS_MODULUS_PA)) / (hi - lo);
+        let curvature = if at_e.len() < 3 {
+            "two moduli fix the line and leave no residual, so they cannot tell curvature"
+                .to_string()
+        } else if c_eq_curvature_told.iter().any(|&t| t) {
+            format!(
+                "the three moduli do tell curvature in E^(−2/5) at {} (the line's residual \
+                 exceeds their intervals), so the straight extrapolation is not to be trusted \
+                 there",
+                freqs
+                    .iter()
+                    .zip(&c_eq_curvature_told)
+                    .filter(|p| *p.1)
+                    .map(|p| format!("{} Hz", p.0))
+                    .collect::<Vec<_>>()
+                    .join(" and ")
+            )
+        } else {
+            format!(
+                "the line's residual ({} of c_eq) lies within the points' intervals: three \
+                 moduli cannot tell curvature, so the straight form is assumed, not shown",
+                c_eq_fit_residual
+                    .iter()
+                    .map(|r| format!("{:.1} %", 100.0 * r))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        };
         format!(
             "over the {} moduli that ran (of 1e8, 1e9, 1e10 Pa) c_eq spans up to {:.1} % and \
-             m_eq {:.1} % of the scene's values; extrapolated linearly in log E to steel ({:.0e} \
-             Pa, {:.1} decades beyond the last run), c_eq would differ from the scene's by {} \
-             and m_eq by {:+.0} % (an extrapolation, not a run)",
+             m_eq {:.1} % of the scene's values; on y = y∞ + b E^(−2/5) (the contact time's \
+             scaling; steel at {:.0e} Pa lies {:.0} % of the moduli's span beyond 1e10 Pa in \
+             E^(−2/5)) c_eq at steel would differ from the scene's by {} and m_eq by {:+.0} % \
+             (an extrapolation, not a run; a straight line in log E gives {}); {curvature}",
             at_e.len(),
             100.0 * youngs_c_eq_spread,
             100.0 * youngs_m_eq_spread,
             STEEL_YOUNGS_MODULUS_PA,
-            (STEEL_YOUNGS_MODULUS_PA / 1e10).log10(),
-            steel,
+            100.0 * beyond,
+            pct(&steel_c_eq_change),
             100.0 * steel_m_eq_change,
+            pct(&steel_c_eq_change_log_e),
         )
     } else {
         format!(
@@ -521,12 +696,37 @@ fn budget_with(
             at_e.len()
         )
     };
+    let material_part = |kind: BudgetVariant, what: &str, c: f64, m: f64| {
+        if c.is_nan() {
+            format!(" The {what} was not varied (its steps left the allowed range or stopped).")
+        } else {
+            let n = rows.iter().filter(|r| r.kind == kind).count();
+            format!(
+                " The {what} ± {BUDGET_MATERIAL_STEP} ({n} run{}) moves c_eq by up to {:.1} % and \
+                 m_eq by {:.1} %.",
+                if n == 1 { "" } else { "s" },
+                100.0 * c,
+                100.0 * m
+            )
+        }
+    };
+    let material = material_part(
+        BudgetVariant::Restitution,
+        "restitution",
+        restitution_c_eq_change,
+        restitution_m_eq_change,
+    ) + &material_part(
+        BudgetVariant::Friction,
+        "sliding friction",
+        friction_c_eq_change,
+        friction_m_eq_change,
+    );
     let stopped_part = if stopped.is_empty() {
         String::new()
     } else {
         format!(" Stopped, and left out: {}.", stopped.join("; "))
     };
-    let statement = format!("{dt_part}; {e_part}. {resolution}{stopped_part}");
+    let statement = format!("{dt_part}; {e_part}.{material} {resolution}{stopped_part}");
     Ok(Budget {
         amplitude_m: amplitude,
         frequencies_hz: freqs,
@@ -534,24 +734,38 @@ fn budget_with(
         dt_m_eq_change: dt_row.m_eq_change.abs(),
         youngs_c_eq_spread,
         youngs_m_eq_spread,
+        restitution_c_eq_change,
+        restitution_m_eq_change,
+        friction_c_eq_change,
+        friction_m_eq_change,
         steel_c_eq_change,
         steel_m_eq_change,
+        steel_c_eq_change_log_e,
+        c_eq_fit_residual,
+        c_eq_curvature_told,
         statement,
         rows,
     })
 }
 
-/// The runs [`budget`] makes (for a progress bar): two frequencies for the scene, dt/2 and each
-/// modulus that is not the scene's.
-pub fn budget_runs(base: &pidlab_dem::SimConfig) -> usize {
+/// The runs [`budget`] makes (for a progress bar): per amplitude, two frequencies for the
+/// scene, dt/2, each modulus that is not the scene's, and each restitution and friction step
+/// inside its range.
+pub fn budget_runs(base: &pidlab_dem::SimConfig, grid: &Grid) -> usize {
     let e0 = base
         .species
         .first()
         .map_or(f64::NAN, |s| s.material.youngs_modulus_pa);
-    2 * (2 + BUDGET_YOUNGS_MODULI_PA
+    let moduli = BUDGET_YOUNGS_MODULI_PA
         .iter()
         .filter(|&&e| (e / e0 - 1.0).abs() > 1e-9)
-        .count())
+        .count();
+    let (r, m) = (base.contact.restitution, base.contact.sliding_friction);
+    let material = [-BUDGET_MATERIAL_STEP, BUDGET_MATERIAL_STEP]
+        .iter()
+        .map(|d| usize::from(r + d > 0.0 && r + d <= 1.0) + usize::from(m + d >= 0.0))
+        .sum::<usize>();
+    budget_amplitudes(grid).len() * 2 * (2 + moduli + material)
 }
 
 /// What a validation produced besides the report: the loops and the V4 time histories.
@@ -692,6 +906,27 @@ mod tests {
         }
     }
 
+    /// A stand-in V3 run whose c_eq is `c(E)` plus 500 N s/m per unit of restitution and 200
+    /// per unit of friction away from the scene's, m_eq 600 kg.
+    fn stand_in<'a>(
+        base: &'a pidlab_dem::SimConfig,
+        c: &'a dyn Fn(f64) -> f64,
+    ) -> impl Fn(&pidlab_dem::SimConfig, &[f64], f64) -> Result<Vec<CoefficientRow>, runs::Error> + 'a
+    {
+        move |cfg, freqs, x| {
+            let e = cfg.species[0].material.youngs_modulus_pa;
+            let de = cfg.contact.restitution - base.contact.restitution;
+            let dm = cfg.contact.sliding_friction - base.contact.sliding_friction;
+            Ok(freqs
+                .iter()
+                .map(|f| CoefficientRow {
+                    c_eq_n_s_per_m: c(e) + 500.0 * de + 200.0 * dm,
+                    ..row(*f, x, e)
+                })
+                .collect())
+        }
+    }
+
     #[test]
     fn a_budget_variant_the_guard_stops_is_marked_and_the_rest_stands() {
         // Issue 19: one variant tripping the overlap guard threw the whole validation away.
@@ -713,8 +948,18 @@ mod tests {
             }
             Ok(freqs.iter().map(|f| row(*f, x, e)).collect())
         };
-        let b = budget_with(&base, &grid, &run).unwrap();
-        assert_eq!(b.rows.len(), 4, "scene, dt/2, 1e9, 1e10");
+        let b = budget_with(&base, &grid, 4e-4, &run).unwrap();
+        let moduli: Vec<&BudgetRow> = b
+            .rows
+            .iter()
+            .filter(|r| {
+                matches!(
+                    r.kind,
+                    BudgetVariant::Scene | BudgetVariant::HalfStep | BudgetVariant::YoungsModulus
+                )
+            })
+            .collect();
+        assert_eq!(moduli.len(), 4, "scene, dt/2, 1e9, 1e10");
         let stopped: Vec<&BudgetRow> = b.rows.iter().filter(|r| r.stopped.is_some()).collect();
         assert_eq!(stopped.len(), 1);
         let why = stopped[0].stopped.as_deref().unwrap();
@@ -731,21 +976,72 @@ mod tests {
         );
         assert!(b.statement.contains("Stopped, and left out") && b.statement.contains("2 moduli"));
         // The spread and the steel extrapolation come from the two moduli that ran: c moves
-        // by 100 N s/m from 1e8 to 1e9 Pa (10 %), and linearly in log E to 2e11 Pa (+33 %).
+        // by 100 N s/m from 1e8 to 1e9 Pa (10 %); on the line in E^(−2/5) through them to
+        // 2e11 Pa, and (for comparison) on the line in log E (+33 %). Two points leave no
+        // residual, so no curvature can be told.
         assert!(
             (b.youngs_c_eq_spread - 0.1).abs() < 1e-12,
             "{}",
             b.youngs_c_eq_spread
         );
-        let steel = 100.0 * (STEEL_YOUNGS_MODULUS_PA / 1e8).log10() / 1000.0;
-        assert!((b.steel_c_eq_change[0] - steel).abs() < 1e-12);
-        // The same budget with every variant running has no stopped row.
-        let all = |cfg: &pidlab_dem::SimConfig, freqs: &[f64], x: f64| {
-            let e = cfg.species[0].material.youngs_modulus_pa;
-            Ok(freqs.iter().map(|f| row(*f, x, e)).collect())
-        };
-        let b = budget_with(&base, &grid, &all).unwrap();
-        assert!(b.rows.iter().all(|r| r.stopped.is_none()));
+        let x = |e: f64| e.powf(-0.4);
+        let steel = 100.0 * (x(STEEL_YOUNGS_MODULUS_PA) - x(1e8)) / (x(1e9) - x(1e8)) / 1000.0;
+        assert!((b.steel_c_eq_change[0] - steel).abs() < 1e-12, "{b:?}");
+        let log_e = 100.0 * (STEEL_YOUNGS_MODULUS_PA / 1e8).log10() / 1000.0;
+        assert!((b.steel_c_eq_change_log_e[0] - log_e).abs() < 1e-12);
+        assert!(b.c_eq_fit_residual[0].is_nan() && !b.c_eq_curvature_told[0]);
+        assert!(
+            b.statement.contains("cannot tell curvature"),
+            "{}",
+            b.statement
+        );
+    }
+
+    #[test]
+    fn the_budget_extrapolates_in_the_contact_time_and_says_when_it_sees_curvature() {
+        let base = pidlab_dem::bench_scene::annulus_riggle(50, pidlab_dem::Threads::Fixed(1));
+        let grid = Grid::new(vec![2.0, 4.0], vec![4e-4, 8e-4, 1.6e-3], 2).unwrap();
+        // The budget runs at the middle and the largest amplitude.
+        assert_eq!(budget_amplitudes(&grid), vec![8e-4, 1.6e-3]);
+        // Exactly c = 900 + b E^(−2/5): the fit recovers steel's value to round-off and leaves
+        // no residual, so three moduli cannot tell curvature (and say so).
+        let exact = |e: f64| 900.0 + 2.0e5 * e.powf(-0.4);
+        let b = budget_with(&base, &grid, 8e-4, &stand_in(&base, &exact)).unwrap();
+        let c_scene = exact(1e8);
+        assert!(
+            (b.steel_c_eq_change[1] - (exact(STEEL_YOUNGS_MODULUS_PA) / c_scene - 1.0)).abs()
+                < 1e-9,
+            "{b:?}"
+        );
+        assert!(b.c_eq_fit_residual[0] < 1e-12 && !b.c_eq_curvature_told[0]);
+        assert!(
+            b.statement.contains("three moduli cannot tell curvature"),
+            "{}",
+            b.statement
+        );
+        // c linear in log E is curved in E^(−2/5): its residual (tens of N s/m) exceeds the
+        // points' intervals (1 N s/m each), and the budget says the extrapolation is not to be
+        // trusted. It can tell.
+        let log = |e: f64| 1000.0 + 100.0 * (e / 1e8).log10();
+        let b = budget_with(&base, &grid, 8e-4, &stand_in(&base, &log)).unwrap();
+        assert!(b.c_eq_curvature_told.iter().all(|&t| t), "{b:?}");
+        assert!(b.statement.contains("do tell curvature"), "{}", b.statement);
         assert!((b.youngs_c_eq_spread - 0.2).abs() < 1e-12);
+        // Restitution and friction ± 0.1: 500 and 200 N s/m per unit on c = 1000, i.e. 5 % and
+        // 2 %, each over its two steps (both inside their ranges on this scene).
+        let kinds = |k: BudgetVariant| b.rows.iter().filter(|r| r.kind == k).count();
+        assert_eq!(kinds(BudgetVariant::Restitution), 2);
+        assert_eq!(kinds(BudgetVariant::Friction), 2);
+        assert!((b.restitution_c_eq_change - 0.05).abs() < 1e-9, "{b:?}");
+        assert!((b.friction_c_eq_change - 0.02).abs() < 1e-9, "{b:?}");
+        assert!(
+            b.statement
+                .contains("restitution ± 0.1 (2 runs) moves c_eq by up to 5.0 %")
+        );
+        assert_eq!(
+            budget_runs(&base, &grid),
+            2 * 2 * (b.rows.len()),
+            "two amplitudes × two frequencies × every variant"
+        );
     }
 }
