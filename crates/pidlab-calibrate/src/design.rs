@@ -9,7 +9,7 @@
 //! interact, an assumption otherwise, which the confirming DEM run tests).
 
 use crate::calibration::{Calibration, Coefficients, Error, GridPolicy, Particles};
-use crate::linearise::{Pid, StochasticSolution, pid_of, stochastic};
+use crate::linearise::{Pid, Prediction, StochasticSolution, pid_of, stochastic};
 use pidlab_model::history::GroundSpectrum;
 use pidlab_validate::identify::{Estimate, mean_ci95};
 use serde::Serialize;

@@ -122,24 +122,6 @@ pub struct HarmonicSolution {
     pub iterations: usize,
 }
 
-impl HarmonicSolution {
-    /// `Ok` when the stroke amplitude lies inside (or below) the calibrated amplitudes, or
-    /// `policy` takes it anyway; [`Error::AboveGrid`] otherwise (naming `what`).
-    pub fn within_grid(
-        &self,
-        what: &str,
-        particles: &dyn Particles,
-        policy: GridPolicy,
-    ) -> Result<(), Error> {
-        self.coefficients.within_grid(
-            what,
-            policy,
-            particles.amplitude_range_m().1,
-            self.stroke_amplitude_m,
-        )
-    }
-}
-
 /// Harmonic equivalent linearisation of the SDOF-PID under a_g = A sin(2πft): starts from the
 /// stroke of the inertance-only device and iterates X_d to the fixed point. With several fixed
 /// points (a jump) this finds the one reached from that start.
@@ -253,25 +235,6 @@ pub struct StochasticSolution {
     pub gamma_u: f64,
     /// Iterations to the fixed point.
     pub iterations: usize,
-}
-
-impl StochasticSolution {
-    /// `Ok` when no more than [`crate::calibration::ABOVE_GRID_LIMIT`] of the stroke's
-    /// Rayleigh weight lies above the calibrated amplitudes, or `policy` takes it anyway;
-    /// [`Error::AboveGrid`] otherwise, with the amplitude the grid would need.
-    pub fn within_grid(
-        &self,
-        what: &str,
-        particles: &dyn Particles,
-        policy: GridPolicy,
-    ) -> Result<(), Error> {
-        self.coefficients.within_grid(
-            what,
-            policy,
-            particles.amplitude_range_m().1,
-            rayleigh_top_m(self.sigma_xd_m),
-        )
-    }
 }
 
 /// Statistical equivalent linearisation of the SDOF-PID under a stationary ground spectrum:
@@ -431,6 +394,20 @@ mod tests {
         );
     }
 
+    /// A 10 t, 1 Hz structure with 20 % damping and two PIDs of 200 kg inertance.
+    fn test_pid() -> Pid {
+        Pid {
+            structure: Structure {
+                mass_kg: 1.0e4,
+                stiffness_n_per_m: 1.0e4 * (2.0 * PI).powi(2),
+                damping_ratio: 0.2,
+            },
+            count: 2,
+            inertance_kg: 200.0,
+            series_stiffness_n_per_m: 2.0e4,
+        }
+    }
+
     /// Constant coefficients over the amplitudes [x0, x1] only.
     struct Banded {
         x0: f64,
@@ -498,16 +475,7 @@ mod tests {
         // Steady harmonic stroke X_d sin ωt: the equivalent damper takes π c ω |X_d|² a cycle
         // from each PID. Over 11 whole cycles (10 s at 1.1 Hz) after the transient has died
         // (20 % structure damping, 50 s) the rectangle rule on 1 ms samples gives it to 1e-4.
-        let pid = Pid {
-            structure: Structure {
-                mass_kg: 1.0e4,
-                stiffness_n_per_m: 1.0e4 * (2.0 * PI).powi(2),
-                damping_ratio: 0.2,
-            },
-            count: 2,
-            inertance_kg: 200.0,
-            series_stiffness_n_per_m: 2.0e4,
-        };
+        let pid = test_pid();
         let c = Coefficients {
             c_eq_n_s_per_m: 900.0,
             m_eq_kg: 30.0,
@@ -532,16 +500,7 @@ mod tests {
     fn the_pid_steady_amplitude_is_the_linear_models_steady_state() {
         // Constant coefficients: the complex solve against the time history of pidlab-model's
         // exact integrator after the transient has died out (20 % structure damping, 60 s).
-        let pid = Pid {
-            structure: Structure {
-                mass_kg: 1.0e4,
-                stiffness_n_per_m: 1.0e4 * (2.0 * PI).powi(2),
-                damping_ratio: 0.2,
-            },
-            count: 2,
-            inertance_kg: 200.0,
-            series_stiffness_n_per_m: 2.0e4,
-        };
+        let pid = test_pid();
         let c = Coefficients {
             m_eq_kg: 30.0,
             c_eq_n_s_per_m: 900.0,
@@ -573,6 +532,59 @@ mod tests {
             u.norm()
         );
         assert!((tail("xd") / xd.norm() - 1.0).abs() < 1e-4);
+    }
+}
+
+/// A prediction made with a calibration: its coefficients and how far a grid must reach to
+/// hold it.
+pub trait Prediction {
+    /// The coefficients it settled on (with their shares below and above the grid).
+    fn coefficients(&self) -> &Coefficients;
+    /// The largest amplitude a grid needs for it (harmonic: the stroke amplitude; random:
+    /// [`rayleigh_top_m`] of its σ). m.
+    fn needed_top_m(&self) -> f64;
+    /// `Ok` when no more than [`crate::calibration::ABOVE_GRID_LIMIT`] of its weight lies above
+    /// the calibrated amplitudes, or `policy` takes it anyway; [`Error::AboveGrid`] otherwise,
+    /// naming `what` and the reach.
+    fn within_grid(
+        &self,
+        what: &str,
+        particles: &dyn Particles,
+        policy: GridPolicy,
+    ) -> Result<(), Error> {
+        self.coefficients().within_grid(
+            what,
+            policy,
+            particles.amplitude_range_m().1,
+            self.needed_top_m(),
+        )
+    }
+}
+
+impl Prediction for HarmonicSolution {
+    fn coefficients(&self) -> &Coefficients {
+        &self.coefficients
+    }
+    fn needed_top_m(&self) -> f64 {
+        self.stroke_amplitude_m
+    }
+}
+
+impl Prediction for StochasticSolution {
+    fn coefficients(&self) -> &Coefficients {
+        &self.coefficients
+    }
+    fn needed_top_m(&self) -> f64 {
+        rayleigh_top_m(self.sigma_xd_m)
+    }
+}
+
+impl Prediction for CalibratedHistory {
+    fn coefficients(&self) -> &Coefficients {
+        &self.coefficients
+    }
+    fn needed_top_m(&self) -> f64 {
+        self.needed_top_m
     }
 }
 
@@ -719,23 +731,6 @@ pub struct CalibratedHistory {
     pub needed_top_m: f64,
     /// Iterations.
     pub iterations: usize,
-}
-
-impl CalibratedHistory {
-    /// As [`StochasticSolution::within_grid`], for this record's prediction.
-    pub fn within_grid(
-        &self,
-        what: &str,
-        particles: &dyn Particles,
-        policy: GridPolicy,
-    ) -> Result<(), Error> {
-        self.coefficients.within_grid(
-            what,
-            policy,
-            particles.amplitude_range_m().1,
-            self.needed_top_m,
-        )
-    }
 }
 
 /// [`CalibratedHistory`] of `pid` under the samples `ag` (m/s², every `dt_s`).

@@ -437,6 +437,10 @@ fn check_markdown(
     use pidlab_calibrate::check::{ENERGY_TOLERANCE, Resolution, TOLERANCE};
     use std::fmt::Write as _;
     let pm = pidlab_validate::render::pm;
+    // An estimate as "value ± half-width".
+    let est = |e: pidlab_validate::identify::Estimate, digits: usize| {
+        format!("{}{}", sig(e.value, digits), pm(e.ci95))
+    };
     let pct = |x: f64| format!("{:.0} %", 100.0 * x);
     let mut s = String::new();
     let _ = writeln!(
@@ -511,13 +515,9 @@ fn check_markdown(
                 None => vec![
                     (k + 1).to_string(),
                     r.case.label.clone(),
-                    format!("{}{}", sig(r.u_rms_dem_m.value, 4), pm(r.u_rms_dem_m.ci95)),
+                    est(r.u_rms_dem_m, 4),
                     sig(r.u_rms_calibrated_m, 4),
-                    format!(
-                        "{}{}",
-                        sig(r.calibrated_over_dem.value, 3),
-                        pm(r.calibrated_over_dem.ci95)
-                    ),
+                    est(r.calibrated_over_dem, 3),
                     if r.within_tolerance { "yes" } else { "NO" }.into(),
                     sig(r.sensitivity.no_damping_over_dem, 3),
                     sig(r.sensitivity.half_c_over_dem, 3),
@@ -559,14 +559,10 @@ fn check_markdown(
                 vec![
                     (k + 1).to_string(),
                     r.case.label.clone(),
-                    format!("{}{}", sig(e.dem_j.value, 3), pm(e.dem_j.ci95)),
+                    est(e.dem_j, 3),
                     format!("{:.1} %", 100.0 * e.particle_share_of_input),
                     format!("{}{}", sig(e.calibrated_j, 3), pm(e.calibrated_ci95_j)),
-                    format!(
-                        "{}{}",
-                        sig(e.calibrated_over_dem.value, 3),
-                        pm(e.calibrated_over_dem.ci95)
-                    ),
+                    est(e.calibrated_over_dem, 3),
                     if e.within_tolerance { "yes" } else { "NO" }.into(),
                     sig(e.half_c_over_dem, 3),
                     sig(e.double_c_over_dem, 3),
@@ -606,28 +602,12 @@ fn check_markdown(
                 vec![
                     (k + 1).to_string(),
                     r.case.label.clone(),
-                    format!(
-                        "{}{}",
-                        sig(r.xd_rms_dem_m.value, 4),
-                        pm(r.xd_rms_dem_m.ci95)
-                    ),
+                    est(r.xd_rms_dem_m, 4),
                     sig(r.xd_rms_calibrated_m, 4),
-                    format!(
-                        "{}{}",
-                        sig(r.xd_calibrated_over_dem.value, 3),
-                        pm(r.xd_calibrated_over_dem.ci95)
-                    ),
-                    format!(
-                        "{}{}",
-                        sig(r.xd_peak_dem_m.value, 4),
-                        pm(r.xd_peak_dem_m.ci95)
-                    ),
+                    est(r.xd_calibrated_over_dem, 3),
+                    est(r.xd_peak_dem_m, 4),
                     sig(r.xd_peak_calibrated_m, 4),
-                    format!(
-                        "{}{}",
-                        sig(r.u_peak_dem_m.value, 4),
-                        pm(r.u_peak_dem_m.ci95)
-                    ),
+                    est(r.u_peak_dem_m, 4),
                     sig(r.u_peak_calibrated_m, 4),
                     sig(r.u_peak_paper_m, 4),
                     sig(r.u_peak_uncontrolled_m, 4),

@@ -4,6 +4,7 @@ use crate::args::{ExcitationArgs, ParamArgs, SystemKind, finite};
 use crate::output::{flag_error, print_json, sig, table};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
+use pidlab_calibrate::linearise::Prediction as _;
 use pidlab_model::device::{self, DeviceInput};
 use pidlab_model::map::{self, MapSpec, ThirdAxis};
 use pidlab_model::rms::{self, Method, PsiReading};
