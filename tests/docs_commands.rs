@@ -212,7 +212,9 @@ fn workspace() -> PathBuf {
     )
     .unwrap();
     let mut index = String::from("id,record,file\n");
-    for k in 1..=10 {
+    // As many as the FEMA P695 far-field set's components (44), as tools/fema-p695-records.sh
+    // writes them.
+    for k in 1..=44 {
         let mut text = String::from("t_s,a_m_per_s2\n");
         for i in 0..200 {
             let t = i as f64 * 0.01;

@@ -252,3 +252,168 @@ fn calibrate_cover_extends_the_grid_until_the_prediction_lies_inside() {
     assert!(!d.join("x.json").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A records index of `n` short records (sines of rising frequency, 4 s at 100 Hz) in `dir`.
+fn write_index(dir: &std::path::Path, n: usize) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut index = String::from("id,record,file\n");
+    for k in 1..=n {
+        let mut text = String::from("t_s,a_m_per_s2\n");
+        for i in 0..400 {
+            let t = i as f64 * 0.01;
+            let f = 1.5 + 0.2 * k as f64;
+            text.push_str(&format!(
+                "{t:.2},{:.6e}\n",
+                (2.0 * std::f64::consts::PI * f * t).sin() * (1.0 - t / 4.0)
+            ));
+        }
+        std::fs::write(dir.join(format!("{k:02}-a.csv")), text).unwrap();
+        index.push_str(&format!("{k:02}-a,{k},{k:02}-a.csv\n"));
+    }
+    let p = dir.join("index.csv");
+    std::fs::write(&p, index).unwrap();
+    p
+}
+
+#[test]
+fn design_on_a_record_suite_holds_the_peak_drift_percentile_within_the_limits() {
+    let d = std::env::temp_dir().join(format!("pidlab-i21-suite-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let index = write_index(&d.join("records"), 4);
+    let s = |p: &std::path::Path| p.display().to_string();
+    let cal = d.join("cal.json");
+    // 5 % structural damping: the uncontrolled peak drift is then Sa/ω² of the suite's own
+    // spectrum, which the Sa scaling must reproduce.
+    let sets = [
+        "--set",
+        "particles.count=30",
+        "--set",
+        "particles.settle_s=0.05",
+        "--set",
+        "structure.damping_ratio=0.05",
+    ];
+    let mut a = vec!["calibrate", "scenes/quickstart.toml"];
+    a.extend(sets);
+    let (idx, out) = (s(&index), s(&cal));
+    a.extend([
+        "--frequencies-hz",
+        "1.5,2.5",
+        "--amplitudes-m",
+        "0.0002,0.0005",
+        "--cycles",
+        "2",
+        "--cover",
+        &idx,
+        "--cover-peaks-m-per-s2",
+        "0.01",
+        "--cover-records-count",
+        "4",
+        "--out",
+        &out,
+    ]);
+    let (ok, _, err) = pidlab(&a);
+    assert!(ok, "{err}");
+    let design = |extra: &[&str]| {
+        let mut a = vec!["design", "scenes/quickstart.toml"];
+        a.extend(sets);
+        a.extend(["--calibration", &out, "--suite", &idx, "--suite-count", "4"]);
+        a.extend(extra);
+        pidlab(&a)
+    };
+    // Bad input is refused before any work, naming the flag.
+    let (ok, _, err) = design(&["--suite-pga-m-per-s2", "0.01", "--no-confirm"]);
+    assert!(!ok && err.contains("--target-peak-drift-m"), "{err}");
+    let (ok, _, err) = design(&["--target-peak-drift-m", "1e-3", "--no-confirm"]);
+    assert!(!ok && err.contains("--suite-pga-m-per-s2"), "{err}");
+    let (ok, _, err) = design(&[
+        "--target-peak-drift-m",
+        "1e-3",
+        "--suite-pga-m-per-s2",
+        "0.01",
+        "--percentile",
+        "70",
+    ]);
+    assert!(!ok && err.contains("--percentile = 70"), "{err}");
+    // A target between the scene's device and no device: the least added mass that reaches it
+    // at the 84th percentile, within a stroke limit, confirmed by the DEM on two records.
+    let (ok, out_json, err) = design(&[
+        "--suite-pga-m-per-s2",
+        "0.01",
+        "--target-peak-drift-m",
+        "1e-3",
+        "--stroke-limit-m",
+        "0.01",
+        "--confirm-records",
+        "2",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out_json).unwrap();
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let c = &j["chosen"]["score"];
+    assert_eq!(c["records"].as_array().unwrap().len(), 4);
+    if j["reached"] == true {
+        assert!(f(&c["peak_drift_p84_m"]) <= 1e-3, "{c}");
+    }
+    assert!(f(&c["max_stroke_m"]) <= 0.01, "{c}");
+    // The 84th percentile lies between the median and the largest record's peak.
+    let peaks: Vec<f64> = c["records"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| f(&r["peak_drift_m"]))
+        .collect();
+    let max = peaks.iter().cloned().fold(0.0, f64::max);
+    assert!(f(&c["peak_drift_median_m"]) <= f(&c["peak_drift_p84_m"]));
+    assert!(f(&c["peak_drift_p84_m"]) <= max);
+    // Every record scaled to the asked PGA.
+    for r in j["suite"].as_array().unwrap() {
+        assert!((f(&r["peak_m_per_s2"]) / 0.01 - 1.0).abs() < 1e-12, "{r}");
+    }
+    let cf = j["confirmed"].as_array().unwrap();
+    assert_eq!(cf.len(), 2);
+    for r in cf {
+        assert!(r["dem_error"].is_null(), "{r}");
+        assert!(f(&r["peak_drift_dem_m"]) > 0.0 && f(&r["calibrated_over_dem"]) > 0.0);
+    }
+    // A target no candidate reaches is said to be missed, and the least drift within the
+    // limits is shown: no smaller than the reached design's.
+    let (ok, miss_json, err) = design(&[
+        "--suite-pga-m-per-s2",
+        "0.01",
+        "--target-peak-drift-m",
+        "1e-9",
+        "--stroke-limit-m",
+        "0.01",
+        "--no-confirm",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let m: serde_json::Value = serde_json::from_str(&miss_json).unwrap();
+    assert_eq!(m["reached"], false);
+    assert_eq!(m["within_limits"], true);
+    let least = f(&m["chosen"]["score"]["peak_drift_p84_m"]);
+    assert!(
+        least <= f(&c["peak_drift_p84_m"]) && least > 1e-9,
+        "{least}"
+    );
+    // Scaled on Sa(T1, 5 %): the uncontrolled structure (5 % damped, at T1) peaks at Sa/ω² on
+    // every record, to round-off.
+    let (ok, out_json, err) = design(&[
+        "--suite-sa-m-per-s2",
+        "0.02",
+        "--target-peak-drift-m",
+        "1e-3",
+        "--no-confirm",
+        "--extrapolate",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out_json).unwrap();
+    let w2 = (2.0 * std::f64::consts::PI * 1.9492_f64).powi(2);
+    for r in j["chosen"]["score"]["records"].as_array().unwrap() {
+        let sa = f(&r["uncontrolled_peak_drift_m"]) * w2;
+        assert!((sa / 0.02 - 1.0).abs() < 1e-3, "{r}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

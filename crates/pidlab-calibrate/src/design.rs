@@ -146,6 +146,115 @@ fn inertance_with(scene: &pidlab_scene::Scene, flywheel_mass_kg: f64) -> f64 {
     (2.0 * std::f64::consts::PI / s.damper.screw_lead_m).powi(2) * s.flywheel_inertia_kg_m2()
 }
 
+/// The physical part of a candidate design: what a designer builds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Hardware {
+    /// Flywheel mass of one PID. kg.
+    pub flywheel_mass_kg: f64,
+    /// Series stiffness of one PID. N/m.
+    pub series_stiffness_n_per_m: f64,
+    /// Particles of each species in one PID (the calibrations' order).
+    pub counts: Vec<u32>,
+    /// Particle mass in one PID. kg.
+    pub particle_mass_kg: f64,
+    /// Added mass of all PIDs (flywheels and particles): the cost. kg.
+    pub added_mass_kg: f64,
+    /// Inertance of one PID's flywheel. kg.
+    pub inertance_kg: f64,
+}
+
+/// What the design varies, from the scene's device and the species' calibrations.
+pub struct HardwareSpace<'a> {
+    scene: &'a pidlab_scene::Scene,
+    species: &'a [Calibration],
+    /// The calibrated structure and PIDs of the first species.
+    pub base: Pid,
+    /// The scene's flywheel mass. kg.
+    pub flywheel_mass_kg: f64,
+}
+
+impl<'a> HardwareSpace<'a> {
+    /// The scene's device with the species' calibrations (the first is the scene's own
+    /// particles); refused when the scene gives the flywheel's inertia instead of its mass.
+    pub fn of(scene: &'a pidlab_scene::Scene, species: &'a [Calibration]) -> Result<Self, Error> {
+        let first = species
+            .first()
+            .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
+        if scene.damper.flywheel_inertia_kg_m2.is_some() {
+            return Err(Error::Mismatch(
+                "damper.flywheel_inertia_kg_m2 is given: the design varies \
+                 damper.flywheel_mass_kg, so the scene must give the mass"
+                    .into(),
+            ));
+        }
+        Ok(Self {
+            scene,
+            species,
+            base: pid_of(first)?,
+            flywheel_mass_kg: scene.damper.flywheel_mass_kg,
+        })
+    }
+
+    /// The hardware and the linear SDOF-PID less the particles of one candidate.
+    pub fn at(&self, fly: f64, ks: f64, counts: &[u32]) -> (Hardware, Pid) {
+        let mass_of = |cal: &Calibration| {
+            4.0 / 3.0
+                * std::f64::consts::PI
+                * cal.meta.device.particle_radius_m.powi(3)
+                * cal.meta.device.particle_density_kg_per_m3
+        };
+        let inertance = inertance_with(self.scene, fly);
+        let particle_mass: f64 = self
+            .species
+            .iter()
+            .zip(counts)
+            .map(|(c, &k)| f64::from(k) * mass_of(c))
+            .sum();
+        (
+            Hardware {
+                flywheel_mass_kg: fly,
+                series_stiffness_n_per_m: ks,
+                counts: counts.to_vec(),
+                particle_mass_kg: particle_mass,
+                added_mass_kg: f64::from(self.base.count) * (fly + particle_mass),
+                inertance_kg: inertance,
+            },
+            Pid {
+                structure: self.base.structure,
+                count: self.base.count,
+                inertance_kg: inertance,
+                series_stiffness_n_per_m: ks,
+            },
+        )
+    }
+
+    /// The scene's own particle counts (its particles are the first species).
+    pub fn own_counts(&self) -> Vec<u32> {
+        self.species
+            .iter()
+            .enumerate()
+            .map(|(k, c)| if k == 0 { c.meta.device.particles } else { 0 })
+            .collect()
+    }
+
+    /// Every combination of the space's count multiples over the species.
+    pub fn combos(&self, space: &Space) -> Vec<Vec<u32>> {
+        let mut combos: Vec<Vec<u32>> = vec![vec![]];
+        for cal in self.species {
+            let mut next = Vec::new();
+            for c in &combos {
+                for &m in &space.counts {
+                    let mut v = c.clone();
+                    v.push((m * f64::from(cal.meta.device.particles)).round() as u32);
+                    next.push(v);
+                }
+            }
+            combos = next;
+        }
+        combos
+    }
+}
+
 /// Searches `space` for the design with the least added mass that reaches `target_gamma_u`
 /// under `spectrum`. `species` are the shot sizes' calibrations (the first is the scene's own
 /// particles); all must be of the scene's device. Under `GridPolicy::Refuse` a candidate whose
@@ -160,70 +269,24 @@ pub fn search(
     space: &Space,
     policy: GridPolicy,
 ) -> Result<Design, Error> {
-    let first = species
-        .first()
-        .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
-    let base = pid_of(first)?;
-    if scene.damper.flywheel_inertia_kg_m2.is_some() {
-        return Err(Error::Mismatch(
-            "damper.flywheel_inertia_kg_m2 is given: the design varies damper.flywheel_mass_kg, \
-             so the scene must give the mass"
-                .into(),
-        ));
-    }
-    let mass_of = |cal: &Calibration| {
-        4.0 / 3.0
-            * std::f64::consts::PI
-            * cal.meta.device.particle_radius_m.powi(3)
-            * cal.meta.device.particle_density_kg_per_m3
-    };
-    let m0 = scene.damper.flywheel_mass_kg;
-    let ks0 = base.series_stiffness_n_per_m;
-    let n = f64::from(base.count);
+    let hw = HardwareSpace::of(scene, species)?;
     let eval = |fly: f64, ks: f64, counts: &[u32]| -> Result<Candidate, Error> {
-        let mix = Mixture::of(species, counts);
-        let inertance = inertance_with(scene, fly);
-        let pid = Pid {
-            structure: base.structure,
-            count: base.count,
-            inertance_kg: inertance,
-            series_stiffness_n_per_m: ks,
-        };
-        let predicted = stochastic(&pid, &mix, spectrum)?;
-        let particle_mass: f64 = species
-            .iter()
-            .zip(counts)
-            .map(|(c, &k)| f64::from(k) * mass_of(c))
-            .sum();
+        let (h, pid) = hw.at(fly, ks, counts);
+        let predicted = stochastic(&pid, &Mixture::of(species, counts), spectrum)?;
         Ok(Candidate {
-            flywheel_mass_kg: fly,
-            series_stiffness_n_per_m: ks,
-            counts: counts.to_vec(),
-            particle_mass_kg: particle_mass,
-            added_mass_kg: n * (fly + particle_mass),
-            inertance_kg: inertance,
+            flywheel_mass_kg: h.flywheel_mass_kg,
+            series_stiffness_n_per_m: h.series_stiffness_n_per_m,
+            counts: h.counts,
+            particle_mass_kg: h.particle_mass_kg,
+            added_mass_kg: h.added_mass_kg,
+            inertance_kg: h.inertance_kg,
             predicted,
         })
     };
-    let own: Vec<u32> = species
-        .iter()
-        .enumerate()
-        .map(|(k, c)| if k == 0 { c.meta.device.particles } else { 0 })
-        .collect();
+    let (m0, ks0) = (hw.flywheel_mass_kg, hw.base.series_stiffness_n_per_m);
+    let own = hw.own_counts();
     let baseline = eval(m0, ks0, &own)?;
-    // Every combination of the count multiples over the species.
-    let mut combos: Vec<Vec<u32>> = vec![vec![]];
-    for cal in species {
-        let mut next = Vec::new();
-        for c in &combos {
-            for &m in &space.counts {
-                let mut v = c.clone();
-                v.push((m * f64::from(cal.meta.device.particles)).round() as u32);
-                next.push(v);
-            }
-        }
-        combos = next;
-    }
+    let combos = hw.combos(space);
     let mut best_feasible: Option<Candidate> = None;
     let mut best_any: Option<Candidate> = None;
     let (mut evaluated, mut left_outside_grid) = (0, 0);
@@ -291,16 +354,28 @@ pub fn search(
 /// mass, the series stiffness, the first species' count and one `[[particles.species]]` per
 /// further calibrated shot size with a count.
 pub fn scene_keys(c: &Candidate, species: &[Calibration]) -> (Vec<String>, String) {
+    hardware_keys(
+        c.flywheel_mass_kg,
+        c.series_stiffness_n_per_m,
+        &c.counts,
+        species,
+    )
+}
+
+/// [`scene_keys`] of a flywheel mass (kg), a series stiffness (N/m) and the species' counts.
+pub fn hardware_keys(
+    flywheel_mass_kg: f64,
+    series_stiffness_n_per_m: f64,
+    counts: &[u32],
+    species: &[Calibration],
+) -> (Vec<String>, String) {
     let sets = vec![
-        format!("damper.flywheel_mass_kg={:e}", c.flywheel_mass_kg),
-        format!(
-            "damper.series_stiffness_n_per_m={:e}",
-            c.series_stiffness_n_per_m
-        ),
-        format!("particles.count={}", c.counts.first().copied().unwrap_or(0)),
+        format!("damper.flywheel_mass_kg={flywheel_mass_kg:e}"),
+        format!("damper.series_stiffness_n_per_m={series_stiffness_n_per_m:e}"),
+        format!("particles.count={}", counts.first().copied().unwrap_or(0)),
     ];
     let mut extra = String::new();
-    for (cal, &k) in species.iter().zip(&c.counts).skip(1) {
+    for (cal, &k) in species.iter().zip(counts).skip(1) {
         if k > 0 {
             extra.push_str(&format!(
                 "\n[[particles.species]]\ncount = {k}\nradius_m = {:e}\ndensity_kg_per_m3 = {:e}\n",

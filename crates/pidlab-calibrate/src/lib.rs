@@ -8,6 +8,8 @@
 //!   (Gaussian statistical linearisation through the harmonic coefficients, iterated to a
 //!   fixed point on the exact stationary RMS of `pidlab-model`).
 //! - [`check`]: the calibrated model held against the coupled DEM, with the energy verdict.
+//! - [`suite`]: design on a record suite (peak drift at a percentile, stroke and force limits,
+//!   robust to the calibration's intervals), confirmed by coupled DEM runs.
 //! - [`cover`]: a grid extended until the predictions it serves lie inside it.
 //! - [`interp`]: the monotone (PCHIP) and linear interpolation it uses.
 #![warn(missing_docs)]
@@ -20,5 +22,6 @@ pub mod design;
 pub mod interp;
 pub mod linearise;
 pub mod rayleigh;
+pub mod suite;
 
 pub use calibration::{Calibration, Coefficients, Error, Particles, calibrate, default_grid};

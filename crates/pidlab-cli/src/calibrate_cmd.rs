@@ -800,60 +800,94 @@ fn cover_run(
 #[derive(Debug, Args)]
 pub struct DesignArgs {
     /// A coupled scene: its structure, its device (the starting point) and its motion.
-    scene: PathBuf,
-    /// The γ_U = σ_u/σ_u,uncontrolled to reach (0 < G < 1).
-    #[arg(long, value_parser = finite)]
-    target_gamma_u: f64,
+    pub(crate) scene: PathBuf,
+    /// The γ_U = σ_u/σ_u,uncontrolled to reach (0 < G < 1): the stationary objective.
+    #[arg(long, value_parser = finite, required_unless_present = "suite")]
+    pub(crate) target_gamma_u: Option<f64>,
+    /// Design on a record suite instead (a records index, docs/scenes.md "Records index"): the
+    /// peak drift at --percentile over its records, scaled by --suite-pga-m-per-s2 or
+    /// --suite-sa-m-per-s2, within --stroke-limit-m and --force-limit-n.
+    #[arg(long, value_name = "INDEX.csv", conflicts_with_all = ["target_gamma_u", "s0"])]
+    pub(crate) suite: Option<PathBuf>,
+    /// With --suite: how many of its records (the FEMA P695 far-field set has 44 components).
+    #[arg(long, default_value_t = 44, requires = "suite")]
+    pub(crate) suite_count: usize,
+    /// With --suite: every record scaled to this peak ground acceleration. m/s².
+    #[arg(long, value_parser = finite, requires = "suite", conflicts_with = "suite_sa_m_per_s2")]
+    pub(crate) suite_pga_m_per_s2: Option<f64>,
+    /// With --suite: every record scaled to this 5 %-damped pseudo-spectral acceleration at
+    /// the structure's period. m/s².
+    #[arg(long, value_parser = finite, requires = "suite")]
+    pub(crate) suite_sa_m_per_s2: Option<f64>,
+    /// With --suite: the peak drift not to exceed at --percentile. m.
+    #[arg(long, value_parser = finite, requires = "suite")]
+    pub(crate) target_peak_drift_m: Option<f64>,
+    /// With --suite: the percentile the peak drift is held at (50 or 84).
+    #[arg(long, default_value_t = 84, requires = "suite")]
+    pub(crate) percentile: u32,
+    /// With --suite: the peak stroke |x_d| allowed on every record (the screw's travel). m.
+    #[arg(long, value_parser = finite, requires = "suite")]
+    pub(crate) stroke_limit_m: Option<f64>,
+    /// With --suite: the peak axial force of one PID allowed on every record. N.
+    #[arg(long, value_parser = finite, requires = "suite")]
+    pub(crate) force_limit_n: Option<f64>,
+    /// With --suite: hold the design at the lower ends of c_eq's and m_eq's 95 % intervals.
+    #[arg(long, requires = "suite")]
+    pub(crate) robust: bool,
+    /// With --suite: confirming coupled DEM runs on the suite's first N records (≥ 1).
+    #[arg(long, default_value_t = 3, requires = "suite")]
+    pub(crate) confirm_records: usize,
     /// Calibrations of the shot sizes the design may use, the scene's own particles first
     /// (repeatable; default: calibrate the scene now).
     #[arg(long = "calibration", value_name = "CAL.json")]
-    calibrations: Vec<PathBuf>,
+    pub(crate) calibrations: Vec<PathBuf>,
     /// The one-sided density S0 of the ground acceleration, m²/s³ (default: the scene's
     /// white-noise or Kanai–Tajimi motion).
     #[arg(long, value_parser = finite)]
-    s0: Option<f64>,
+    pub(crate) s0: Option<f64>,
     /// Skip the confirming coupled DEM runs.
     #[arg(long)]
-    no_confirm: bool,
+    pub(crate) no_confirm: bool,
     /// Confirming coupled DEM runs: the scene's seed and the N − 1 after it, each its own packing and, for a
     /// synthetic motion, its own record; the report gives γ_U's mean over them with its 95 %
     /// interval (at least 2 for an interval: one record's γ_U scatters about the stationary one).
     #[arg(long, default_value_t = 3)]
-    confirm_seeds: u64,
+    pub(crate) confirm_seeds: u64,
     /// Realisations of the scene's synthetic motion (each as long as the scene's) on which the
     /// calibrated model gives the spread of one record's γ_U about the stationary prediction
     /// (0: none).
     #[arg(long, default_value_t = 200)]
-    scatter_records: usize,
+    pub(crate) scatter_records: usize,
     /// Write design.toml (the scene with the design) and design.json into DIR.
     #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// Let candidates whose stroke puts more than 5 % of its weight above the calibrated
     /// amplitudes (the top row held there) be designs, the chosen one marked `extrapolated`;
     /// by default they are left out.
     #[arg(long)]
-    extrapolate: bool,
+    pub(crate) extrapolate: bool,
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
+    pub(crate) sets: Vec<String>,
     /// Print design.json on stdout.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 pub fn design(a: DesignArgs) -> Result<()> {
     use pidlab_calibrate::design;
-    if !(a.target_gamma_u > 0.0 && a.target_gamma_u < 1.0) {
-        anyhow::bail!(
-            "--target-gamma-u = {} is out of range: allowed 0 < G < 1",
-            a.target_gamma_u
-        );
+    if let Some(g) = a.target_gamma_u
+        && !(g > 0.0 && g < 1.0)
+    {
+        anyhow::bail!("--target-gamma-u = {g} is out of range: allowed 0 < G < 1");
     }
     let (loaded, valid) = crate::run_cmd::load(&a.scene, &a.sets, false)?;
     pidlab_run::OutputPaths::new()
         .input("scene", &a.scene)
         .folder("--out", a.out.as_deref())
         .check()?;
+    // A suite is read (every record, and the goal) before any work.
+    let suite = crate::suite_cmd::read(&a)?;
     if !a.no_confirm && a.confirm_seeds == 0 {
         anyhow::bail!("--confirm-seeds = 0 is out of range: allowed >= 1 (or --no-confirm)");
     }
@@ -878,7 +912,11 @@ pub fn design(a: DesignArgs) -> Result<()> {
     let (f, x) = calibration::default_grid(&loaded, &valid);
     let grid = Grid::new(f, x, 4)?;
     let calibrate_runs = if read.is_empty() { grid.len() } else { 0 };
-    let confirm_runs = if a.no_confirm { 0 } else { a.confirm_seeds };
+    let confirm_runs = match (&suite, a.no_confirm) {
+        (_, true) => 0,
+        (Some(s), false) => a.confirm_records.min(s.len()) as u64,
+        (None, false) => a.confirm_seeds,
+    };
     if crate::output::dry_run_stops(format_args!(
         "run {calibrate_runs} calibration points, search the design, and confirm it with \
          {confirm_runs} coupled DEM run(s){}",
@@ -898,6 +936,12 @@ pub fn design(a: DesignArgs) -> Result<()> {
     } else {
         read
     };
+    if let Some(suite) = suite {
+        return crate::suite_cmd::run(&a, &loaded, &species, suite, t0);
+    }
+    let target_gamma_u = a
+        .target_gamma_u
+        .ok_or_else(|| anyhow::anyhow!("give --target-gamma-u G or --suite INDEX.csv"))?;
     let spectrum = match a.s0 {
         Some(s0) if s0 > 0.0 => pidlab_model::history::GroundSpectrum::WhiteNoise { s0 },
         Some(s0) => anyhow::bail!("--s0 = {s0} is out of range: allowed > 0 (m²/s³)"),
@@ -912,7 +956,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
         &loaded.scene,
         &species,
         &spectrum,
-        a.target_gamma_u,
+        target_gamma_u,
         &design::Space::default(),
         crate::model_cmd::policy(a.extrapolate),
     )

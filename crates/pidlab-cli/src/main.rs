@@ -10,6 +10,7 @@ mod optimize_cmd;
 mod output;
 mod plot_cmd;
 mod run_cmd;
+mod suite_cmd;
 mod sweep_cmd;
 mod table2_cmd;
 pub(crate) mod validate_cmd;
