@@ -212,8 +212,8 @@ fn calibrate_cover_extends_the_grid_until_the_prediction_lies_inside() {
     assert!(!ok && err.contains("100 % above"), "{err}");
     let (ok, out, err) = check(&s(&wide));
     assert!(ok && out.contains("dry run"), "{err}");
-    // The covered grid keeps the asked amplitudes and doubles up from the top, and its
-    // harmonic stroke lies inside it.
+    // The covered grid keeps the asked amplitudes and doubles up from the top (the last step
+    // at most to the reach), and its harmonic stroke lies inside it.
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&wide).unwrap()).unwrap();
     let amps: Vec<f64> = v["amplitudes_m"]
@@ -224,7 +224,7 @@ fn calibrate_cover_extends_the_grid_until_the_prediction_lies_inside() {
         .collect();
     assert_eq!(&amps[..2], &[3e-4, 5e-4], "{amps:?}");
     for w in amps[1..].windows(2) {
-        assert!((w[1] / w[0] - 2.0).abs() < 0.05, "{amps:?}");
+        assert!(w[1] / w[0] > 1.0 && w[1] / w[0] < 2.05, "{amps:?}");
     }
     // Bad --cover input is refused before any run: a records index without peaks, and a
     // scene of another device, each named.

@@ -5,7 +5,9 @@
 //! record that ran), with the paper's coefficients, and the uncontrolled structure.
 
 use crate::calibration::{Calibration, Coefficients, Error, GridPolicy, Particles};
-use crate::linearise::{ModelHistory, Stroke, calibrated_history, model_history, pid_of};
+use crate::linearise::{
+    ModelHistory, Stroke, calibrated_history, pid_of, piecewise_dissipation_j, piecewise_history,
+};
 use pidlab_scene::LoadedScene;
 use pidlab_validate::coupled::{self, Identified};
 use pidlab_validate::identify::{Estimate, mean_ci95};
@@ -104,7 +106,8 @@ pub struct Sensitivity {
 }
 
 /// The particles' dissipation over the record: the DEM's energy audit against the calibrated
-/// model's n c_eq ∫ ẋ_d² dt ([`crate::linearise::ModelHistory::particle_dissipation_j`]).
+/// model's n c_eq ∫ ẋ_d² dt over the record's windows
+/// ([`crate::linearise::piecewise_dissipation_j`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EnergyCheck {
     /// The DEM's particle dissipation (normal + tangential + rolling), all PIDs, over the seeds.
@@ -345,29 +348,23 @@ fn run_one(
     let c = h.coefficients;
     // The same model with c_eq replaced (the converged m_eq and k_eq kept): what the row's
     // agreement would have been had c_eq been wrong.
-    let with_c = |c_eq: f64| -> Result<(ModelHistory, f64), Error> {
-        let scaled = Coefficients {
-            c_eq_n_s_per_m: c_eq,
-            ..c
-        };
-        let m = model_history(&pid, &scaled, dt, ag)?;
-        let e = m.particle_dissipation_j(pid.count, c_eq, dt);
+    let with_c = |c_eq: &dyn Fn(&Coefficients) -> f64| -> Result<(ModelHistory, f64), Error> {
+        let p = h.pieces.with_c(c_eq);
+        let m = piecewise_history(&pid, &p, dt, ag)?;
+        let e = piecewise_dissipation_j(pid.count, &p, &m, dt);
         Ok((m, e))
     };
-    let diss_cal = h
-        .history
-        .particle_dissipation_j(pid.count, c.c_eq_n_s_per_m, dt);
+    let diss_cal = h.dissipation_j;
     let diss_cal_ci95 = if c.c_eq_ci95_n_s_per_m.is_finite() {
-        let ci = c.c_eq_ci95_n_s_per_m;
-        let (_, hi) = with_c(c.c_eq_n_s_per_m + ci)?;
-        let (_, lo) = with_c((c.c_eq_n_s_per_m - ci).max(0.0))?;
+        let (_, hi) = with_c(&|c| c.c_eq_n_s_per_m + c.c_eq_ci95_n_s_per_m)?;
+        let (_, lo) = with_c(&|c| c.c_eq_n_s_per_m - c.c_eq_ci95_n_s_per_m)?;
         0.5 * (hi - lo)
     } else {
         f64::NAN
     };
-    let (c0, _) = with_c(0.0)?;
-    let (half, diss_half) = with_c(0.5 * c.c_eq_n_s_per_m)?;
-    let (double, diss_double) = with_c(2.0 * c.c_eq_n_s_per_m)?;
+    let (c0, _) = with_c(&|_| 0.0)?;
+    let (half, diss_half) = with_c(&|c| 0.5 * c.c_eq_n_s_per_m)?;
+    let (double, diss_double) = with_c(&|c| 2.0 * c.c_eq_n_s_per_m)?;
     let u_unc = &series.uncontrolled_m;
     Ok(SeedRun {
         duration_s: row.duration_s,

@@ -74,34 +74,23 @@ pub struct Covered {
 /// Most grids tried before giving up (each is a whole calibration).
 pub const MAX_ROUNDS: usize = 6;
 
-/// The amplitude below which a prediction leaves `share` of its weight: a Gaussian stroke's
-/// by its Rayleigh weight, a sinusoid's amplitude X itself. m.
-fn reach_below(stroke: Stroke, sigma_m: f64, share: f64) -> f64 {
-    match stroke {
-        Stroke::Harmonic => 2f64.sqrt() * sigma_m,
-        Stroke::Gaussian => crate::rayleigh::reach_below_m(sigma_m, share),
-    }
-}
+/// How far beyond the reach an extended end is put: 10 %.
+pub const REACH_MARGIN: f64 = 1.1;
 
-/// The amplitude above which it leaves `share` of its weight. m.
-fn reach_above(stroke: Stroke, sigma_m: f64, share: f64) -> f64 {
-    match stroke {
-        Stroke::Harmonic => 2f64.sqrt() * sigma_m,
-        Stroke::Gaussian => crate::rayleigh::reach_above_m(sigma_m, share),
-    }
-}
-
-/// One served prediction with a calibration: (stroke kind, σ_xd, below, above).
-fn predict(pid: &Pid, cal: &Calibration, s: &Served) -> Result<(Stroke, f64, f64, f64), Error> {
+/// One served prediction with a calibration: (σ_xd, below, above, the amplitudes below and
+/// above which it leaves half the limit: the grid's needed ends).
+fn predict(pid: &Pid, cal: &Calibration, s: &Served) -> Result<(f64, f64, f64, f64, f64), Error> {
+    let half = 0.5 * ABOVE_GRID_LIMIT;
     match s {
         Served::Stationary { spectrum, .. } => {
             let r = stochastic(pid, cal, spectrum)?;
             let c = r.coefficients;
             Ok((
-                Stroke::Gaussian,
                 r.sigma_xd_m,
                 c.weight_below_grid,
                 c.weight_above_grid,
+                crate::rayleigh::reach_below_m(r.sigma_xd_m, half),
+                crate::rayleigh::reach_above_m(r.sigma_xd_m, half),
             ))
         }
         Served::Record {
@@ -113,10 +102,11 @@ fn predict(pid: &Pid, cal: &Calibration, s: &Served) -> Result<(Stroke, f64, f64
             let h = calibrated_history(pid, cal, *stroke, *dt_s, ag_m_per_s2)?;
             let c = h.coefficients;
             Ok((
-                *stroke,
                 h.sigma_xd_m,
                 c.weight_below_grid,
                 c.weight_above_grid,
+                h.reach_below_m(half),
+                h.reach_above_m(half),
             ))
         }
     }
@@ -157,7 +147,7 @@ pub fn cover(
         // The amplitudes the grid must reach: (lowest, highest).
         let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
         for s in served {
-            let (kind, sigma, below, above) = predict(&pid, &cal, s)?;
+            let (sigma, below, above, reach_lo, reach_hi) = predict(&pid, &cal, s)?;
             coverage.push(Coverage {
                 label: s.label().to_string(),
                 sigma_xd_m: sigma,
@@ -166,21 +156,39 @@ pub fn cover(
             });
             if below + above > ABOVE_GRID_LIMIT {
                 // Half the limit beyond each end the prediction reaches past.
-                if below > 0.5 * ABOVE_GRID_LIMIT || kind == Stroke::Harmonic && below > 0.0 {
-                    lo = lo.min(reach_below(kind, sigma, 0.5 * ABOVE_GRID_LIMIT));
+                if below > 0.5 * ABOVE_GRID_LIMIT {
+                    lo = lo.min(reach_lo);
                 }
-                if above > 0.5 * ABOVE_GRID_LIMIT || kind == Stroke::Harmonic && above > 0.0 {
-                    hi = hi.max(reach_above(kind, sigma, 0.5 * ABOVE_GRID_LIMIT));
+                if above > 0.5 * ABOVE_GRID_LIMIT {
+                    hi = hi.max(reach_hi);
                 }
             }
         }
+        // A tenth beyond the reach: the predictions move a little with the grid that serves
+        // them, and without a margin each round would add a point a few per cent further.
+        let (lo, hi) = (lo / REACH_MARGIN, hi * REACH_MARGIN);
         let mut next = amps.clone();
-        while next[0] > lo {
-            next.insert(0, round2(0.5 * next[0], false));
-        }
         while next[next.len() - 1] < hi {
             let top = next[next.len() - 1];
-            next.push(round2(2.0 * top, true));
+            // Doubling, unless that would overshoot the reach by half again: then the reach
+            // itself (a stroke far past what is served costs DEM runs and can stop on the
+            // overlap guard).
+            next.push(if 2.0 * top > 1.5 * hi {
+                round2(hi, true)
+            } else {
+                round2(2.0 * top, true)
+            });
+        }
+        while next[0] > lo {
+            let bottom = next[0];
+            next.insert(
+                0,
+                if 0.5 * bottom < lo / 1.5 {
+                    round2(lo, false)
+                } else {
+                    round2(0.5 * bottom, false)
+                },
+            );
         }
         if next == amps {
             return Ok(Covered {
@@ -216,9 +224,5 @@ mod tests {
         let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-12;
         assert!(close(round2(5.289e-3, true), 5.3e-3));
         assert!(close(round2(3.31e-4, false), 3.3e-4));
-        assert_eq!(
-            reach_above(Stroke::Harmonic, 1e-3, 0.025),
-            2f64.sqrt() * 1e-3
-        );
     }
 }

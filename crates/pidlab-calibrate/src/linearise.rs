@@ -497,6 +497,93 @@ mod tests {
     }
 
     #[test]
+    fn windows_follow_a_non_stationary_record_where_one_sigma_over_states_friction() {
+        // A Coulomb force F sign(ẋ_d) on the inerter of one PID, under a random ground motion
+        // strong for 6 s and at half strength for the 18 s after. The reference is the
+        // non-linear system integrated directly (RK4 at 0.1 ms, sign regularised as
+        // tanh(ẋ/1e-4 m/s)): its dissipation F ∫|ẋ_d| dt. The windowed linearisation
+        // (Caughey's equivalent per window of 4 periods) gives it within 10 % (the equivalent
+        // linearisation's own error for a stroke that sticks at times); one σ over the whole
+        // record over-states it by more, as √(2/π) σ_ẋ / mean|ẋ_d| predicts.
+        let pid = Pid {
+            structure: Structure {
+                mass_kg: 1.0e4,
+                stiffness_n_per_m: 1.0e4 * (2.0 * PI).powi(2),
+                damping_ratio: 0.02,
+            },
+            count: 1,
+            inertance_kg: 500.0,
+            series_stiffness_n_per_m: 2.0e5,
+        };
+        let f_n = 15.0;
+        let cd = Coulomb {
+            force_n: f_n,
+            m0: 0.0,
+            k0: 0.0,
+        };
+        // The ground: 40 sines of 0.4–3 Hz with fixed pseudo-random phases, modulated.
+        let dt = 1e-3;
+        let n = 24_000;
+        let ag_at = |t: f64| -> f64 {
+            let mut a = 0.0;
+            for k in 0..40 {
+                let f = 0.4 + 2.6 * k as f64 / 39.0;
+                let phase = (k as f64 * 2.399_963).rem_euclid(2.0 * PI);
+                a += (2.0 * PI * f * t + phase).sin();
+            }
+            0.02 * a * if t < 6.0 { 1.0 } else { 0.5 }
+        };
+        let ag: Vec<f64> = (0..n).map(|k| ag_at(k as f64 * dt)).collect();
+        // The reference, RK4 on [u, v, x, w], a_g linear between the samples.
+        let (m, k, c) = (
+            pid.structure.mass_kg,
+            pid.structure.stiffness_n_per_m,
+            pid.structure.damping_n_s_per_m(),
+        );
+        let (mi, ks) = (pid.inertance_kg, pid.series_stiffness_n_per_m);
+        let rhs = |s: [f64; 4], a: f64| -> [f64; 4] {
+            let fs = ks * (s[0] - s[2]);
+            [
+                s[1],
+                (-k * s[0] - c * s[1] - fs) / m - a,
+                s[3],
+                (fs - f_n * (s[3] / 1e-4).tanh()) / mi,
+            ]
+        };
+        let h = 1e-4;
+        let (mut st, mut diss) = ([0.0; 4], 0.0);
+        for j in 0..(n - 1) * 10 {
+            let t = j as f64 * h;
+            let a0 = ag_at(t);
+            let a1 = ag_at(t + 0.5 * h);
+            let a2 = ag_at(t + h);
+            let k1 = rhs(st, a0);
+            let s2: Vec<f64> = (0..4).map(|i| st[i] + 0.5 * h * k1[i]).collect();
+            let k2 = rhs([s2[0], s2[1], s2[2], s2[3]], a1);
+            let s3: Vec<f64> = (0..4).map(|i| st[i] + 0.5 * h * k2[i]).collect();
+            let k3 = rhs([s3[0], s3[1], s3[2], s3[3]], a1);
+            let s4: Vec<f64> = (0..4).map(|i| st[i] + h * k3[i]).collect();
+            let k4 = rhs([s4[0], s4[1], s4[2], s4[3]], a2);
+            for i in 0..4 {
+                st[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            diss += f_n * st[3] * (st[3] / 1e-4).tanh() * h;
+        }
+        let windowed = calibrated_history(&pid, &cd, Stroke::Gaussian, dt, &ag).unwrap();
+        let whole = windowed_history(&pid, &cd, Stroke::Gaussian, 1e9, dt, &ag).unwrap();
+        assert!(windowed.pieces.coefficients.len() >= 5);
+        assert_eq!(whole.pieces.coefficients.len(), 1);
+        let (rw, r1) = (windowed.dissipation_j / diss, whole.dissipation_j / diss);
+        let v = &whole.history.vd_m_per_s;
+        let rms = (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+        let mean = v.iter().map(|x| x.abs()).sum::<f64>() / v.len() as f64;
+        let jensen = (2.0 / PI).sqrt() * rms / mean;
+        eprintln!("windowed {rw:.3}, whole {r1:.3}, J {jensen:.3}");
+        assert!((rw - 1.0).abs() < 0.10, "windowed {rw}");
+        assert!(r1 - 1.0 > 0.2 && r1 > rw, "whole {r1}, windowed {rw}");
+    }
+
+    #[test]
     fn the_pid_steady_amplitude_is_the_linear_models_steady_state() {
         // Constant coefficients: the complex solve against the time history of pidlab-model's
         // exact integrator after the transient has died out (20 % structure damping, 60 s).
@@ -576,6 +663,41 @@ impl Prediction for StochasticSolution {
     }
     fn needed_top_m(&self) -> f64 {
         rayleigh_top_m(self.sigma_xd_m)
+    }
+}
+
+impl CalibratedHistory {
+    /// The windows that carry at least 1 % of the dissipation: their stroke RMS.
+    fn carrying(&self) -> impl Iterator<Item = f64> + '_ {
+        self.window_sigma_m
+            .iter()
+            .zip(&self.window_weight)
+            .filter(|(_, w)| **w > 0.01)
+            .map(|(s, _)| *s)
+    }
+
+    /// The amplitude above which the prediction leaves no more than `share` of any carrying
+    /// window's weight (harmonic: the window's amplitude). m.
+    pub fn reach_above_m(&self, share: f64) -> f64 {
+        let kind = self.stroke;
+        self.carrying()
+            .map(|s| match kind {
+                Stroke::Harmonic => 2f64.sqrt() * s,
+                Stroke::Gaussian => crate::rayleigh::reach_above_m(s, share),
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// The amplitude below which it leaves no more than `share` of any carrying window's
+    /// weight. m.
+    pub fn reach_below_m(&self, share: f64) -> f64 {
+        let kind = self.stroke;
+        self.carrying()
+            .map(|s| match kind {
+                Stroke::Harmonic => 2f64.sqrt() * s,
+                Stroke::Gaussian => crate::rayleigh::reach_below_m(s, share),
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -686,11 +808,14 @@ impl ModelHistory {
     /// samples, as the DEM's audit books each step): what the DEM's contact dissipation over
     /// the same record must match if c_eq is right. J.
     pub fn particle_dissipation_j(&self, count: u32, c_eq_n_s_per_m: f64, dt_s: f64) -> f64 {
-        f64::from(count)
-            * c_eq_n_s_per_m.max(0.0)
-            * self.vd_m_per_s.iter().map(|v| v * v).sum::<f64>()
-            * dt_s
+        damper_dissipation_j(count, c_eq_n_s_per_m, &self.vd_m_per_s, dt_s)
     }
+}
+
+/// n c ∫ ẋ_d² dt of a viscous damper c on each of `count` PIDs over the samples `vd` (the
+/// rectangle rule, as the DEM's audit books each step). J.
+fn damper_dissipation_j(count: u32, c_n_s_per_m: f64, vd: &[f64], dt_s: f64) -> f64 {
+    f64::from(count) * c_n_s_per_m.max(0.0) * vd.iter().map(|v| v * v).sum::<f64>() * dt_s
 }
 
 /// [`ModelHistory`] of `pid` with the particle coefficients `c` under `ag` (m/s², every `dt_s`).
@@ -722,18 +847,139 @@ pub fn model_history(
 pub struct CalibratedHistory {
     /// The history at the converged coefficients.
     pub history: ModelHistory,
-    /// The coefficients used.
+    /// The coefficients used: the pieces' own, weighted by each piece's ∫ ẋ_d² dt (the share
+    /// of the particles' dissipation it carries), with the weight shares below and above the
+    /// grid weighted alike.
     pub coefficients: Coefficients,
+    /// The record's pieces and each one's coefficients.
+    pub pieces: Pieces,
+    /// The particles' dissipation over the record, n Σ_pieces c_eq ∫ ẋ_d² dt. J.
+    pub dissipation_j: f64,
     /// σ of x_d over the record. m.
     pub sigma_xd_m: f64,
     /// The largest amplitude a grid needs for this prediction (harmonic: the stroke amplitude
-    /// √2 σ; random: [`rayleigh_top_m`]). m.
+    /// √2 σ; random: [`rayleigh_top_m`]; the furthest of the windows that carry 1 % of the
+    /// dissipation). m.
     pub needed_top_m: f64,
+    /// Each window's stroke RMS. m.
+    pub window_sigma_m: Vec<f64>,
+    /// Each window's share of ∫ ẋ_d² dt.
+    pub window_weight: Vec<f64>,
+    /// How the stroke was taken to be distributed.
+    pub stroke: Stroke,
     /// Iterations.
     pub iterations: usize,
 }
 
-/// [`CalibratedHistory`] of `pid` under the samples `ag` (m/s², every `dt_s`).
+/// The record is linearised in windows of this many periods of the structure: long enough
+/// for a window's RMS to be an RMS (four cycles), short enough to follow a record's strong
+/// phase (docs/calibration.md §2, "Any record").
+pub const WINDOW_PERIODS: f64 = 4.0;
+
+/// A record in pieces (windows of samples), each with its own coefficients.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pieces {
+    /// The first sample of each piece, then the record's length.
+    pub bounds: Vec<usize>,
+    /// Each piece's coefficients.
+    pub coefficients: Vec<Coefficients>,
+}
+
+impl Pieces {
+    /// Windows of `per` samples over `len`, the last one merged into the one before when
+    /// shorter than half a window; one piece when the record is shorter than two windows.
+    pub fn windows(len: usize, per: usize) -> Vec<usize> {
+        let per = per.max(2);
+        if len < 2 * per {
+            return vec![0, len];
+        }
+        let mut b: Vec<usize> = (0..len).step_by(per).collect();
+        if len - b[b.len() - 1] < per / 2 {
+            b.pop();
+        }
+        b.push(len);
+        b
+    }
+
+    /// The same pieces with every c_eq replaced by `c_eq(piece's coefficients)` (the check's
+    /// sensitivity columns and interval), never below zero.
+    pub fn with_c(&self, c_eq: &dyn Fn(&Coefficients) -> f64) -> Self {
+        Self {
+            bounds: self.bounds.clone(),
+            coefficients: self
+                .coefficients
+                .iter()
+                .map(|c| Coefficients {
+                    c_eq_n_s_per_m: c_eq(c).max(0.0),
+                    ..*c
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The linear SDOF-PID run over `ag` piece by piece, each piece with its own coefficients, the
+/// state carried across (exact: a piece ends on the sample the next starts from).
+pub fn piecewise_history(
+    pid: &Pid,
+    pieces: &Pieces,
+    dt_s: f64,
+    ag: &[f64],
+) -> Result<ModelHistory, Error> {
+    let n = ag.len();
+    let mut out = ModelHistory {
+        u_m: Vec::with_capacity(n),
+        xd_m: Vec::with_capacity(n),
+        vd_m_per_s: Vec::with_capacity(n),
+        force_n: Vec::with_capacity(n),
+    };
+    let mut x = nalgebra::DVector::<f64>::zeros(4);
+    for (w, c) in pieces.coefficients.iter().enumerate() {
+        let (a, b) = (pieces.bounds[w], pieces.bounds[w + 1]);
+        let end = if b < n { b } else { n - 1 };
+        let m = LinearModel::new(&pid.structure, &Control::Pid(pid.device(c)))?;
+        let (h, xe) = m.simulate_from(dt_s, &ag[a..=end], &x)?;
+        let take = b - a;
+        let col = |name: &str| -> Result<&[f64], Error> {
+            h.column(name)
+                .ok_or_else(|| Error::Mismatch(format!("linear model has no output {name}")))
+        };
+        out.u_m.extend_from_slice(&col("u")?[..take]);
+        out.xd_m.extend_from_slice(&col("xd")?[..take]);
+        out.vd_m_per_s.extend_from_slice(&col("vd")?[..take]);
+        out.force_n.extend_from_slice(&col("force_total")?[..take]);
+        x = xe;
+    }
+    Ok(out)
+}
+
+/// n Σ_pieces c_eq ∫ ẋ_d² dt of `history` run with `pieces` (each piece's c_eq on its own
+/// samples). J.
+pub fn piecewise_dissipation_j(
+    count: u32,
+    pieces: &Pieces,
+    history: &ModelHistory,
+    dt_s: f64,
+) -> f64 {
+    pieces
+        .coefficients
+        .iter()
+        .enumerate()
+        .map(|(w, c)| {
+            let v = &history.vd_m_per_s[pieces.bounds[w]..pieces.bounds[w + 1]];
+            damper_dissipation_j(count, c.c_eq_n_s_per_m, v, dt_s)
+        })
+        .sum()
+}
+
+/// [`CalibratedHistory`] of `pid` under the samples `ag` (m/s², every `dt_s`): the record in
+/// windows of [`WINDOW_PERIODS`] periods of the structure, each window's coefficients those of
+/// its own stroke RMS and mean frequency (the describing function at √2 σ for a sinusoid, the
+/// Gaussian equivalent for a random stroke), iterated until every window reproduces the RMS its
+/// coefficients came from. A record shorter than two windows is one window: the whole-record
+/// linearisation. Why windows: with one σ over a non-stationary record a friction-like
+/// force's dissipation is over-stated by √(2/π) σ_ẋ / mean|ẋ_d| (up to 1.6 on the FEMA records
+/// of docs/results/sec33-held).
 pub fn calibrated_history(
     pid: &Pid,
     particles: &dyn Particles,
@@ -741,32 +987,158 @@ pub fn calibrated_history(
     dt_s: f64,
     ag: &[f64],
 ) -> Result<CalibratedHistory, Error> {
-    let equivalent = |s: f64, f: f64| match stroke_kind {
-        Stroke::Harmonic => particles.at(2f64.sqrt() * s, f),
-        Stroke::Gaussian => gaussian_equivalent(particles, s, f),
+    let period = 2.0 * PI / pid.structure.omega_rad_per_s();
+    windowed_history(
+        pid,
+        particles,
+        stroke_kind,
+        WINDOW_PERIODS * period,
+        dt_s,
+        ag,
+    )
+}
+
+/// [`calibrated_history`] with windows of `window_s` (a window as long as the record: one σ
+/// over the whole record).
+pub fn windowed_history(
+    pid: &Pid,
+    particles: &dyn Particles,
+    stroke_kind: Stroke,
+    window_s: f64,
+    dt_s: f64,
+    ag: &[f64],
+) -> Result<CalibratedHistory, Error> {
+    let bounds = Pieces::windows(ag.len(), (window_s / dt_s).round() as usize);
+    let nw = bounds.len() - 1;
+    let equivalent = |s: f64, f: f64| {
+        if !(s > 0.0 && f.is_finite()) {
+            return Coefficients::none();
+        }
+        match stroke_kind {
+            Stroke::Harmonic => particles.at(2f64.sqrt() * s, f),
+            Stroke::Gaussian => gaussian_equivalent(particles, s, f),
+        }
     };
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
-    let stroke = |c: &Coefficients| -> Result<(f64, f64), Error> {
-        let h = model_history(pid, c, dt_s, ag)?;
-        Ok((rms(&h.xd_m), rms(&h.vd_m_per_s)))
+    // Each window's (σ_x, σ_ẋ) of a history.
+    let stats = |h: &ModelHistory| -> Vec<(f64, f64)> {
+        (0..nw)
+            .map(|w| {
+                let r = bounds[w]..bounds[w + 1];
+                (rms(&h.xd_m[r.clone()]), rms(&h.vd_m_per_s[r]))
+            })
+            .collect()
     };
-    let (sx0, sv0) = stroke(&Coefficients::none())?;
-    let mut freq = sv0 / (2.0 * PI * sx0);
-    let (sigma, iterations) = fixed_point("time-domain equivalent linearisation", sx0, &mut |s| {
-        let c = equivalent(s, freq);
-        let (sx, sv) = stroke(&c)?;
-        freq = sv / (2.0 * PI * sx);
-        Ok(sx)
-    })?;
-    let c = equivalent(sigma, freq);
-    Ok(CalibratedHistory {
-        history: model_history(pid, &c, dt_s, ag)?,
-        coefficients: c,
-        sigma_xd_m: sigma,
-        needed_top_m: match stroke_kind {
-            Stroke::Harmonic => 2f64.sqrt() * sigma,
-            Stroke::Gaussian => rayleigh_top_m(sigma),
-        },
+    let pieces_of = |sig: &[(f64, f64)]| Pieces {
+        bounds: bounds.clone(),
+        coefficients: sig
+            .iter()
+            .map(|&(sx, sv)| equivalent(sx, sv / (2.0 * PI * sx)))
+            .collect(),
+    };
+    let bare = Pieces {
+        bounds: bounds.clone(),
+        coefficients: vec![Coefficients::none(); nw],
+    };
+    let mut sig = stats(&piecewise_history(pid, &bare, dt_s, ag)?);
+    let (mut beta, mut last, mut iterations) = (1.0_f64, f64::INFINITY, 0);
+    loop {
+        iterations += 1;
+        let new = stats(&piecewise_history(pid, &pieces_of(&sig), dt_s, ag)?);
+        let change = sig
+            .iter()
+            .zip(&new)
+            .filter(|(a, b)| a.0 > 0.0 && b.0 > 0.0)
+            .map(|(a, b)| (b.0 / a.0).ln().abs())
+            .fold(0.0, f64::max);
+        if let Some(bad) = new.iter().find(|n| !n.0.is_finite()) {
+            return Err(Error::Mismatch(format!(
+                "time-domain equivalent linearisation: a window's stroke {} is not finite",
+                bad.0
+            )));
+        }
+        if change < 1e-10 {
+            sig = new;
+            break;
+        }
+        if iterations >= 2000 {
+            return Err(Error::NoConvergence {
+                what: "time-domain equivalent linearisation",
+                iterations,
+                last_change: change,
+            });
+        }
+        if change >= last {
+            beta = (beta * 0.5).max(1e-3);
+        }
+        last = change;
+        let step = |a: f64, b: f64| {
+            if a > 0.0 && b > 0.0 {
+                (a.ln() + beta * (b / a).ln()).exp()
+            } else {
+                b
+            }
+        };
+        sig = sig
+            .iter()
+            .zip(&new)
+            .map(|(a, b)| (step(a.0, b.0), step(a.1, b.1)))
+            .collect();
+    }
+    let pieces = pieces_of(&sig);
+    let history = piecewise_history(pid, &pieces, dt_s, ag)?;
+    // Each window weighted by its share of ∫ ẋ_d² dt, the particles' dissipation it carries.
+    let weights: Vec<f64> = (0..nw)
+        .map(|w| {
+            history.vd_m_per_s[bounds[w]..bounds[w + 1]]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+        })
+        .collect();
+    let total = weights.iter().sum::<f64>().max(f64::MIN_POSITIVE);
+    let mean = |g: &dyn Fn(&Coefficients) -> f64| {
+        pieces
+            .coefficients
+            .iter()
+            .zip(&weights)
+            .map(|(c, w)| {
+                let v = g(c);
+                if v.is_finite() { v * w } else { 0.0 }
+            })
+            .sum::<f64>()
+            / total
+    };
+    let above = mean(&|c| c.weight_above_grid);
+    let coefficients = Coefficients {
+        m_eq_kg: mean(&|c| c.m_eq_kg),
+        c_eq_n_s_per_m: mean(&|c| c.c_eq_n_s_per_m),
+        k_eq_n_per_m: mean(&|c| c.k_eq_n_per_m),
+        c_eq_ci95_n_s_per_m: mean(&|c| c.c_eq_ci95_n_s_per_m),
+        m_eq_ci95_kg: mean(&|c| c.m_eq_ci95_kg),
+        clamped: above > crate::calibration::ABOVE_GRID_LIMIT
+            || pieces
+                .coefficients
+                .iter()
+                .zip(&weights)
+                .any(|(c, w)| c.clamped && c.weight_above_grid == 0.0 && *w > 0.01 * total),
+        weight_below_grid: mean(&|c| c.weight_below_grid),
+        weight_above_grid: above,
+    };
+    let dissipation_j = piecewise_dissipation_j(pid.count, &pieces, &history, dt_s);
+    let mut h = CalibratedHistory {
+        sigma_xd_m: rms(&history.xd_m),
+        history,
+        coefficients,
+        pieces,
+        dissipation_j,
+        needed_top_m: 0.0,
+        window_sigma_m: sig.iter().map(|s| s.0).collect(),
+        window_weight: weights.iter().map(|w| w / total).collect(),
+        stroke: stroke_kind,
         iterations,
-    })
+    };
+    // The reach the grid needs: the furthest any window carrying 1 % of the dissipation asks.
+    h.needed_top_m = h.reach_above_m(crate::calibration::ABOVE_GRID_LIMIT);
+    Ok(h)
 }

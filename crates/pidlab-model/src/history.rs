@@ -384,7 +384,30 @@ impl LinearModel {
     /// Response from rest to the ground acceleration sampled every `dt_s` (linear between
     /// samples), exact up to round-off. Column k of the result is output k at every sample.
     pub fn simulate(&self, dt_s: f64, ground_acceleration_m_per_s2: &[f64]) -> Result<TimeHistory> {
+        let x0 = DVector::<f64>::zeros(self.states());
+        Ok(self
+            .simulate_from(dt_s, ground_acceleration_m_per_s2, &x0)?
+            .0)
+    }
+
+    /// [`LinearModel::simulate`] from the state `x0` at the first sample; also returns the state
+    /// at the last sample, so that a record can be run in pieces (with other matrices each) and
+    /// give the same history as in one: a piece ending at sample k and the next starting there
+    /// share that sample.
+    pub fn simulate_from(
+        &self,
+        dt_s: f64,
+        ground_acceleration_m_per_s2: &[f64],
+        x0: &DVector<f64>,
+    ) -> Result<(TimeHistory, DVector<f64>)> {
         let ag = ground_acceleration_m_per_s2;
+        if x0.len() != self.states() {
+            return Err(Error::OutOfRange {
+                name: "x0",
+                value: x0.len() as f64,
+                allowed: format!("{} states", self.states()),
+            });
+        }
         if let Some((i, v)) = ag.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(Error::OutOfRange {
                 name: "ground_acceleration_m_per_s2",
@@ -393,7 +416,7 @@ impl LinearModel {
             });
         }
         let d = self.discretise(dt_s)?;
-        let mut x = DVector::<f64>::zeros(self.states());
+        let mut x = x0.clone();
         let mut columns = vec![Vec::with_capacity(ag.len()); self.outputs.len()];
         for k in 0..ag.len() {
             for (col, (_, c, dd)) in columns.iter_mut().zip(&self.outputs) {
@@ -406,11 +429,14 @@ impl LinearModel {
         if x.iter().any(|v| !v.is_finite()) {
             return Err(Error::Numerical("time history became non-finite".into()));
         }
-        Ok(TimeHistory {
-            dt_s,
-            names: self.output_names(),
-            columns,
-        })
+        Ok((
+            TimeHistory {
+                dt_s,
+                names: self.output_names(),
+                columns,
+            },
+            x,
+        ))
     }
 }
 
@@ -465,6 +491,40 @@ mod tests {
     use super::*;
     use crate::rms::{Method, System, sigmas};
     use crate::spectrum::Spectrum;
+
+    #[test]
+    fn a_record_run_in_pieces_is_the_record_run_at_once() {
+        // Two pieces that share their boundary sample, the state carried across: the same
+        // history to round-off (both are the same products of Φ, Γ1 and Γ2).
+        let s = Structure {
+            mass_kg: 1.0e4,
+            stiffness_n_per_m: 4.0e5,
+            damping_ratio: 0.02,
+        };
+        let dev = PidDevice {
+            count: 2,
+            inertance_kg: 300.0,
+            damping_n_s_per_m: 150.0,
+            stiffness_n_per_m: 0.0,
+            series_stiffness_n_per_m: 3.0e4,
+        };
+        let m = LinearModel::new(&s, &Control::Pid(dev)).unwrap();
+        let ag: Vec<f64> = (0..3000)
+            .map(|k| (0.013 * k as f64).sin() + 0.3 * (0.071 * k as f64).cos())
+            .collect();
+        let whole = m.simulate(0.002, &ag).unwrap();
+        let x0 = DVector::zeros(4);
+        let (a, x1) = m.simulate_from(0.002, &ag[..=1700], &x0).unwrap();
+        let (b, _) = m.simulate_from(0.002, &ag[1700..], &x1).unwrap();
+        let u = whole.column("u").unwrap();
+        let (ua, ub) = (a.column("u").unwrap(), b.column("u").unwrap());
+        let scale = u.iter().fold(0.0_f64, |p, v| p.max(v.abs()));
+        for k in 0..ag.len() {
+            let piece = if k < 1700 { ua[k] } else { ub[k - 1700] };
+            assert!((piece - u[k]).abs() <= 1e-12 * scale, "sample {k}");
+        }
+        assert!(m.simulate_from(0.002, &ag, &DVector::zeros(3)).is_err());
+    }
 
     #[test]
     fn kanai_tajimi_in_physical_units_scales_the_non_dimensional_rms() {
