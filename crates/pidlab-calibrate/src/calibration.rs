@@ -233,6 +233,14 @@ impl Coefficients {
 pub trait Particles {
     /// The coefficients at stroke amplitude `amplitude_m` (m) and `frequency_hz` (Hz).
     fn at(&self, amplitude_m: f64, frequency_hz: f64) -> Coefficients;
+    /// The coefficients at each of `amplitudes_m` at one frequency: the same values as
+    /// [`Particles::at`] one by one (a calibration interpolates along the frequency once).
+    fn along(&self, frequency_hz: f64, amplitudes_m: &[f64]) -> Vec<Coefficients> {
+        amplitudes_m
+            .iter()
+            .map(|&x| self.at(x, frequency_hz))
+            .collect()
+    }
     /// The calibrated amplitude range (m), for reporting how much of a random response lies
     /// outside it.
     fn amplitude_range_m(&self) -> (f64, f64);
@@ -477,54 +485,64 @@ impl Calibration {
             source,
         })
     }
-
-    /// A value over the grid at (X, f): monotone cubic (PCHIP) in ln f at each amplitude, then
-    /// in ln X across the amplitudes (the axes on which power laws such as 1/(ωX) are
-    /// straightest); both clamped at the grid's edges (shape-preserving: no
-    /// overshoot between grid points, monotone where the data are).
-    fn interpolate(&self, amplitude_m: f64, frequency_hz: f64, g: &dyn Fn(&Point) -> f64) -> f64 {
-        let nf = self.frequencies_hz.len();
-        let lf: Vec<f64> = self.frequencies_hz.iter().map(|f| f.ln()).collect();
-        let along_f: Vec<f64> = self
-            .points
-            .chunks(nf)
-            .map(|row| {
-                let v: Vec<f64> = row.iter().map(g).collect();
-                interp::pchip(&lf, &v, frequency_hz.max(f64::MIN_POSITIVE).ln())
-            })
-            .collect();
-        let lx: Vec<f64> = self.amplitudes_m.iter().map(|x| x.ln()).collect();
-        interp::pchip(&lx, &along_f, amplitude_m.max(f64::MIN_POSITIVE).ln())
-    }
 }
 
 impl Particles for Calibration {
     fn at(&self, amplitude_m: f64, frequency_hz: f64) -> Coefficients {
+        self.along(frequency_hz, &[amplitude_m])[0]
+    }
+
+    fn along(&self, frequency_hz: f64, amplitudes_m: &[f64]) -> Vec<Coefficients> {
         let (x0, x1) = self.amplitude_range_m();
         let (f0, f1) = (
             self.frequencies_hz[0],
             self.frequencies_hz[self.frequencies_hz.len() - 1],
         );
         let ci = |e: Estimate| if e.ci95.is_finite() { e.ci95 } else { f64::NAN };
-        let above = amplitude_m > x1 * (1.0 + 1e-12);
-        Coefficients {
-            m_eq_kg: self.interpolate(amplitude_m, frequency_hz, &|p| p.m_eq_kg.value),
-            c_eq_n_s_per_m: self
-                .interpolate(amplitude_m, frequency_hz, &|p| p.c_eq_n_s_per_m.value),
-            k_eq_n_per_m: self.interpolate(amplitude_m, frequency_hz, &|p| p.k_eq_n_per_m.value),
-            c_eq_ci95_n_s_per_m: self
-                .interpolate(amplitude_m, frequency_hz, &|p| ci(p.c_eq_n_s_per_m)),
-            m_eq_ci95_kg: self.interpolate(amplitude_m, frequency_hz, &|p| ci(p.m_eq_kg)),
-            clamped: above
-                || frequency_hz < f0 * (1.0 - 1e-12)
-                || frequency_hz > f1 * (1.0 + 1e-12),
-            weight_below_grid: if amplitude_m < x0 * (1.0 - 1e-12) {
-                1.0
-            } else {
-                0.0
-            },
-            weight_above_grid: if above { 1.0 } else { 0.0 },
-        }
+        // A value over the grid at (X, f): monotone cubic (PCHIP) in ln f at each amplitude
+        // (once for all the asked amplitudes), then in ln X across the amplitudes (the axes on
+        // which power laws such as 1/(ωX) are straightest); both clamped at the grid's edges
+        // (shape-preserving: no overshoot between grid points, monotone where the data are).
+        let nf = self.frequencies_hz.len();
+        let lf: Vec<f64> = self.frequencies_hz.iter().map(|f| f.ln()).collect();
+        let lnf = frequency_hz.max(f64::MIN_POSITIVE).ln();
+        let rows = |g: &dyn Fn(&Point) -> f64| -> Vec<f64> {
+            self.points
+                .chunks(nf)
+                .map(|row| {
+                    let v: Vec<f64> = row.iter().map(g).collect();
+                    interp::pchip(&lf, &v, lnf)
+                })
+                .collect()
+        };
+        let m = rows(&|p| p.m_eq_kg.value);
+        let c = rows(&|p| p.c_eq_n_s_per_m.value);
+        let k = rows(&|p| p.k_eq_n_per_m.value);
+        let cc = rows(&|p| ci(p.c_eq_n_s_per_m));
+        let mc = rows(&|p| ci(p.m_eq_kg));
+        let lx: Vec<f64> = self.amplitudes_m.iter().map(|x| x.ln()).collect();
+        let off_f = frequency_hz < f0 * (1.0 - 1e-12) || frequency_hz > f1 * (1.0 + 1e-12);
+        amplitudes_m
+            .iter()
+            .map(|&amplitude_m| {
+                let l = amplitude_m.max(f64::MIN_POSITIVE).ln();
+                let above = amplitude_m > x1 * (1.0 + 1e-12);
+                Coefficients {
+                    m_eq_kg: interp::pchip(&lx, &m, l),
+                    c_eq_n_s_per_m: interp::pchip(&lx, &c, l),
+                    k_eq_n_per_m: interp::pchip(&lx, &k, l),
+                    c_eq_ci95_n_s_per_m: interp::pchip(&lx, &cc, l),
+                    m_eq_ci95_kg: interp::pchip(&lx, &mc, l),
+                    clamped: above || off_f,
+                    weight_below_grid: if amplitude_m < x0 * (1.0 - 1e-12) {
+                        1.0
+                    } else {
+                        0.0
+                    },
+                    weight_above_grid: if above { 1.0 } else { 0.0 },
+                }
+            })
+            .collect()
     }
 
     fn amplitude_range_m(&self) -> (f64, f64) {

@@ -35,34 +35,45 @@ impl<'a> Mixture<'a> {
 
 impl Particles for Mixture<'_> {
     fn at(&self, amplitude_m: f64, frequency_hz: f64) -> Coefficients {
-        let mut c = Coefficients {
-            m_eq_kg: 0.0,
-            c_eq_n_s_per_m: 0.0,
-            k_eq_n_per_m: 0.0,
-            c_eq_ci95_n_s_per_m: 0.0,
-            m_eq_ci95_kg: 0.0,
-            clamped: false,
-            weight_below_grid: 0.0,
-            weight_above_grid: 0.0,
-        };
-        let (mut vc, mut vm) = (0.0, 0.0);
-        for (cal, s) in &self.parts {
-            if *s == 0.0 {
-                continue;
-            }
-            let p = cal.at(amplitude_m, frequency_hz);
-            c.m_eq_kg += s * p.m_eq_kg;
-            c.c_eq_n_s_per_m += s * p.c_eq_n_s_per_m;
-            c.k_eq_n_per_m += s * p.k_eq_n_per_m;
-            vc += (s * p.c_eq_ci95_n_s_per_m).powi(2);
-            vm += (s * p.m_eq_ci95_kg).powi(2);
-            c.clamped |= p.clamped;
-            c.weight_below_grid = c.weight_below_grid.max(p.weight_below_grid);
-            c.weight_above_grid = c.weight_above_grid.max(p.weight_above_grid);
-        }
-        c.c_eq_ci95_n_s_per_m = vc.sqrt();
-        c.m_eq_ci95_kg = vm.sqrt();
-        c
+        self.along(frequency_hz, &[amplitude_m])[0]
+    }
+
+    fn along(&self, frequency_hz: f64, amplitudes_m: &[f64]) -> Vec<Coefficients> {
+        let parts: Vec<(Vec<Coefficients>, f64)> = self
+            .parts
+            .iter()
+            .filter(|(_, s)| *s != 0.0)
+            .map(|(cal, s)| (cal.along(frequency_hz, amplitudes_m), *s))
+            .collect();
+        (0..amplitudes_m.len())
+            .map(|i| {
+                let mut c = Coefficients {
+                    m_eq_kg: 0.0,
+                    c_eq_n_s_per_m: 0.0,
+                    k_eq_n_per_m: 0.0,
+                    c_eq_ci95_n_s_per_m: 0.0,
+                    m_eq_ci95_kg: 0.0,
+                    clamped: false,
+                    weight_below_grid: 0.0,
+                    weight_above_grid: 0.0,
+                };
+                let (mut vc, mut vm) = (0.0, 0.0);
+                for (along, s) in &parts {
+                    let p = &along[i];
+                    c.m_eq_kg += s * p.m_eq_kg;
+                    c.c_eq_n_s_per_m += s * p.c_eq_n_s_per_m;
+                    c.k_eq_n_per_m += s * p.k_eq_n_per_m;
+                    vc += (s * p.c_eq_ci95_n_s_per_m).powi(2);
+                    vm += (s * p.m_eq_ci95_kg).powi(2);
+                    c.clamped |= p.clamped;
+                    c.weight_below_grid = c.weight_below_grid.max(p.weight_below_grid);
+                    c.weight_above_grid = c.weight_above_grid.max(p.weight_above_grid);
+                }
+                c.c_eq_ci95_n_s_per_m = vc.sqrt();
+                c.m_eq_ci95_kg = vm.sqrt();
+                c
+            })
+            .collect()
     }
 
     fn amplitude_range_m(&self) -> (f64, f64) {

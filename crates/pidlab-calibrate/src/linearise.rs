@@ -166,6 +166,9 @@ pub fn gaussian_equivalent(
     let top = 8.0;
     let h = top / n as f64;
     let (x0, x1) = particles.amplitude_range_m();
+    // Every node's coefficients at once (one interpolation along the frequency).
+    let nodes: Vec<f64> = (1..=n).map(|k| k as f64 * h * sigma_m).collect();
+    let along = particles.along(frequency_hz, &nodes);
     let (mut sm, mut sc, mut sk, mut w_all) = (0.0, 0.0, 0.0, 0.0);
     let (mut cc, mut cm) = (0.0, 0.0);
     let mut off_frequency = false;
@@ -181,7 +184,7 @@ pub fn gaussian_equivalent(
         // E[X²] = 2σ²: the normalised weight s³ e^(−s²/2) / 2 integrates to 1.
         let w = simpson * h / 3.0 * s * s * s * (-0.5 * s * s).exp() / 2.0;
         let x = s * sigma_m;
-        let c = particles.at(x, frequency_hz);
+        let c = along[k - 1];
         sm += w * c.m_eq_kg;
         sc += w * c.c_eq_n_s_per_m;
         sk += w * c.k_eq_n_per_m;

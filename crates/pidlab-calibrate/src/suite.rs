@@ -144,15 +144,28 @@ pub struct Goal {
 /// inside the intervals that is at least as damped and as heavy.
 pub struct LowerEnd<'a>(pub &'a dyn Particles);
 
-impl Particles for LowerEnd<'_> {
-    fn at(&self, amplitude_m: f64, frequency_hz: f64) -> Coefficients {
-        let c = self.0.at(amplitude_m, frequency_hz);
+impl LowerEnd<'_> {
+    fn lower(c: Coefficients) -> Coefficients {
         let low = |v: f64, ci: f64| if ci.is_finite() { (v - ci).max(0.0) } else { v };
         Coefficients {
             c_eq_n_s_per_m: low(c.c_eq_n_s_per_m, c.c_eq_ci95_n_s_per_m),
             m_eq_kg: low(c.m_eq_kg, c.m_eq_ci95_kg),
             ..c
         }
+    }
+}
+
+impl Particles for LowerEnd<'_> {
+    fn at(&self, amplitude_m: f64, frequency_hz: f64) -> Coefficients {
+        Self::lower(self.0.at(amplitude_m, frequency_hz))
+    }
+
+    fn along(&self, frequency_hz: f64, amplitudes_m: &[f64]) -> Vec<Coefficients> {
+        self.0
+            .along(frequency_hz, amplitudes_m)
+            .into_iter()
+            .map(Self::lower)
+            .collect()
     }
 
     fn amplitude_range_m(&self) -> (f64, f64) {
@@ -318,6 +331,13 @@ pub struct SuiteCandidate {
     pub score: SuiteScore,
 }
 
+/// The candidates [`search_suite`] scores over `space` with `species` (for a progress bar).
+pub fn candidates(species: &[Calibration], space: &Space) -> usize {
+    space.flywheel.len()
+        * space.series_stiffness.len()
+        * space.counts.len().pow(species.len() as u32)
+}
+
 /// The result of a suite design search.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SuiteDesign {
@@ -345,7 +365,9 @@ pub struct SuiteDesign {
 
 /// Searches `space` for the least added mass whose peak drift at the goal's percentile over
 /// `suite` is at most the goal's, within its stroke and force limits (at the lower ends of the
-/// calibration's intervals when the goal is robust). Candidates are scored in parallel.
+/// calibration's intervals when the goal is robust). Candidates are scored in parallel;
+/// `progress` is called per candidate scored.
+#[allow(clippy::too_many_arguments)]
 pub fn search_suite(
     scene: &pidlab_scene::Scene,
     species: &[Calibration],
@@ -354,6 +376,7 @@ pub fn search_suite(
     goal: Goal,
     space: &Space,
     policy: GridPolicy,
+    progress: &(dyn Fn() + Sync),
 ) -> Result<SuiteDesign, Error> {
     if suite.is_empty() {
         return Err(Error::Mismatch(
@@ -392,7 +415,11 @@ pub fn search_suite(
     // An unstable or non-converging candidate is not a design.
     let scored: Vec<SuiteCandidate> = points
         .par_iter()
-        .filter_map(|&(fm, km, c)| eval(fm * m0, km * ks0, c).ok())
+        .filter_map(|&(fm, km, c)| {
+            let r = eval(fm * m0, km * ks0, c).ok();
+            progress();
+            r
+        })
         .collect();
     let evaluated = scored.len();
     let (inside, outside): (Vec<SuiteCandidate>, Vec<SuiteCandidate>) = scored

@@ -91,15 +91,22 @@ pub fn run(
         .ok_or_else(|| anyhow::anyhow!("a design needs at least one calibration"))?;
     let structure = pidlab_calibrate::linearise::pid_of(first)?.structure;
     let records = suite::scale_suite(input.records, input.scaling, &structure)?;
+    let space = pidlab_calibrate::design::Space::default();
+    let bar = crate::output::Progress::new(
+        suite::candidates(species, &space) as u64,
+        &format!("candidate designs, each on {} records", records.len()),
+    );
     let d = suite::search_suite(
         &loaded.scene,
         species,
         records,
         input.scaling,
         input.goal,
-        &pidlab_calibrate::design::Space::default(),
+        &space,
         crate::model_cmd::policy(a.extrapolate),
+        &|| bar.inc(),
     )?;
+    bar.finish();
     let h = &d.chosen.hardware;
     let (sets, extra) = pidlab_calibrate::design::hardware_keys(
         h.flywheel_mass_kg,
