@@ -112,18 +112,9 @@ impl Default for Space {
 /// One candidate design.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Candidate {
-    /// Flywheel mass of one PID. kg.
-    pub flywheel_mass_kg: f64,
-    /// Series stiffness of one PID. N/m.
-    pub series_stiffness_n_per_m: f64,
-    /// Particles of each species in one PID (the calibrations' order).
-    pub counts: Vec<u32>,
-    /// Particle mass in one PID. kg.
-    pub particle_mass_kg: f64,
-    /// Added mass of all PIDs (flywheels and particles): the cost. kg.
-    pub added_mass_kg: f64,
-    /// Inertance of one PID's flywheel. kg.
-    pub inertance_kg: f64,
+    /// What is built.
+    #[serde(flatten)]
+    pub hardware: Hardware,
     /// The calibrated model's prediction.
     pub predicted: StochasticSolution,
 }
@@ -282,15 +273,10 @@ pub fn search(
 ) -> Result<Design, Error> {
     let hw = HardwareSpace::of(scene, species)?;
     let eval = |fly: f64, ks: f64, counts: &[u32]| -> Result<Candidate, Error> {
-        let (h, pid) = hw.at(fly, ks, counts);
+        let (hardware, pid) = hw.at(fly, ks, counts);
         let predicted = stochastic(&pid, &Mixture::of(species, counts), spectrum)?;
         Ok(Candidate {
-            flywheel_mass_kg: h.flywheel_mass_kg,
-            series_stiffness_n_per_m: h.series_stiffness_n_per_m,
-            counts: h.counts,
-            particle_mass_kg: h.particle_mass_kg,
-            added_mass_kg: h.added_mass_kg,
-            inertance_kg: h.inertance_kg,
+            hardware,
             predicted,
         })
     };
@@ -325,7 +311,8 @@ pub fn search(
                 let g = c.predicted.gamma_u;
                 if g <= target_gamma_u
                     && best_feasible.as_ref().is_none_or(|b| {
-                        (c.added_mass_kg, g) < (b.added_mass_kg, b.predicted.gamma_u)
+                        (c.hardware.added_mass_kg, g)
+                            < (b.hardware.added_mass_kg, b.predicted.gamma_u)
                     })
                 {
                     best_feasible = Some(c.clone());
@@ -342,7 +329,7 @@ pub fn search(
             // Every candidate was above the grid: refused with the least reach any needs.
             c.predicted.within_grid(
                 &format!("every one of {evaluated} candidate designs"),
-                &Mixture::of(species, &c.counts),
+                &Mixture::of(species, &c.hardware.counts),
                 GridPolicy::Refuse,
             )?;
         }
@@ -366,9 +353,9 @@ pub fn search(
 /// further calibrated shot size with a count.
 pub fn scene_keys(c: &Candidate, species: &[Calibration]) -> (Vec<String>, String) {
     hardware_keys(
-        c.flywheel_mass_kg,
-        c.series_stiffness_n_per_m,
-        &c.counts,
+        c.hardware.flywheel_mass_kg,
+        c.hardware.series_stiffness_n_per_m,
+        &c.hardware.counts,
         species,
     )
 }
@@ -408,10 +395,10 @@ fn linear_design<'a>(
     let pid = Pid {
         structure: pid_of(first)?.structure,
         count: first.meta.device.count,
-        inertance_kg: chosen.inertance_kg,
-        series_stiffness_n_per_m: chosen.series_stiffness_n_per_m,
+        inertance_kg: chosen.hardware.inertance_kg,
+        series_stiffness_n_per_m: chosen.hardware.series_stiffness_n_per_m,
     };
-    Ok((pid, Mixture::of(species, &chosen.counts)))
+    Ok((pid, Mixture::of(species, &chosen.hardware.counts)))
 }
 
 fn rms(v: &[f64]) -> f64 {

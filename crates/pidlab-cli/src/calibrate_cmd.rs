@@ -997,6 +997,21 @@ pub fn design(a: DesignArgs) -> Result<()> {
     )
 }
 
+/// Writes a design's scene (design.toml) and report (design.json) into `dir`.
+pub fn write_design(
+    dir: &std::path::Path,
+    scene: &str,
+    report: &impl serde::Serialize,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::write(dir.join("design.toml"), scene)?;
+    std::fs::write(
+        dir.join("design.json"),
+        serde_json::to_string_pretty(report)?,
+    )?;
+    Ok(())
+}
+
 /// Writes and prints a design and its confirmation (or why the DEM could not confirm it).
 #[allow(clippy::too_many_arguments)]
 fn finish_design(
@@ -1037,9 +1052,7 @@ fn finish_design(
         wall_time_s: t0.elapsed().as_secs_f64(),
     };
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        std::fs::write(dir.join("design.toml"), &variant.text)?;
-        std::fs::write(dir.join("design.json"), serde_json::to_string_pretty(&out)?)?;
+        write_design(dir, &variant.text, &out)?;
     }
     if a.json {
         return print_json(&out);
@@ -1050,28 +1063,28 @@ fn finish_design(
     for (k, x, y) in [
         (
             "flywheel mass (kg, one PID)",
-            sig(b.flywheel_mass_kg, 4),
-            sig(c.flywheel_mass_kg, 4),
+            sig(b.hardware.flywheel_mass_kg, 4),
+            sig(c.hardware.flywheel_mass_kg, 4),
         ),
         (
             "series stiffness (N/m)",
-            sig(b.series_stiffness_n_per_m, 4),
-            sig(c.series_stiffness_n_per_m, 4),
+            sig(b.hardware.series_stiffness_n_per_m, 4),
+            sig(c.hardware.series_stiffness_n_per_m, 4),
         ),
         (
             "particles per species",
-            format!("{:?}", b.counts),
-            format!("{:?}", c.counts),
+            format!("{:?}", b.hardware.counts),
+            format!("{:?}", c.hardware.counts),
         ),
         (
             "added mass, all PIDs (kg)",
-            sig(b.added_mass_kg, 4),
-            sig(c.added_mass_kg, 4),
+            sig(b.hardware.added_mass_kg, 4),
+            sig(c.hardware.added_mass_kg, 4),
         ),
         (
             "inertance, one PID (kg)",
-            sig(b.inertance_kg, 4),
-            sig(c.inertance_kg, 4),
+            sig(b.hardware.inertance_kg, 4),
+            sig(c.hardware.inertance_kg, 4),
         ),
         (
             "gamma_u predicted (stationary)",

@@ -151,9 +151,7 @@ pub fn run(
         wall_time_s: t0.elapsed().as_secs_f64(),
     };
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        std::fs::write(dir.join("design.toml"), &variant.text)?;
-        std::fs::write(dir.join("design.json"), serde_json::to_string_pretty(&out)?)?;
+        crate::calibrate_cmd::write_design(dir, &variant.text, &out)?;
     }
     if a.json {
         return print_json(&out);
