@@ -238,6 +238,9 @@ fn a_calibration_of_another_device_is_refused_naming_each_difference() {
         "--scene",
         &s(&scene),
         "--allow-other-device",
+        // The scene's own white noise puts 5.7 % of its weight above this calibration's grid
+        // (issue 21's range check, apart from the device's): taken, marked.
+        "--extrapolate",
         "--json",
     ]);
     assert!(ok && err.contains("warning"), "{err}");
@@ -251,6 +254,7 @@ fn a_calibration_of_another_device_is_refused_naming_each_difference() {
         HELD,
         "--scene",
         SEC33,
+        "--extrapolate",
         "--json",
     ]);
     assert!(ok);
