@@ -417,3 +417,79 @@ fn design_on_a_record_suite_holds_the_peak_drift_percentile_within_the_limits() 
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn model_intensities_reports_the_particles_share_and_the_locked_ring_per_intensity() {
+    let d = std::env::temp_dir().join(format!("pidlab-i21-int-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let index = write_index(&d.join("records"), 4);
+    let idx = index.display().to_string();
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "model",
+            "intensities",
+            "--calibration",
+            HELD,
+            "--scene",
+            SEC33,
+            "--records",
+            &idx,
+            "--records-count",
+            "4",
+        ];
+        a.extend(extra);
+        pidlab(&a)
+    };
+    // Bad input is refused first, naming the flag and the range.
+    let (ok, _, err) = run(&["--pga-m-per-s2", "0.05,0"]);
+    assert!(
+        !ok && err.contains("--pga-m-per-s2 = 0") && err.contains("> 0"),
+        "{err}"
+    );
+    // 2 m/s² drives strokes far above the 5.2 mm grid: refused, with the reach.
+    let (ok, _, err) = run(&["--pga-m-per-s2", "2"]);
+    assert!(
+        !ok && err.contains("--extrapolate") && err.contains("--amplitudes-m"),
+        "{err}"
+    );
+    let (ok, out, err) = run(&["--pga-m-per-s2", "0.02,0.04", "--extrapolate", "--json"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // The locked ring: 200 spheres of 4 mm (7800 kg/m³) at 80 − 4 mm on a 10 mm lead,
+    // 4π² M r²/P² (Eq. 7 with the ring's J).
+    let pi = std::f64::consts::PI;
+    let mass = 200.0 * 4.0 / 3.0 * pi * 0.004f64.powi(3) * 7800.0;
+    let ring = 4.0 * pi * pi * mass * 0.076f64.powi(2) / 0.01f64.powi(2);
+    let m_lock = v["locked_inertance_kg"].as_f64().unwrap();
+    assert!(
+        (m_lock / ring - 1.0).abs() < 1e-12,
+        "{m_lock} against {ring}"
+    );
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    let f = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+    for r in rows {
+        let share = f(r, "particle_share");
+        assert!(share > 0.0 && share < 1.0, "{r}");
+        // The particles' damping can only lower the response it is left out of.
+        assert!(
+            f(r, "rms_ratio") <= f(r, "rms_ratio_without_damping"),
+            "{r}"
+        );
+        assert!(f(r, "gamma_u_stationary") < f(r, "gamma_u_stationary_without_damping"));
+        assert!((f(r, "m_eq_over_locked") - f(r, "m_eq_kg") / m_lock).abs() < 1e-12);
+        // Γ = r (2π σ_vd/P)²/g at the median record's stroke velocity.
+        let w = 2.0 * pi * f(r, "sigma_vd_median_m_per_s") / 0.01;
+        assert!((f(r, "centrifugal_number") / (0.076 * w * w / 9.81) - 1.0).abs() < 1e-12);
+    }
+    // Twice the intensity: about twice the stroke (the model is nearly linear here) and four
+    // times Γ.
+    let (a, b) = (&rows[0], &rows[1]);
+    let x = f(b, "sigma_xd_median_m") / f(a, "sigma_xd_median_m");
+    assert!((x - 2.0).abs() < 0.3, "stroke ratio {x}");
+    let g = f(b, "centrifugal_number") / f(a, "centrifugal_number");
+    assert!(
+        (g / (x * x) - 1.0).abs() < 0.15,
+        "Γ ratio {g}, stroke ratio {x}"
+    );
+}

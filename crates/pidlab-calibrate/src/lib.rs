@@ -10,6 +10,8 @@
 //! - [`check`]: the calibrated model held against the coupled DEM, with the energy verdict.
 //! - [`suite`]: design on a record suite (peak drift at a percentile, stroke and force limits,
 //!   robust to the calibration's intervals), confirmed by coupled DEM runs.
+//! - [`intensity`]: the calibrated model on a record suite across intensities, and how far the
+//!   particles are from turning rigidly with their cavity.
 //! - [`cover`]: a grid extended until the predictions it serves lie inside it.
 //! - [`interp`]: the monotone (PCHIP) and linear interpolation it uses.
 #![warn(missing_docs)]
@@ -19,6 +21,7 @@ pub mod check;
 pub mod compatible;
 pub mod cover;
 pub mod design;
+pub mod intensity;
 pub mod interp;
 pub mod linearise;
 pub mod rayleigh;

@@ -797,6 +797,8 @@ pub enum Stroke {
 pub struct ModelHistory {
     /// u. m.
     pub u_m: Vec<f64>,
+    /// u̇. m/s.
+    pub v_m_per_s: Vec<f64>,
     /// Stroke x_d of one PID. m.
     pub xd_m: Vec<f64>,
     /// ẋ_d. m/s.
@@ -812,6 +814,12 @@ impl ModelHistory {
     /// the same record must match if c_eq is right. J.
     pub fn particle_dissipation_j(&self, count: u32, c_eq_n_s_per_m: f64, dt_s: f64) -> f64 {
         damper_dissipation_j(count, c_eq_n_s_per_m, &self.vd_m_per_s, dt_s)
+    }
+
+    /// The energy the structure's own damping takes out over the record, c ∫ u̇² dt (the
+    /// rectangle rule, as [`ModelHistory::particle_dissipation_j`]). J.
+    pub fn structure_dissipation_j(&self, structure: &Structure, dt_s: f64) -> f64 {
+        damper_dissipation_j(1, structure.damping_n_s_per_m(), &self.v_m_per_s, dt_s)
     }
 }
 
@@ -836,6 +844,7 @@ pub fn model_history(
     };
     Ok(ModelHistory {
         u_m: col("u")?,
+        v_m_per_s: col("v")?,
         xd_m: col("xd")?,
         vd_m_per_s: col("vd")?,
         force_n: col("force_total")?,
@@ -932,6 +941,7 @@ pub fn piecewise_history(
     let n = ag.len();
     let mut out = ModelHistory {
         u_m: Vec::with_capacity(n),
+        v_m_per_s: Vec::with_capacity(n),
         xd_m: Vec::with_capacity(n),
         vd_m_per_s: Vec::with_capacity(n),
         force_n: Vec::with_capacity(n),
@@ -948,6 +958,7 @@ pub fn piecewise_history(
                 .ok_or_else(|| Error::Mismatch(format!("linear model has no output {name}")))
         };
         out.u_m.extend_from_slice(&col("u")?[..take]);
+        out.v_m_per_s.extend_from_slice(&col("v")?[..take]);
         out.xd_m.extend_from_slice(&col("xd")?[..take]);
         out.vd_m_per_s.extend_from_slice(&col("vd")?[..take]);
         out.force_n.extend_from_slice(&col("force_total")?[..take]);

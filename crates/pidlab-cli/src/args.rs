@@ -108,3 +108,24 @@ impl ParamArgs {
         }
     }
 }
+
+/// The policy for predictions above the calibrated amplitudes.
+pub fn policy(extrapolate: bool) -> pidlab_calibrate::calibration::GridPolicy {
+    if extrapolate {
+        pidlab_calibrate::calibration::GridPolicy::Extrapolate
+    } else {
+        pidlab_calibrate::calibration::GridPolicy::Refuse
+    }
+}
+
+/// A refusal above the grid, with the flags that answer it.
+pub fn above_grid_hint(e: pidlab_calibrate::calibration::Error) -> anyhow::Error {
+    match e {
+        pidlab_calibrate::calibration::Error::AboveGrid { needed_top_m, .. } => anyhow::anyhow!(
+            "{e}: calibrate again with the amplitudes reaching it (pidlab calibrate SCENE \
+             --amplitudes-m …,{needed_top_m:.2e}), or take the prediction anyway, marked, with \
+             --extrapolate"
+        ),
+        e => e.into(),
+    }
+}

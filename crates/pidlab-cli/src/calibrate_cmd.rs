@@ -371,9 +371,8 @@ pub fn check(
     }
     let seed0 = base.scene.seed;
     let seeds = pidlab_scene::ensemble_seeds(seed0, a.seeds);
-    let policy = crate::model_cmd::policy(a.extrapolate);
-    check::preflight(base, &cal, &cases, &seeds, policy)
-        .map_err(crate::model_cmd::above_grid_hint)?;
+    let policy = crate::args::policy(a.extrapolate);
+    check::preflight(base, &cal, &cases, &seeds, policy).map_err(crate::args::above_grid_hint)?;
     if crate::output::dry_run_stops(format_args!(
         "run {} coupled DEM runs ({} excitations x {} seed(s)) against the calibration{}",
         cases.len() * seeds.len(),
@@ -958,9 +957,9 @@ pub fn design(a: DesignArgs) -> Result<()> {
         &spectrum,
         target_gamma_u,
         &design::Space::default(),
-        crate::model_cmd::policy(a.extrapolate),
+        crate::args::policy(a.extrapolate),
     )
-    .map_err(crate::model_cmd::above_grid_hint)?;
+    .map_err(crate::args::above_grid_hint)?;
     let (sets, extra) = design::scene_keys(&d.chosen, &species);
     let text = loaded.text.clone() + &extra;
     let variant =

@@ -5,6 +5,7 @@
 mod args;
 mod bench_cmd;
 mod calibrate_cmd;
+mod intensities_cmd;
 mod model_cmd;
 mod optimize_cmd;
 mod output;

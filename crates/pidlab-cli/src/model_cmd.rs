@@ -1,4 +1,4 @@
-//! `pidlab model coefficients|rms|transfer|map`.
+//! `pidlab model coefficients|rms|transfer|map` (`intensities` in `intensities_cmd.rs`).
 
 use crate::args::{ExcitationArgs, ParamArgs, SystemKind, finite};
 use crate::output::{flag_error, print_json, sig, table};
@@ -23,6 +23,10 @@ pub enum ModelCommand {
     Transfer(TransferArgs),
     /// γ_U parameter maps of Figs. 6–7 over μ, ξ2 and δ2 (Fig. 6) or δ1 (Fig. 7), as CSV and SVG.
     Map(MapArgs),
+    /// The calibrated model on a record suite scaled to several peak ground accelerations: m_eq,
+    /// c_eq, the particles' share of the dissipated energy, γ_U and peak ratios with and without
+    /// their damping, and how close the particles are to turning rigidly with the cavity.
+    Intensities(crate::intensities_cmd::IntensitiesArgs),
 }
 
 pub fn run(c: ModelCommand) -> Result<()> {
@@ -31,6 +35,7 @@ pub fn run(c: ModelCommand) -> Result<()> {
         ModelCommand::Rms(a) => rms_cmd(a),
         ModelCommand::Transfer(a) => transfer_cmd(a),
         ModelCommand::Map(a) => map_cmd(a),
+        ModelCommand::Intensities(a) => crate::intensities_cmd::run(a),
     }
 }
 
@@ -417,27 +422,6 @@ pub struct RmsArgs {
     json: bool,
 }
 
-/// The policy for predictions above the calibrated amplitudes.
-pub fn policy(extrapolate: bool) -> pidlab_calibrate::calibration::GridPolicy {
-    if extrapolate {
-        pidlab_calibrate::calibration::GridPolicy::Extrapolate
-    } else {
-        pidlab_calibrate::calibration::GridPolicy::Refuse
-    }
-}
-
-/// A refusal above the grid, with the flags that answer it.
-pub fn above_grid_hint(e: pidlab_calibrate::calibration::Error) -> anyhow::Error {
-    match e {
-        pidlab_calibrate::calibration::Error::AboveGrid { needed_top_m, .. } => anyhow::anyhow!(
-            "{e}: calibrate again with the amplitudes reaching it (pidlab calibrate SCENE \
-             --amplitudes-m …,{needed_top_m:.2e}), or take the prediction anyway, marked, with \
-             --extrapolate"
-        ),
-        e => e.into(),
-    }
-}
-
 /// The calibration's structure and PIDs, read and checked.
 fn calibrated(
     path: &std::path::Path,
@@ -494,8 +478,12 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
         (None, None) => anyhow::bail!("--calibration needs --s0 S0 or --scene SCENE"),
     };
     let r = pidlab_calibrate::linearise::stochastic(&pid, &cal, &spectrum)?;
-    r.within_grid("the stationary prediction", &cal, policy(a.extrapolate))
-        .map_err(above_grid_hint)?;
+    r.within_grid(
+        "the stationary prediction",
+        &cal,
+        crate::args::policy(a.extrapolate),
+    )
+    .map_err(crate::args::above_grid_hint)?;
     let extrapolated = r.coefficients.above_grid();
     if a.json {
         #[derive(Serialize)]
@@ -761,8 +749,8 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
         );
         worst
             .solution
-            .within_grid(&what, &cal, policy(false))
-            .map_err(above_grid_hint)?;
+            .within_grid(&what, &cal, crate::args::policy(false))
+            .map_err(crate::args::above_grid_hint)?;
     }
     if let Some(p) = &a.csv {
         let mut out = String::from(

@@ -103,7 +103,7 @@ pub fn run(
         input.scaling,
         input.goal,
         &space,
-        crate::model_cmd::policy(a.extrapolate),
+        crate::args::policy(a.extrapolate),
         &|| bar.inc(),
     )?;
     bar.finish();

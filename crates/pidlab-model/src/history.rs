@@ -32,6 +32,25 @@ pub enum GroundSpectrum {
     },
 }
 
+impl GroundSpectrum {
+    /// The spectrum of the ground acceleration scaled by `factor` (its density by factor²).
+    pub fn scaled(self, factor: f64) -> Self {
+        let f2 = factor * factor;
+        match self {
+            GroundSpectrum::WhiteNoise { s0 } => GroundSpectrum::WhiteNoise { s0: s0 * f2 },
+            GroundSpectrum::KanaiTajimi {
+                s0,
+                ground_frequency_rad_per_s,
+                ground_damping,
+            } => GroundSpectrum::KanaiTajimi {
+                s0: s0 * f2,
+                ground_frequency_rad_per_s,
+                ground_damping,
+            },
+        }
+    }
+}
+
 impl std::fmt::Display for GroundSpectrum {
     /// In words and units: `white noise, S0 = 4.97e-6 m^2/s^3`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
