@@ -271,23 +271,34 @@ fn stroke_kind(case: &Case) -> Stroke {
     }
 }
 
-/// Step of the pre-flight prediction: the record as the DEM will read it (linear between its
-/// samples), at 1 ms, enough for the stroke's RMS to a fraction of a per cent at these
-/// frequencies (≤ 5 Hz: ≥ 200 samples a cycle).
-const PREFLIGHT_DT_S: f64 = 1e-3;
+/// Cases and seeds whose predictions the pre-flight has taken ([`preflight`]): what
+/// [`check`] runs, so that the pre-flight is made once, before anything else.
+#[derive(Debug, Clone, Copy)]
+pub struct Cleared<'a> {
+    cases: &'a [Case],
+    seeds: &'a [u64],
+}
+
+impl Cleared<'_> {
+    /// The coupled DEM runs the check will make.
+    pub fn runs(&self) -> usize {
+        self.cases.len() * self.seeds.len()
+    }
+}
 
 /// The calibrated model's prediction for every (case, seed) on the record the DEM will run,
 /// before any DEM step: with `GridPolicy::Refuse`, a prediction above the calibrated
 /// amplitudes stops the check here, naming every such case and the amplitude the grid needs.
-pub fn preflight(
+pub fn preflight<'a>(
     loaded: &LoadedScene,
     cal: &Calibration,
-    cases: &[Case],
-    seeds: &[u64],
+    cases: &'a [Case],
+    seeds: &'a [u64],
     policy: GridPolicy,
-) -> Result<(), Error> {
+) -> Result<Cleared<'a>, Error> {
+    let cleared = Cleared { cases, seeds };
     if policy == GridPolicy::Extrapolate {
-        return Ok(());
+        return Ok(cleared);
     }
     let pid = pid_of(cal)?;
     let above: Vec<(String, f64, f64)> = cases
@@ -299,9 +310,9 @@ pub fn preflight(
                 let Some(rec) = &valid.record else {
                     return Ok(None);
                 };
-                let n = (valid.duration_s / PREFLIGHT_DT_S).round() as usize;
-                let ag: Vec<f64> = (0..n).map(|k| rec.at(k as f64 * PREFLIGHT_DT_S)).collect();
-                let h = calibrated_history(&pid, cal, stroke_kind(case), PREFLIGHT_DT_S, &ag)?;
+                let ag = crate::cover::sampled(rec, valid.duration_s);
+                let dt = crate::cover::SAMPLE_DT_S;
+                let h = calibrated_history(&pid, cal, stroke_kind(case), dt, &ag)?;
                 Ok(h.coefficients.above_grid().then(|| {
                     (
                         format!("{} (seed {seed})", case.label),
@@ -314,7 +325,7 @@ pub fn preflight(
         .filter_map(Result::transpose)
         .collect::<Result<_, Error>>()?;
     if above.is_empty() {
-        return Ok(());
+        return Ok(cleared);
     }
     let worst = above.iter().fold(0.0_f64, |m, a| m.max(a.1));
     Err(Error::AboveGrid {
@@ -395,25 +406,22 @@ fn run_one(
     })
 }
 
-/// Every case × seed (in parallel), each case's row. Before any DEM run, the calibrated
-/// model predicts every case on its record ([`preflight`]): under `GridPolicy::Refuse` a
-/// prediction above the calibrated amplitudes stops the check there. `progress` is called per
-/// finished run.
+/// Every case × seed the pre-flight cleared (in parallel; [`preflight`] first: under
+/// `GridPolicy::Refuse` a prediction above the calibrated amplitudes stops the check before any
+/// DEM run), each case's row. `progress` is called per finished run.
 pub fn check(
     loaded: &LoadedScene,
     cal: &Calibration,
-    cases: &[Case],
-    seeds: &[u64],
-    policy: GridPolicy,
+    cleared: Cleared<'_>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<CheckRow>, Error> {
+    let Cleared { cases, seeds } = cleared;
     if loaded.scene.structure.is_none() {
         return Err(Error::Mismatch(format!(
             "{}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")",
             loaded.file
         )));
     }
-    preflight(loaded, cal, cases, seeds, policy)?;
     let jobs: Vec<(usize, u64)> = (0..cases.len())
         .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
         .collect();

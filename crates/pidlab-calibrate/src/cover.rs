@@ -12,9 +12,22 @@
 
 use crate::calibration::{ABOVE_GRID_LIMIT, Calibration, Error, calibrate};
 use crate::linearise::{Pid, Stroke, calibrated_history, pid_of, stochastic};
+use pidlab_model::ground::Record;
 use pidlab_model::history::GroundSpectrum;
 use pidlab_validate::report::Grid;
 use serde::Serialize;
+
+/// Step at which a record is sampled for a prediction made before any DEM run (the cover's,
+/// the check's pre-flight): the record as the DEM will read it (linear between its samples),
+/// at 1 ms, enough for the stroke's RMS to a fraction of a per cent at these frequencies
+/// (≤ 5 Hz: ≥ 200 samples a cycle). s.
+pub const SAMPLE_DT_S: f64 = 1e-3;
+
+/// `record` at [`SAMPLE_DT_S`] over its first `duration_s`. m/s².
+pub fn sampled(record: &Record, duration_s: f64) -> Vec<f64> {
+    let n = (duration_s / SAMPLE_DT_S).round() as usize;
+    (0..n).map(|k| record.at(k as f64 * SAMPLE_DT_S)).collect()
+}
 
 /// A prediction the calibration will serve.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,6 +50,71 @@ pub enum Served {
         /// The ground acceleration. m/s².
         ag_m_per_s2: Vec<f64>,
     },
+}
+
+impl Served {
+    /// The first `count` records of the index at `index`, each scaled to every peak of
+    /// `peaks_m_per_s2` (a random stroke on each).
+    pub fn from_records(
+        index: &std::path::Path,
+        count: usize,
+        peaks_m_per_s2: &[f64],
+    ) -> Result<Vec<Served>, Error> {
+        if let Some(bad) = peaks_m_per_s2.iter().find(|x| !(**x > 0.0)) {
+            return Err(Error::Mismatch(format!(
+                "{}: a peak to scale its records to is {bad}: allowed > 0 (m/s²)",
+                index.display()
+            )));
+        }
+        let mut out = Vec::new();
+        for (id, path) in crate::check::records(index, count)? {
+            let rec = pidlab_model::ground::read_record(&path, None)?;
+            for &peak in peaks_m_per_s2 {
+                let r = rec.clone().scaled_to_peak(peak)?;
+                out.push(Served::Record {
+                    label: format!("{id} × {peak} m/s²"),
+                    stroke: Stroke::Gaussian,
+                    dt_s: SAMPLE_DT_S,
+                    ag_m_per_s2: sampled(&r, r.duration_s()),
+                });
+            }
+        }
+        Ok(out)
+    }
+
+    /// What a coupled scene asks of the calibration: the stationary response to its white
+    /// noise or Kanai–Tajimi spectrum, else the response to its record over its duration (a
+    /// sinusoidal stroke for a harmonic motion). `label` names it.
+    pub fn from_scene(
+        label: String,
+        loaded: &pidlab_scene::LoadedScene,
+        valid: &pidlab_scene::ValidScene,
+    ) -> Result<Served, Error> {
+        if let Some(spectrum) = crate::linearise::scene_spectrum(loaded, valid) {
+            return Ok(Served::Stationary { label, spectrum });
+        }
+        let Some(rec) = &valid.record else {
+            return Err(Error::Mismatch(format!(
+                "{}: not a coupled scene with a ground motion (nothing to predict)",
+                loaded.file
+            )));
+        };
+        let harmonic = loaded
+            .scene
+            .excitation
+            .as_ref()
+            .is_some_and(|e| e.kind == pidlab_scene::ExcitationKind::Harmonic);
+        Ok(Served::Record {
+            label,
+            stroke: if harmonic {
+                Stroke::Harmonic
+            } else {
+                Stroke::Gaussian
+            },
+            dt_s: SAMPLE_DT_S,
+            ag_m_per_s2: sampled(rec, valid.duration_s),
+        })
+    }
 }
 
 impl Served {

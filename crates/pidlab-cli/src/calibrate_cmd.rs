@@ -64,9 +64,6 @@ pub struct CalibrateArgs {
     json: bool,
 }
 
-/// Step of a covered prediction's record: 1 ms (as the held check's pre-flight).
-const COVER_DT_S: f64 = 1e-3;
-
 /// The predictions `--cover` names, each read and checked against the calibrated scene before
 /// any run.
 fn served(
@@ -75,11 +72,6 @@ fn served(
     valid: &pidlab_scene::ValidScene,
 ) -> Result<Vec<pidlab_calibrate::cover::Served>> {
     use pidlab_calibrate::cover::Served;
-    use pidlab_calibrate::linearise::Stroke;
-    let sample = |rec: &pidlab_model::ground::Record, duration_s: f64| -> Vec<f64> {
-        let n = (duration_s / COVER_DT_S).round() as usize;
-        (0..n).map(|k| rec.at(k as f64 * COVER_DT_S)).collect()
-    };
     let meta = calibration::meta(loaded, valid, vec![valid.sim.seed], a.cycles);
     let mut out = Vec::new();
     for p in &a.cover {
@@ -94,19 +86,10 @@ fn served(
             if let Some(bad) = a.cover_peaks_m_per_s2.iter().find(|x| **x <= 0.0) {
                 anyhow::bail!("--cover-peaks-m-per-s2 = {bad} is out of range: allowed > 0 (m/s²)");
             }
-            for (id, path) in pidlab_calibrate::check::records(p, a.cover_records_count)? {
-                let rec = pidlab_model::ground::read_record(&path, None)
-                    .with_context(|| format!("--cover {}: {}", p.display(), path.display()))?;
-                for &peak in &a.cover_peaks_m_per_s2 {
-                    let r = rec.clone().scaled_to_peak(peak)?;
-                    out.push(Served::Record {
-                        label: format!("{id} × {peak} m/s²"),
-                        stroke: Stroke::Gaussian,
-                        dt_s: COVER_DT_S,
-                        ag_m_per_s2: sample(&r, r.duration_s()),
-                    });
-                }
-            }
+            out.extend(
+                Served::from_records(p, a.cover_records_count, &a.cover_peaks_m_per_s2)
+                    .with_context(|| format!("--cover {}", p.display()))?,
+            );
             continue;
         }
         // The same overrides as the calibrated scene: a covered scene describes the same device.
@@ -125,31 +108,10 @@ fn served(
                 pidlab_calibrate::compatible::describe(&diffs)
             );
         }
-        let label = p.display().to_string();
-        if let Some(spectrum) = pidlab_calibrate::linearise::scene_spectrum(&l, &v) {
-            out.push(Served::Stationary { label, spectrum });
-        } else if let Some(rec) = &v.record {
-            let harmonic = l
-                .scene
-                .excitation
-                .as_ref()
-                .is_some_and(|e| e.kind == pidlab_scene::ExcitationKind::Harmonic);
-            out.push(Served::Record {
-                label,
-                stroke: if harmonic {
-                    Stroke::Harmonic
-                } else {
-                    Stroke::Gaussian
-                },
-                dt_s: COVER_DT_S,
-                ag_m_per_s2: sample(rec, v.duration_s),
-            });
-        } else {
-            anyhow::bail!(
-                "--cover {}: not a coupled scene with a ground motion (nothing to predict)",
-                p.display()
-            );
-        }
+        out.push(
+            Served::from_scene(p.display().to_string(), &l, &v)
+                .with_context(|| format!("--cover {}", p.display()))?,
+        );
     }
     Ok(out)
 }
@@ -372,10 +334,11 @@ pub fn check(
     let seed0 = base.scene.seed;
     let seeds = pidlab_scene::ensemble_seeds(seed0, a.seeds);
     let policy = crate::args::policy(a.extrapolate);
-    check::preflight(base, &cal, &cases, &seeds, policy).map_err(crate::args::above_grid_hint)?;
+    let cleared = check::preflight(base, &cal, &cases, &seeds, policy)
+        .map_err(crate::args::above_grid_hint)?;
     if crate::output::dry_run_stops(format_args!(
         "run {} coupled DEM runs ({} excitations x {} seed(s)) against the calibration{}",
-        cases.len() * seeds.len(),
+        cleared.runs(),
         cases.len(),
         seeds.len(),
         a.report
@@ -383,8 +346,8 @@ pub fn check(
     )) {
         return Ok(());
     }
-    let bar = crate::output::Progress::new((cases.len() * seeds.len()) as u64, "coupled DEM runs");
-    let rows = check::check(base, &cal, &cases, &seeds, policy, &|| bar.inc())?;
+    let bar = crate::output::Progress::new(cleared.runs() as u64, "coupled DEM runs");
+    let rows = check::check(base, &cal, cleared, &|| bar.inc())?;
     bar.finish();
     #[derive(serde::Serialize)]
     struct Out<'a> {
