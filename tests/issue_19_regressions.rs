@@ -4,8 +4,10 @@
 //! read from the header, an override's error named as the override's, runs that say what they
 //! do (no outputs, no structure, a clamped time), and long commands that report progress.
 
+mod common;
+
+use common::pidlab_in_root as pidlab;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -16,20 +18,6 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-/// `pidlab ARGS` run in the repository root: (success, stdout, stderr).
-fn pidlab(args: &[&str]) -> (bool, String, String) {
-    let o: Output = Command::new(env!("CARGO_BIN_EXE_pidlab"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.success(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
 }
 
 fn s(p: &Path) -> String {

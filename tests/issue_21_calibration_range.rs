@@ -3,26 +3,9 @@
 //! is refused (before any DEM run) with the amplitude the grid would need, unless the user
 //! takes it, marked, with `--extrapolate`.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// `pidlab ARGS` in the repository root: (success, stdout, stderr).
-fn pidlab(args: &[&str]) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_pidlab"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.success(),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+use common::pidlab_in_root as pidlab;
 
 const HELD: &str = "docs/results/sec33-held/calibration.json";
 const SEC33: &str = "scenes/paper-sec33-white-noise.toml";

@@ -10,6 +10,7 @@ use std::process::Command;
 /// `args` uses the spelling of `tools/check-mcap.py`, the independent Python check that
 /// `.ci/run` runs: `--require-topic T`, `--require-schema S`, `--min-messages T=N`
 /// (`--strict` is accepted; every finding here is an error).
+#[allow(dead_code)]
 pub fn mcap_check(path: &Path, args: &[&str]) -> (bool, String) {
     let mut req = Requirements::default();
     let mut it = args.iter();
@@ -99,4 +100,19 @@ pub fn render_in_browser(browser: &Path, page: &Path) -> (String, Vec<String>) {
         .map(str::to_string)
         .collect();
     (String::from_utf8_lossy(&o.stdout).into_owned(), console)
+}
+
+/// `pidlab ARGS` in the repository root: (success, stdout, stderr).
+#[allow(dead_code)]
+pub fn pidlab_in_root(args: &[&str]) -> (bool, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_pidlab"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("run pidlab");
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
