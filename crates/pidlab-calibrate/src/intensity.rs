@@ -70,6 +70,13 @@ impl Rim {
     }
 }
 
+/// The friction force F sign(ẋ_d) that takes out `energy_per_cycle_j` in one cycle of
+/// amplitude `amplitude_m`: E = 4 F X. Constant over the amplitudes for a friction-like
+/// dissipation, ∝ X for a viscous one. N.
+pub fn friction_equivalent_force_n(energy_per_cycle_j: f64, amplitude_m: f64) -> f64 {
+    energy_per_cycle_j / (4.0 * amplitude_m)
+}
+
 /// The calibrated model on a suite at one intensity.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct IntensityRow {
@@ -417,6 +424,17 @@ mod tests {
         let v = 0.01 / (2.0 * PI) * (9.81f64 / 0.076).sqrt();
         assert!((r.centrifugal_number(v) - 1.0).abs() < 1e-12);
         assert!((r.centrifugal_number(3.0 * v) - 9.0).abs() < 1e-11);
+    }
+
+    #[test]
+    fn the_friction_equivalent_of_a_viscous_damper_grows_with_its_stroke() {
+        // A viscous c over one cycle of X at ω takes out π c ω X²: its friction equivalent is
+        // π c ω X/4, twice as large at twice the stroke.
+        let (c, w) = (120.0, 12.0);
+        let e = |x: f64| PI * c * w * x * x;
+        let f1 = friction_equivalent_force_n(e(0.01), 0.01);
+        assert!((f1 - PI * c * w * 0.01 / 4.0).abs() < 1e-12);
+        assert!((friction_equivalent_force_n(e(0.02), 0.02) / f1 - 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -196,9 +196,13 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         "c_eq (N s/m)",
         "k_eq (N/m)",
         "E/cycle (J)",
+        "F = E/4X (N)",
+        "Gamma",
     ]);
     let pm = pidlab_validate::render::pm;
+    let rim = pidlab_calibrate::intensity::Rim::of_scene(&loaded.scene);
     for p in &cal.points {
+        let peak_velocity = 2.0 * std::f64::consts::PI * p.frequency_hz * p.amplitude_m;
         t.add_row(vec![
             sig(p.frequency_hz, 4),
             sig(p.amplitude_m, 3),
@@ -218,9 +222,22 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
                 sig(p.energy_per_cycle_j.value, 4),
                 pm(p.energy_per_cycle_j.ci95)
             ),
+            sig(
+                pidlab_calibrate::intensity::friction_equivalent_force_n(
+                    p.energy_per_cycle_j.value,
+                    p.amplitude_m,
+                ),
+                3,
+            ),
+            sig(rim.centrifugal_number(peak_velocity), 3),
         ]);
     }
     println!("{t}");
+    println!(
+        "F: the friction force that takes out E/cycle at X; Gamma: the centrifugal field at the \
+         rim (r = {} m) over g at the peak stroke velocity 2 pi f X",
+        sig(rim.radius_m, 4)
+    );
     println!(
         "{} (scene {}, hash {}): {} points, intervals over {} ({} seed(s), {} cycles each); wrote {}",
         cal.meta.scene,
