@@ -126,6 +126,9 @@ pub struct IntensityRow {
     pub records_above_grid: usize,
     /// The largest share above the grid over the suite (the stationary prediction included).
     pub weight_above_grid_max: f64,
+    /// The particles' dissipation's share of the weight below the grid, over the suite: there
+    /// the first row's c_eq holds (c_eq falls with X, so this under-states their damping).
+    pub weight_below_grid: f64,
 }
 
 /// A reference spectrum for the stationary γ_U: the spectrum of a synthetic record whose peak
@@ -323,6 +326,7 @@ pub fn across_intensities(
                     .copied()
                     .chain(stat.map(|s| s.2))
                     .fold(0.0, f64::max),
+                weight_below_grid: wmean(|c| c.weight_below_grid),
             })
         })
         .collect()

@@ -135,6 +135,7 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
         "peak ratio p84",
         "gamma_U stationary (c=0)",
         "above grid",
+        "below grid",
     ]);
     let pair = |a: f64, b: f64| format!("{} ({})", sig(a, 4), sig(b, 4));
     for r in &rows {
@@ -154,12 +155,16 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
                 _ => "-".into(),
             },
             format!("{} of {}", r.records_above_grid, r.records),
+            format!("{:.0} %", 100.0 * r.weight_below_grid),
         ]);
     }
     println!("{t}");
     println!(
         "{} on {} records of {}; the locked ring at the rim (r = {} m) is m_lock = {} kg; \
-         Gamma = r (2 pi sigma_vd / P)^2 / g at the median record's stroke velocity",
+         Gamma = r (2 pi sigma_vd / P)^2 / g at the median record's stroke velocity; \
+         above grid: records with more than 5 % of their weight above the calibrated amplitudes \
+         (the top row held there: c_eq over-stated); below grid: the weight under the first \
+         row (held there: c_eq under-stated)",
         a.calibration.display(),
         suite.len(),
         a.records.display(),
