@@ -60,7 +60,7 @@ impl Served {
         count: usize,
         peaks_m_per_s2: &[f64],
     ) -> Result<Vec<Served>, Error> {
-        if let Some(bad) = peaks_m_per_s2.iter().find(|x| !(**x > 0.0)) {
+        if let Some(bad) = peaks_m_per_s2.iter().find(|x| x.is_nan() || **x <= 0.0) {
             return Err(Error::Mismatch(format!(
                 "{}: a peak to scale its records to is {bad}: allowed > 0 (m/s²)",
                 index.display()
