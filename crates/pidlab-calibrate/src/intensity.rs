@@ -61,6 +61,13 @@ impl Rim {
         )
     }
 
+    /// The stroke velocity at which Γ = 1, v₁ = P/(2π) √(g/r): Γ = (ẋ_d/v₁)². With
+    /// m_in = (2π/P)² J this is v₁² = g J/(r m_in): the screw's amplification that makes tonnes
+    /// of inertance from kilograms is what presses the particles to the rim. m/s.
+    pub fn one_g_stroke_velocity_m_per_s(&self) -> f64 {
+        self.screw_lead_m / (2.0 * PI) * (self.gravity_m_per_s2 / self.radius_m).sqrt()
+    }
+
     /// Γ = r θ̇²/g with θ̇ = 2π ẋ_d/P: how many times gravity the centrifugal field at the rim
     /// is at stroke velocity `stroke_velocity_m_per_s` (Γ > 1: the particles are pressed to the
     /// outer wall harder than to the floor).
@@ -427,6 +434,7 @@ mod tests {
         // Γ = 1 where r (2πv/P)² = g: v = P/(2π) √(g/r); Γ grows as v².
         let v = 0.01 / (2.0 * PI) * (9.81f64 / 0.076).sqrt();
         assert!((r.centrifugal_number(v) - 1.0).abs() < 1e-12);
+        assert!((r.one_g_stroke_velocity_m_per_s() / v - 1.0).abs() < 1e-12);
         assert!((r.centrifugal_number(3.0 * v) - 9.0).abs() < 1e-11);
     }
 

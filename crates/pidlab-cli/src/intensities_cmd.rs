@@ -106,6 +106,8 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
             records: String,
             rim: Rim,
             locked_inertance_kg: f64,
+            /// The stroke velocity at which Γ = 1. m/s.
+            one_g_stroke_velocity_m_per_s: f64,
             /// The stationary reference (null: the scene's motion has no spectrum).
             reference: Option<pidlab_model::history::GroundSpectrum>,
             reference_peak_m_per_s2: Option<f64>,
@@ -117,6 +119,7 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
             records: a.records.display().to_string(),
             rim,
             locked_inertance_kg: rim.locked_inertance_kg(),
+            one_g_stroke_velocity_m_per_s: rim.one_g_stroke_velocity_m_per_s(),
             reference: reference.map(|r| r.spectrum),
             reference_peak_m_per_s2: reference.map(|r| r.peak_m_per_s2),
             rows: &rows,
@@ -161,7 +164,8 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
     println!("{t}");
     println!(
         "{} on {} records of {}; the locked ring at the rim (r = {} m) is m_lock = {} kg; \
-         Gamma = r (2 pi sigma_vd / P)^2 / g at the median record's stroke velocity; \
+         Gamma = r (2 pi sigma_vd / P)^2 / g at the median record's stroke velocity (1 at {} \
+         m/s); \
          above grid: records with more than 5 % of their weight above the calibrated amplitudes \
          (the top row held there: c_eq over-stated); below grid: the weight under the first \
          row (held there: c_eq under-stated)",
@@ -170,6 +174,7 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
         a.records.display(),
         sig(rim.radius_m, 4),
         sig(rim.locked_inertance_kg(), 4),
+        sig(rim.one_g_stroke_velocity_m_per_s(), 3),
     );
     Ok(())
 }
