@@ -16,7 +16,7 @@ use crate::calibration::{Coefficients, Error, GridPolicy, Particles};
 use crate::linearise::{
     ModelHistory, Pid, Prediction, Stroke, calibrated_history, piecewise_history, stochastic,
 };
-use crate::suite::{SuiteRecord, percentile};
+use crate::suite::{SuiteRecord, mean_square, peak, percentile};
 use pidlab_model::history::{Control, GroundSpectrum, LinearModel};
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -146,14 +146,6 @@ pub struct Reference {
     pub spectrum: GroundSpectrum,
     /// The peak of the record it stands for. m/s².
     pub peak_m_per_s2: f64,
-}
-
-fn mean_square(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64
-}
-
-fn peak(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
 }
 
 /// One record's share of a row.
