@@ -164,10 +164,14 @@ struct OnRecord {
     diss_s: f64,
 }
 
+/// One record `r` (scaled) with `u0`, the uncontrolled u on it before scaling by `factor`
+/// (the model is linear from rest: u0 scales with the record).
 fn on_record(
     pid: &Pid,
     particles: &dyn Particles,
     r: &SuiteRecord,
+    u0: &[f64],
+    factor: f64,
     policy: GridPolicy,
 ) -> Result<OnRecord, Error> {
     let (dt, ag) = (r.record.dt_s, &r.record.values_m_per_s2);
@@ -178,18 +182,14 @@ fn on_record(
         policy,
     )?;
     let without: ModelHistory = piecewise_history(pid, &h.pieces.with_c(&|_| 0.0), dt, ag)?;
-    let u0 = LinearModel::new(&pid.structure, &Control::None)?
-        .simulate(dt, ag)?
-        .column("u")
-        .map(<[f64]>::to_vec)
-        .ok_or_else(|| Error::Mismatch("the linear model has no output u".into()))?;
+    let (u0_peak, u0_ms) = (factor * peak(u0), factor * factor * mean_square(u0));
     let weight: f64 = h.history.vd_m_per_s.iter().map(|v| v * v).sum::<f64>() * dt;
     Ok(OnRecord {
         ms_c: mean_square(&h.history.u_m),
         ms_c0: mean_square(&without.u_m),
-        ms_0: mean_square(&u0),
-        peak_ratio: peak(&h.history.u_m) / peak(&u0),
-        peak_ratio0: peak(&without.u_m) / peak(&u0),
+        ms_0: u0_ms,
+        peak_ratio: peak(&h.history.u_m) / u0_peak,
+        peak_ratio0: peak(&without.u_m) / u0_peak,
         weight,
         coefficients: h.coefficients,
         sigma_xd: h.sigma_xd_m,
@@ -249,24 +249,27 @@ pub fn across_intensities(
     if suite.is_empty() {
         return Err(Error::Mismatch("the suite has no records".into()));
     }
+    let u0 = crate::suite::uncontrolled(&pid.structure, suite)?;
     pgas_m_per_s2
         .iter()
         .map(|&pga| {
-            let scaled: Vec<SuiteRecord> = suite
+            let scaled: Vec<(SuiteRecord, f64)> = suite
                 .iter()
                 .map(|r| {
                     let f = pga / r.record.peak();
-                    Ok(SuiteRecord {
+                    let record = SuiteRecord {
                         record: r.record.clone().scaled(f)?,
                         scale: r.scale * f,
                         peak_m_per_s2: pga,
                         ..r.clone()
-                    })
+                    };
+                    Ok((record, f))
                 })
                 .collect::<Result<_, Error>>()?;
             let rows: Vec<OnRecord> = scaled
                 .par_iter()
-                .map(|r| on_record(pid, particles, r, policy))
+                .zip(&u0)
+                .map(|((r, f), u0)| on_record(pid, particles, r, u0, *f, policy))
                 .collect::<Result<_, Error>>()?;
             let total_w: f64 = rows
                 .iter()

@@ -257,7 +257,10 @@ pub(crate) fn mean_square(v: &[f64]) -> f64 {
 }
 
 /// The uncontrolled structure's u on each record.
-fn uncontrolled(structure: &Structure, suite: &[SuiteRecord]) -> Result<Vec<Vec<f64>>, Error> {
+pub(crate) fn uncontrolled(
+    structure: &Structure,
+    suite: &[SuiteRecord],
+) -> Result<Vec<Vec<f64>>, Error> {
     let m = LinearModel::new(structure, &Control::None)?;
     suite
         .iter()
