@@ -594,6 +594,17 @@ pub fn records(
     index: &std::path::Path,
     count: usize,
 ) -> Result<Vec<(String, std::path::PathBuf)>, Error> {
+    Ok(read_records(index, count)?
+        .into_iter()
+        .map(|(id, path, _)| (id, path))
+        .collect())
+}
+
+/// [`records`] with each record as read: (id, absolute path, record).
+pub fn read_records(
+    index: &std::path::Path,
+    count: usize,
+) -> Result<Vec<(String, std::path::PathBuf, pidlab_model::ground::Record)>, Error> {
     let text = std::fs::read_to_string(index).map_err(|source| Error::Io {
         path: index.display().to_string(),
         source,
@@ -649,13 +660,13 @@ pub fn records(
             ),
         })?;
         // Read now, before any run: a bad record stops the command before the first DEM step.
-        pidlab_model::ground::read_record(&path, None).map_err(|e| Error::Range {
+        let record = pidlab_model::ground::read_record(&path, None).map_err(|e| Error::Range {
             path: row.clone(),
             key: "file".into(),
             value: format!("\"{}\"", p.trim()),
             allowed: format!("a readable record ({e})"),
         })?;
-        out.push((i.trim().to_string(), path));
+        out.push((i.trim().to_string(), path, record));
     }
     if out.len() < count {
         return Err(Error::Range {

@@ -67,8 +67,7 @@ impl Served {
             )));
         }
         let mut out = Vec::new();
-        for (id, path) in crate::check::records(index, count)? {
-            let rec = pidlab_model::ground::read_record(&path, None)?;
+        for (id, _, rec) in crate::check::read_records(index, count)? {
             for &peak in peaks_m_per_s2 {
                 let r = rec.clone().scaled_to_peak(peak)?;
                 out.push(Served::Record {

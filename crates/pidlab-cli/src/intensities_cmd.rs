@@ -60,12 +60,7 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
         pidlab_calibrate::compatible::Aspects::ALL,
         false,
     )?;
-    let mut records = Vec::new();
-    for (id, path) in pidlab_calibrate::check::records(&a.records, a.records_count)? {
-        let r = pidlab_model::ground::read_record(&path, None)
-            .with_context(|| format!("--records {}: {}", a.records.display(), path.display()))?;
-        records.push((id, path, r));
-    }
+    let records = pidlab_calibrate::check::read_records(&a.records, a.records_count)?;
     let reference = pidlab_calibrate::linearise::scene_spectrum(&loaded, &valid).and_then(|s| {
         valid.record.as_ref().map(|r| Reference {
             spectrum: s,

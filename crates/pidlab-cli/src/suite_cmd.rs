@@ -65,12 +65,7 @@ pub fn read(a: &DesignArgs) -> Result<Option<SuiteInput>> {
         force_limit_n: positive("--force-limit-n", a.force_limit_n)?,
         robust: a.robust,
     };
-    let mut records = Vec::new();
-    for (id, path) in pidlab_calibrate::check::records(index, a.suite_count)? {
-        let r = pidlab_model::ground::read_record(&path, None)
-            .with_context(|| format!("--suite {}: {}", index.display(), path.display()))?;
-        records.push((id, path, r));
-    }
+    let records = pidlab_calibrate::check::read_records(index, a.suite_count)?;
     Ok(Some(SuiteInput {
         records,
         scaling,
