@@ -165,6 +165,36 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     assert!(row["u_rms_dem_m"]["ci95"].as_f64().unwrap() >= 0.0);
     assert!(rep.join("comparison.svg").exists() && rep.join("comparison.md").exists());
     assert!(row["dem_error"].is_null());
+    // The same check kept in a store and run as two shards (each one run, as a job array or two
+    // sessions would): the shard that finds both done writes the same rows to the bit, and a
+    // run after it reads them back without a run of its own.
+    let store = d.join("store");
+    let stored = d.join("check-stored");
+    for shard in [Some("0/2"), Some("1/2"), None] {
+        let mut cmd = pidlab();
+        cmd.arg("compare")
+            .arg(scene("quickstart.toml"))
+            .args(SMALL)
+            .args(["--set", "duration_s=0.5", "--calibration"])
+            .arg(&cal)
+            .args(["--seeds", "2", "--report"])
+            .arg(&stored)
+            .arg("--tasks")
+            .arg(&store);
+        if let Some(s) = shard {
+            cmd.args(["--shard", s]);
+        }
+        let o = cmd.output().unwrap();
+        ok(&o);
+        let err = String::from_utf8_lossy(&o.stderr);
+        let first = shard == Some("0/2");
+        assert_eq!(err.contains("1 of 2 coupled DEM runs done"), first, "{err}");
+        assert_eq!(stored.join("comparison.json").exists(), !first);
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(stored.join("comparison.json")).unwrap())
+            .unwrap();
+    assert_eq!(s["rows"], c["rows"]);
     // The verdict that scales with c_eq: the particles' dissipation, the DEM's audit against
     // the model's n c_eq ∫ ẋ_d² dt. On this light device (c_eq far below the flywheel branch's
     // optimal damping) the stroke hardly moves with c, so the model's dissipation scales with

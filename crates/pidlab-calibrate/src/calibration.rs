@@ -186,9 +186,11 @@ pub struct Coefficients {
     pub c_eq_n_s_per_m: f64,
     /// k_eq. N/m.
     pub k_eq_n_per_m: f64,
-    /// 95 % half-width of c_eq (NaN: none). N s/m.
+    /// 95 % half-width of c_eq (NaN: none; null in JSON). N s/m.
+    #[serde(with = "nan_as_null")]
     pub c_eq_ci95_n_s_per_m: f64,
-    /// 95 % half-width of m_eq (NaN: none). kg.
+    /// 95 % half-width of m_eq (NaN: none; null in JSON). kg.
+    #[serde(with = "nan_as_null")]
     pub m_eq_ci95_kg: f64,
     /// The prediction leans on the grid's edge where that is not conservative: more than
     /// [`ABOVE_GRID_LIMIT`] of its weight lies above the largest calibrated amplitude (where
@@ -205,6 +207,24 @@ pub struct Coefficients {
     /// [`Coefficients::weight_below_grid`]).
     #[serde(default)]
     pub weight_above_grid: f64,
+}
+
+/// A NaN (no interval) written as JSON's null and read back as NaN: JSON has no NaN, and
+/// serde_json writes a NaN as null but refuses to read null as a number.
+pub(crate) mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if x.is_nan() {
+            s.serialize_none()
+        } else {
+            s.serialize_some(x)
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
 }
 
 /// A prediction with more than this share of its weight above the calibrated amplitudes is
@@ -894,5 +914,21 @@ mod tests {
         cal.amplitudes_m.swap(0, 1);
         let e = cal.check("CAL.json").unwrap_err().to_string();
         assert!(e.contains("amplitudes_m") && e.contains("ascending"), "{e}");
+    }
+
+    /// Coefficients without an interval (NaN half-widths) survive a JSON round trip (a store
+    /// of a check's runs keeps them): null is read back as NaN, every other value to the bit.
+    #[test]
+    fn a_missing_interval_survives_json() {
+        let mut c = Coefficients::none();
+        c.m_eq_kg = 0.1 + 0.2;
+        let j = serde_json::to_string(&c).unwrap();
+        assert!(j.contains("\"c_eq_ci95_n_s_per_m\":null"), "{j}");
+        let back: Coefficients = serde_json::from_str(&j).unwrap();
+        assert!(back.c_eq_ci95_n_s_per_m.is_nan() && back.m_eq_ci95_kg.is_nan());
+        assert_eq!(back.m_eq_kg.to_bits(), c.m_eq_kg.to_bits());
+        c.c_eq_ci95_n_s_per_m = 3.5;
+        let back: Coefficients = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back.c_eq_ci95_n_s_per_m, 3.5);
     }
 }

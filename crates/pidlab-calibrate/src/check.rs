@@ -12,7 +12,7 @@ use pidlab_scene::LoadedScene;
 use pidlab_validate::coupled::{self, Identified};
 use pidlab_validate::identify::{Estimate, mean_ci95};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The calibrated model must match the DEM's u_rms within this (the design tolerance:
 /// an engineer sizes a damper on it).
@@ -215,9 +215,10 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
-/// What one (case, seed) run gives.
-#[derive(Debug, Clone, Copy)]
-struct SeedRun {
+/// What one (case, seed) run gives: the DEM's numbers and the models' on the record it ran
+/// (serialisable, so that a store can keep it between sessions).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct SeedRun {
     duration_s: f64,
     u_rms_dem: f64,
     u_peak_dem: f64,
@@ -231,6 +232,7 @@ struct SeedRun {
     xd_peak_cal: f64,
     diss_cal: f64,
     /// Half-width of the model's dissipation from c_eq's interval (NaN: none).
+    #[serde(with = "crate::calibration::nan_as_null")]
     diss_cal_ci95: f64,
     u_rms_paper: f64,
     u_peak_paper: f64,
@@ -244,6 +246,17 @@ struct SeedRun {
     diss_double: f64,
     coefficients: Coefficients,
     sigma_xd: f64,
+}
+
+/// One (case, seed) job of a check: its numbers, or why the DEM stopped (its overlap guard,
+/// say), which marks the case's row and leaves the others standing.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// The DEM finished the record.
+    Ran(Box<SeedRun>),
+    /// The DEM stopped: the message, naming the case and seed.
+    Stopped(String),
 }
 
 /// The scene of one (case, seed), validated like a file.
@@ -284,6 +297,47 @@ impl Cleared<'_> {
     pub fn runs(&self) -> usize {
         self.cases.len() * self.seeds.len()
     }
+
+    /// The case and seed of job `i` (`0..runs()`): case by case, each over its seeds, the order
+    /// [`assemble`] reads the outcomes in.
+    fn job(&self, i: usize) -> (&Case, u64) {
+        let n = self.seeds.len();
+        (&self.cases[i / n], self.seeds[i % n])
+    }
+
+    /// What names job `i` exactly, for a store of outcomes: the scene's hash (after the
+    /// caller's overrides), the case's overrides and seed, the ground motion it runs (its
+    /// samples, so that a records folder moved elsewhere keeps its runs) and the calibration it
+    /// is held against. Two jobs with the same key give the same outcome to the bit.
+    pub fn job_key(
+        &self,
+        loaded: &LoadedScene,
+        cal: &Calibration,
+        i: usize,
+    ) -> Result<String, Error> {
+        let (case, seed) = self.job(i);
+        let (_, valid) = variant(loaded, case, seed)?;
+        let motion = valid.record.as_ref().map_or(String::new(), |r| {
+            let bytes: Vec<u8> = std::iter::once(r.dt_s)
+                .chain(r.values_m_per_s2.iter().copied())
+                .flat_map(f64::to_le_bytes)
+                .collect();
+            pidlab_scene::fnv(&[&bytes])
+        });
+        let sets: Vec<&str> = case
+            .sets
+            .iter()
+            .map(String::as_str)
+            .filter(|s| !s.starts_with("excitation.path="))
+            .collect();
+        let cal_json = serde_json::to_vec(cal).map_err(|e| Error::Mismatch(e.to_string()))?;
+        Ok(format!(
+            "calibration-check|{}|{}|seed={seed}|motion {motion}|calibration {}",
+            loaded.hash(),
+            sets.join("|"),
+            pidlab_scene::fnv(&[&cal_json])
+        ))
+    }
 }
 
 /// The calibrated model's prediction for every (case, seed) on the record the DEM will run,
@@ -296,6 +350,12 @@ pub fn preflight<'a>(
     seeds: &'a [u64],
     policy: GridPolicy,
 ) -> Result<Cleared<'a>, Error> {
+    if loaded.scene.structure.is_none() {
+        return Err(Error::Mismatch(format!(
+            "{}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")",
+            loaded.file
+        )));
+    }
     let cleared = Cleared { cases, seeds };
     if policy == GridPolicy::Extrapolate {
         return Ok(cleared);
@@ -415,48 +475,72 @@ pub fn check(
     cleared: Cleared<'_>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<CheckRow>, Error> {
-    let Cleared { cases, seeds } = cleared;
-    if loaded.scene.structure.is_none() {
-        return Err(Error::Mismatch(format!(
-            "{}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")",
-            loaded.file
-        )));
-    }
-    let jobs: Vec<(usize, u64)> = (0..cases.len())
-        .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
-        .collect();
-    // Ok(Err(message)): the DEM stopped (its overlap guard, say) and marks its row; Err: a
-    // calibration or model failure, an error of the whole check.
-    let done: Vec<Result<SeedRun, String>> = jobs
-        .par_iter()
-        .map(|&(c, s)| {
-            let r = match run_one(loaded, cal, &cases[c], s) {
-                Ok(r) => Ok(Ok(r)),
-                Err(Error::Runs(
-                    e @ (pidlab_validate::runs::Error::Coupled { .. }
-                    | pidlab_validate::runs::Error::Dem { .. }),
-                )) => Ok(Err(format!("{} (seed {s}): {e}", cases[c].label))),
-                Err(e) => Err(e),
-            };
+    let outcomes: Vec<Outcome> = (0..cleared.runs())
+        .into_par_iter()
+        .map(|i| {
+            let r = run_job(loaded, cal, &cleared, i);
             progress();
             r
         })
         .collect::<Result<_, Error>>()?;
-    Ok(cases
+    Ok(assemble(&cleared, &outcomes))
+}
+
+/// Runs job `i` of a cleared check (`0..cleared.runs()`): the coupled DEM on its case and seed
+/// and the models on the record that ran. A DEM that stops is an [`Outcome::Stopped`]; a
+/// calibration or model failure is an error of the whole check.
+pub fn run_job(
+    loaded: &LoadedScene,
+    cal: &Calibration,
+    cleared: &Cleared<'_>,
+    i: usize,
+) -> Result<Outcome, Error> {
+    let (case, seed) = cleared.job(i);
+    match run_one(loaded, cal, case, seed) {
+        Ok(r) => Ok(Outcome::Ran(Box::new(r))),
+        Err(Error::Runs(
+            e @ (pidlab_validate::runs::Error::Coupled { .. }
+            | pidlab_validate::runs::Error::Dem { .. }),
+        )) => Ok(Outcome::Stopped(format!(
+            "{} (seed {seed}): {e}",
+            case.label
+        ))),
+        Err(e) => Err(e),
+    }
+}
+
+/// Each case's row from the outcomes of every job of `cleared`, in job order (as [`check`]
+/// makes them, or as a store read them back).
+///
+/// # Panics
+/// If `outcomes` does not hold one outcome per job.
+pub fn assemble(cleared: &Cleared<'_>, outcomes: &[Outcome]) -> Vec<CheckRow> {
+    let Cleared { cases, seeds } = *cleared;
+    assert_eq!(outcomes.len(), cleared.runs(), "one outcome per job");
+    cases
         .iter()
         .enumerate()
         .map(|(c, case)| {
-            let results = &done[c * seeds.len()..(c + 1) * seeds.len()];
-            match results.iter().find_map(|r| r.as_ref().err()) {
+            let results = &outcomes[c * seeds.len()..(c + 1) * seeds.len()];
+            let stopped = results.iter().find_map(|r| match r {
+                Outcome::Stopped(e) => Some(e),
+                Outcome::Ran(_) => None,
+            });
+            match stopped {
                 Some(e) => stopped_row(case, seeds, e),
                 None => {
-                    let runs: Vec<&SeedRun> =
-                        results.iter().filter_map(|r| r.as_ref().ok()).collect();
+                    let runs: Vec<&SeedRun> = results
+                        .iter()
+                        .filter_map(|r| match r {
+                            Outcome::Ran(r) => Some(r.as_ref()),
+                            Outcome::Stopped(_) => None,
+                        })
+                        .collect();
                     row(case, seeds, &runs)
                 }
             }
         })
-        .collect())
+        .collect()
 }
 
 /// The row of an excitation the DEM did not finish on some seed: every number NaN (null).

@@ -364,7 +364,39 @@ pub fn check(
         return Ok(());
     }
     let bar = crate::output::Progress::new(cleared.runs() as u64, "coupled DEM runs");
-    let rows = check::check(base, &cal, cleared, &|| bar.inc())?;
+    let rows = match a.tasks {
+        None => check::check(base, &cal, cleared, &|| bar.inc())?,
+        Some(dir) => {
+            let selection = match a.shard {
+                Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
+                None => pidlab_sweep::Selection::All,
+            };
+            let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+            match pidlab_sweep::grid::calibration_check(
+                dir,
+                base,
+                &cal,
+                cleared,
+                &selection,
+                jobs,
+                &|| bar.inc(),
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            {
+                pidlab_sweep::grid::CalibrationCheck::Complete(rows) => rows,
+                pidlab_sweep::grid::CalibrationCheck::Partial { done, total } => {
+                    bar.finish();
+                    eprintln!(
+                        "{}: {done} of {total} coupled DEM runs done in {}; the same command \
+                         without --shard, once every shard is done, writes the comparison",
+                        scene.display(),
+                        dir.display()
+                    );
+                    return Ok(());
+                }
+            }
+        }
+    };
     bar.finish();
     #[derive(serde::Serialize)]
     struct Out<'a> {

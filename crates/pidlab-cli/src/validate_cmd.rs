@@ -242,11 +242,13 @@ pub struct CompareArgs {
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
-    /// Keep the stepped-sine runs in DIR (DIR/points/ID.json): finished points are not run
-    /// again, and shards share the work (docs/sweeps.md).
+    /// Keep the stepped-sine runs (with --calibration: every excitation × seed run) in DIR
+    /// (DIR/points/ID.json): finished runs are not made again, and shards share the work
+    /// (docs/sweeps.md).
     #[arg(long, value_name = "DIR")]
     tasks: Option<PathBuf>,
-    /// With --tasks: run only shard i of n (0-based) of the stepped sine.
+    /// With --tasks: run only shard i of n (0-based) of the stepped sine (or of the
+    /// calibration check's runs).
     #[arg(long, value_name = "i/n", requires = "tasks")]
     shard: Option<String>,
     /// Hold a calibration (`pidlab calibrate`) against the coupled DEM: for the scene's motion,
@@ -305,6 +307,10 @@ pub struct CheckArgs<'a> {
     pub allow_other_device: bool,
     /// Take predictions above the calibrated amplitudes, marked.
     pub extrapolate: bool,
+    /// Keep each (case, seed) run in this store (resumable, shardable).
+    pub tasks: Option<&'a Path>,
+    /// With `tasks`: this shard (`i/n`) only.
+    pub shard: Option<&'a str>,
 }
 
 #[derive(Debug, Serialize)]
@@ -348,6 +354,8 @@ pub fn compare(a: CompareArgs) -> Result<()> {
                 json: a.json,
                 allow_other_device: a.allow_other_device,
                 extrapolate: a.extrapolate,
+                tasks: a.tasks.as_deref(),
+                shard: a.shard.as_deref(),
             },
         );
     }

@@ -68,16 +68,31 @@ fn mark_overrides(issues: &mut [Issue], sets: &[String]) {
     }
 }
 
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// FNV-1a (64 bit) of several byte strings, as hex, each followed by a separator so that
+/// ("ab", "c") and ("a", "bc") differ: the ids of stored tasks and of the inputs they depend on
+/// (the hash [`LoadedScene::hash`] takes of one text, without the separator).
+pub fn fnv(parts: &[&[u8]]) -> String {
+    let h = parts
+        .iter()
+        .fold(FNV_OFFSET, |h, p| fnv1a(fnv1a(h, p), &[0xff]));
+    format!("{h:016x}")
+}
+
 impl LoadedScene {
     /// FNV-1a hash of the scene text after overrides (hex), so every result can name the exact
     /// input it came from.
     pub fn hash(&self) -> String {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in self.text.bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        format!("{h:016x}")
+        format!("{:016x}", fnv1a(FNV_OFFSET, self.text.as_bytes()))
     }
 
     /// Reads, overrides and parses a scene file (no range checks yet: see [`Self::validate`]).

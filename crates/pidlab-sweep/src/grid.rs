@@ -1,4 +1,4 @@
-//! The validator's V3 grid through the sweep machinery: every (f, X) point is a task with a
+//! The validator's V3 grid, the stepped sine and the calibration check through the sweep machinery: every (f, X) point is a task with a
 //! stable id whose result is written atomically under `DIR/points/ID.json`, the grid's one bed
 //! is settled once under `DIR/beds/`, a shard runs only its points (balanced like a sweep's), and
 //! a run that finds every point done assembles the rows. So `pidlab validate --tasks DIR` can be
@@ -215,5 +215,53 @@ pub fn stepped_sine(
     Ok(match done {
         Stored::Complete(t) => SteppedSine::Complete(t),
         Stored::Partial { done, total } => SteppedSine::Partial { done, total },
+    })
+}
+
+/// What a sharded calibration check found.
+#[derive(Debug, Clone)]
+pub enum CalibrationCheck {
+    /// Every (case, seed) run is done: each case's row, as `check::check` gives them.
+    Complete(Vec<pidlab_calibrate::check::CheckRow>),
+    /// Some runs are still to do (other shards, or a later session).
+    Partial {
+        /// Runs done.
+        done: usize,
+        /// Runs of the check.
+        total: usize,
+    },
+}
+
+/// `compare --calibration` through the same store: each (case, seed) coupled DEM run is a task
+/// (`DIR/points/ID.json`, its id from the scene it runs and the calibration it is held
+/// against), skipped when done, a shard runs its share; the run that finds them all assembles
+/// the rows, the same to the bit as an unstored check.
+pub fn calibration_check(
+    dir: &Path,
+    loaded: &LoadedScene,
+    cal: &pidlab_calibrate::Calibration,
+    cleared: pidlab_calibrate::check::Cleared<'_>,
+    selection: &Selection,
+    jobs: usize,
+    progress: &(dyn Fn() + Sync),
+) -> Result<CalibrationCheck> {
+    use pidlab_calibrate::check;
+    let task = |e: pidlab_calibrate::Error| Error::Task(format!("{}: {e}", loaded.file));
+    let ids: Vec<String> = (0..cleared.runs())
+        .map(|i| {
+            cleared
+                .job_key(loaded, cal, i)
+                .map(|k| crate::fnv(&[k.as_bytes()]))
+                .map_err(task)
+        })
+        .collect::<Result<_>>()?;
+    let done = stored(dir, &ids, selection, jobs, progress, |i| {
+        check::run_job(loaded, cal, &cleared, i).map_err(task)
+    })?;
+    Ok(match done {
+        Stored::Complete(outcomes) => {
+            CalibrationCheck::Complete(check::assemble(&cleared, &outcomes))
+        }
+        Stored::Partial { done, total } => CalibrationCheck::Partial { done, total },
     })
 }

@@ -71,19 +71,9 @@ pub(crate) fn io_err(path: &std::path::Path, e: impl std::fmt::Display) -> Error
     }
 }
 
-/// FNV-1a (64 bit) of bytes, as hex: the ids of tasks (the same hash as a scene's).
+/// FNV-1a of bytes, as hex: the ids of tasks ([`pidlab_scene::fnv`]).
 pub(crate) fn fnv(parts: &[&[u8]]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for b in *p {
-            h ^= u64::from(*b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        // A separator, so that ("ab", "c") and ("a", "bc") differ.
-        h ^= 0xff;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    pidlab_scene::fnv(parts)
 }
 
 /// Writes `bytes` to `path` under a temporary name in the same folder, then renames it: a
