@@ -26,8 +26,16 @@ pub struct Cost {
 /// scenes, docs/dem.md "What a run costs": 2.1 to 2.4 over a run against 1.2 at rest).
 pub const DRIVEN_CONTACTS_PER_PARTICLE: f64 = 2.2;
 
+/// How many measuring budgets the copy's particles may take to fall onto the floor before the
+/// blocks are timed. A bed still in the air carries almost no contacts, and the driven run's
+/// contacts would be priced from that: with stiff contacts (steel's 2e11 Pa, dt 0.65 µs on the
+/// Section 3.3 device) the fall takes 150 000 steps, a budget of 0.3 s held a tenth of them, and
+/// the estimate read 2.1 h for a run of 11 min. Ten budgets hold them on this machine.
+pub const LANDING_BUDGETS: u32 = 10;
+
 /// Measures what a step costs on this machine and scales it to the whole run. A copy of the
-/// scene first settles for as long as its particles take to fall onto the floor (or starts
+/// scene first settles for as long as its particles take to fall onto the floor (at most
+/// [`LANDING_BUDGETS`] × `budget`; or starts
 /// from the scene's settled bed), then steps for `budget` more, in five blocks whose median
 /// rate, that of the bed at rest, prices the settling. A step's cost is mostly its contacts'
 /// (docs/dem.md, "What a run costs"): a step of a driven run is priced at that rate with the
@@ -55,7 +63,7 @@ pub fn estimate(valid: &ValidScene, budget: Duration) -> Result<Cost, pidlab_dem
         let start = Instant::now();
         let dt = sim.derived().dt_s;
         let mut t = 0.0;
-        while t < until && start.elapsed() < budget {
+        while t < until && start.elapsed() < budget * LANDING_BUDGETS {
             sim.step()?;
             t += dt;
         }
