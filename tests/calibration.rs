@@ -195,6 +195,49 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         serde_json::from_str(&std::fs::read_to_string(stored.join("comparison.json")).unwrap())
             .unwrap();
     assert_eq!(s["rows"], c["rows"]);
+    // A stored record run is keyed by the motion's samples, not the record's path: the same
+    // records in a folder moved elsewhere find their runs done (no new one in the store).
+    let mut text = String::from("# a test record\nt_s,a_m_per_s2\n");
+    for k in 0..60 {
+        let t = k as f64 * 0.01;
+        text.push_str(&format!("{t:.6},{:.9e}\n", (12.0 * t).sin()));
+    }
+    let held_by = |folder: &str| {
+        let r = d.join(folder);
+        std::fs::create_dir_all(&r).unwrap();
+        std::fs::write(r.join("r1.csv"), &text).unwrap();
+        std::fs::write(r.join("index.csv"), "id,record,file\nr1,1,r1.csv\n").unwrap();
+        let o = pidlab()
+            .arg("compare")
+            .arg(scene("quickstart.toml"))
+            .args(SMALL)
+            .args(["--set", "duration_s=0.5", "--calibration"])
+            .arg(&cal)
+            .arg("--records")
+            .arg(r.join("index.csv"))
+            .args(["--records-count", "1", "--intensities-m-per-s2", "0.5"])
+            .args(["--seeds", "1", "--extrapolate", "--json", "--tasks"])
+            .arg(d.join("record-store"))
+            .output()
+            .unwrap();
+        let mut j: serde_json::Value = serde_json::from_str(&ok(&o)).unwrap();
+        let runs = std::fs::read_dir(d.join("record-store/points"))
+            .unwrap()
+            .count();
+        // The rows name the record's path (case.sets); every number must be the same.
+        for row in j["rows"].as_array_mut().unwrap() {
+            row.as_object_mut().unwrap().remove("case");
+        }
+        (j["rows"].clone(), runs)
+    };
+    let (first, n1) = held_by("records-here");
+    let (moved, n2) = held_by("records-moved");
+    assert_eq!(
+        (n1, n2),
+        (2, 2),
+        "the scene's own motion and the record, once each"
+    );
+    assert_eq!(first, moved);
     // The verdict that scales with c_eq: the particles' dissipation, the DEM's audit against
     // the model's n c_eq ∫ ẋ_d² dt. On this light device (c_eq far below the flywheel branch's
     // optimal damping) the stroke hardly moves with c, so the model's dissipation scales with

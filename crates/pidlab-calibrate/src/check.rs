@@ -305,10 +305,12 @@ impl Cleared<'_> {
         (&self.cases[i / n], self.seeds[i % n])
     }
 
-    /// What names job `i` exactly, for a store of outcomes: the scene's hash (after the
-    /// caller's overrides), the case's overrides and seed, the ground motion it runs (its
-    /// samples, so that a records folder moved elsewhere keeps its runs) and the calibration it
-    /// is held against. Two jobs with the same key give the same outcome to the bit.
+    /// What names job `i` exactly, for a store of outcomes: the scene it runs as parsed (every
+    /// key after the caller's, the case's and the seed's overrides, with the record's path
+    /// left out), the samples of its ground motion (so that a records folder moved elsewhere
+    /// keeps its runs), the DEM configuration it was validated into (the time step, a settled
+    /// bed) and the calibration it is held against. Two jobs with the same key give the same
+    /// outcome to the bit.
     pub fn job_key(
         &self,
         loaded: &LoadedScene,
@@ -316,25 +318,30 @@ impl Cleared<'_> {
         i: usize,
     ) -> Result<String, Error> {
         let (case, seed) = self.job(i);
-        let (_, valid) = variant(loaded, case, seed)?;
-        let motion = valid.record.as_ref().map_or(String::new(), |r| {
-            let bytes: Vec<u8> = std::iter::once(r.dt_s)
+        let (variant, valid) = variant(loaded, case, seed)?;
+        let mut scene = variant.scene.clone();
+        if let Some(e) = &mut scene.excitation {
+            e.path = None;
+        }
+        let motion: Vec<u8> = valid.record.as_ref().map_or(Vec::new(), |r| {
+            std::iter::once(r.dt_s)
                 .chain(r.values_m_per_s2.iter().copied())
                 .flat_map(f64::to_le_bytes)
-                .collect();
-            pidlab_scene::fnv(&[&bytes])
+                .collect()
         });
-        let sets: Vec<&str> = case
-            .sets
-            .iter()
-            .map(String::as_str)
-            .filter(|s| !s.starts_with("excitation.path="))
-            .collect();
         let cal_json = serde_json::to_vec(cal).map_err(|e| Error::Mismatch(e.to_string()))?;
         Ok(format!(
-            "calibration-check|{}|{}|seed={seed}|motion {motion}|calibration {}",
-            loaded.hash(),
-            sets.join("|"),
+            "calibration-check|{}|{}|motion {}|calibration {}",
+            case.kind,
+            pidlab_scene::fnv(&[
+                format!("{scene:?}").as_bytes(),
+                format!(
+                    "{:?}|{:?}|{:?}|{:?}",
+                    valid.sim, valid.settle_s, valid.duration_s, valid.bed
+                )
+                .as_bytes(),
+            ]),
+            pidlab_scene::fnv(&[&motion]),
             pidlab_scene::fnv(&[&cal_json])
         ))
     }
