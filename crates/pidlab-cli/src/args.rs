@@ -129,3 +129,21 @@ pub fn above_grid_hint(e: pidlab_calibrate::calibration::Error) -> anyhow::Error
         e => e.into(),
     }
 }
+
+/// The `--shard i/n` selection (all when none) and the runs at once (`--jobs`, 0: one per core)
+/// of a grid kept in a tasks directory.
+pub fn shard_and_jobs(
+    shard: Option<&str>,
+    jobs: usize,
+) -> anyhow::Result<(pidlab_sweep::Selection, usize)> {
+    let selection = match shard {
+        Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
+        None => pidlab_sweep::Selection::All,
+    };
+    let jobs = if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    };
+    Ok((selection, jobs))
+}

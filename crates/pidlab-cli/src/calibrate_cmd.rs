@@ -367,11 +367,7 @@ pub fn check(
     let rows = match a.tasks {
         None => check::check(base, &cal, cleared, &|| bar.inc())?,
         Some(dir) => {
-            let selection = match a.shard {
-                Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
-                None => pidlab_sweep::Selection::All,
-            };
-            let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let (selection, jobs) = crate::args::shard_and_jobs(a.shard, 0)?;
             match pidlab_sweep::grid::calibration_check(
                 dir,
                 base,

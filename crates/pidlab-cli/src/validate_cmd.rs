@@ -59,24 +59,6 @@ pub struct ValidateArgs {
     no_budget: bool,
 }
 
-/// The `--shard i/n` selection (all when none) and the runs at once (`--jobs`, 0: one per core)
-/// of a grid kept in a tasks directory.
-pub fn shard_and_jobs(
-    shard: Option<&str>,
-    jobs: usize,
-) -> Result<(pidlab_sweep::Selection, usize)> {
-    let selection = match shard {
-        Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
-        None => pidlab_sweep::Selection::All,
-    };
-    let jobs = if jobs == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        jobs
-    };
-    Ok((selection, jobs))
-}
-
 /// Runs this shard's points of the V3 grid in the task directory `dir` (resumable, shardable)
 /// and returns every row and loop once the grid is complete, or `None` after saying on stderr
 /// how far the grid is (`what` names the points, `then` what the completing run writes).
@@ -97,7 +79,7 @@ pub fn tasks_v3(
         Vec<pidlab_validate::runs::ForceLoop>,
     )>,
 > {
-    let (selection, jobs) = shard_and_jobs(shard, jobs)?;
+    let (selection, jobs) = crate::args::shard_and_jobs(shard, jobs)?;
     match pidlab_sweep::grid::v3(dir, loaded, valid, grid, &selection, jobs, &|| bar.inc())
         .map_err(|e| anyhow::anyhow!("{e}"))?
     {
@@ -362,9 +344,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     // A shard of the stepped sine runs only its points (the comparison is written by the run
     // that finds them all).
     if let (Some(dir), Some(shard)) = (&a.tasks, &a.shard) {
-        let selection =
-            pidlab_sweep::Selection::shard(shard).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let (selection, jobs) = crate::args::shard_and_jobs(Some(shard), 0)?;
         let r = pidlab_sweep::grid::stepped_sine(dir, &base, &alphas, &selection, jobs, &|| {})
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         let (done, total) = match r {
@@ -421,11 +401,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     let transfer = match &a.tasks {
         None => coupled::stepped_sine(&base, &alphas)?,
         Some(dir) => {
-            let selection = match &a.shard {
-                Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
-                None => pidlab_sweep::Selection::All,
-            };
-            let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let (selection, jobs) = crate::args::shard_and_jobs(a.shard.as_deref(), 0)?;
             match pidlab_sweep::grid::stepped_sine(dir, &base, &alphas, &selection, jobs, &|| {})
                 .map_err(|e| anyhow::anyhow!("{e}"))?
             {

@@ -1,8 +1,9 @@
-//! The validator's V3 grid, the stepped sine and the calibration check through the sweep machinery: every (f, X) point is a task with a
-//! stable id whose result is written atomically under `DIR/points/ID.json`, the grid's one bed
-//! is settled once under `DIR/beds/`, a shard runs only its points (balanced like a sweep's), and
-//! a run that finds every point done assembles the rows. So `pidlab validate --tasks DIR` can be
-//! interrupted and resumed, and split over a job array.
+//! The validator's V3 grid, the stepped sine and the calibration check through the sweep
+//! machinery: every (f, X) point (α; excitation × seed) is a task with a stable id whose result
+//! is written atomically under `DIR/points/ID.json`, the grid's one bed is settled once under
+//! `DIR/beds/`, a shard runs only its points (balanced like a sweep's), and a run that finds
+//! every point done assembles the rows. So `pidlab validate --tasks DIR` can be interrupted and
+//! resumed, and split over a job array.
 
 use crate::run::Selection;
 use crate::{Error, Result, io_err, write_atomic};
