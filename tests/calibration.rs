@@ -138,12 +138,17 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--ground-amplitude-m-per-s2"));
     // Held against the coupled DEM on a short run (two seeds: the interval exists).
     let rep = d.join("check");
-    let o = pidlab()
-        .arg("compare")
-        .arg(scene("quickstart.toml"))
-        .args(SMALL)
-        .args(["--set", "duration_s=0.5", "--calibration"])
-        .arg(&cal)
+    // `compare --calibration` on a 0.5 s run of the small bed: the check every case below makes.
+    let short_check = || {
+        let mut c = pidlab();
+        c.arg("compare")
+            .arg(scene("quickstart.toml"))
+            .args(SMALL)
+            .args(["--set", "duration_s=0.5", "--calibration"])
+            .arg(&cal);
+        c
+    };
+    let o = short_check()
         .args(["--seeds", "2", "--report"])
         .arg(&rep)
         .output()
@@ -171,13 +176,8 @@ fn calibrate_then_design_quantities_from_the_calibration() {
     let store = d.join("store");
     let stored = d.join("check-stored");
     for shard in [Some("0/2"), Some("1/2"), None] {
-        let mut cmd = pidlab();
-        cmd.arg("compare")
-            .arg(scene("quickstart.toml"))
-            .args(SMALL)
-            .args(["--set", "duration_s=0.5", "--calibration"])
-            .arg(&cal)
-            .args(["--seeds", "2", "--report"])
+        let mut cmd = short_check();
+        cmd.args(["--seeds", "2", "--report"])
             .arg(&stored)
             .arg("--tasks")
             .arg(&store);
@@ -207,12 +207,7 @@ fn calibrate_then_design_quantities_from_the_calibration() {
         std::fs::create_dir_all(&r).unwrap();
         std::fs::write(r.join("r1.csv"), &text).unwrap();
         std::fs::write(r.join("index.csv"), "id,record,file\nr1,1,r1.csv\n").unwrap();
-        let o = pidlab()
-            .arg("compare")
-            .arg(scene("quickstart.toml"))
-            .args(SMALL)
-            .args(["--set", "duration_s=0.5", "--calibration"])
-            .arg(&cal)
+        let o = short_check()
             .arg("--records")
             .arg(r.join("index.csv"))
             .args(["--records-count", "1", "--intensities-m-per-s2", "0.5"])
