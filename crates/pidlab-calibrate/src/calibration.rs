@@ -51,6 +51,9 @@ pub enum Error {
     /// A linear solve failed.
     #[error(transparent)]
     Model(#[from] pidlab_model::Error),
+    /// A scene (or a variant of it) does not validate.
+    #[error(transparent)]
+    Scene(#[from] pidlab_scene::SceneError),
     /// An iteration did not converge.
     #[error("{what} did not converge in {iterations} iterations (last change {last_change:e})")]
     NoConvergence {

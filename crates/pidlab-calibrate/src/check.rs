@@ -8,7 +8,7 @@ use crate::calibration::{Calibration, Coefficients, Error, GridPolicy, Particles
 use crate::linearise::{
     ModelHistory, Stroke, calibrated_history, pid_of, piecewise_dissipation_j, piecewise_history,
 };
-use pidlab_scene::LoadedScene;
+use pidlab_scene::{Change, ExcitationKind, LoadedScene, Motion};
 use pidlab_validate::coupled::{self, Identified};
 use pidlab_validate::identify::{Estimate, mean_ci95};
 use rayon::prelude::*;
@@ -18,59 +18,67 @@ use serde::{Deserialize, Serialize};
 /// an engineer sizes a damper on it).
 pub const TOLERANCE: f64 = 0.10;
 
-/// One excitation to hold the model against: the scene keys that make it.
+/// One excitation to hold the model against: the ground motion the scene runs for it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Case {
     /// What it is, for the table (`harmonic α = 0.9`, `white-noise`, `01-a × 2 m/s²`).
     pub label: String,
     /// The kind of motion (`harmonic`, `white-noise`, `kanai-tajimi`, `record`).
-    pub kind: String,
+    pub kind: ExcitationKind,
     /// Its peak ground acceleration. m/s².
     pub peak_m_per_s2: Option<f64>,
-    /// The `--set` overrides that make the scene run it.
-    pub sets: Vec<String>,
+    /// The motion, set on the scene as a typed change (written in reports as the overrides
+    /// that would make it, `sets`).
+    #[serde(rename = "sets", serialize_with = "motion_as_sets")]
+    pub motion: Motion,
+}
+
+fn motion_as_sets<S: serde::Serializer>(m: &Motion, s: S) -> Result<S::Ok, S::Error> {
+    s.collect_seq(Change::Motion(m.clone()).labels())
 }
 
 impl Case {
-    /// A harmonic step at α × the structure frequency (the scene's peak).
-    pub fn harmonic(alpha: f64, structure_hz: f64) -> Self {
+    fn of(label: String, peak_m_per_s2: Option<f64>, motion: Motion) -> Self {
         Self {
-            label: format!("harmonic α = {alpha:.2}"),
-            kind: "harmonic".into(),
-            peak_m_per_s2: None,
-            sets: vec![
-                "excitation.kind=\"harmonic\"".into(),
-                format!("excitation.frequency_hz={:e}", alpha * structure_hz),
-            ],
+            label,
+            kind: motion.kind(),
+            peak_m_per_s2,
+            motion,
         }
     }
 
-    /// The scene's white noise or Kanai–Tajimi (its peak and cut-off).
-    pub fn synthetic(kind: &str) -> Self {
-        Self {
-            label: kind.into(),
-            kind: kind.into(),
-            peak_m_per_s2: None,
-            sets: vec![format!("excitation.kind=\"{kind}\"")],
-        }
+    /// A harmonic step at α × the structure frequency (the scene's peak).
+    pub fn harmonic(alpha: f64, structure_hz: f64) -> Self {
+        Self::of(
+            format!("harmonic α = {alpha:.2}"),
+            None,
+            Motion::Harmonic {
+                frequency_hz: alpha * structure_hz,
+            },
+        )
+    }
+
+    /// The scene's white noise or Kanai–Tajimi (its peak and cut-off): `None` for another
+    /// kind.
+    pub fn synthetic(kind: ExcitationKind) -> Option<Self> {
+        let motion = match kind {
+            ExcitationKind::WhiteNoise => Motion::WhiteNoise,
+            ExcitationKind::KanaiTajimi => Motion::KanaiTajimi,
+            ExcitationKind::Harmonic | ExcitationKind::Record => return None,
+        };
+        Some(Self::of(kind.label().into(), None, motion))
     }
 
     /// A recorded motion scaled to `peak_m_per_s2`.
     pub fn record(id: &str, path: &std::path::Path, peak_m_per_s2: f64) -> Self {
-        Self {
-            label: format!("{id} × {peak_m_per_s2} m/s²"),
-            kind: "record".into(),
-            peak_m_per_s2: Some(peak_m_per_s2),
-            sets: vec![
-                "excitation.kind=\"record\"".into(),
-                // A TOML basic string (JSON's escapes are TOML's).
-                format!(
-                    "excitation.path={}",
-                    serde_json::Value::String(path.display().to_string())
-                ),
-                format!("excitation.peak_m_per_s2={peak_m_per_s2:e}"),
-            ],
-        }
+        Self::of(
+            format!("{id} × {peak_m_per_s2} m/s²"),
+            Some(peak_m_per_s2),
+            Motion::Record {
+                path: path.to_path_buf(),
+                peak_m_per_s2,
+            },
+        )
     }
 }
 
@@ -265,19 +273,18 @@ fn variant(
     case: &Case,
     seed: u64,
 ) -> Result<(LoadedScene, pidlab_scene::ValidScene), Error> {
-    let mut sets = case.sets.clone();
-    sets.push(format!("seed={seed}"));
-    let variant =
-        LoadedScene::from_text(&loaded.text, &loaded.file, loaded.base_dir.clone(), &sets)
-            .map_err(|e| Error::Mismatch(e.to_string()))?;
-    let valid = variant
-        .validate()
-        .map_err(|e| Error::Mismatch(e.to_string()))?;
-    Ok((variant, valid))
+    pidlab_scene::Scene::validated(
+        loaded
+            .with_changes(&[Change::Motion(case.motion.clone()), Change::Seed(seed)])
+            .map_err(Error::Scene)?,
+        &Default::default(),
+    )
+    .map(pidlab_scene::Scene::into_parts)
+    .map_err(Error::Scene)
 }
 
 fn stroke_kind(case: &Case) -> Stroke {
-    if case.kind == "harmonic" {
+    if case.kind == ExcitationKind::Harmonic {
         Stroke::Harmonic
     } else {
         Stroke::Gaussian
@@ -332,7 +339,7 @@ impl Cleared<'_> {
         let cal_json = serde_json::to_vec(cal).map_err(|e| Error::Mismatch(e.to_string()))?;
         Ok(format!(
             "calibration-check|{}|{}|motion {}|calibration {}",
-            case.kind,
+            case.kind.label(),
             pidlab_scene::fnv(&[
                 format!("{scene:?}").as_bytes(),
                 format!(

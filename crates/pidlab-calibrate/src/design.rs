@@ -11,6 +11,7 @@
 use crate::calibration::{Calibration, Coefficients, Error, GridPolicy, Particles};
 use crate::linearise::{Pid, Prediction, StochasticSolution, pid_of, stochastic};
 use pidlab_model::history::GroundSpectrum;
+use pidlab_scene::{Change, Species};
 use pidlab_validate::identify::{Estimate, mean_ci95};
 use serde::Serialize;
 
@@ -142,7 +143,7 @@ pub struct Design {
 }
 
 /// The flywheel inertance of the scene's damper with another flywheel mass. kg.
-fn inertance_with(scene: &pidlab_scene::Scene, flywheel_mass_kg: f64) -> f64 {
+fn inertance_with(scene: &pidlab_scene::SceneFile, flywheel_mass_kg: f64) -> f64 {
     let mut s = scene.clone();
     s.damper.flywheel_mass_kg = flywheel_mass_kg;
     (2.0 * std::f64::consts::PI / s.damper.screw_lead_m).powi(2) * s.flywheel_inertia_kg_m2()
@@ -167,7 +168,7 @@ pub struct Hardware {
 
 /// What the design varies, from the scene's device and the species' calibrations.
 pub struct HardwareSpace<'a> {
-    scene: &'a pidlab_scene::Scene,
+    scene: &'a pidlab_scene::SceneFile,
     species: &'a [Calibration],
     /// The calibrated structure and PIDs of the first species.
     pub base: Pid,
@@ -178,7 +179,10 @@ pub struct HardwareSpace<'a> {
 impl<'a> HardwareSpace<'a> {
     /// The scene's device with the species' calibrations (the first is the scene's own
     /// particles); refused when the scene gives the flywheel's inertia instead of its mass.
-    pub fn of(scene: &'a pidlab_scene::Scene, species: &'a [Calibration]) -> Result<Self, Error> {
+    pub fn of(
+        scene: &'a pidlab_scene::SceneFile,
+        species: &'a [Calibration],
+    ) -> Result<Self, Error> {
         let first = species
             .first()
             .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
@@ -264,7 +268,7 @@ impl<'a> HardwareSpace<'a> {
 /// [`Design::left_outside_grid`]); when every candidate is, the search is refused with the
 /// amplitude the grid would need.
 pub fn search(
-    scene: &pidlab_scene::Scene,
+    scene: &pidlab_scene::SceneFile,
     species: &[Calibration],
     spectrum: &GroundSpectrum,
     target_gamma_u: f64,
@@ -348,11 +352,9 @@ pub fn search(
     })
 }
 
-/// The scene keys that make a candidate (for `--set`, or to write the design scene): the flywheel
-/// mass, the series stiffness, the first species' count and one `[[particles.species]]` per
-/// further calibrated shot size with a count.
-pub fn scene_keys(c: &Candidate, species: &[Calibration]) -> (Vec<String>, String) {
-    hardware_keys(
+/// The typed changes that make the scene carry a design ([`hardware_changes`]).
+pub fn design_changes(c: &Candidate, species: &[Calibration]) -> Vec<Change> {
+    hardware_changes(
         c.hardware.flywheel_mass_kg,
         c.hardware.series_stiffness_n_per_m,
         &c.hardware.counts,
@@ -360,28 +362,36 @@ pub fn scene_keys(c: &Candidate, species: &[Calibration]) -> (Vec<String>, Strin
     )
 }
 
-/// [`scene_keys`] of a flywheel mass (kg), a series stiffness (N/m) and the species' counts.
-pub fn hardware_keys(
+/// The scene changes of a flywheel mass (kg), a series stiffness (N/m) and the species'
+/// counts: the first species is the scene's own particles; with more than one calibration the
+/// design is the whole mixture, each further species with a count above zero becoming a
+/// `particles.species` entry of its calibration's radius and density.
+pub fn hardware_changes(
     flywheel_mass_kg: f64,
     series_stiffness_n_per_m: f64,
     counts: &[u32],
     species: &[Calibration],
-) -> (Vec<String>, String) {
-    let sets = vec![
-        format!("damper.flywheel_mass_kg={flywheel_mass_kg:e}"),
-        format!("damper.series_stiffness_n_per_m={series_stiffness_n_per_m:e}"),
-        format!("particles.count={}", counts.first().copied().unwrap_or(0)),
+) -> Vec<Change> {
+    let added: Vec<Species> = species
+        .iter()
+        .zip(counts)
+        .skip(1)
+        .filter(|&(_, &k)| k > 0)
+        .map(|(cal, &count)| Species {
+            count,
+            radius_m: cal.meta.device.particle_radius_m,
+            density_kg_per_m3: cal.meta.device.particle_density_kg_per_m3,
+        })
+        .collect();
+    let mut changes = vec![
+        Change::FlywheelMassKg(flywheel_mass_kg),
+        Change::SeriesStiffnessNPerM(series_stiffness_n_per_m),
+        Change::ParticleCount(counts.first().copied().unwrap_or(0)),
     ];
-    let mut extra = String::new();
-    for (cal, &k) in species.iter().zip(counts).skip(1) {
-        if k > 0 {
-            extra.push_str(&format!(
-                "\n[[particles.species]]\ncount = {k}\nradius_m = {:e}\ndensity_kg_per_m3 = {:e}\n",
-                cal.meta.device.particle_radius_m, cal.meta.device.particle_density_kg_per_m3
-            ));
-        }
+    if species.len() > 1 {
+        changes.push(Change::Species(added));
     }
-    (sets, extra)
+    changes
 }
 
 /// The linear SDOF-PID of a design and its particles' mixture, from the calibrations.
@@ -474,16 +484,11 @@ pub fn confirm(
         .par_iter()
         .map(
             |&seed| -> Result<Result<(ConfirmedSeed, f64), String>, Error> {
-                let variant = pidlab_scene::LoadedScene::from_text(
-                    &design.text,
-                    &design.file,
-                    design.base_dir.clone(),
-                    &[format!("seed={seed}")],
-                )
-                .map_err(|e| Error::Mismatch(e.to_string()))?;
-                let valid = variant
-                    .validate()
-                    .map_err(|e| Error::Mismatch(format!("the design as a scene: {e}")))?;
+                let (variant, valid) = pidlab_scene::Scene::validated(
+                    design.with_changes(&[pidlab_scene::Change::Seed(seed)])?,
+                    &Default::default(),
+                )?
+                .into_parts();
                 let t = std::time::Instant::now();
                 let r = pidlab_validate::coupled::compare(
                     &variant,
@@ -595,14 +600,9 @@ pub fn record_scatter(
         .into_par_iter()
         .map(|k| -> Result<(f64, f64), Error> {
             let seed = base.wrapping_add(k);
-            let v = pidlab_scene::LoadedScene::from_text(
-                &design.text,
-                &design.file,
-                design.base_dir.clone(),
-                &[format!("seed={seed}")],
-            )
-            .and_then(|l| l.validate())
-            .map_err(|e| Error::Mismatch(e.to_string()))?;
+            let v = design
+                .with_changes(&[pidlab_scene::Change::Seed(seed)])?
+                .validate()?;
             let rec = v
                 .record
                 .ok_or_else(|| Error::Mismatch("the scene has no ground record".into()))?;

@@ -37,7 +37,7 @@ pub struct Rim {
 
 impl Rim {
     /// The rim of a scene's cavity with its particles (every species) and gravity.
-    pub fn of_scene(scene: &pidlab_scene::Scene) -> Self {
+    pub fn of_scene(scene: &pidlab_scene::SceneFile) -> Self {
         let d = &scene.damper;
         let mix = scene.particles.mixture();
         let largest = mix.iter().map(|s| s.1).fold(0.0, f64::max);

@@ -374,7 +374,7 @@ pub struct SuiteDesign {
 /// `progress` is called per candidate scored.
 #[allow(clippy::too_many_arguments)]
 pub fn search_suite(
-    scene: &pidlab_scene::Scene,
+    scene: &pidlab_scene::SceneFile,
     species: &[Calibration],
     suite: Vec<SuiteRecord>,
     scaling: Scaling,
@@ -518,19 +518,17 @@ pub fn confirm_suite(
     records
         .par_iter()
         .map(|r| -> Result<ConfirmedRecord, Error> {
-            let case = crate::check::Case::record(&r.id, &r.path, r.peak_m_per_s2);
-            let mut sets = case.sets.clone();
-            sets.push(format!("duration_s={:e}", r.record.duration_s()));
-            let variant = pidlab_scene::LoadedScene::from_text(
-                &design.text,
-                &design.file,
-                design.base_dir.clone(),
-                &sets,
-            )
-            .map_err(|e| Error::Mismatch(e.to_string()))?;
-            let valid = variant
-                .validate()
-                .map_err(|e| Error::Mismatch(format!("the design as a scene: {e}")))?;
+            let (variant, valid) = pidlab_scene::Scene::validated(
+                design.with_changes(&[
+                    pidlab_scene::Change::Motion(pidlab_scene::Motion::Record {
+                        path: r.path.clone(),
+                        peak_m_per_s2: r.peak_m_per_s2,
+                    }),
+                    pidlab_scene::Change::DurationS(r.record.duration_s()),
+                ])?,
+                &Default::default(),
+            )?
+            .into_parts();
             let out = pidlab_validate::coupled::compare(
                 &variant,
                 &valid,

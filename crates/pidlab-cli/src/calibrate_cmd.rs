@@ -6,6 +6,7 @@ use crate::output::{print_json, sig, table};
 use anyhow::{Context, Result};
 use clap::Args;
 use pidlab_calibrate::calibration::{self, Calibration};
+use pidlab_scene::ExcitationKind;
 use pidlab_validate::report::Grid;
 use std::path::PathBuf;
 
@@ -307,14 +308,10 @@ pub fn check(
         a.allow_other_device,
     )?;
     let f_s = st.frequency_hz();
-    let own = base
-        .scene
-        .excitation
-        .as_ref()
-        .map(|e| pidlab_validate::coupled::excitation_label(e.kind).to_string());
+    let own = base.scene.excitation.as_ref().map(|e| e.kind);
     let mut cases: Vec<Case> = Vec::new();
-    match own.as_deref() {
-        Some("harmonic") => cases.push(Case::harmonic(
+    match own {
+        Some(ExcitationKind::Harmonic) => cases.push(Case::harmonic(
             base.scene
                 .excitation
                 .as_ref()
@@ -322,13 +319,13 @@ pub fn check(
                 .map_or(1.0, |f| f / f_s),
             f_s,
         )),
-        Some(k @ ("white-noise" | "kanai-tajimi")) => cases.push(Case::synthetic(k)),
-        _ => {}
+        Some(k) => cases.extend(Case::synthetic(k)),
+        None => {}
     }
     if a.all_excitations {
-        for k in ["white-noise", "kanai-tajimi"] {
-            if own.as_deref() != Some(k) {
-                cases.push(Case::synthetic(k));
+        for k in [ExcitationKind::WhiteNoise, ExcitationKind::KanaiTajimi] {
+            if own != Some(k) {
+                cases.extend(Case::synthetic(k));
             }
         }
         if !a.alphas.iter().any(|x| (*x - 1.0).abs() < 1e-9) {
@@ -968,11 +965,10 @@ pub fn design(a: DesignArgs) -> Result<()> {
         crate::args::policy(a.extrapolate),
     )
     .map_err(crate::args::above_grid_hint)?;
-    let (sets, extra) = design::scene_keys(&d.chosen, &species);
-    let text = loaded.text.clone() + &extra;
-    let variant =
-        pidlab_scene::LoadedScene::from_text(&text, &loaded.file, loaded.base_dir.clone(), &sets)
-            .context("the design as a scene")?;
+    let changes = design::design_changes(&d.chosen, &species);
+    let variant = loaded
+        .with_changes(&changes)
+        .context("the design as a scene")?;
     let scatter = design::record_scatter(&variant, &species, &d.chosen, a.scatter_records)?;
     // A design outside the DEM's validity (its guard stops a run) is reported as such.
     let (confirmed, confirm_error) = if a.no_confirm {
@@ -994,8 +990,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
         &a,
         &loaded,
         &d,
-        &sets,
-        &extra,
+        &changes,
         &variant,
         scatter,
         confirmed,
@@ -1025,8 +1020,7 @@ fn finish_design(
     a: &DesignArgs,
     loaded: &pidlab_scene::LoadedScene,
     d: &pidlab_calibrate::design::Design,
-    sets: &[String],
-    extra: &str,
+    changes: &[pidlab_scene::Change],
     variant: &pidlab_scene::LoadedScene,
     record_scatter: Option<pidlab_calibrate::design::RecordScatter>,
     confirmed: Option<pidlab_calibrate::design::Confirmed>,
@@ -1040,8 +1034,7 @@ fn finish_design(
         scene_hash: String,
         #[serde(flatten)]
         design: &'a design::Design,
-        scene_keys: &'a [String],
-        species_added: &'a str,
+        scene_keys: Vec<String>,
         record_scatter: Option<pidlab_calibrate::design::RecordScatter>,
         confirmed: Option<pidlab_calibrate::design::Confirmed>,
         confirm_error: Option<String>,
@@ -1051,8 +1044,7 @@ fn finish_design(
         scene: &loaded.scene.name,
         scene_hash: loaded.hash(),
         design: d,
-        scene_keys: sets,
-        species_added: extra,
+        scene_keys: changes.iter().flat_map(|c| c.labels()).collect(),
         record_scatter,
         confirmed,
         confirm_error,

@@ -103,16 +103,15 @@ pub fn run(
     )?;
     bar.finish();
     let h = &d.chosen.hardware;
-    let (sets, extra) = pidlab_calibrate::design::hardware_keys(
+    let changes = pidlab_calibrate::design::hardware_changes(
         h.flywheel_mass_kg,
         h.series_stiffness_n_per_m,
         &h.counts,
         species,
     );
-    let text = loaded.text.clone() + &extra;
-    let variant =
-        pidlab_scene::LoadedScene::from_text(&text, &loaded.file, loaded.base_dir.clone(), &sets)
-            .context("the design as a scene")?;
+    let variant = loaded
+        .with_changes(&changes)
+        .context("the design as a scene")?;
     let confirmed = if a.no_confirm {
         None
     } else {
@@ -131,8 +130,7 @@ pub fn run(
         scene_hash: String,
         #[serde(flatten)]
         design: &'a suite::SuiteDesign,
-        scene_keys: &'a [String],
-        species_added: &'a str,
+        scene_keys: Vec<String>,
         confirmed: Option<Vec<suite::ConfirmedRecord>>,
         wall_time_s: f64,
     }
@@ -140,8 +138,7 @@ pub fn run(
         scene: &loaded.scene.name,
         scene_hash: loaded.hash(),
         design: &d,
-        scene_keys: &sets,
-        species_added: &extra,
+        scene_keys: changes.iter().flat_map(|c| c.labels()).collect(),
         confirmed,
         wall_time_s: t0.elapsed().as_secs_f64(),
     };

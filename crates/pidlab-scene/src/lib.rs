@@ -4,9 +4,13 @@
 //! configuration of the run ([`ValidScene`]: the DEM configuration, the ground record, the
 //! derived quantities with the one time step the run uses).
 //!
+//! [`Scene`] is a scene loaded and validated once, the value the libraries take; its variants
+//! are typed ([`Change`], [`Motion`]), never `--set` text parsed again.
+//!
 //! Files by stage: [`schema`] (the TOML types), `check` (range checks), `build` (the run's
 //! configuration), `derived`, `device` (the scene as the equivalent model sees it), `overrides`,
-//! `locate` (source positions) and `error`.
+//! `variant` (typed changes), `scene` (the validated scene), `locate` (source positions) and
+//! `error`.
 #![warn(missing_docs)]
 
 mod build;
@@ -16,14 +20,21 @@ mod device;
 mod error;
 mod locate;
 mod overrides;
+mod scene;
 pub mod schema;
+mod variant;
 
 pub use build::{ValidScene, ValidateOptions};
 pub use derived::DerivedQuantities;
 pub use device::Linearisation;
 pub use error::{Issue, SceneError};
 pub use overrides::apply_overrides;
+pub use scene::Scene;
 pub use schema::*;
+pub use variant::{Change, Motion, Species};
+
+/// The scene file as parsed: the schema's root table ([`schema::Scene`]), before validation.
+pub type SceneFile = schema::Scene;
 
 use locate::{key_at, line_col, locate};
 use std::path::{Path, PathBuf};
@@ -38,7 +49,7 @@ pub fn ensemble_seeds(seed: u64, n: u64) -> Vec<u64> {
 #[derive(Debug, Clone)]
 pub struct LoadedScene {
     /// The scene.
-    pub scene: Scene,
+    pub scene: SceneFile,
     /// The text it was parsed from (after overrides).
     pub text: String,
     /// Where it came from.
@@ -117,7 +128,7 @@ impl LoadedScene {
         } else {
             apply_overrides(text, sets)?
         };
-        let scene: Scene = toml::from_str(&text).map_err(|e| {
+        let scene: SceneFile = toml::from_str(&text).map_err(|e| {
             let span = e.span();
             let at = span.as_ref().map(|s| line_col(&text, s.start));
             let key = span

@@ -367,7 +367,7 @@ pub struct DriveSec {
 }
 
 /// `excitation.kind`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ExcitationKind {
     /// a = peak sin(2π frequency_hz t).
@@ -425,13 +425,13 @@ pub struct ExcitationSec {
     pub scale: f64,
 }
 
-fn default_xi_g() -> f64 {
+pub(crate) fn default_xi_g() -> f64 {
     0.6
 }
-fn default_cutoff() -> f64 {
+pub(crate) fn default_cutoff() -> f64 {
     25.0
 }
-fn default_motion_dt() -> f64 {
+pub(crate) fn default_motion_dt() -> f64 {
     0.005
 }
 fn one_f() -> f64 {

@@ -6,7 +6,7 @@
 use crate::references::{self, References};
 use crate::runs::{self, Error};
 use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
-use pidlab_scene::{ExcitationKind, LoadedScene, ValidScene};
+use pidlab_scene::{Change, ExcitationKind, LoadedScene, Motion, ValidScene};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -134,22 +134,17 @@ pub enum Excitation {
 impl Excitation {
     /// The scene's spelling of the kind, or `None` for [`Excitation::Scene`].
     pub fn kind(self) -> Option<ExcitationKind> {
+        self.motion().map(|m| m.kind())
+    }
+
+    /// The motion it sets on the scene, or `None` for [`Excitation::Scene`].
+    pub fn motion(self) -> Option<Motion> {
         match self {
             Excitation::Scene => None,
-            Excitation::Harmonic(_) => Some(ExcitationKind::Harmonic),
-            Excitation::WhiteNoise => Some(ExcitationKind::WhiteNoise),
-            Excitation::KanaiTajimi => Some(ExcitationKind::KanaiTajimi),
+            Excitation::Harmonic(frequency_hz) => Some(Motion::Harmonic { frequency_hz }),
+            Excitation::WhiteNoise => Some(Motion::WhiteNoise),
+            Excitation::KanaiTajimi => Some(Motion::KanaiTajimi),
         }
-    }
-}
-
-/// The scene's spelling of an excitation kind.
-pub fn excitation_label(k: ExcitationKind) -> &'static str {
-    match k {
-        ExcitationKind::Harmonic => "harmonic",
-        ExcitationKind::WhiteNoise => "white-noise",
-        ExcitationKind::KanaiTajimi => "kanai-tajimi",
-        ExcitationKind::Record => "record",
     }
 }
 
@@ -159,19 +154,10 @@ pub fn with_excitation(
     loaded: &LoadedScene,
     exc: Excitation,
 ) -> Result<(LoadedScene, ValidScene), Error> {
-    let mut sets = Vec::new();
-    if let Some(k) = exc.kind() {
-        sets.push(format!("excitation.kind=\"{}\"", excitation_label(k)));
-    }
-    if let Excitation::Harmonic(f) = exc {
-        sets.push(format!("excitation.frequency_hz={f:e}"));
-    }
-    let variant = if sets.is_empty() {
-        loaded.clone()
-    } else {
-        LoadedScene::from_text(&loaded.text, &loaded.file, loaded.base_dir.clone(), &sets)
-            .map_err(|e| Error::Config(e.to_string()))?
-    };
+    let changes: Vec<Change> = exc.motion().map(Change::Motion).into_iter().collect();
+    let variant = loaded
+        .with_changes(&changes)
+        .map_err(|e| Error::Config(e.to_string()))?;
     let valid = variant
         .validate()
         .map_err(|e| Error::Config(e.to_string()))?;
@@ -275,7 +261,7 @@ pub fn compare(
     };
     let peak_dem = peak(&dem.u_m).max(f64::MIN_POSITIVE);
     let row = CoupledRow {
-        excitation: excitation_label(exc.kind).to_string(),
+        excitation: exc.kind.label().to_string(),
         duration_s: valid.duration_s,
         dt_s: dem.dt_s,
         ag_peak_m_per_s2: peak(&dem.ag_m_per_s2),

@@ -2,7 +2,7 @@
 
 use crate::runs::{CoefficientRow, Error};
 use pidlab_model::device;
-use pidlab_scene::{Linearisation, Scene};
+use pidlab_scene::{Linearisation, SceneFile as Scene};
 use serde::Serialize;
 
 /// A form agrees with the DEM when DEM/form lies in this closed range (±25 %, the spread the
