@@ -5,8 +5,7 @@
 //!
 //! (docs/running.md explains each step.)
 
-use pidlab_run::{McapLog, Observer, Recorder, Runner};
-use pidlab_scene::LoadedScene;
+use pidlab::prelude::*;
 use std::path::PathBuf;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -14,19 +13,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .nth(1)
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/impact.toml"));
-    // Overrides are validated like the file: here, a shorter run.
-    let scene = LoadedScene::load(&path, &["duration_s=0.005".into()])?;
-    let valid = scene.validate()?;
+    // A typed variant is validated like the file: here, a shorter run.
+    let scene = Scene::load(&path)?.with_duration_s(0.005)?;
+    let d = &scene.valid().derived;
     println!(
         "{}: {} particles, dt = {:.3e} s, {:.3e} particle-steps",
-        scene.scene.name, valid.derived.particles, valid.derived.dt_s, valid.derived.particle_steps
+        scene.file().name,
+        d.particles,
+        d.dt_s,
+        d.particle_steps
     );
 
     let mut samples = Recorder::default();
     let log_path = std::env::temp_dir().join("pidlab-example.mcap");
     let mut log = McapLog::new(&log_path);
     let mut observers: Vec<&mut dyn Observer> = vec![&mut samples, &mut log];
-    let outcome = Runner::new(&scene, &valid)?.run(&mut observers);
+    let outcome = Runner::of(&scene)?.run(&mut observers);
     if let Some(e) = outcome.error {
         return Err(e.into());
     }

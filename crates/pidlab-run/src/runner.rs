@@ -172,6 +172,11 @@ impl<'a> Runner<'a> {
         Self::with_bed(scene, valid, valid.bed.as_deref())
     }
 
+    /// [`Runner::new`] of a loaded and validated [`pidlab_scene::Scene`].
+    pub fn of(scene: &'a pidlab_scene::Scene) -> Result<Self> {
+        Self::new(scene.loaded(), scene.valid())
+    }
+
     /// [`Runner::new`] starting from `bed` (settled for this configuration: a sweep settles
     /// each distinct bed once) instead of settling; `None` places and settles as the scene says.
     pub fn with_bed(
