@@ -595,11 +595,9 @@ pub fn record_scatter(
     }
     let (pid, mixture) = linear_design(species, chosen)?;
     let uncontrolled = LinearModel::new(&pid.structure, &Control::None)?;
-    let base = design.scene.seed;
-    let out: Vec<(f64, f64)> = (0..records as u64)
+    let out: Vec<(f64, f64)> = pidlab_scene::ensemble_seeds(design.scene.seed, records as u64)
         .into_par_iter()
-        .map(|k| -> Result<(f64, f64), Error> {
-            let seed = base.wrapping_add(k);
+        .map(|seed| -> Result<(f64, f64), Error> {
             let v = design
                 .with_changes(&[pidlab_scene::Change::Seed(seed)])?
                 .validate()?;

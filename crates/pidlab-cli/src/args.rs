@@ -147,3 +147,19 @@ pub fn shard_and_jobs(
     };
     Ok((selection, jobs))
 }
+
+/// A grid's or run's setting out of range, named by its flag (`frequencies_hz` is
+/// `--frequencies-hz`): the libraries name their fields, the CLI its flags.
+pub fn flag_error(e: pidlab_validate::runs::Error) -> anyhow::Error {
+    match e {
+        pidlab_validate::runs::Error::OutOfRange {
+            key,
+            value,
+            allowed,
+        } => anyhow::anyhow!(
+            "--{} = {value} is out of range: allowed {allowed}",
+            key.replace('_', "-")
+        ),
+        e => e.into(),
+    }
+}

@@ -131,7 +131,8 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         a.frequencies_hz.clone().unwrap_or(df),
         a.amplitudes_m.clone().unwrap_or(dx),
         a.cycles,
-    )?;
+    )
+    .map_err(crate::args::flag_error)?;
     let seeds: Vec<u64> = match a.seeds {
         None => vec![valid.sim.seed],
         Some(n) if n >= 2 => pidlab_scene::ensemble_seeds(valid.sim.seed, n),

@@ -102,7 +102,8 @@ fn load(scene: &Path, sets: &[String]) -> Result<(LoadedScene, pidlab_scene::Val
 }
 
 pub fn run(a: ValidateArgs) -> Result<()> {
-    let grid = Grid::new(a.frequencies_hz.clone(), a.amplitudes_m.clone(), a.cycles)?;
+    let grid = Grid::new(a.frequencies_hz.clone(), a.amplitudes_m.clone(), a.cycles)
+        .map_err(crate::args::flag_error)?;
     let (loaded, valid) = load(&a.scene, &a.sets)?;
     pidlab_run::OutputPaths::new()
         .input("scene", &a.scene)

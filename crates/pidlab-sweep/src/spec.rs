@@ -54,7 +54,7 @@ impl Seeds {
     /// The seeds, given the scene's own.
     pub fn resolve(&self, scene_seed: u64) -> Vec<u64> {
         match self {
-            Seeds::Count(n) => (0..*n).map(|k| scene_seed.wrapping_add(k)).collect(),
+            Seeds::Count(n) => pidlab_scene::ensemble_seeds(scene_seed, *n),
             Seeds::List(v) => v.clone(),
         }
     }

@@ -40,23 +40,35 @@ impl Grid {
         frequencies_hz.dedup();
         amplitudes_m.sort_by(f64::total_cmp);
         amplitudes_m.dedup();
+        let range = |key, value: String, allowed: String| Error::OutOfRange {
+            key,
+            value,
+            allowed,
+        };
         if frequencies_hz.len() < 2 || bad(&frequencies_hz) {
-            return Err(Error::Config(format!(
-                "--frequencies-hz = {frequencies_hz:?}: allowed at least two distinct \
-                 frequencies > 0"
-            )));
+            return Err(range(
+                "frequencies_hz",
+                format!("{frequencies_hz:?}"),
+                "at least two distinct frequencies > 0".into(),
+            ));
         }
         if amplitudes_m.is_empty() || bad(&amplitudes_m) {
-            return Err(Error::Config(format!(
-                "--amplitudes-m = {amplitudes_m:?}: allowed one or more amplitudes > 0"
-            )));
+            return Err(range(
+                "amplitudes_m",
+                format!("{amplitudes_m:?}"),
+                "one or more amplitudes > 0".into(),
+            ));
         }
         if cycles < crate::identify::MIN_CYCLES {
-            return Err(Error::Config(format!(
-                "--cycles = {cycles}: allowed >= {} steady cycles (one cycle has no interval; each \
-                 run adds a ramp cycle and a discarded one)",
-                crate::identify::MIN_CYCLES
-            )));
+            return Err(range(
+                "cycles",
+                cycles.to_string(),
+                format!(
+                    ">= {} steady cycles (one cycle has no interval; each run adds a ramp cycle \
+                     and a discarded one)",
+                    crate::identify::MIN_CYCLES
+                ),
+            ));
         }
         Ok(Self {
             frequencies_hz,

@@ -45,6 +45,17 @@ pub enum Error {
     /// The configuration cannot be used for this run.
     #[error("{0}")]
     Config(String),
+    /// A setting of a run is out of range (the caller maps `key` to its own name for it: the
+    /// CLI's flag).
+    #[error("{key} = {value} is out of range: allowed {allowed}")]
+    OutOfRange {
+        /// The setting (`frequencies_hz`, `amplitudes_m`, `cycles`).
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
     /// A least-squares fit had no unique solution.
     #[error(
         "the {what} fit is singular (determinant {determinant:e}): the signals do not separate its terms"
