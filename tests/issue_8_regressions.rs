@@ -257,12 +257,20 @@ fn an_unsorted_grid_is_sorted_before_the_runs() {
     assert!(Grid::new(vec![1.0, 2.0], vec![0.001], 1).is_err());
     assert!(Grid::new(vec![1.0, 2.0], vec![0.001], 2).is_ok());
     // The library names its field; the CLI names its flag (issue 22).
-    let e = Grid::new(vec![1.0, 2.0], vec![0.001], 1).unwrap_err().to_string();
-    assert!(e.starts_with("cycles = 1 is out of range") && !e.contains("--"), "{e}");
+    let e = Grid::new(vec![1.0, 2.0], vec![0.001], 1)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("cycles = 1 is out of range") && !e.contains("--"),
+        "{e}"
+    );
     let o = pidlab(&["validate", s(&scene("quickstart.toml")), "--cycles", "1"]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("--cycles = 1 is out of range: allowed >= 2"), "{e}");
+    assert!(
+        e.contains("--cycles = 1 is out of range: allowed >= 2"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -67,6 +67,20 @@ pub enum Error {
     /// The calibration does not describe the structure or device asked about.
     #[error("{0}")]
     Mismatch(String),
+    /// A calibration made on another device, particles, material, cavity or structure than
+    /// the scene it is used for ([`crate::compatible::require`]).
+    #[error(
+        "the calibration made on {made_on} does not describe {scene}: {}",
+        crate::compatible::describe(differences)
+    )]
+    OtherDevice {
+        /// The scene file the calibration was made on.
+        made_on: String,
+        /// The scene it was asked to serve.
+        scene: String,
+        /// Every difference.
+        differences: Vec<crate::compatible::Difference>,
+    },
     /// A prediction leans on the calibration beyond its largest amplitude for more than
     /// [`ABOVE_GRID_LIMIT`] of its weight.
     #[error(

@@ -357,13 +357,20 @@ impl Cleared<'_> {
 /// The calibrated model's prediction for every (case, seed) on the record the DEM will run,
 /// before any DEM step: with `GridPolicy::Refuse`, a prediction above the calibrated
 /// amplitudes stops the check here, naming every such case and the amplitude the grid needs.
+/// Under `Trust::SameDevice` a calibration that does not describe the scene (device,
+/// particles, material, cavity, structure) is refused first ([`Error::OtherDevice`]).
 pub fn preflight<'a>(
-    loaded: &LoadedScene,
+    scene: &pidlab_scene::Scene,
     cal: &Calibration,
     cases: &'a [Case],
     seeds: &'a [u64],
     policy: GridPolicy,
+    trust: crate::compatible::Trust,
 ) -> Result<Cleared<'a>, Error> {
+    let loaded = scene.loaded();
+    if trust == crate::compatible::Trust::SameDevice {
+        crate::compatible::require(cal, scene, crate::compatible::Aspects::ALL)?;
+    }
     if loaded.scene.structure.is_none() {
         return Err(Error::Mismatch(format!(
             "{}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")",

@@ -2,7 +2,7 @@
 //! particles, material and cavity they were measured on (and a calibration that carries a
 //! structure predicts for that structure). Each difference is named in words and units.
 
-use crate::calibration::Calibration;
+use crate::calibration::{Calibration, Error};
 
 /// What a calibration must share with the scene it is used for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -261,4 +261,35 @@ pub fn describe(diffs: &[Difference]) -> String {
         .map(ToString::to_string)
         .collect::<Vec<_>>()
         .join("; ")
+}
+
+/// Whether a calibration must describe the scene it is used for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Trust {
+    /// It must ([`require`]): the default.
+    #[default]
+    SameDevice,
+    /// Used anyway, the caller having said so (and told the user the differences).
+    AllowOtherDevice,
+}
+
+/// Refuses a calibration that does not describe `scene` over `aspects`
+/// ([`Error::OtherDevice`], naming every difference): what the library's design and check
+/// functions call before they use a calibration, so that a program cannot mix one device's
+/// particles with another's flywheel or structure.
+pub fn require(
+    cal: &Calibration,
+    scene: &pidlab_scene::Scene,
+    aspects: Aspects,
+) -> Result<(), Error> {
+    let differences = differences(cal, scene.loaded(), scene.valid(), aspects);
+    if differences.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::OtherDevice {
+            made_on: cal.meta.scene_file.clone(),
+            scene: scene.path().to_string(),
+            differences,
+        })
+    }
 }

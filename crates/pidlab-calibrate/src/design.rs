@@ -178,8 +178,22 @@ pub struct HardwareSpace<'a> {
 
 impl<'a> HardwareSpace<'a> {
     /// The scene's device with the species' calibrations (the first is the scene's own
-    /// particles); refused when the scene gives the flywheel's inertia instead of its mass.
-    pub fn of(
+    /// particles), each checked to describe the scene's device, material, cavity and structure
+    /// ([`crate::compatible::require`]); refused when the scene gives the flywheel's inertia
+    /// instead of its mass.
+    pub fn served(
+        scene: &'a pidlab_scene::Scene,
+        species: &'a [Calibration],
+    ) -> Result<Self, Error> {
+        for cal in species {
+            crate::compatible::require(cal, scene, crate::compatible::Aspects::SPECIES)?;
+        }
+        Self::of(scene.file(), species)
+    }
+
+    /// [`HardwareSpace::served`] without the device check, for a scene already served (a
+    /// design's own variant, whose flywheel and particles are the design's).
+    pub(crate) fn of(
         scene: &'a pidlab_scene::SceneFile,
         species: &'a [Calibration],
     ) -> Result<Self, Error> {
@@ -263,19 +277,20 @@ impl<'a> HardwareSpace<'a> {
 
 /// Searches `space` for the design with the least added mass that reaches `target_gamma_u`
 /// under `spectrum`. `species` are the shot sizes' calibrations (the first is the scene's own
-/// particles); all must be of the scene's device. Under `GridPolicy::Refuse` a candidate whose
+/// particles); all must be of the scene's device, material, cavity and structure (refused
+/// with [`Error::OtherDevice`] otherwise). Under `GridPolicy::Refuse` a candidate whose
 /// prediction lies above the calibrated amplitudes is not a design (it is counted in
 /// [`Design::left_outside_grid`]); when every candidate is, the search is refused with the
 /// amplitude the grid would need.
 pub fn search(
-    scene: &pidlab_scene::SceneFile,
+    scene: &pidlab_scene::Scene,
     species: &[Calibration],
     spectrum: &GroundSpectrum,
     target_gamma_u: f64,
     space: &Space,
     policy: GridPolicy,
 ) -> Result<Design, Error> {
-    let hw = HardwareSpace::of(scene, species)?;
+    let hw = HardwareSpace::served(scene, species)?;
     let eval = |fly: f64, ks: f64, counts: &[u32]| -> Result<Candidate, Error> {
         let (hardware, pid) = hw.at(fly, ks, counts);
         let predicted = stochastic(&pid, &Mixture::of(species, counts), spectrum)?;

@@ -370,11 +370,12 @@ pub struct SuiteDesign {
 
 /// Searches `space` for the least added mass whose peak drift at the goal's percentile over
 /// `suite` is at most the goal's, within its stroke and force limits (at the lower ends of the
-/// calibration's intervals when the goal is robust). Candidates are scored in parallel;
-/// `progress` is called per candidate scored.
+/// calibration's intervals when the goal is robust). Every calibration must describe the
+/// scene's device, material, cavity and structure ([`Error::OtherDevice`] otherwise).
+/// Candidates are scored in parallel; `progress` is called per candidate scored.
 #[allow(clippy::too_many_arguments)]
 pub fn search_suite(
-    scene: &pidlab_scene::SceneFile,
+    scene: &pidlab_scene::Scene,
     species: &[Calibration],
     suite: Vec<SuiteRecord>,
     scaling: Scaling,
@@ -388,7 +389,7 @@ pub fn search_suite(
             "a suite design needs at least one record".into(),
         ));
     }
-    let hw = HardwareSpace::of(scene, species)?;
+    let hw = HardwareSpace::served(scene, species)?;
     let u0 = uncontrolled(&hw.base.structure, &suite)?;
     let eval = |fly: f64, ks: f64, counts: &[u32]| -> Result<SuiteCandidate, Error> {
         let (hardware, pid) = hw.at(fly, ks, counts);

@@ -299,12 +299,14 @@ pub fn check(
     let Some(st) = &base.scene.structure else {
         anyhow::bail!("{}: needs a [structure]", scene.display());
     };
-    let valid = base.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let checked = pidlab_scene::Scene::validated(base.clone(), &Default::default())
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let valid = checked.valid();
     same_device(
         &cal,
         cal_path,
         base,
-        &valid,
+        valid,
         pidlab_calibrate::compatible::Aspects::ALL,
         a.allow_other_device,
     )?;
@@ -349,7 +351,12 @@ pub fn check(
     let seed0 = base.scene.seed;
     let seeds = pidlab_scene::ensemble_seeds(seed0, a.seeds);
     let policy = crate::args::policy(a.extrapolate);
-    let cleared = check::preflight(base, &cal, &cases, &seeds, policy)
+    let trust = if a.allow_other_device {
+        pidlab_calibrate::compatible::Trust::AllowOtherDevice
+    } else {
+        pidlab_calibrate::compatible::Trust::SameDevice
+    };
+    let cleared = check::preflight(&checked, &cal, &cases, &seeds, policy, trust)
         .map_err(crate::args::above_grid_hint)?;
     if crate::output::dry_run_stops(format_args!(
         "run {} coupled DEM runs ({} excitations x {} seed(s)) against the calibration{}",
@@ -886,7 +893,8 @@ pub fn design(a: DesignArgs) -> Result<()> {
     {
         anyhow::bail!("--target-gamma-u = {g} is out of range: allowed 0 < G < 1");
     }
-    let (loaded, valid) = crate::run_cmd::load(&a.scene, &a.sets, false)?;
+    let scene = crate::run_cmd::load_scene(&a.scene, &a.sets, false)?;
+    let (loaded, valid) = (scene.loaded(), scene.valid());
     pidlab_run::OutputPaths::new()
         .input("scene", &a.scene)
         .folder("--out", a.out.as_deref())
@@ -908,13 +916,13 @@ pub fn design(a: DesignArgs) -> Result<()> {
         same_device(
             c,
             p,
-            &loaded,
-            &valid,
+            loaded,
+            valid,
             pidlab_calibrate::compatible::Aspects::SPECIES,
             false,
         )?;
     }
-    let (f, x) = calibration::default_grid(&loaded, &valid);
+    let (f, x) = calibration::default_grid(loaded, valid);
     let grid = Grid::new(f, x, 4)?;
     let calibrate_runs = if read.is_empty() { grid.len() } else { 0 };
     let confirm_runs = match (&suite, a.no_confirm) {
@@ -933,16 +941,15 @@ pub fn design(a: DesignArgs) -> Result<()> {
     }
     let species: Vec<Calibration> = if read.is_empty() {
         let bar = crate::output::Progress::new(grid.len() as u64, "calibration points (DEM runs)");
-        let c =
-            pidlab_calibrate::calibrate(&loaded, &valid, &grid, &[valid.sim.seed], &|| bar.inc())
-                .context("calibrating the scene")?;
+        let c = pidlab_calibrate::calibrate(loaded, valid, &grid, &[valid.sim.seed], &|| bar.inc())
+            .context("calibrating the scene")?;
         bar.finish();
         vec![c]
     } else {
         read
     };
     if let Some(suite) = suite {
-        return crate::suite_cmd::run(&a, &loaded, &species, suite, t0);
+        return crate::suite_cmd::run(&a, &scene, &species, suite, t0);
     }
     let target_gamma_u = a
         .target_gamma_u
@@ -950,7 +957,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
     let spectrum = match a.s0 {
         Some(s0) if s0 > 0.0 => pidlab_model::history::GroundSpectrum::WhiteNoise { s0 },
         Some(s0) => anyhow::bail!("--s0 = {s0} is out of range: allowed > 0 (m²/s³)"),
-        None => pidlab_calibrate::linearise::scene_spectrum(&loaded, &valid).ok_or_else(|| {
+        None => pidlab_calibrate::linearise::scene_spectrum(loaded, valid).ok_or_else(|| {
             anyhow::anyhow!(
                 "{}: excitation.kind is not white-noise or kanai-tajimi; give --s0",
                 a.scene.display()
@@ -958,7 +965,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
         })?,
     };
     let d = design::search(
-        &loaded.scene,
+        &scene,
         &species,
         &spectrum,
         target_gamma_u,
@@ -989,7 +996,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
     };
     finish_design(
         &a,
-        &loaded,
+        loaded,
         &d,
         &changes,
         &variant,

@@ -87,11 +87,18 @@ pub(crate) fn load(
     sets: &[String],
     force: bool,
 ) -> Result<(LoadedScene, ValidScene)> {
+    Ok(load_scene(scene, sets, force)?.into_parts())
+}
+
+/// [`load`] as one [`pidlab_scene::Scene`].
+pub(crate) fn load_scene(
+    scene: &Path,
+    sets: &[String],
+    force: bool,
+) -> Result<pidlab_scene::Scene> {
     let loaded = LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let valid = loaded
-        .validate_with(&ValidateOptions { force })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok((loaded, valid))
+    pidlab_scene::Scene::validated(loaded, &ValidateOptions { force })
+        .map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 /// How long the cost measurement may step the scene.

@@ -76,7 +76,7 @@ pub fn read(a: &DesignArgs) -> Result<Option<SuiteInput>> {
 /// Searches, confirms and reports the suite design.
 pub fn run(
     a: &DesignArgs,
-    loaded: &pidlab_scene::LoadedScene,
+    scene: &pidlab_scene::Scene,
     species: &[Calibration],
     input: SuiteInput,
     t0: std::time::Instant,
@@ -91,8 +91,9 @@ pub fn run(
         suite::candidates(species, &space) as u64,
         &format!("candidate designs, each on {} records", records.len()),
     );
+    let loaded = scene.loaded();
     let d = suite::search_suite(
-        &loaded.scene,
+        scene,
         species,
         records,
         input.scaling,
