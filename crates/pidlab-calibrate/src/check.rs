@@ -215,13 +215,7 @@ pub struct CheckRow {
     pub dem_error: Option<String>,
 }
 
-fn peak(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
-}
-
-fn rms(v: &[f64]) -> f64 {
-    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
-}
+use pidlab_model::signal::{peak, rms};
 
 /// What one (case, seed) run gives: the DEM's numbers and the models' on the record it ran
 /// (serialisable, so that a store can keep it between sessions).

@@ -146,7 +146,7 @@ pub struct Design {
 fn inertance_with(scene: &pidlab_scene::SceneFile, flywheel_mass_kg: f64) -> f64 {
     let mut s = scene.clone();
     s.damper.flywheel_mass_kg = flywheel_mass_kg;
-    (2.0 * std::f64::consts::PI / s.damper.screw_lead_m).powi(2) * s.flywheel_inertia_kg_m2()
+    pidlab_model::device::inertance_kg(s.flywheel_inertia_kg_m2(), s.damper.screw_lead_m)
 }
 
 /// The physical part of a candidate design: what a designer builds.
@@ -218,10 +218,10 @@ impl<'a> HardwareSpace<'a> {
     /// The hardware and the linear SDOF-PID less the particles of one candidate.
     pub fn at(&self, fly: f64, ks: f64, counts: &[u32]) -> (Hardware, Pid) {
         let mass_of = |cal: &Calibration| {
-            4.0 / 3.0
-                * std::f64::consts::PI
-                * cal.meta.device.particle_radius_m.powi(3)
-                * cal.meta.device.particle_density_kg_per_m3
+            pidlab_model::device::sphere_mass_kg(
+                cal.meta.device.particle_radius_m,
+                cal.meta.device.particle_density_kg_per_m3,
+            )
         };
         let inertance = inertance_with(self.scene, fly);
         let particle_mass: f64 = self
@@ -426,9 +426,7 @@ fn linear_design<'a>(
     Ok((pid, Mixture::of(species, &chosen.hardware.counts)))
 }
 
-fn rms(v: &[f64]) -> f64 {
-    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
-}
+use pidlab_model::signal::rms;
 
 /// One seed of a design's confirming run (its packing and, for a synthetic motion, its
 /// record's realisation).

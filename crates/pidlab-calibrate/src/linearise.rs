@@ -754,20 +754,7 @@ pub fn scene_spectrum(
                     .ground_frequency_hz
                     .or_else(|| loaded.scene.structure.as_ref().map(|s| s.frequency_hz()))?;
             let xg = exc.ground_damping;
-            let shape = |w: f64| {
-                let r2 = (w / wg).powi(2);
-                let d = 4.0 * xg * xg * r2;
-                (1.0 + d) / ((1.0 - r2).powi(2) + d)
-            };
-            // ∫_0^ωc shape dω by Simpson on 4000 intervals (the integrand is smooth; its peak
-            // at ω_g is resolved by ~100 intervals for any ξ_g ≥ 0.05).
-            let n = 4000;
-            let h = wc / n as f64;
-            let mut s = shape(0.0) + shape(wc);
-            for k in 1..n {
-                s += if k % 2 == 1 { 4.0 } else { 2.0 } * shape(k as f64 * h);
-            }
-            let area = s * h / 3.0;
+            let area = pidlab_model::ground::kanai_tajimi_area_rad_per_s(wg, xg, wc);
             Some(GroundSpectrum::KanaiTajimi {
                 s0: var / area,
                 ground_frequency_rad_per_s: wg,

@@ -246,15 +246,7 @@ pub fn percentile(v: &[f64], p: f64) -> f64 {
     g[i] + f * (g[(i + 1).min(g.len() - 1)] - g[i])
 }
 
-/// max |v|.
-pub(crate) fn peak(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
-}
-
-/// The mean of v².
-pub(crate) fn mean_square(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64
-}
+pub(crate) use pidlab_model::signal::{mean_square, peak};
 
 /// The uncontrolled structure's u on each record.
 pub(crate) fn uncontrolled(

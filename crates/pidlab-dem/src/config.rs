@@ -380,7 +380,7 @@ fn positive(key: &str, v: f64) -> Result<()> {
 impl SimConfig {
     /// Inertance of the flywheel m_in = (2π/P)² J_s. kg.
     pub fn inertance_kg(&self) -> f64 {
-        (2.0 * std::f64::consts::PI / self.screw_lead_m).powi(2) * self.flywheel_inertia_kg_m2
+        pidlab_model::device::inertance_kg(self.flywheel_inertia_kg_m2, self.screw_lead_m)
     }
 
     /// Checks every number; the first problem is returned with its key.

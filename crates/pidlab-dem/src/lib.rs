@@ -16,6 +16,7 @@ pub mod config;
 pub mod contact;
 pub mod energy;
 mod error;
+pub mod hash;
 pub mod liggghts;
 mod packing;
 mod sim;

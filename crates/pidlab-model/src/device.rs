@@ -17,9 +17,16 @@ pub fn flywheel_inertia_kg_m2(
     0.5 * (screw_radius_m.powi(2) + flywheel_radius_m.powi(2)) * flywheel_mass_kg
 }
 
-/// m_in = 4π² J_s/P² (Eq. 7). kg.
-pub fn inertance_kg(flywheel_inertia_kg_m2: f64, screw_lead_m: f64) -> f64 {
-    4.0 * PI * PI * flywheel_inertia_kg_m2 / screw_lead_m.powi(2)
+/// The ball screw's ratio 2π/P: the flywheel turns 2π/P radians per metre of stroke,
+/// θ = 2π x_d/P (Eq. 5, ω_s = 2π ẋ_d/P). rad/m.
+pub fn screw_ratio_rad_per_m(screw_lead_m: f64) -> f64 {
+    2.0 * PI / screw_lead_m
+}
+
+/// m_in = 4π² J_s/P² = (2π/P)² J_s (Eq. 7): the inertance of a moment of inertia J_s turned
+/// through the screw (the flywheel's, or a ring of particles locked to it). kg.
+pub fn inertance_kg(inertia_kg_m2: f64, screw_lead_m: f64) -> f64 {
+    screw_ratio_rad_per_m(screw_lead_m).powi(2) * inertia_kg_m2
 }
 
 /// μ1 = m_in/m0 = 2π² r0² (1 + φ²)/P², φ = r/r0 (Eq. 8).
@@ -378,7 +385,7 @@ pub fn coefficients(d: &DeviceInput) -> Result<Coefficients> {
         stiffness_consistent_n_per_m: lambda_c * k_n,
         linear_particle_added_inertance_kg: -z.re / (w0 * w0),
         linear_particle_damping_n_s_per_m: z.im / w0,
-        rigid_lock_inertance_kg: n * m_i * ri * ri * (2.0 * PI / p).powi(2),
+        rigid_lock_inertance_kg: inertance_kg(n * m_i * ri * ri, p),
     })
 }
 

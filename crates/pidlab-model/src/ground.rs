@@ -33,15 +33,12 @@ impl Record {
 
     /// Largest |a|. m/s².
     pub fn peak(&self) -> f64 {
-        self.values_m_per_s2
-            .iter()
-            .fold(0.0, |m: f64, v| m.max(v.abs()))
+        crate::signal::peak(&self.values_m_per_s2)
     }
 
     /// RMS. m/s².
     pub fn rms(&self) -> f64 {
-        let n = self.values_m_per_s2.len().max(1) as f64;
-        (self.values_m_per_s2.iter().map(|v| v * v).sum::<f64>() / n).sqrt()
+        crate::signal::rms(&self.values_m_per_s2)
     }
 
     /// Scales the record so that its peak |a| equals `peak_m_per_s2`.
@@ -239,6 +236,32 @@ impl Envelope {
     }
 }
 
+/// The Kanai–Tajimi density over its white-noise level, (1 + 4ξ_g²r²)/[(1 − r²)² + 4ξ_g²r²] at
+/// r = ω/ω_g (docs/model.md §6): the one place the shape is written.
+pub fn kanai_tajimi_shape(r: f64, ground_damping: f64) -> f64 {
+    let r2 = r.powi(2);
+    let d = 4.0 * ground_damping * ground_damping * r2;
+    (1.0 + d) / ((1.0 - r2).powi(2) + d)
+}
+
+/// ∫_0^ωc of [`kanai_tajimi_shape`] dω, by Simpson on 4000 intervals (the integrand is smooth;
+/// its peak at ω_g is resolved by ~100 intervals for any ξ_g ≥ 0.05): the white-noise level
+/// S0 of a stationary Kanai–Tajimi motion of variance σ² is σ²/area. rad/s.
+pub fn kanai_tajimi_area_rad_per_s(
+    ground_frequency_rad_per_s: f64,
+    ground_damping: f64,
+    cutoff_rad_per_s: f64,
+) -> f64 {
+    let shape = |w: f64| kanai_tajimi_shape(w / ground_frequency_rad_per_s, ground_damping);
+    let (n, wc) = (4000, cutoff_rad_per_s);
+    let h = wc / n as f64;
+    let mut s = shape(0.0) + shape(wc);
+    for k in 1..n {
+        s += if k % 2 == 1 { 4.0 } else { 2.0 } * shape(k as f64 * h);
+    }
+    s * h / 3.0
+}
+
 /// Kanai–Tajimi filtered noise: one-sided density
 /// G(ω) = G0 (1 + 4ξ_g²r²)/[(1 − r²)² + 4ξ_g²r²], r = ω/ω_g, up to `cutoff_hz`, scaled to the
 /// given RMS of the stationary process, times an optional envelope. Seeded.
@@ -264,11 +287,9 @@ pub fn kanai_tajimi(
     let n = samples(dt_s, duration_s)?;
     let wg = 2.0 * PI * ground_frequency_hz;
     let wmax = 2.0 * PI * cutoff_hz;
-    let shape = |w: f64| {
-        let r2 = (w / wg).powi(2);
-        let d = 4.0 * ground_damping * ground_damping * r2;
-        (1.0 + d) / ((1.0 - r2).powi(2) + d)
-    };
+    let shape = |w: f64| kanai_tajimi_shape(w / wg, ground_damping);
+    // The variance of the discrete process itself (the midpoint sum over the frequencies it is
+    // made of), not the continuous area: the record's RMS is then the one asked for.
     let terms = terms_for(wmax, duration_s);
     let dw = wmax / terms as f64;
     let var_unit: f64 = (0..terms).map(|k| shape((k as f64 + 0.5) * dw) * dw).sum();
@@ -656,6 +677,29 @@ pub fn read_record(path: &Path, column: Option<&str>) -> Result<Record> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Kanai–Tajimi area by Simpson against adaptive Gauss–Kronrod (an independent
+    /// quadrature, with the peak at ω_g as a break point) to 1e-9, and the shape's exact
+    /// limits: 1 at r = 0, (1 + 4ξ²)/(4ξ²) at r = 1.
+    #[test]
+    fn kanai_tajimi_area_against_adaptive_quadrature() {
+        for (wg, xg, wc) in [(2.0 * PI * 1.7, 0.6, 2.0 * PI * 25.0), (15.0, 0.05, 60.0)] {
+            let (exact, _) = crate::integrate_adaptive(
+                |w| kanai_tajimi_shape(w / wg, xg),
+                0.0,
+                wc,
+                &[wg],
+                crate::GaussKronrod::default(),
+            )
+            .unwrap();
+            let simpson = kanai_tajimi_area_rad_per_s(wg, xg, wc);
+            assert!((simpson / exact - 1.0).abs() < 1e-9, "{simpson} vs {exact}");
+        }
+        assert_eq!(kanai_tajimi_shape(0.0, 0.3), 1.0);
+        let xg: f64 = 0.3;
+        let peak = (1.0 + 4.0 * xg * xg) / (4.0 * xg * xg);
+        assert!((kanai_tajimi_shape(1.0, xg) / peak - 1.0).abs() < 1e-15);
+    }
 
     #[test]
     fn white_noise_has_the_requested_rms_and_is_seeded() {

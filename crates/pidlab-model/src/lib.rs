@@ -12,6 +12,7 @@
 //! - [`table2`]: the paper's Table 2 recomputed beside the printed values.
 //! - [`map`]: the γ_U parameter maps of Figs. 6–7.
 //! - [`history`]: exact (first-order-hold) linear time histories of the SDOF, SDOF-PID, SDOF-TMD.
+//! - [`signal`]: RMS and peak of a sampled signal.
 //! - [`ground`]: ground motions shared with the DEM: harmonic, band-limited white noise,
 //!   Kanai–Tajimi (with an optional envelope), recorded motions from CSV and PEER `.AT2`.
 //!
@@ -29,6 +30,7 @@ pub mod map;
 mod params;
 mod quadrature;
 pub mod rms;
+pub mod signal;
 mod spectrum;
 pub mod table2;
 pub mod transfer;

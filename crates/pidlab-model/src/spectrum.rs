@@ -52,11 +52,7 @@ impl Spectrum {
             Self::KanaiTajimi {
                 ground_damping: xg,
                 frequency_ratio: ag,
-            } => {
-                let r2 = (alpha / ag).powi(2);
-                let d = 4.0 * xg * xg * r2;
-                (1.0 + d) / ((1.0 - r2).powi(2) + d)
-            }
+            } => crate::ground::kanai_tajimi_shape(alpha / ag, xg),
         }
     }
 

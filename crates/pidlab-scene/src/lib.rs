@@ -79,15 +79,7 @@ fn mark_overrides(issues: &mut [Issue], sets: &[String]) {
     }
 }
 
-const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-
-fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
+use pidlab_dem::hash::{FNV_OFFSET, fnv1a};
 
 /// FNV-1a (64 bit) of several byte strings, as hex, each followed by a separator so that
 /// ("ab", "c") and ("a", "bc") differ: the ids of stored tasks and of the inputs they depend on

@@ -164,13 +164,7 @@ pub fn with_excitation(
     Ok((variant, valid))
 }
 
-fn rms(v: &[f64]) -> f64 {
-    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
-}
-
-fn peak(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
-}
+use pidlab_model::signal::{peak, rms};
 
 /// Steady amplitude: the peak |x| over the last 20 % of the record.
 fn steady_amplitude(v: &[f64]) -> f64 {

@@ -150,7 +150,7 @@ pub fn drive_from(
         error,
     };
     let cfg = driven(base, frequency_hz, amplitude_m);
-    let k2 = 2.0 * PI / cfg.screw_lead_m;
+    let k2 = pidlab_model::device::screw_ratio_rad_per_m(cfg.screw_lead_m);
     let mut sim = match start {
         Start::Settle(settle_s) => {
             let mut sim = Simulation::new(cfg).map_err(err)?;
@@ -809,7 +809,7 @@ pub fn rolling_friction(
         });
     }
     let (m_add, f_r) = ((sfa * sss - sfs * sas) / det, (saa * sfs - sas * sfa) / det);
-    let k2 = 2.0 * PI / cfg.screw_lead_m;
+    let k2 = pidlab_model::device::screw_ratio_rad_per_m(cfg.screw_lead_m);
     let m = s0.mass_kg();
     let g = -cfg.gravity_m_per_s2[2];
     // Eq. 7: m_i0 g = 2π R_i μ_f m_i g/(r_i P), μ_f = μ_r r_i.

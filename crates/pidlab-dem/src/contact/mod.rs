@@ -154,8 +154,8 @@ impl PairProps {
 
 /// β = ln e/√(ln² e + π²), the closed form of the restitution-based damping (0 for e = 1).
 pub fn beta_of_restitution(e: f64) -> f64 {
-    let l = e.ln();
-    l / (l * l + std::f64::consts::PI.powi(2)).sqrt()
+    // β = −ζ of the linear spring–dashpot (pidlab_model::device, the one place it is written).
+    -pidlab_model::device::damping_ratio_from_restitution(e)
 }
 
 /// History of one contact: the tangential spring ξ_t and the EPSD rolling moment.

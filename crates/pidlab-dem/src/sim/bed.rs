@@ -82,11 +82,7 @@ fn fingerprint(cfg: &SimConfig, dt_s: f64) -> String {
         cfg.placement,
         dt_s
     );
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
+    let h = crate::hash::fnv1a(crate::hash::FNV_OFFSET, text.as_bytes());
     format!("{h:016x}")
 }
 

@@ -81,7 +81,7 @@ pub(super) fn derive(
             )
         })
         .fold(f64::INFINITY, f64::min);
-    let k2 = 2.0 * PI / cfg.screw_lead_m;
+    let k2 = pidlab_model::device::screw_ratio_rad_per_m(cfg.screw_lead_m);
     // Largest expected impact speed: the rim speed of the drive, at least the free-fall speed
     // over the cavity height and 0.1 m/s.
     let fall = (2.0 * DVec3::from_array(cfg.gravity_m_per_s2).length() * c.height_m).sqrt();

@@ -6,6 +6,7 @@ use super::forces::StepContacts;
 use super::{Phase, Sample, Simulation};
 use crate::config::{Drive, HousingMount};
 use crate::energy::EnergyTerms;
+use pidlab_model::device::screw_ratio_rad_per_m;
 use rapier3d_f64::glamx::DVec3;
 use std::f64::consts::PI;
 
@@ -55,7 +56,7 @@ impl Simulation {
                     ramp_cycles,
                 },
             ) => {
-                let k = 2.0 * PI / self.cfg.screw_lead_m;
+                let k = screw_ratio_rad_per_m(self.cfg.screw_lead_m);
                 let (x, xd, xdd) = sine(*amplitude_m, *frequency_hz, *ramp_cycles);
                 (k * x, k * xd, k * xdd)
             }
@@ -123,7 +124,7 @@ impl Simulation {
         let dt = self.derived.dt_s;
         let t = self.time_s;
         let (theta, theta_dot) = (s.theta_rad, s.omega_rad_per_s);
-        let k2 = 2.0 * PI / self.cfg.screw_lead_m;
+        let k2 = screw_ratio_rad_per_m(self.cfg.screw_lead_m);
         let m_in = self.derived.inertance_kg;
         match (&self.phase, &self.cfg.drive) {
             (

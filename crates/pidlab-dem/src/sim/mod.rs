@@ -721,13 +721,8 @@ impl Simulation {
     /// A hash of the complete dynamic state (bits of every position, velocity and spin, and the
     /// structure/screw state), for determinism tests.
     pub fn state_hash(&self) -> u64 {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        let mut eat = |x: f64| {
-            for b in x.to_bits().to_le_bytes() {
-                h ^= u64::from(b);
-                h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        };
+        let mut h = crate::hash::FNV_OFFSET;
+        let mut eat = |x: f64| h = crate::hash::fnv1a(h, &x.to_bits().to_le_bytes());
         for (p, v, w, _) in self.held_state() {
             for v in [p, v, w] {
                 eat(v.x);
