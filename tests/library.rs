@@ -71,3 +71,63 @@ fn a_check_refuses_a_calibration_of_another_device_unless_allowed() {
     let own = shipped.with(&[Change::YoungsModulusPa(2e11)]).unwrap();
     assert_eq!(go(&own, Trust::SameDevice).unwrap(), 1);
 }
+
+/// The program (`Scene::load` → `Calibration::of` → `Design::for_target` → `confirm`)
+/// on the small quickstart bed: the calibration from Rust equals the CLI's file to the bit,
+/// and the design's scene carries the design's hardware.
+#[test]
+fn calibrate_design_and_confirm_from_rust_as_the_cli_does() {
+    use pidlab::calibrate::design::{Confirmation, Design};
+    let sets = [
+        "particles.count=30".to_string(),
+        "particles.settle_s=0.05".into(),
+    ];
+    let path = root("scenes/quickstart.toml");
+    let scene = Scene::load_with(&path, &sets).unwrap();
+    let cal = Calibration::of(&scene)
+        .grid(vec![1.5, 2.5], vec![0.0002, 0.0005])
+        .cycles(2)
+        .run()
+        .unwrap();
+    let dir = std::env::temp_dir().join(format!("pidlab-library-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("cal.json");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_pidlab"))
+        .arg("calibrate")
+        .arg(&path)
+        .args(["--set", &sets[0], "--set", &sets[1]])
+        .args([
+            "--frequencies-hz",
+            "1.5,2.5",
+            "--amplitudes-m",
+            "0.0002,0.0005",
+        ])
+        .args(["--cycles", "2", "--out"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // As JSON (a missing interval is NaN, which no PartialEq calls equal; null in the file).
+    let json = |c: &Calibration| serde_json::to_value(c).unwrap();
+    assert_eq!(json(&Calibration::read(&file).unwrap()), json(&cal));
+
+    let d = Design::for_target(0.99)
+        .species(std::slice::from_ref(&cal))
+        .spectrum(pidlab::model::history::GroundSpectrum::WhiteNoise { s0: 1e-4 })
+        .extrapolate()
+        .search(&scene)
+        .unwrap();
+    let carried = d.scene_of(&scene).unwrap();
+    assert_eq!(
+        carried.file().damper.flywheel_mass_kg,
+        d.chosen.hardware.flywheel_mass_kg
+    );
+    match d.confirm(&scene).seeds(1).run().unwrap() {
+        Confirmation::Confirmed(c) => {
+            assert_eq!(c.seeds.len(), 1);
+            assert!(c.gamma_u_dem.value > 0.0 && c.gamma_u_dem.value.is_finite());
+        }
+        Confirmation::BeyondTheDem { reason } => assert!(reason.contains("seed"), "{reason}"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

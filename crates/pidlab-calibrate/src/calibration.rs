@@ -51,6 +51,16 @@ pub enum Error {
     /// A linear solve failed.
     #[error(transparent)]
     Model(#[from] pidlab_model::Error),
+    /// An option is out of range (the caller maps `key` to its own name for it).
+    #[error("{key} = {value} is out of range: allowed {allowed}")]
+    OutOfRange {
+        /// The option (`seeds`).
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
     /// A scene (or a variant of it) does not validate.
     #[error(transparent)]
     Scene(#[from] pidlab_scene::SceneError),

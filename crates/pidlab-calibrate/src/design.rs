@@ -140,6 +140,154 @@ pub struct Design {
     pub extrapolated: bool,
     /// The scene's own device, for comparison.
     pub baseline: Candidate,
+    /// The calibrations it was searched with (the first is the scene's own particles): what
+    /// [`Design::confirm`] holds the DEM against.
+    #[serde(skip)]
+    pub species: Vec<Calibration>,
+}
+
+/// A design search about to run: [`Design::for_target`].
+#[derive(Debug, Clone)]
+pub struct DesignSearch<'a> {
+    target_gamma_u: f64,
+    species: &'a [Calibration],
+    spectrum: Option<GroundSpectrum>,
+    space: Space,
+    policy: GridPolicy,
+}
+
+impl Design {
+    /// The search for the least added mass that brings the stationary γ_U to
+    /// `target_gamma_u` (0 < G < 1), over [`Space::default`], under the scene's own stationary
+    /// spectrum unless given, refusing predictions above the calibrated amplitudes unless told
+    /// to extrapolate: `Design::for_target(0.9).species(&[cal]).search(&scene)`.
+    pub fn for_target(target_gamma_u: f64) -> DesignSearch<'static> {
+        DesignSearch {
+            target_gamma_u,
+            species: &[],
+            spectrum: None,
+            space: Space::default(),
+            policy: GridPolicy::Refuse,
+        }
+    }
+
+    /// The confirming coupled DEM runs of this design on `scene` (the scene it was searched
+    /// on: the design's hardware is set on it), [`DesignConfirm::seeds`] of them.
+    pub fn confirm<'a>(&'a self, scene: &'a pidlab_scene::Scene) -> DesignConfirm<'a> {
+        DesignConfirm {
+            design: self,
+            scene,
+            seeds: 3,
+            progress: None,
+        }
+    }
+
+    /// `scene` carrying this design's hardware (typed changes, validated again).
+    pub fn scene_of(&self, scene: &pidlab_scene::Scene) -> Result<pidlab_scene::Scene, Error> {
+        Ok(scene.with(&design_changes(&self.chosen, &self.species))?)
+    }
+}
+
+impl<'a> DesignSearch<'a> {
+    /// The shot sizes' calibrations (the first is the scene's own particles; each must
+    /// describe the scene's device).
+    pub fn species<'b>(self, species: &'b [Calibration]) -> DesignSearch<'b> {
+        DesignSearch {
+            target_gamma_u: self.target_gamma_u,
+            species,
+            spectrum: self.spectrum,
+            space: self.space,
+            policy: self.policy,
+        }
+    }
+
+    /// The ground motion's stationary spectrum (default: the scene's white noise or
+    /// Kanai–Tajimi).
+    pub fn spectrum(mut self, spectrum: GroundSpectrum) -> Self {
+        self.spectrum = Some(spectrum);
+        self
+    }
+
+    /// What the search varies.
+    pub fn space(mut self, space: Space) -> Self {
+        self.space = space;
+        self
+    }
+
+    /// Takes predictions above the calibrated amplitudes, the top row held, marked.
+    pub fn extrapolate(mut self) -> Self {
+        self.policy = GridPolicy::Extrapolate;
+        self
+    }
+
+    /// Searches ([`search`]).
+    pub fn search(self, scene: &pidlab_scene::Scene) -> Result<Design, Error> {
+        if !(self.target_gamma_u > 0.0 && self.target_gamma_u < 1.0) {
+            return Err(Error::OutOfRange {
+                key: "target_gamma_u",
+                value: self.target_gamma_u.to_string(),
+                allowed: "0 < G < 1".into(),
+            });
+        }
+        let spectrum = match self.spectrum {
+            Some(s) => s,
+            None => crate::linearise::scene_spectrum(scene.loaded(), scene.valid()).ok_or_else(
+                || {
+                    Error::Mismatch(format!(
+                        "{}: excitation.kind is not white-noise or kanai-tajimi: give the \
+                         spectrum",
+                        scene.path()
+                    ))
+                },
+            )?,
+        };
+        search(
+            scene,
+            self.species,
+            &spectrum,
+            self.target_gamma_u,
+            &self.space,
+            self.policy,
+        )
+    }
+}
+
+/// A design's confirmation about to run: [`Design::confirm`].
+pub struct DesignConfirm<'a> {
+    design: &'a Design,
+    scene: &'a pidlab_scene::Scene,
+    seeds: u64,
+    progress: Option<&'a (dyn Fn() + Sync)>,
+}
+
+impl<'a> DesignConfirm<'a> {
+    /// Seeds (packings and, for a synthetic motion, its realisations): the scene's and the
+    /// ones after it. Default 3.
+    pub fn seeds(mut self, seeds: u64) -> Self {
+        self.seeds = seeds;
+        self
+    }
+
+    /// Called once per finished DEM run.
+    pub fn on_progress(mut self, f: &'a (dyn Fn() + Sync)) -> Self {
+        self.progress = Some(f);
+        self
+    }
+
+    /// Runs them ([`confirm`]).
+    pub fn run(self) -> Result<Confirmation, Error> {
+        let d = self.design;
+        let variant = d.scene_of(self.scene)?;
+        let seeds = pidlab_scene::ensemble_seeds(self.scene.file().seed, self.seeds);
+        let none = || {};
+        confirm(
+            variant.loaded(),
+            &d.species,
+            &d.chosen,
+            &seeds,
+            self.progress.unwrap_or(&none),
+        )
+    }
 }
 
 /// The flywheel inertance of the scene's damper with another flywheel mass. kg.
@@ -364,6 +512,7 @@ pub fn search(
         evaluated,
         left_outside_grid,
         baseline,
+        species: species.to_vec(),
     })
 }
 
@@ -477,15 +626,16 @@ pub struct Confirmed {
 
 /// Runs the design (`design`: the scene with the design's keys) coupled in the DEM on each of
 /// `seeds` (in parallel) and holds the calibrated model (`species`, mixed as `chosen.counts`) and
-/// the paper's against it on each run's record. `Ok(Err(why))`: the DEM stopped (its overlap
-/// guard, say), so the design lies outside what the DEM can confirm; `Err`: anything else.
+/// the paper's against it on each run's record. [`Confirmation::BeyondTheDem`]: the DEM
+/// stopped (its overlap guard, say), so the design lies outside what the DEM can confirm;
+/// `Err`: anything else.
 pub fn confirm(
     design: &pidlab_scene::LoadedScene,
     species: &[Calibration],
     chosen: &Candidate,
     seeds: &[u64],
     progress: &(dyn Fn() + Sync),
-) -> Result<Result<Confirmed, String>, Error> {
+) -> Result<Confirmation, Error> {
     use rayon::prelude::*;
     if seeds.is_empty() {
         return Err(Error::Mismatch(
@@ -549,12 +699,12 @@ pub fn confirm(
                 duration_s = d;
                 done.push(s);
             }
-            Err(why) => return Ok(Err(why)),
+            Err(reason) => return Ok(Confirmation::BeyondTheDem { reason }),
         }
     }
     let col = |f: fn(&ConfirmedSeed) -> f64| -> Vec<f64> { done.iter().map(f).collect() };
     let mean = |v: Vec<f64>| v.iter().sum::<f64>() / v.len() as f64;
-    Ok(Ok(Confirmed {
+    Ok(Confirmation::Confirmed(Confirmed {
         gamma_u_dem: mean_ci95(&col(|s| s.gamma_u_dem)),
         gamma_u_calibrated_on_record: mean_ci95(&col(|s| s.gamma_u_calibrated_on_record)),
         gamma_u_paper_on_record: mean_ci95(&col(|s| s.gamma_u_paper_on_record)),
@@ -565,6 +715,20 @@ pub fn confirm(
         wall_time_s: col(|s| s.wall_time_s).iter().sum(),
         seeds: done,
     }))
+}
+
+/// What the confirming runs found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Confirmation {
+    /// Every seed ran.
+    Confirmed(Confirmed),
+    /// The DEM stopped on a seed (its overlap guard, say): the design lies outside what the
+    /// DEM can confirm.
+    BeyondTheDem {
+        /// Which seed, and the DEM's error.
+        reason: String,
+    },
 }
 
 /// How γ_U of one record scatters about the stationary prediction: the calibrated model (time-

@@ -1,5 +1,6 @@
 //! The equivalent model of a PID calibrated on its DEM (docs/calibration.md).
 //!
+//! - [`options`]: `Calibration::of(&scene).seeds(2).run()`, every default in one place.
 //! - [`calibration`]: m_eq, c_eq, k_eq of the particles over a stroke amplitude × frequency grid
 //!   with their intervals, stored with the scene's hash, interpolated monotonically in
 //!   amplitude ([`Calibration::at`]); built from the validator's V3 grid ([`calibrate`]).
@@ -24,7 +25,9 @@ pub mod design;
 pub mod intensity;
 pub mod interp;
 pub mod linearise;
+pub mod options;
 pub mod rayleigh;
 pub mod suite;
 
 pub use calibration::{Calibration, Coefficients, Error, Particles, calibrate, default_grid};
+pub use options::{Calibrate, CalibrationOptions};

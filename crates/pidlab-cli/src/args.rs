@@ -148,15 +148,22 @@ pub fn shard_and_jobs(
     Ok((selection, jobs))
 }
 
-/// A grid's or run's setting out of range, named by its flag (`frequencies_hz` is
+/// A grid's or calibration's setting out of range, named by its flag (`frequencies_hz` is
 /// `--frequencies-hz`): the libraries name their fields, the CLI its flags.
-pub fn flag_error(e: pidlab_validate::runs::Error) -> anyhow::Error {
-    match e {
-        pidlab_validate::runs::Error::OutOfRange {
+pub fn flag_error(e: impl Into<pidlab_calibrate::Error>) -> anyhow::Error {
+    use pidlab_calibrate::Error;
+    use pidlab_validate::runs::Error as Runs;
+    match e.into() {
+        Error::OutOfRange {
             key,
             value,
             allowed,
-        } => anyhow::anyhow!(
+        }
+        | Error::Runs(Runs::OutOfRange {
+            key,
+            value,
+            allowed,
+        }) => anyhow::anyhow!(
             "--{} = {value} is out of range: allowed {allowed}",
             key.replace('_', "-")
         ),

@@ -118,7 +118,8 @@ fn served(
 }
 
 pub fn run(a: CalibrateArgs) -> Result<()> {
-    let (loaded, valid) = crate::run_cmd::load(&a.scene, &a.sets, false)?;
+    let scene = crate::run_cmd::load_scene(&a.scene, &a.sets, false)?;
+    let (loaded, valid) = (scene.loaded(), scene.valid());
     // Every output checked before the first run: the calibration is never lost to a folder
     // that does not exist.
     pidlab_run::OutputPaths::new()
@@ -126,21 +127,21 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         .output("--out", Some(&a.out))
         .folder("--tasks", a.tasks.as_deref())
         .check()?;
-    let (df, dx) = calibration::default_grid(&loaded, &valid);
-    let grid = Grid::new(
-        a.frequencies_hz.clone().unwrap_or(df),
-        a.amplitudes_m.clone().unwrap_or(dx),
-        a.cycles,
-    )
-    .map_err(crate::args::flag_error)?;
-    let seeds: Vec<u64> = match a.seeds {
-        None => vec![valid.sim.seed],
-        Some(n) if n >= 2 => pidlab_scene::ensemble_seeds(valid.sim.seed, n),
-        Some(n) => {
-            anyhow::bail!("--seeds = {n} is out of range: allowed >= 2 (one seed has no scatter)")
-        }
-    };
-    let served = served(&a, &loaded, &valid)?;
+    let planned = Calibration::of(&scene).options(pidlab_calibrate::CalibrationOptions {
+        frequencies_hz: a.frequencies_hz.clone(),
+        amplitudes_m: a.amplitudes_m.clone(),
+        cycles: a.cycles,
+        seeds: match a.seeds {
+            None => 1,
+            Some(n) if n >= 2 => n,
+            Some(n) => anyhow::bail!(
+                "--seeds = {n} is out of range: allowed >= 2 (one seed has no scatter)"
+            ),
+        },
+    });
+    let grid = planned.planned_grid().map_err(crate::args::flag_error)?;
+    let seeds = planned.planned_seeds().map_err(crate::args::flag_error)?;
+    let served = served(&a, loaded, valid)?;
     if crate::output::dry_run_stops(format_args!(
         "run {} calibration points ({} frequencies x {} amplitudes x {} seed(s)){} and write {}",
         grid.len() * seeds.len(),
@@ -160,26 +161,26 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         return Ok(());
     }
     if !served.is_empty() {
-        return cover_run(&a, &loaded, &valid, &grid, &seeds, &served);
+        return cover_run(&a, loaded, valid, &grid, &seeds, &served);
     }
     let bar = crate::output::Progress::new(
         (grid.len() * seeds.len()) as u64,
         "calibration points (DEM runs)",
     );
     let cal = match &a.tasks {
-        None => pidlab_calibrate::calibrate(&loaded, &valid, &grid, &seeds, &|| bar.inc())
+        None => planned
+            .on_progress(&|| bar.inc())
+            .run()
             .context("calibration")?,
         Some(dir) => {
             let then = format!("the run that finds them all writes {}", a.out.display());
             let shard = a.shard.as_deref();
             let what = "calibration points";
             let tasks = crate::validate_cmd::tasks_v3;
-            match tasks(
-                dir, shard, a.jobs, &loaded, &valid, &grid, &bar, what, &then,
-            )? {
+            match tasks(dir, shard, a.jobs, loaded, valid, &grid, &bar, what, &then)? {
                 None => return Ok(()),
                 Some((rows, _)) => Calibration::from_rows(
-                    calibration::meta(&loaded, &valid, seeds.clone(), grid.cycles),
+                    calibration::meta(loaded, valid, seeds.clone(), grid.cycles),
                     &grid,
                     &rows,
                 )?,
@@ -954,25 +955,26 @@ pub fn design(a: DesignArgs) -> Result<()> {
     let target_gamma_u = a
         .target_gamma_u
         .ok_or_else(|| anyhow::anyhow!("give --target-gamma-u G or --suite INDEX.csv"))?;
-    let spectrum = match a.s0 {
-        Some(s0) if s0 > 0.0 => pidlab_model::history::GroundSpectrum::WhiteNoise { s0 },
+    let mut search = design::Design::for_target(target_gamma_u).species(&species);
+    match a.s0 {
+        Some(s0) if s0 > 0.0 => {
+            search = search.spectrum(pidlab_model::history::GroundSpectrum::WhiteNoise { s0 })
+        }
         Some(s0) => anyhow::bail!("--s0 = {s0} is out of range: allowed > 0 (m²/s³)"),
-        None => pidlab_calibrate::linearise::scene_spectrum(loaded, valid).ok_or_else(|| {
-            anyhow::anyhow!(
+        None if pidlab_calibrate::linearise::scene_spectrum(loaded, valid).is_none() => {
+            anyhow::bail!(
                 "{}: excitation.kind is not white-noise or kanai-tajimi; give --s0",
                 a.scene.display()
             )
-        })?,
-    };
-    let d = design::search(
-        &scene,
-        &species,
-        &spectrum,
-        target_gamma_u,
-        &design::Space::default(),
-        crate::args::policy(a.extrapolate),
-    )
-    .map_err(crate::args::above_grid_hint)?;
+        }
+        None => {}
+    }
+    if a.extrapolate {
+        search = search.extrapolate();
+    }
+    let d = search
+        .search(&scene)
+        .map_err(crate::args::above_grid_hint)?;
     let changes = design::design_changes(&d.chosen, &species);
     let variant = loaded
         .with_changes(&changes)
@@ -985,13 +987,16 @@ pub fn design(a: DesignArgs) -> Result<()> {
         variant
             .validate()
             .context("the design as a scene (its particles may not fit the cavity)")?;
-        let seeds = pidlab_scene::ensemble_seeds(valid.sim.seed, a.confirm_seeds);
-        let bar = crate::output::Progress::new(seeds.len() as u64, "confirming coupled DEM runs");
-        let r = design::confirm(&variant, &species, &d.chosen, &seeds, &|| bar.inc())?;
+        let bar = crate::output::Progress::new(a.confirm_seeds, "confirming coupled DEM runs");
+        let r = d
+            .confirm(&scene)
+            .seeds(a.confirm_seeds)
+            .on_progress(&|| bar.inc())
+            .run()?;
         bar.finish();
         match r {
-            Ok(c) => (Some(c), None),
-            Err(why) => (None, Some(why)),
+            design::Confirmation::Confirmed(c) => (Some(c), None),
+            design::Confirmation::BeyondTheDem { reason } => (None, Some(reason)),
         }
     };
     finish_design(

@@ -44,6 +44,24 @@
 //! # Ok(()) }
 //! ```
 //!
+//! and the whole study, calibration to confirmed design (examples/calibrate_and_design.rs; on
+//! the Section 3.3 scene this runs for more than an hour, so it is compiled here, not run;
+//! tests/library.rs runs it on a small bed):
+//!
+//! ```no_run
+//! use pidlab::calibrate::design::{Confirmation, Design};
+//! use pidlab::prelude::*;
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let scene = Scene::load("scenes/paper-sec33-white-noise.toml")?;
+//! let cal = Calibration::of(&scene).seeds(2).run()?;
+//! let d = Design::for_target(0.95).species(&[cal]).search(&scene)?;
+//! if let Confirmation::Confirmed(c) = d.confirm(&scene).seeds(3).run()? {
+//!     println!("γ_U on the coupled DEM: {:.3} ± {:.3}", c.gamma_u_dem.value, c.gamma_u_dem.ci95);
+//! }
+//! # Ok(()) }
+//! ```
+//!
 //! The crates, by stage (dependencies run one way, down this list):
 //!
 //! | module | crate | what it holds |
