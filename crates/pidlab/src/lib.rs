@@ -100,3 +100,13 @@ pub mod prelude {
 #[cfg(doctest)]
 #[doc = include_str!("../../../docs/running.md")]
 pub struct RunningMd;
+
+/// docs/library.md's program, compiled likewise.
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/library.md")]
+pub struct LibraryMd;
+
+/// The README's program, compiled likewise.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeMd;
