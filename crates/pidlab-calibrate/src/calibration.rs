@@ -676,7 +676,7 @@ pub fn default_grid(
         let model = LinearModel::new(&structure, &Control::Pid(dev)).ok()?;
         let names = model.output_names();
         let xd = names.iter().position(|n| *n == "xd")?;
-        if let Some(sp) = crate::linearise::scene_spectrum(loaded, valid) {
+        if let Some(sp) = pidlab_scene::stationary_spectrum(loaded, valid) {
             let x = 2f64.sqrt() * model.stationary_rms_under(&sp).ok()?[xd];
             return Some((x, &[0.125, 0.25, 0.5, 1.0, 2.0]));
         }

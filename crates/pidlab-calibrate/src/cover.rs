@@ -89,7 +89,7 @@ impl Served {
         loaded: &pidlab_scene::LoadedScene,
         valid: &pidlab_scene::ValidScene,
     ) -> Result<Served, Error> {
-        if let Some(spectrum) = crate::linearise::scene_spectrum(loaded, valid) {
+        if let Some(spectrum) = pidlab_scene::stationary_spectrum(loaded, valid) {
             return Ok(Served::Stationary { label, spectrum });
         }
         let Some(rec) = &valid.record else {

@@ -231,15 +231,13 @@ impl<'a> DesignSearch<'a> {
         }
         let spectrum = match self.spectrum {
             Some(s) => s,
-            None => crate::linearise::scene_spectrum(scene.loaded(), scene.valid()).ok_or_else(
-                || {
-                    Error::Mismatch(format!(
-                        "{}: excitation.kind is not white-noise or kanai-tajimi: give the \
+            None => scene.stationary_spectrum().ok_or_else(|| {
+                Error::Mismatch(format!(
+                    "{}: excitation.kind is not white-noise or kanai-tajimi: give the \
                          spectrum",
-                        scene.path()
-                    ))
-                },
-            )?,
+                    scene.path()
+                ))
+            })?,
         };
         search(
             scene,

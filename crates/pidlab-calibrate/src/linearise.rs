@@ -732,39 +732,6 @@ pub fn pid_of(cal: &crate::Calibration) -> Result<Pid, Error> {
     })
 }
 
-/// The stationary spectrum that stands for a scene's synthetic motion: white noise of the
-/// record's variance spread over 0..2π f_c (S0 = σ_a²/(2π f_c), the generator's own density),
-/// or Kanai–Tajimi with the scene's ξ_g and ω_g and S0 such that the filtered density carries
-/// the record's variance up to the cut-off. `None` for harmonic and recorded motions.
-pub fn scene_spectrum(
-    loaded: &pidlab_scene::LoadedScene,
-    valid: &pidlab_scene::ValidScene,
-) -> Option<GroundSpectrum> {
-    use pidlab_scene::ExcitationKind;
-    let exc = loaded.scene.excitation.as_ref()?;
-    let rec = valid.record.as_ref()?;
-    let var = rec.rms().powi(2);
-    let wc = 2.0 * PI * exc.cutoff_hz;
-    match exc.kind {
-        ExcitationKind::WhiteNoise => Some(GroundSpectrum::WhiteNoise { s0: var / wc }),
-        ExcitationKind::KanaiTajimi => {
-            let wg = 2.0
-                * PI
-                * exc
-                    .ground_frequency_hz
-                    .or_else(|| loaded.scene.structure.as_ref().map(|s| s.frequency_hz()))?;
-            let xg = exc.ground_damping;
-            let area = pidlab_model::ground::kanai_tajimi_area_rad_per_s(wg, xg, wc);
-            Some(GroundSpectrum::KanaiTajimi {
-                s0: var / area,
-                ground_frequency_rad_per_s: wg,
-                ground_damping: xg,
-            })
-        }
-        _ => None,
-    }
-}
-
 /// How the stroke of a time history is taken to be distributed when its RMS sets the
 /// coefficients.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -170,3 +170,53 @@ pub fn flag_error(e: impl Into<pidlab_calibrate::Error>) -> anyhow::Error {
         e => e.into(),
     }
 }
+
+/// Refuses a calibration made on another device, particles, material, cavity or structure
+/// than the scene's (over `aspects`), naming each difference; with `allow`, warns instead.
+pub fn same_device(
+    cal: &pidlab_calibrate::Calibration,
+    cal_path: &std::path::Path,
+    loaded: &pidlab_scene::LoadedScene,
+    valid: &pidlab_scene::ValidScene,
+    aspects: pidlab_calibrate::compatible::Aspects,
+    allow: bool,
+) -> anyhow::Result<()> {
+    let diffs = pidlab_calibrate::compatible::differences(cal, loaded, valid, aspects);
+    if diffs.is_empty() {
+        return Ok(());
+    }
+    let text = format!(
+        "the calibration {} (made on {}) does not describe {}: {}",
+        cal_path.display(),
+        cal.meta.scene_file,
+        loaded.file,
+        pidlab_calibrate::compatible::describe(&diffs)
+    );
+    if allow {
+        eprintln!("warning: {text} (used anyway: --allow-other-device)");
+        Ok(())
+    } else {
+        anyhow::bail!("{text}; calibrate this scene, or pass --allow-other-device to use it anyway")
+    }
+}
+
+/// Reads, parses and validates a scene (once: the run uses what this returns).
+pub(crate) fn load(
+    scene: &std::path::Path,
+    sets: &[String],
+    force: bool,
+) -> anyhow::Result<(pidlab_scene::LoadedScene, pidlab_scene::ValidScene)> {
+    Ok(load_scene(scene, sets, force)?.into_parts())
+}
+
+/// [`load`] as one [`pidlab_scene::Scene`].
+pub(crate) fn load_scene(
+    scene: &std::path::Path,
+    sets: &[String],
+    force: bool,
+) -> anyhow::Result<pidlab_scene::Scene> {
+    let loaded =
+        pidlab_scene::LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))?;
+    pidlab_scene::Scene::validated(loaded, &pidlab_scene::ValidateOptions { force })
+        .map_err(|e| anyhow::anyhow!("{e}"))
+}

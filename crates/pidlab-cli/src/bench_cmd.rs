@@ -137,7 +137,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
     let mut settle_s = a.settle_s;
     let cfg = match (&a.scene, a.radius_m) {
         (Some(path), _) => {
-            let (_, valid) = crate::run_cmd::load(path, &a.sets, false)?;
+            let (_, valid) = crate::args::load(path, &a.sets, false)?;
             settle_s = valid.settle_s;
             let mut cfg = valid.sim;
             cfg.solver.threads = a.threads;

@@ -51,8 +51,8 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
     let cal = pidlab_calibrate::Calibration::read(&a.calibration)?;
     let pid = pidlab_calibrate::linearise::pid_of(&cal)
         .with_context(|| format!("--calibration {}", a.calibration.display()))?;
-    let (loaded, valid) = crate::run_cmd::load(&a.scene, &a.sets, false)?;
-    crate::calibrate_cmd::same_device(
+    let (loaded, valid) = crate::args::load(&a.scene, &a.sets, false)?;
+    crate::args::same_device(
         &cal,
         &a.calibration,
         &loaded,
@@ -61,7 +61,7 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
         false,
     )?;
     let records = pidlab_calibrate::check::read_records(&a.records, a.records_count)?;
-    let reference = pidlab_calibrate::linearise::scene_spectrum(&loaded, &valid).and_then(|s| {
+    let reference = pidlab_scene::stationary_spectrum(&loaded, &valid).and_then(|s| {
         valid.record.as_ref().map(|r| Reference {
             spectrum: s,
             peak_m_per_s2: r.peak(),

@@ -5,13 +5,18 @@
 mod args;
 mod bench_cmd;
 mod calibrate_cmd;
+mod compare_cmd;
+mod design_cmd;
+mod inspect_cmd;
 mod intensities_cmd;
 mod model_cmd;
 mod optimize_cmd;
 mod output;
 mod plot_cmd;
 mod run_cmd;
-mod suite_cmd;
+mod scene_cmd;
+mod settle_cmd;
+mod store;
 mod sweep_cmd;
 mod table2_cmd;
 pub(crate) mod validate_cmd;
@@ -48,26 +53,26 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Scene files: validate and print derived quantities.
     #[command(subcommand)]
-    Scene(run_cmd::SceneCommand),
+    Scene(scene_cmd::SceneCommand),
     /// Validate a scene's damper against the equivalent model (V1 inertance, V3 coefficients).
     Validate(validate_cmd::ValidateArgs),
     /// A coupled scene: the DEM against the linear SDOF-PID with the paper's coefficients (and,
     /// with --identify, the identified ones).
-    Compare(validate_cmd::CompareArgs),
+    Compare(compare_cmd::CompareArgs),
     /// Calibrate the equivalent model on the DEM: the particles' m_eq, c_eq, k_eq over a stroke
     /// amplitude × frequency grid with their intervals (CAL.json).
     Calibrate(calibrate_cmd::CalibrateArgs),
     /// Design with the calibrated model: flywheel mass, series stiffness and particles (a
     /// mixture of calibrated shot sizes) for a target γ_U, confirmed by a coupled DEM run.
-    Design(calibrate_cmd::DesignArgs),
+    Design(design_cmd::DesignArgs),
     /// Pictures of a run from its log (the cavity from above, as the 3D panel draws it).
     #[command(subcommand)]
     Plot(plot_cmd::PlotCommand),
     /// What an MCAP log holds: channels, duration, run status.
-    Inspect(run_cmd::InspectArgs),
+    Inspect(inspect_cmd::InspectArgs),
     /// Settle a scene's particle bed once and write it (a scene starts from it with
     /// [particles] from = "BED").
-    Settle(sweep_cmd::SettleArgs),
+    Settle(settle_cmd::SettleArgs),
     /// Sweeps and ensembles: plan, run (locally, a shard, resumable), collect, Slurm, Kubernetes.
     #[command(subcommand)]
     Sweep(sweep_cmd::SweepCommand),
@@ -102,14 +107,14 @@ fn main() -> ExitCode {
         Command::Table2(a) => table2_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
         Command::Run(a) => run_cmd::run(a),
-        Command::Scene(c) => run_cmd::scene(c),
-        Command::Inspect(a) => run_cmd::inspect(a),
+        Command::Scene(c) => scene_cmd::scene(c),
+        Command::Inspect(a) => inspect_cmd::inspect(a),
         Command::Calibrate(a) => calibrate_cmd::run(a),
-        Command::Design(a) => calibrate_cmd::design(a),
+        Command::Design(a) => design_cmd::design(a),
         Command::Plot(c) => plot_cmd::run(c),
         Command::Validate(a) => validate_cmd::run(a),
-        Command::Compare(a) => validate_cmd::compare(a),
-        Command::Settle(a) => sweep_cmd::settle(a),
+        Command::Compare(a) => compare_cmd::compare(a),
+        Command::Settle(a) => settle_cmd::settle(a),
         Command::Sweep(c) => sweep_cmd::run(c),
     };
     match result {

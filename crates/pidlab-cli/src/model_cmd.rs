@@ -441,8 +441,8 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
     let mut used_scene = None;
     let spectrum = match (&a.scene, a.s0) {
         (Some(scene), _) => {
-            let (loaded, valid) = crate::run_cmd::load(scene, &[], false)?;
-            crate::calibrate_cmd::same_device(
+            let (loaded, valid) = crate::args::load(scene, &[], false)?;
+            crate::args::same_device(
                 &cal,
                 path,
                 &loaded,
@@ -451,7 +451,7 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
                 a.allow_other_device,
             )?;
             used_scene = Some((loaded.scene.name.clone(), loaded.hash()));
-            pidlab_calibrate::linearise::scene_spectrum(&loaded, &valid).ok_or_else(|| {
+            pidlab_scene::stationary_spectrum(&loaded, &valid).ok_or_else(|| {
                 anyhow::anyhow!(
                     "--scene {}: excitation.kind is not \"white-noise\" or \"kanai-tajimi\" (a \
                      stationary analysis needs a spectrum)",

@@ -168,3 +168,16 @@ impl Progress {
         self.bar.finish_and_clear();
     }
 }
+
+/// 3.2 s, 4.5 min, 2.1 h, 3.4 days.
+pub fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.1} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else if s < 2.0 * 86400.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.3e} days", s / 86400.0)
+    }
+}

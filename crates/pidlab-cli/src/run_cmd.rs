@@ -1,12 +1,11 @@
 //! `pidlab run`, `pidlab scene check` and `pidlab inspect`: arguments, progress and tables; the
 //! run itself is `pidlab_run::Runner`.
 
-use crate::output::{print_json, sig, table};
+use crate::output::sig;
 use anyhow::{Context, Result};
-use clap::{Args, Subcommand};
+use clap::Args;
 use pidlab_run::{CsvSeries, McapLog, OutputPaths, Runner, Status};
-use pidlab_scene::{ExcitationKind, LoadedScene, ValidScene, ValidateOptions};
-use serde::Serialize;
+use pidlab_scene::{ExcitationKind, LoadedScene};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -43,146 +42,8 @@ pub struct RunArgs {
     live: Option<u16>,
 }
 
-/// `pidlab scene …`.
-#[derive(Debug, Subcommand)]
-pub enum SceneCommand {
-    /// Validate a scene (every problem, with file:line:column), print its derived quantities
-    /// and the cost of running it (particle-steps, and wall time at this machine's rate).
-    Check(CheckArgs),
-}
-
-/// Arguments of `pidlab scene check`.
-#[derive(Debug, Args)]
-pub struct CheckArgs {
-    /// The scene file.
-    scene: PathBuf,
-    /// Override a scene key (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
-    /// Accept a solver.dt_s far below the automatic step.
-    #[arg(long)]
-    force: bool,
-    /// Print one JSON object instead of a table.
-    #[arg(long)]
-    json: bool,
-}
-
-/// Arguments of `pidlab inspect`.
-#[derive(Debug, Args)]
-pub struct InspectArgs {
-    /// The MCAP log.
-    log: PathBuf,
-    /// Also read every message back and check the log as Foxglove reads it (decoding, schemas,
-    /// timestamps, frames, index); exits non-zero if a check fails.
-    #[arg(long)]
-    check: bool,
-    /// Print one JSON object instead of text.
-    #[arg(long)]
-    json: bool,
-}
-
-/// Reads, parses and validates a scene (once: the run uses what this returns).
-pub(crate) fn load(
-    scene: &Path,
-    sets: &[String],
-    force: bool,
-) -> Result<(LoadedScene, ValidScene)> {
-    Ok(load_scene(scene, sets, force)?.into_parts())
-}
-
-/// [`load`] as one [`pidlab_scene::Scene`].
-pub(crate) fn load_scene(
-    scene: &Path,
-    sets: &[String],
-    force: bool,
-) -> Result<pidlab_scene::Scene> {
-    let loaded = LoadedScene::load(scene, sets).map_err(|e| anyhow::anyhow!("{e}"))?;
-    pidlab_scene::Scene::validated(loaded, &ValidateOptions { force })
-        .map_err(|e| anyhow::anyhow!("{e}"))
-}
-
 /// How long the cost measurement may step the scene.
-const COST_BUDGET: Duration = Duration::from_millis(300);
-
-pub fn scene(c: SceneCommand) -> Result<()> {
-    let SceneCommand::Check(a) = c;
-    let (_, v) = load(&a.scene, &a.sets, a.force)?;
-    let d = v.derived;
-    let cost = pidlab_run::estimate(&v, COST_BUDGET)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", a.scene.display()))?;
-    if a.json {
-        #[derive(Serialize)]
-        struct Out<'a> {
-            #[serde(flatten)]
-            derived: &'a pidlab_scene::DerivedQuantities,
-            cost: pidlab_run::Cost,
-            warnings: &'a [String],
-        }
-        return print_json(&Out {
-            derived: &d,
-            cost,
-            warnings: &v.warnings,
-        });
-    }
-    let mut t = table(&["derived quantity", "value", "unit"]);
-    let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| sig(x, 5));
-    for (k, v, u) in [
-        (
-            "flywheel inertia J_s",
-            sig(d.flywheel_inertia_kg_m2, 5),
-            "kg m^2",
-        ),
-        ("inertance m_in (one PID)", sig(d.inertance_kg, 5), "kg"),
-        ("mu = n m_in / m", opt(d.mu), "-"),
-        ("delta1 = n k_s / k", opt(d.delta1), "-"),
-        ("structure frequency", opt(d.structure_frequency_hz), "Hz"),
-        (
-            "Hertz coefficient k_n (wall)",
-            sig(d.hertz_coefficient_n_per_m1_5, 5),
-            "N/m^1.5",
-        ),
-        ("Rayleigh time", sig(d.rayleigh_time_s, 4), "s"),
-        ("Hertz time", sig(d.hertz_time_s, 4), "s"),
-        (
-            "expected impact speed",
-            sig(d.impact_speed_m_per_s, 4),
-            "m/s",
-        ),
-        ("time step dt", sig(d.dt_s, 4), "s"),
-        ("automatic time step", sig(d.dt_auto_s, 4), "s"),
-        ("particle mass (one)", sig(d.particle_mass_kg, 5), "kg"),
-        (
-            "filling ratio beta = N m_i / m0",
-            sig(d.filling_ratio_beta, 4),
-            "-",
-        ),
-        ("particles", d.particles.to_string(), "-"),
-        ("steps (settling + run)", format!("{:.0}", d.steps), "-"),
-        ("particle-steps", format!("{:.3e}", d.particle_steps), "-"),
-        ("estimated wall time here", human_duration(cost.wall_s), ""),
-    ] {
-        t.add_row(vec![k.to_string(), v, u.to_string()]);
-    }
-    println!("{} is valid", a.scene.display());
-    println!("{t}");
-    for w in &v.warnings {
-        println!("warning: {w}");
-    }
-    Ok(())
-}
-
-/// 3.2 s, 4.5 min, 2.1 h, 3.4 days.
-fn human_duration(s: f64) -> String {
-    if s < 120.0 {
-        format!("{s:.1} s")
-    } else if s < 7200.0 {
-        format!("{:.1} min", s / 60.0)
-    } else if s < 2.0 * 86400.0 {
-        format!("{:.1} h", s / 3600.0)
-    } else {
-        format!("{:.3e} days", s / 86400.0)
-    }
-}
+pub(crate) const COST_BUDGET: Duration = Duration::from_millis(300);
 
 /// The files a run reads: the scene, and the ground record of a `record` excitation.
 fn inputs(loaded: &LoadedScene, scene_path: &Path) -> OutputPaths {
@@ -197,7 +58,7 @@ fn inputs(loaded: &LoadedScene, scene_path: &Path) -> OutputPaths {
 }
 
 pub fn run(a: RunArgs) -> Result<()> {
-    let (loaded, valid) = load(&a.scene, &a.sets, a.force)?;
+    let (loaded, valid) = crate::args::load(&a.scene, &a.sets, a.force)?;
     // Before the first step: no output may name an input or another output, and every file
     // goes into a folder that exists.
     inputs(&loaded, &a.scene)
@@ -223,7 +84,7 @@ pub fn run(a: RunArgs) -> Result<()> {
             d.dt_s,
             d.steps,
             d.particle_steps,
-            human_duration(cost.wall_s)
+            crate::output::human_duration(cost.wall_s)
         );
     }
     if crate::output::dry_run_stops(format_args!(
@@ -343,163 +204,6 @@ pub fn run(a: RunArgs) -> Result<()> {
             a.scene.display(),
             summary.duration_s
         );
-    }
-    Ok(())
-}
-
-#[derive(Debug, Serialize)]
-struct ChannelInfo {
-    topic: String,
-    schema: String,
-    encoding: String,
-    messages: u64,
-}
-
-#[derive(Debug, Serialize)]
-struct Inspection {
-    file: String,
-    messages: u64,
-    start_s: f64,
-    end_s: f64,
-    duration_s: f64,
-    channels: Vec<ChannelInfo>,
-    metadata: Vec<String>,
-    attachments: Vec<String>,
-    run_info: Option<serde_json::Value>,
-    /// With --check: the log read back as Foxglove reads it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    check: Option<pidlab_log::check::CheckReport>,
-}
-
-pub fn inspect(a: InspectArgs) -> Result<()> {
-    let bytes = std::fs::read(&a.log).with_context(|| format!("reading {}", a.log.display()))?;
-    let summary = mcap::Summary::read(&bytes)
-        .map_err(|e| anyhow::anyhow!("{}: not a readable MCAP file: {e}", a.log.display()))?
-        .ok_or_else(|| {
-            anyhow::anyhow!(
-                "{}: the MCAP has no summary section (not closed?)",
-                a.log.display()
-            )
-        })?;
-    let stats = summary.stats.clone().unwrap_or_default();
-    let mut channels: Vec<ChannelInfo> = summary
-        .channels
-        .values()
-        .map(|c| ChannelInfo {
-            topic: c.topic.clone(),
-            schema: c.schema.as_ref().map_or(String::new(), |s| s.name.clone()),
-            encoding: c.message_encoding.clone(),
-            messages: stats
-                .channel_message_counts
-                .get(&c.id)
-                .copied()
-                .unwrap_or(0),
-        })
-        .collect();
-    channels.sort_by(|x, y| x.topic.cmp(&y.topic));
-    let mut run_info = None;
-    for m in
-        mcap::MessageStream::new(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.log.display()))?
-    {
-        let m = m.map_err(|e| anyhow::anyhow!("{}: {e}", a.log.display()))?;
-        if m.channel.topic == "/run/info" {
-            run_info = serde_json::from_slice(&m.data).ok();
-        }
-    }
-    let ins = Inspection {
-        file: a.log.display().to_string(),
-        messages: stats.message_count,
-        start_s: stats.message_start_time as f64 * 1e-9,
-        end_s: stats.message_end_time as f64 * 1e-9,
-        duration_s: (stats
-            .message_end_time
-            .saturating_sub(stats.message_start_time)) as f64
-            * 1e-9,
-        channels,
-        metadata: summary
-            .metadata_indexes
-            .iter()
-            .map(|m| m.name.clone())
-            .collect(),
-        attachments: summary
-            .attachment_indexes
-            .iter()
-            .map(|x| x.name.clone())
-            .collect(),
-        run_info,
-        check: a.check.then(|| {
-            pidlab_log::check::check_file(&a.log, &pidlab_log::check::Requirements::default())
-        }),
-    };
-    let failed = ins.check.as_ref().is_some_and(|c| !c.ok());
-    if a.json {
-        print_json(&ins)?;
-        if failed {
-            anyhow::bail!("{}: the log check failed", a.log.display());
-        }
-        return Ok(());
-    }
-    println!(
-        "{}: {} messages, t = {:.4} … {:.4} s ({:.4} s)",
-        ins.file, ins.messages, ins.start_s, ins.end_s, ins.duration_s
-    );
-    let mut t = table(&["topic", "schema", "encoding", "messages"]);
-    for c in &ins.channels {
-        t.add_row(vec![
-            c.topic.clone(),
-            c.schema.clone(),
-            c.encoding.clone(),
-            c.messages.to_string(),
-        ]);
-    }
-    println!("{t}");
-    println!(
-        "metadata: {}; attachments: {}",
-        ins.metadata.join(", "),
-        ins.attachments.join(", ")
-    );
-    if let Some(info) = &ins.run_info {
-        // The end message's summary (docs/logging.md): a log of a run that never ended has
-        // only the start message, and says so.
-        let summary = info.get("summary").filter(|v| !v.is_null());
-        let get = |v: Option<&serde_json::Value>, k: &str| {
-            v.and_then(|v| v.get(k))
-                .map_or("-".to_string(), |v| match v {
-                    serde_json::Value::String(s) => s.clone(),
-                    serde_json::Value::Number(n) => n
-                        .as_f64()
-                        .filter(|_| !n.is_u64())
-                        .map_or(n.to_string(), |x| sig(x, 5)),
-                    other => other.to_string(),
-                })
-        };
-        println!(
-            "run: status {}, scene {}, seed {}, {} particles",
-            get(Some(info), "status"),
-            get(Some(info), "scene"),
-            get(Some(info), "seed"),
-            get(Some(info), "particles"),
-        );
-        if summary.is_some() {
-            println!(
-                "summary: {} steps to t = {} s, u_rms {} m, u_peak {} m, F_rms {} N (one PID), \
-                 energy closure {}",
-                get(summary, "steps"),
-                get(summary, "duration_s"),
-                get(summary, "u_rms_m"),
-                get(summary, "u_peak_m"),
-                get(summary, "force_rms_n"),
-                get(summary, "energy_closure_error"),
-            );
-        } else {
-            println!("summary: none (the log has no end message: the run did not finish)");
-        }
-    }
-    if let Some(c) = &ins.check {
-        println!("{c}");
-    }
-    if failed {
-        anyhow::bail!("{}: the log check failed", a.log.display());
     }
     Ok(())
 }

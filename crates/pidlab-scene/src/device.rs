@@ -3,6 +3,8 @@
 
 use crate::schema::Scene;
 use pidlab_model::device::{self, DeviceInput};
+use pidlab_model::history::GroundSpectrum;
+use std::f64::consts::PI;
 
 /// Where the Hertz contact is linearised for the equivalent model (docs/model.md, Decision 7).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,5 +85,38 @@ impl Scene {
             excitation_frequency_rad_per_s: 2.0 * std::f64::consts::PI * frequency_hz,
             gravity_m_per_s2: self.gravity_magnitude_m_per_s2(),
         }
+    }
+}
+
+/// The stationary spectrum that stands for a scene's synthetic motion: white noise of the
+/// record's variance spread over 0..2π f_c (S0 = σ_a²/(2π f_c), the generator's own density),
+/// or Kanai–Tajimi with the scene's ξ_g and ω_g and S0 such that the filtered density carries
+/// the record's variance up to the cut-off. `None` for harmonic and recorded motions.
+pub fn stationary_spectrum(
+    loaded: &crate::LoadedScene,
+    valid: &crate::ValidScene,
+) -> Option<GroundSpectrum> {
+    use crate::ExcitationKind;
+    let exc = loaded.scene.excitation.as_ref()?;
+    let rec = valid.record.as_ref()?;
+    let var = rec.rms().powi(2);
+    let wc = 2.0 * PI * exc.cutoff_hz;
+    match exc.kind {
+        ExcitationKind::WhiteNoise => Some(GroundSpectrum::WhiteNoise { s0: var / wc }),
+        ExcitationKind::KanaiTajimi => {
+            let wg = 2.0
+                * PI
+                * exc
+                    .ground_frequency_hz
+                    .or_else(|| loaded.scene.structure.as_ref().map(|s| s.frequency_hz()))?;
+            let xg = exc.ground_damping;
+            let area = pidlab_model::ground::kanai_tajimi_area_rad_per_s(wg, xg, wc);
+            Some(GroundSpectrum::KanaiTajimi {
+                s0: var / area,
+                ground_frequency_rad_per_s: wg,
+                ground_damping: xg,
+            })
+        }
+        _ => None,
     }
 }

@@ -26,7 +26,7 @@ mod variant;
 
 pub use build::{ValidScene, ValidateOptions};
 pub use derived::DerivedQuantities;
-pub use device::Linearisation;
+pub use device::{Linearisation, stationary_spectrum};
 pub use error::{Issue, SceneError};
 pub use overrides::apply_overrides;
 pub use scene::Scene;

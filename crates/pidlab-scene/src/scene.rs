@@ -77,6 +77,12 @@ impl Scene {
         self.loaded.hash()
     }
 
+    /// The stationary spectrum that stands for the scene's synthetic motion
+    /// ([`crate::stationary_spectrum`]); `None` for harmonic and recorded motions.
+    pub fn stationary_spectrum(&self) -> Option<pidlab_model::history::GroundSpectrum> {
+        crate::stationary_spectrum(&self.loaded, &self.valid)
+    }
+
     /// Both halves, for the functions that still take them apart.
     pub fn into_parts(self) -> (LoadedScene, ValidScene) {
         (self.loaded, self.valid)

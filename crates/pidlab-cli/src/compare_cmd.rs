@@ -1,0 +1,800 @@
+//! `pidlab compare SCENE`: the coupled DEM against the linear SDOF-PID (the paper's, the
+//! identified and, with `--calibration`, the calibrated model held against it with the energy
+//! verdict); arguments, tables, report files and plots. The comparisons are
+//! `pidlab_validate::coupled` and `pidlab_calibrate::check`.
+
+use crate::args::{finite, same_device};
+use crate::output::{print_json, sig};
+use anyhow::{Context, Result};
+use clap::Args;
+use pidlab_calibrate::calibration::Calibration;
+use pidlab_scene::ExcitationKind;
+use pidlab_validate::coupled::{self, CoupledRow, Excitation, Identified, TransferPoint};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `pidlab compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// A coupled scene (structure, dampers, excitation).
+    scene: PathBuf,
+    /// Also identify the particles' m_eq, c_eq, k_eq at 0.8 and 1.2 × the structure frequency
+    /// and the DEM's screw amplitude (two more DEM runs) and compare that linear model too.
+    #[arg(long)]
+    identify: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Also run the structure under harmonic (at its frequency), white-noise and Kanai–Tajimi
+    /// motions of the scene's peak.
+    #[arg(long)]
+    all_excitations: bool,
+    /// Stepped sine: N harmonic runs over 0.7–1.3 × the structure frequency for |H_U|.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    sweep: usize,
+    /// Write time-history (and, with --sweep, |H_U|) SVG plots into this directory.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Override a scene key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Keep the stepped-sine runs (with --calibration: every excitation × seed run) in DIR
+    /// (DIR/points/ID.json): finished runs are not made again, and shards share the work
+    /// (docs/sweeps.md).
+    #[arg(long, value_name = "DIR")]
+    tasks: Option<PathBuf>,
+    /// With --tasks: run only shard i of n (0-based) of the stepped sine (or of the
+    /// calibration check's runs).
+    #[arg(long, value_name = "i/n", requires = "tasks")]
+    shard: Option<String>,
+    /// Hold a calibration (`pidlab calibrate`) against the coupled DEM: for the scene's motion,
+    /// --all-excitations, the --sweep steps and --records, over --seeds, the DEM's u_rms and
+    /// peak (with their interval over the seeds) beside the calibrated model's, the paper's and
+    /// the uncontrolled structure's (docs/calibration.md).
+    #[arg(long, value_name = "CAL.json")]
+    calibration: Option<PathBuf>,
+    /// With --calibration: recorded motions from this index (tools/fema-p695-records.sh writes
+    /// one), the first --records-count of them, each at every --intensities-m-per-s2.
+    #[arg(long, value_name = "INDEX.csv", requires = "calibration")]
+    records: Option<PathBuf>,
+    /// How many records of --records.
+    #[arg(long, default_value_t = 10, requires = "records")]
+    records_count: usize,
+    /// Peak ground accelerations the records are scaled to, m/s².
+    #[arg(long, value_delimiter = ',', default_values_t = [0.5, 1.0], requires = "records", value_parser = finite)]
+    intensities_m_per_s2: Vec<f64>,
+    /// With --calibration: seeds per excitation (the scene's seed and the N − 1 after it; at least 2 for an
+    /// interval).
+    #[arg(long, default_value_t = 2, requires = "calibration")]
+    seeds: u64,
+    /// With --calibration: write comparison.md, comparison.json and a figure into DIR.
+    #[arg(long, value_name = "DIR", requires = "calibration")]
+    report: Option<PathBuf>,
+    /// With --calibration: warn instead of refusing when the scene's device, particles,
+    /// material, cavity or structure differ from the calibration's.
+    #[arg(long, requires = "calibration")]
+    allow_other_device: bool,
+    /// With --calibration: take predictions whose stroke puts more than 5 % of its weight above
+    /// the calibrated amplitudes (the top row held there), marked `extrapolated`, instead of
+    /// refusing them before any run.
+    #[arg(long, requires = "calibration")]
+    extrapolate: bool,
+}
+
+/// What `compare --calibration` was asked for.
+pub struct CheckArgs<'a> {
+    /// Harmonic at f_s, white noise and Kanai–Tajimi too.
+    pub all_excitations: bool,
+    /// Harmonic steps at these α.
+    pub alphas: &'a [f64],
+    /// The record index.
+    pub records: Option<&'a Path>,
+    /// How many records.
+    pub records_count: usize,
+    /// Their peaks. m/s².
+    pub intensities_m_per_s2: &'a [f64],
+    /// Seeds per excitation.
+    pub seeds: u64,
+    /// Report directory.
+    pub report: Option<&'a Path>,
+    /// JSON on stdout.
+    pub json: bool,
+    /// Warn instead of refusing a calibration of another device.
+    pub allow_other_device: bool,
+    /// Take predictions above the calibrated amplitudes, marked.
+    pub extrapolate: bool,
+    /// Keep each (case, seed) run in this store (resumable, shardable).
+    pub tasks: Option<&'a Path>,
+    /// With `tasks`: this shard (`i/n`) only.
+    pub shard: Option<&'a str>,
+}
+
+#[derive(Debug, Serialize)]
+struct CompareReport {
+    scene: String,
+    scene_hash: String,
+    coupled: Vec<CoupledRow>,
+    transfer: Vec<TransferPoint>,
+}
+
+pub fn compare(a: CompareArgs) -> Result<()> {
+    let (base, _) = crate::args::load(&a.scene, &a.sets, false)?;
+    pidlab_run::OutputPaths::new()
+        .input("scene", &a.scene)
+        .folder("--plot", a.plot.as_deref())
+        .folder("--tasks", a.tasks.as_deref())
+        .folder("--report", a.report.as_deref())
+        .check()?;
+    let Some(st) = &base.scene.structure else {
+        anyhow::bail!(
+            "{}: compare needs a [structure] and drive.kind = \"coupled\"",
+            a.scene.display()
+        );
+    };
+    let f_s = st.frequency_hz();
+    let alphas = coupled::stepped_sine_alphas(a.sweep)
+        .map_err(|e| anyhow::anyhow!("--sweep = {}: {e}", a.sweep))?;
+    if let Some(cal) = &a.calibration {
+        return check(
+            &a.scene,
+            &base,
+            cal,
+            &CheckArgs {
+                all_excitations: a.all_excitations,
+                alphas: &alphas,
+                records: a.records.as_deref(),
+                records_count: a.records_count,
+                intensities_m_per_s2: &a.intensities_m_per_s2,
+                seeds: a.seeds,
+                report: a.report.as_deref(),
+                json: a.json,
+                allow_other_device: a.allow_other_device,
+                extrapolate: a.extrapolate,
+                tasks: a.tasks.as_deref(),
+                shard: a.shard.as_deref(),
+            },
+        );
+    }
+    // A shard of the stepped sine runs only its points (the comparison is written by the run
+    // that finds them all).
+    if let (Some(dir), Some(shard)) = (&a.tasks, &a.shard) {
+        let (selection, jobs) = crate::args::shard_and_jobs(Some(shard), 0)?;
+        let r = pidlab_sweep::grid::stepped_sine(dir, &base, &alphas, &selection, jobs, &|| {})
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let (done, total) = match r {
+            pidlab_sweep::grid::SteppedSine::Complete(t) => (t.len(), t.len()),
+            pidlab_sweep::grid::SteppedSine::Partial { done, total } => (done, total),
+        };
+        eprintln!(
+            "{}: {done} of {total} stepped-sine points done in {}; pidlab compare {} --sweep {} \
+             --tasks {} (no --shard) writes the comparison",
+            a.scene.display(),
+            dir.display(),
+            a.scene.display(),
+            a.sweep,
+            dir.display()
+        );
+        return Ok(());
+    }
+    if crate::output::dry_run_stops(format_args!(
+        "run {} coupled DEM runs ({} excitation(s), {} stepped-sine points{})",
+        1 + if a.all_excitations { 3 } else { 0 } + alphas.len() + if a.identify { 2 } else { 0 },
+        1 + if a.all_excitations { 3 } else { 0 },
+        alphas.len(),
+        if a.identify { ", 2 to identify" } else { "" }
+    )) {
+        return Ok(());
+    }
+    let mut variants = vec![Excitation::Scene];
+    if a.all_excitations {
+        let own = base.scene.excitation.as_ref().map(|e| e.kind);
+        for v in [
+            Excitation::Harmonic(f_s),
+            Excitation::WhiteNoise,
+            Excitation::KanaiTajimi,
+        ] {
+            if own != v.kind() {
+                variants.push(v);
+            }
+        }
+    }
+    let identify = if a.identify {
+        Identified::Run
+    } else {
+        Identified::No
+    };
+    let mut coupled = Vec::new();
+    for v in variants {
+        let (l, valid) = coupled::with_excitation(&base, v)?;
+        let (row, series) = coupled::compare(&l, &valid, identify)?;
+        if let Some(dir) = &a.plot {
+            pidlab_validate::render::time_history(dir, &base.scene.name, &row, &series)?;
+        }
+        coupled.push(row);
+    }
+    let transfer = match &a.tasks {
+        None => coupled::stepped_sine(&base, &alphas)?,
+        Some(dir) => {
+            let (selection, jobs) = crate::args::shard_and_jobs(a.shard.as_deref(), 0)?;
+            match pidlab_sweep::grid::stepped_sine(dir, &base, &alphas, &selection, jobs, &|| {})
+                .map_err(|e| anyhow::anyhow!("{e}"))?
+            {
+                pidlab_sweep::grid::SteppedSine::Complete(t) => t,
+                pidlab_sweep::grid::SteppedSine::Partial { done, total } => {
+                    anyhow::bail!(
+                        "{done} of {total} stepped-sine points done in {}",
+                        dir.display()
+                    )
+                }
+            }
+        }
+    };
+    if let Some(dir) = &a.plot
+        && !transfer.is_empty()
+    {
+        let series = |label: &str, g: &dyn Fn(&TransferPoint) -> f64| pidlab_plot::Series {
+            label: label.to_string(),
+            points: transfer.iter().map(|t| (t.alpha, g(t))).collect(),
+        };
+        pidlab_plot::lines(
+            &dir.join("transfer.svg"),
+            &pidlab_plot::Axes {
+                title: "|H_U| from a stepped sine (steady amplitude / peak ground acceleration)"
+                    .into(),
+                x_label: "alpha = f/f_s".into(),
+                y_label: "|H_U| (s^2)".into(),
+                log_x: false,
+                log_y: false,
+            },
+            &[
+                series("DEM", &|t| t.h_u_dem),
+                series("linear, paper", &|t| t.h_u_linear_paper),
+                series("linear, inertance only", &|t| t.h_u_linear_inertance_only),
+            ],
+        )?;
+    }
+    let report = CompareReport {
+        scene: base.scene.name.clone(),
+        scene_hash: base.hash(),
+        coupled,
+        transfer,
+    };
+    if a.json {
+        return print_json(&report);
+    }
+    let mut t = crate::output::table(&[
+        "excitation",
+        "model",
+        "u_rms (m)",
+        "u_peak (m)",
+        "F_rms (N)",
+    ]);
+    for r in &report.coupled {
+        t.add_row(vec![
+            r.excitation.clone(),
+            "DEM".into(),
+            sig(r.u_rms_dem_m, 5),
+            sig(r.u_peak_dem_m, 5),
+            sig(r.force_rms_dem_n, 5),
+        ]);
+        t.add_row(vec![
+            "".into(),
+            "linear, paper coefficients".into(),
+            sig(r.u_rms_linear_paper_m, 5),
+            sig(r.u_peak_linear_paper_m, 5),
+            sig(r.force_rms_linear_paper_n, 5),
+        ]);
+        if let (Some(u), Some(p), Some(f)) = (
+            r.u_rms_linear_identified_m,
+            r.u_peak_linear_identified_m,
+            r.force_rms_linear_identified_n,
+        ) {
+            t.add_row(vec![
+                "".into(),
+                "linear, identified".into(),
+                sig(u, 5),
+                sig(p, 5),
+                sig(f, 5),
+            ]);
+        }
+        t.add_row(vec![
+            "".into(),
+            "linear, inertance only".into(),
+            sig(r.u_rms_linear_inertance_only_m, 5),
+            sig(r.u_peak_linear_inertance_only_m, 5),
+            "-".into(),
+        ]);
+        t.add_row(vec![
+            "".into(),
+            "linear, rigid-lock particles".into(),
+            sig(r.u_rms_linear_rigid_lock_m, 5),
+            "-".into(),
+            "-".into(),
+        ]);
+        t.add_row(vec![
+            "".into(),
+            "uncontrolled".into(),
+            sig(r.u_rms_uncontrolled_m, 5),
+            "-".into(),
+            "-".into(),
+        ]);
+    }
+    println!("{t}");
+    for r in &report.coupled {
+        println!(
+            "{} ({} s): the particles change u by up to {:.2} % of its peak",
+            r.excitation,
+            r.duration_s,
+            100.0 * r.particles_effect_on_u
+        );
+    }
+    // |H_U| as `pidlab model transfer` gives it, |U| w^2 / A (dimensionless), beside the
+    // steady |u| over the peak |a_g| (s^2) that report.json carries.
+    for p in &report.transfer {
+        let w = 2.0 * std::f64::consts::PI * p.alpha * f_s;
+        println!(
+            "alpha = {:.3}: |H_U| = |U| w^2/A: DEM {}, linear paper {}, inertance only {} (|U|/A: \
+             DEM {} s^2)",
+            p.alpha,
+            sig(p.h_u_dem * w * w, 4),
+            sig(p.h_u_linear_paper * w * w, 4),
+            sig(p.h_u_linear_inertance_only * w * w, 4),
+            sig(p.h_u_dem, 4),
+        );
+    }
+    Ok(())
+}
+
+/// `pidlab compare SCENE --calibration CAL.json …`: the calibrated model held against the
+/// coupled DEM.
+pub fn check(
+    scene: &std::path::Path,
+    base: &pidlab_scene::LoadedScene,
+    cal_path: &std::path::Path,
+    a: &CheckArgs<'_>,
+) -> Result<()> {
+    use pidlab_calibrate::check::{self, Case};
+    let cal = Calibration::read(cal_path)?;
+    let Some(st) = &base.scene.structure else {
+        anyhow::bail!("{}: needs a [structure]", scene.display());
+    };
+    let checked = pidlab_scene::Scene::validated(base.clone(), &Default::default())
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let valid = checked.valid();
+    same_device(
+        &cal,
+        cal_path,
+        base,
+        valid,
+        pidlab_calibrate::compatible::Aspects::ALL,
+        a.allow_other_device,
+    )?;
+    let f_s = st.frequency_hz();
+    let own = base.scene.excitation.as_ref().map(|e| e.kind);
+    let mut cases: Vec<Case> = Vec::new();
+    match own {
+        Some(ExcitationKind::Harmonic) => cases.push(Case::harmonic(
+            base.scene
+                .excitation
+                .as_ref()
+                .and_then(|e| e.frequency_hz)
+                .map_or(1.0, |f| f / f_s),
+            f_s,
+        )),
+        Some(k) => cases.extend(Case::synthetic(k)),
+        None => {}
+    }
+    if a.all_excitations {
+        for k in [ExcitationKind::WhiteNoise, ExcitationKind::KanaiTajimi] {
+            if own != Some(k) {
+                cases.extend(Case::synthetic(k));
+            }
+        }
+        if !a.alphas.iter().any(|x| (*x - 1.0).abs() < 1e-9) {
+            cases.push(Case::harmonic(1.0, f_s));
+        }
+    }
+    for &al in a.alphas {
+        cases.push(Case::harmonic(al, f_s));
+    }
+    if let Some(index) = a.records {
+        for (id, path) in check::records(index, a.records_count)? {
+            for &pga in a.intensities_m_per_s2 {
+                cases.push(Case::record(&id, &path, pga));
+            }
+        }
+    }
+    if a.seeds < 1 {
+        anyhow::bail!("--seeds = {} is out of range: allowed >= 1", a.seeds);
+    }
+    let seed0 = base.scene.seed;
+    let seeds = pidlab_scene::ensemble_seeds(seed0, a.seeds);
+    let policy = crate::args::policy(a.extrapolate);
+    let trust = if a.allow_other_device {
+        pidlab_calibrate::compatible::Trust::AllowOtherDevice
+    } else {
+        pidlab_calibrate::compatible::Trust::SameDevice
+    };
+    let cleared = check::preflight(&checked, &cal, &cases, &seeds, policy, trust)
+        .map_err(crate::args::above_grid_hint)?;
+    if crate::output::dry_run_stops(format_args!(
+        "run {} coupled DEM runs ({} excitations x {} seed(s)) against the calibration{}",
+        cleared.runs(),
+        cases.len(),
+        seeds.len(),
+        a.report
+            .map_or(String::new(), |d| format!(" and write {}", d.display()))
+    )) {
+        return Ok(());
+    }
+    let bar = crate::output::Progress::new(cleared.runs() as u64, "coupled DEM runs");
+    let rows = match a.tasks {
+        None => check::check(base, &cal, cleared, &|| bar.inc())?,
+        Some(dir) => {
+            let (selection, jobs) = crate::args::shard_and_jobs(a.shard, 0)?;
+            match pidlab_sweep::grid::calibration_check(
+                dir,
+                base,
+                &cal,
+                cleared,
+                &selection,
+                jobs,
+                &|| bar.inc(),
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            {
+                pidlab_sweep::grid::CalibrationCheck::Complete(rows) => rows,
+                pidlab_sweep::grid::CalibrationCheck::Partial { done, total } => {
+                    bar.finish();
+                    eprintln!(
+                        "{}: {done} of {total} coupled DEM runs done in {}; the same command \
+                         without --shard, once every shard is done, writes the comparison",
+                        scene.display(),
+                        dir.display()
+                    );
+                    return Ok(());
+                }
+            }
+        }
+    };
+    bar.finish();
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        scene: &'a str,
+        scene_hash: String,
+        calibration: String,
+        calibration_scene_hash: &'a str,
+        tolerance: f64,
+        energy_tolerance: f64,
+        rows: &'a [check::CheckRow],
+    }
+    let out = Out {
+        scene: &base.scene.name,
+        scene_hash: base.hash(),
+        calibration: cal_path.display().to_string(),
+        calibration_scene_hash: &cal.meta.scene_hash,
+        tolerance: check::TOLERANCE,
+        energy_tolerance: check::ENERGY_TOLERANCE,
+        rows: &rows,
+    };
+    let md = check_markdown(&out.scene_hash, base, cal_path, &cal, &rows);
+    if let Some(dir) = a.report {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        std::fs::write(dir.join("comparison.md"), &md)?;
+        std::fs::write(
+            dir.join("comparison.json"),
+            serde_json::to_string_pretty(&out)?,
+        )?;
+        check_figure(&dir.join("comparison.svg"), &base.scene.name, &rows)?;
+        eprintln!(
+            "wrote {}: comparison.md, comparison.json, comparison.svg",
+            dir.display()
+        );
+    }
+    if a.json {
+        return print_json(&out);
+    }
+    println!("{md}");
+    Ok(())
+}
+
+fn check_markdown(
+    scene_hash: &str,
+    base: &pidlab_scene::LoadedScene,
+    cal_path: &std::path::Path,
+    cal: &Calibration,
+    rows: &[pidlab_calibrate::check::CheckRow],
+) -> String {
+    use pidlab_calibrate::check::{ENERGY_TOLERANCE, Resolution, TOLERANCE};
+    use std::fmt::Write as _;
+    let pm = pidlab_validate::render::pm;
+    // An estimate as "value ± half-width".
+    let est = |e: pidlab_validate::identify::Estimate, digits: usize| {
+        format!("{}{}", sig(e.value, digits), pm(e.ci95))
+    };
+    let pct = |x: f64| format!("{:.0} %", 100.0 * x);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# The calibrated model against the coupled DEM: `{}`\n\nScene hash {scene_hash}; \
+         calibration {} (made on `{}`, hash {}). DEM: mean over {} seed(s) ± the 95 % interval \
+         of that mean. Calibrated: the linear SDOF-PID with the particles' coefficients by \
+         time-domain equivalent linearisation on each seed's record (harmonic: the describing \
+         function at the stroke amplitude; random: the Gaussian equivalent). Its u_rms should \
+         lie within {:.0} % of the DEM's, and the particles' dissipation it implies, \
+         n c_eq ∫ ẋ_d² dt, within {:.0} % of the DEM's energy audit (normal + tangential + \
+         rolling).\n",
+        base.scene.name,
+        cal_path.display(),
+        cal.meta.scene,
+        cal.meta.scene_hash,
+        rows.first().map_or(0, |r| r.seeds.len()),
+        100.0 * TOLERANCE,
+        100.0 * ENERGY_TOLERANCE,
+    );
+    let done: Vec<(usize, &pidlab_calibrate::check::CheckRow)> = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.dem_error.is_none())
+        .collect();
+    let table = |s: &mut String, head: &[&str], body: Vec<Vec<String>>| {
+        let _ = writeln!(s, "| {} |", head.join(" | "));
+        let _ = writeln!(s, "|{}", "---|".repeat(head.len()));
+        for r in body {
+            let _ = writeln!(s, "| {} |", r.join(" | "));
+        }
+        s.push('\n');
+    };
+    let _ = writeln!(
+        s,
+        "## u_rms, and what it can tell\n\nBeside the calibrated model: the same model with \
+         c = 0 (flywheel + m_eq, no particle damping), with c_eq × 0.5 and × 2, the paper's \
+         coefficients, the flywheel alone (no particles at all) and the uncontrolled \
+         structure. A row tells c_eq from zero only when the c = 0 model misses the DEM by \
+         more than {:.0} %.\n",
+        100.0 * TOLERANCE
+    );
+    table(
+        &mut s,
+        &[
+            "#",
+            "excitation",
+            "u_rms DEM (m)",
+            "calibrated",
+            "calibrated/DEM",
+            "within",
+            "c = 0 / DEM",
+            "c × 0.5 / DEM",
+            "c × 2 / DEM",
+            "tells c_eq from 0",
+            "paper",
+            "flywheel alone",
+            "uncontrolled",
+        ],
+        rows.iter()
+            .enumerate()
+            .map(|(k, r)| match &r.dem_error {
+                Some(e) => {
+                    let mut v = vec![
+                        (k + 1).to_string(),
+                        r.case.label.clone(),
+                        format!("DEM stopped: {}", e.replace('|', "/")),
+                    ];
+                    v.extend(std::iter::repeat_n(String::new(), 10));
+                    v
+                }
+                None => vec![
+                    (k + 1).to_string(),
+                    r.case.label.clone(),
+                    est(r.u_rms_dem_m, 4),
+                    sig(r.u_rms_calibrated_m, 4),
+                    est(r.calibrated_over_dem, 3),
+                    if r.within_tolerance { "yes" } else { "NO" }.into(),
+                    sig(r.sensitivity.no_damping_over_dem, 3),
+                    sig(r.sensitivity.half_c_over_dem, 3),
+                    sig(r.sensitivity.double_c_over_dem, 3),
+                    match r.sensitivity.resolution {
+                        Resolution::Informative => "yes".into(),
+                        Resolution::NotInformative => "not informative".into(),
+                    },
+                    sig(r.u_rms_paper_m, 4),
+                    sig(r.u_rms_flywheel_alone_m, 4),
+                    sig(r.u_rms_uncontrolled_m, 4),
+                ],
+            })
+            .collect(),
+    );
+    let _ = writeln!(
+        s,
+        "## The particles' dissipation: the verdict that scales with c_eq\n\nThe DEM's \
+         dissipation by the particles' contacts over the record (all PIDs) against the \
+         calibrated model's n c_eq ∫ ẋ_d² dt (± from c_eq's own 95 % interval), and what \
+         c_eq × 0.5 and × 2 would have given.\n"
+    );
+    table(
+        &mut s,
+        &[
+            "#",
+            "excitation",
+            "DEM (J)",
+            "share of the ground's work",
+            "calibrated (J)",
+            "calibrated/DEM",
+            "within",
+            "c × 0.5 / DEM",
+            "c × 2 / DEM",
+        ],
+        done.iter()
+            .map(|(k, r)| {
+                let e = &r.energy;
+                vec![
+                    (k + 1).to_string(),
+                    r.case.label.clone(),
+                    est(e.dem_j, 3),
+                    format!("{:.1} %", 100.0 * e.particle_share_of_input),
+                    format!("{}{}", sig(e.calibrated_j, 3), pm(e.calibrated_ci95_j)),
+                    est(e.calibrated_over_dem, 3),
+                    if e.within_tolerance { "yes" } else { "NO" }.into(),
+                    sig(e.half_c_over_dem, 3),
+                    sig(e.double_c_over_dem, 3),
+                ]
+            })
+            .collect(),
+    );
+    let _ = writeln!(
+        s,
+        "## Stroke, peaks and the coefficients\n\nx_d of one PID; the weight of the \
+         prediction below and above the calibrated amplitudes (below, the smallest \
+         amplitude's row holds; above, the top row is held and the row says `clamped` beyond \
+         {:.0} %).\n",
+        100.0 * pidlab_calibrate::calibration::ABOVE_GRID_LIMIT
+    );
+    table(
+        &mut s,
+        &[
+            "#",
+            "excitation",
+            "x_d rms DEM (m)",
+            "calibrated",
+            "calibrated/DEM",
+            "x_d peak DEM (m)",
+            "calibrated",
+            "u_peak DEM (m)",
+            "calibrated",
+            "paper",
+            "uncontrolled",
+            "c_eq (N s/m)",
+            "m_eq (kg)",
+            "σ_xd (m)",
+            "weight below / above grid",
+        ],
+        done.iter()
+            .map(|(k, r)| {
+                vec![
+                    (k + 1).to_string(),
+                    r.case.label.clone(),
+                    est(r.xd_rms_dem_m, 4),
+                    sig(r.xd_rms_calibrated_m, 4),
+                    est(r.xd_calibrated_over_dem, 3),
+                    est(r.xd_peak_dem_m, 4),
+                    sig(r.xd_peak_calibrated_m, 4),
+                    est(r.u_peak_dem_m, 4),
+                    sig(r.u_peak_calibrated_m, 4),
+                    sig(r.u_peak_paper_m, 4),
+                    sig(r.u_peak_uncontrolled_m, 4),
+                    format!("{}{}", sig(r.c_eq_n_s_per_m, 4), pm(r.c_eq_ci95_n_s_per_m)),
+                    sig(r.m_eq_kg, 4),
+                    sig(r.sigma_xd_m, 3),
+                    format!(
+                        "{} / {}{}",
+                        pct(r.weight_below_grid),
+                        pct(r.weight_above_grid),
+                        if r.extrapolated {
+                            " (extrapolated)"
+                        } else if r.clamped {
+                            " (clamped)"
+                        } else {
+                            ""
+                        }
+                    ),
+                ]
+            })
+            .collect(),
+    );
+    let names = |f: &dyn Fn(&pidlab_calibrate::check::CheckRow) -> bool| -> Vec<String> {
+        done.iter()
+            .filter(|(_, r)| f(r))
+            .map(|(_, r)| r.case.label.clone())
+            .collect()
+    };
+    let stopped: Vec<String> = rows
+        .iter()
+        .filter(|r| r.dem_error.is_some())
+        .map(|r| r.case.label.clone())
+        .collect();
+    if !stopped.is_empty() {
+        let _ = writeln!(
+            s,
+            "The DEM stopped (outside the softened contact's validity) for: {}.\n",
+            stopped.join(", ")
+        );
+    }
+    let list = |v: &[String]| {
+        if v.is_empty() {
+            ".".to_string()
+        } else {
+            format!(": {}.", v.join(", "))
+        }
+    };
+    let out = names(&|r| !r.within_tolerance);
+    let informative = names(&|r| r.sensitivity.resolution == Resolution::Informative);
+    let energy_out = names(&|r| !r.energy.within_tolerance);
+    let n = done.len();
+    let _ = writeln!(
+        s,
+        "u_rms: {} of {n} excitations the DEM finished are within {:.0} %{}\n\n\
+         What that tests: {} of {n} rows can tell c_eq from zero{}\n\n\
+         The particles' dissipation: {} of {n} within {:.0} %{}",
+        n - out.len(),
+        100.0 * TOLERANCE,
+        if out.is_empty() {
+            ".".to_string()
+        } else {
+            format!("; outside: {}.", out.join(", "))
+        },
+        informative.len(),
+        if informative.is_empty() {
+            " (on every other row the model without particle damping agrees as well: \
+             the u_rms agreement there tests m_eq and the inertance, not c_eq)."
+                .to_string()
+        } else {
+            list(&informative)
+        },
+        n - energy_out.len(),
+        100.0 * ENERGY_TOLERANCE,
+        if energy_out.is_empty() {
+            ".".to_string()
+        } else {
+            format!("; outside: {}.", energy_out.join(", "))
+        },
+    );
+    s
+}
+
+fn check_figure(
+    path: &std::path::Path,
+    scene: &str,
+    rows: &[pidlab_calibrate::check::CheckRow],
+) -> Result<()> {
+    let x = |k: usize| (k + 1) as f64;
+    let series =
+        |label: &str, g: &dyn Fn(&pidlab_calibrate::check::CheckRow) -> f64| pidlab_plot::Series {
+            label: label.into(),
+            points: rows.iter().enumerate().map(|(k, r)| (x(k), g(r))).collect(),
+        };
+    let ss = [
+        series("DEM (mean over seeds)", &|r| r.u_rms_dem_m.value),
+        series("calibrated model", &|r| r.u_rms_calibrated_m),
+        series("paper's model", &|r| r.u_rms_paper_m),
+        series("uncontrolled", &|r| r.u_rms_uncontrolled_m),
+    ];
+    let ci = vec![
+        rows.iter().map(|r| r.u_rms_dem_m.ci95).collect(),
+        vec![f64::NAN; rows.len()],
+        vec![f64::NAN; rows.len()],
+        vec![f64::NAN; rows.len()],
+    ];
+    pidlab_plot::lines_with_intervals(
+        path,
+        &pidlab_plot::Axes {
+            title: format!("{scene}: u_rms per excitation (numbers as in comparison.md)"),
+            x_label: "excitation #".into(),
+            y_label: "u_rms (m)".into(),
+            log_x: false,
+            log_y: true,
+        },
+        &ss,
+        &ci,
+    )?;
+    Ok(())
+}
