@@ -1,7 +1,7 @@
 //! The library used from Rust as a program would (issue 22): through the `pidlab` facade, with
 //! typed scenes, and with the checks the CLI makes now made by the library itself.
 
-use pidlab::calibrate::{Error, design, linearise};
+use pidlab::calibrate::{Error, design};
 use pidlab::prelude::*;
 
 fn root(p: &str) -> std::path::PathBuf {
@@ -15,8 +15,7 @@ fn root(p: &str) -> std::path::PathBuf {
 fn a_design_refuses_a_calibration_of_another_device() {
     let cal = Calibration::read(&root("docs/results/sec33-band/calibration-e2e11.json")).unwrap();
     let shipped = Scene::load(root("scenes/paper-sec33-white-noise.toml")).unwrap();
-    let spectrum =
-        linearise::scene_spectrum(shipped.loaded(), shipped.valid()).expect("a white noise");
+    let spectrum = shipped.stationary_spectrum().expect("a white noise");
     let space = design::Space::default();
     let search = |scene: &Scene| {
         design::search(

@@ -50,7 +50,7 @@ fn the_far_field_set_exports_as_records_that_scenes_accept() {
     let mut lines = index.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<String>> = lines.map(pidlab_calibrate::check::fields).collect();
+    let rows: Vec<Vec<String>> = lines.map(pidlab_calibrate::records::fields).collect();
     // FEMA P695 far-field: 22 records × 2 components.
     assert_eq!(rows.len(), 44);
     for r in &rows {

@@ -81,7 +81,7 @@ pub enum Error {
     /// the scene it is used for ([`crate::compatible::require`]).
     #[error(
         "the calibration made on {made_on} does not describe {scene}: {}",
-        crate::compatible::describe(differences)
+        describe(differences)
     )]
     OtherDevice {
         /// The scene file the calibration was made on.
@@ -89,7 +89,7 @@ pub enum Error {
         /// The scene it was asked to serve.
         scene: String,
         /// Every difference.
-        differences: Vec<crate::compatible::Difference>,
+        differences: Vec<Difference>,
     },
     /// A prediction leans on the calibration beyond its largest amplitude for more than
     /// [`ABOVE_GRID_LIMIT`] of its weight.
@@ -757,6 +757,36 @@ pub fn meta(
     }
 }
 
+/// One way a calibration's scene differs from the scene at hand.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Difference {
+    /// What differs, with its unit (`particles in one PID`, `Young's modulus (Pa)`).
+    pub what: String,
+    /// The calibration's value.
+    pub calibration: String,
+    /// The scene's value.
+    pub scene: String,
+}
+
+impl std::fmt::Display for Difference {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} in the calibration, {} in the scene",
+            self.what, self.calibration, self.scene
+        )
+    }
+}
+
+/// The differences as one sentence (`; `-separated).
+pub fn describe(diffs: &[Difference]) -> String {
+    diffs
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -787,7 +817,7 @@ mod tests {
             for &f in &freqs {
                 let w = 2.0 * PI * f;
                 let dt = 1.0 / f / 500.0;
-                let n = pidlab_validate::runs::steps_for(6, f, dt);
+                let n = pidlab_validate::identify::steps_for(6, f, dt);
                 let amp_f = FF + (C1 * w * x).abs();
                 let nd = Normal::new(0.0, noise * amp_f).unwrap();
                 let (mut xs, mut vs, mut a_s, mut fs) = (vec![], vec![], vec![], vec![]);

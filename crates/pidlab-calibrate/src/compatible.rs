@@ -3,6 +3,7 @@
 //! structure predicts for that structure). Each difference is named in words and units.
 
 use crate::calibration::{Calibration, Error};
+pub use crate::calibration::{Difference, describe};
 
 /// What a calibration must share with the scene it is used for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,27 +35,6 @@ impl Aspects {
         particles: false,
         ..Self::ALL
     };
-}
-
-/// One way a calibration's scene differs from the scene at hand.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Difference {
-    /// What differs, with its unit (`particles in one PID`, `Young's modulus (Pa)`).
-    pub what: String,
-    /// The calibration's value.
-    pub calibration: String,
-    /// The scene's value.
-    pub scene: String,
-}
-
-impl std::fmt::Display for Difference {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{}: {} in the calibration, {} in the scene",
-            self.what, self.calibration, self.scene
-        )
-    }
 }
 
 /// Relative tolerance of "the same value": the calibration's numbers are the scene's, written
@@ -252,15 +232,6 @@ pub fn differences_from(
         }
     }
     out
-}
-
-/// The differences as one sentence (`; `-separated).
-pub fn describe(diffs: &[Difference]) -> String {
-    diffs
-        .iter()
-        .map(ToString::to_string)
-        .collect::<Vec<_>>()
-        .join("; ")
 }
 
 /// Whether a calibration must describe the scene it is used for.

@@ -67,7 +67,7 @@ impl Served {
             )));
         }
         let mut out = Vec::new();
-        for (id, _, rec) in crate::check::read_records(index, count)? {
+        for (id, _, rec) in crate::records::read_records(index, count)? {
             for &peak in peaks_m_per_s2 {
                 let r = rec.clone().scaled_to_peak(peak)?;
                 out.push(Served::Record {

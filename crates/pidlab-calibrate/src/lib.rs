@@ -14,6 +14,7 @@
 //! - [`intensity`]: the calibrated model on a record suite across intensities, and how far the
 //!   particles are from turning rigidly with their cavity.
 //! - [`cover`]: a grid extended until the predictions it serves lie inside it.
+//! - [`records`]: a records index read into records.
 //! - [`interp`]: the monotone (PCHIP) and linear interpolation it uses.
 #![warn(missing_docs)]
 
@@ -27,6 +28,7 @@ pub mod interp;
 pub mod linearise;
 pub mod options;
 pub mod rayleigh;
+pub mod records;
 pub mod suite;
 
 pub use calibration::{Calibration, Coefficients, Error, Particles, calibrate, default_grid};

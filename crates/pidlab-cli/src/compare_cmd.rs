@@ -398,7 +398,7 @@ pub fn check(
         cases.push(Case::harmonic(al, f_s));
     }
     if let Some(index) = a.records {
-        for (id, path) in check::records(index, a.records_count)? {
+        for (id, path) in pidlab_calibrate::records::records(index, a.records_count)? {
             for &pga in a.intensities_m_per_s2 {
                 cases.push(Case::record(&id, &path, pga));
             }

@@ -464,7 +464,7 @@ fn read_suite(a: &DesignArgs) -> Result<Option<SuiteInput>> {
         force_limit_n: positive("--force-limit-n", a.force_limit_n)?,
         robust: a.robust,
     };
-    let records = pidlab_calibrate::check::read_records(index, a.suite_count)?;
+    let records = pidlab_calibrate::records::read_records(index, a.suite_count)?;
     Ok(Some(SuiteInput {
         records,
         scaling,

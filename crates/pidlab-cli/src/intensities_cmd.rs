@@ -60,7 +60,7 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
         pidlab_calibrate::compatible::Aspects::ALL,
         false,
     )?;
-    let records = pidlab_calibrate::check::read_records(&a.records, a.records_count)?;
+    let records = pidlab_calibrate::records::read_records(&a.records, a.records_count)?;
     let reference = pidlab_scene::stationary_spectrum(&loaded, &valid).and_then(|s| {
         valid.record.as_ref().map(|r| Reference {
             spectrum: s,

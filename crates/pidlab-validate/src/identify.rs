@@ -412,6 +412,15 @@ pub fn split_mass_stiffness(points: &[(f64, f64)]) -> Option<(Estimate, Estimate
     ))
 }
 
+/// Steps of a driven run with `cycles` steady cycles: a ramp cycle, a discarded one, then the
+/// steady ones, the samples (one per step, from t = 0) reaching the end of the last one, so the
+/// identification sees exactly `cycles` whole steady cycles ([`whole_cycles`]).
+pub fn steps_for(cycles: usize, frequency_hz: f64, dt_s: f64) -> usize {
+    let per = 1.0 / frequency_hz / dt_s;
+    // Sample index (cycles + 2)·per must exist: one more sample than the span.
+    ((cycles as f64 + 2.0) * per).ceil() as usize + 1
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -536,12 +545,12 @@ mod cycle_count {
     #[test]
     fn every_requested_steady_cycle_is_identified_whatever_the_duration() {
         // Over a grid of frequencies and steps (periods of 73.3 to 2000 samples, whole and not),
-        // a run of runs::steps_for(cycles) samples gives exactly `cycles` steady cycles after the
+        // a run of steps_for(cycles) samples gives exactly `cycles` steady cycles after the
         // ramp and the discarded one.
         for f in [0.7, 1.0, 1.3, 2.0, 3.7, 4.0, 9.1] {
             for dt in [1e-4, 2.9e-4, 5e-4, 1.3e-3] {
                 for cycles in 2..7 {
-                    let n = crate::runs::steps_for(cycles, f, dt);
+                    let n = steps_for(cycles, f, dt);
                     let (w, _, x, v, a) = drive(f, dt, n, 1e-3);
                     let force: Vec<f64> = (0..n)
                         .map(|i| 3.0 * a[i] + 50.0 * v[i] + 900.0 * x[i])
@@ -573,7 +582,7 @@ mod cycle_count {
     #[test]
     fn a_linear_force_has_no_third_harmonic_and_coulomb_friction_has_a_third() {
         let (f, dt, cycles) = (2.0, 1e-4, 4);
-        let n = crate::runs::steps_for(cycles, f, dt);
+        let n = steps_for(cycles, f, dt);
         let (w, t, x, v, a) = drive(f, dt, n, 1e-3);
         let linear: Vec<f64> = (0..n)
             .map(|i| 2.0 * a[i] + 40.0 * v[i] + 500.0 * x[i])
@@ -605,7 +614,7 @@ mod cycle_count {
         // in the limit; 100 phase bins leave a bin-width error under 1e-3. Coulomb (a
         // rectangle): 1, less the two bins in which the force switches (≤ 2/100).
         let (f, dt, cycles) = (2.0, 1e-4, 4);
-        let n = crate::runs::steps_for(cycles, f, dt);
+        let n = steps_for(cycles, f, dt);
         let (w, _, x, v, a) = drive(f, dt, n, 1e-3);
         let viscous: Vec<f64> = (0..n)
             .map(|i| 2.0 * a[i] + 40.0 * v[i] + 500.0 * x[i] + 0.3)
@@ -628,7 +637,7 @@ mod cycle_count {
     #[test]
     fn one_cycle_is_refused_and_no_interval_is_zero_wide() {
         let (f, dt) = (2.0, 1e-3);
-        let n = crate::runs::steps_for(1, f, dt);
+        let n = steps_for(1, f, dt);
         let (w, _, x, v, a) = drive(f, dt, n, 1.0);
         assert!(identify_harmonic(w, 1.0, dt, &x, &v, &a, &x, 2).is_none());
         assert!(estimate(&[1.0]).ci95.is_nan());

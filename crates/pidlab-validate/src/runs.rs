@@ -107,15 +107,6 @@ pub fn drive(
     )
 }
 
-/// Steps of a driven run with `cycles` steady cycles: a ramp cycle, a discarded one, then the
-/// steady ones, the samples (one per step, from t = 0) reaching the end of the last one, so the
-/// identification sees exactly `cycles` whole steady cycles ([`crate::identify::whole_cycles`]).
-pub fn steps_for(cycles: usize, frequency_hz: f64, dt_s: f64) -> usize {
-    let per = 1.0 / frequency_hz / dt_s;
-    // Sample index (cycles + 2)·per must exist: one more sample than the span.
-    ((cycles as f64 + 2.0) * per).ceil() as usize + 1
-}
-
 /// How a driven run starts.
 #[derive(Debug, Clone, Copy)]
 pub enum Start<'a> {
@@ -160,7 +151,7 @@ pub fn drive_from(
         Start::Bed(bed) => Simulation::from_bed(cfg, bed).map_err(err)?,
     };
     let dt = sim.derived().dt_s;
-    let steps = steps_for(cycles, frequency_hz, dt);
+    let steps = identify::steps_for(cycles, frequency_hz, dt);
     let mut r = DriveRun {
         frequency_hz,
         amplitude_m,
