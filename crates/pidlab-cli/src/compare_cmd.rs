@@ -9,8 +9,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use pidlab_calibrate::calibration::Calibration;
 use pidlab_scene::ExcitationKind;
-use pidlab_validate::coupled::{self, CoupledRow, Excitation, Identified, TransferPoint};
-use serde::Serialize;
+use pidlab_validate::coupled::{self, Identified, TransferPoint};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `pidlab compare`.
@@ -109,14 +108,6 @@ pub struct CheckArgs<'a> {
     pub shard: Option<&'a str>,
 }
 
-#[derive(Debug, Serialize)]
-struct CompareReport {
-    scene: String,
-    scene_hash: String,
-    coupled: Vec<CoupledRow>,
-    transfer: Vec<TransferPoint>,
-}
-
 pub fn compare(a: CompareArgs) -> Result<()> {
     let (base, _) = crate::args::load(&a.scene, &a.sets, false)?;
     pidlab_run::OutputPaths::new()
@@ -185,33 +176,22 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     )) {
         return Ok(());
     }
-    let mut variants = vec![Excitation::Scene];
-    if a.all_excitations {
-        let own = base.scene.excitation.as_ref().map(|e| e.kind);
-        for v in [
-            Excitation::Harmonic(f_s),
-            Excitation::WhiteNoise,
-            Excitation::KanaiTajimi,
-        ] {
-            if own != v.kind() {
-                variants.push(v);
-            }
-        }
-    }
     let identify = if a.identify {
         Identified::Run
     } else {
         Identified::No
     };
-    let mut coupled = Vec::new();
-    for v in variants {
-        let (l, valid) = coupled::with_excitation(&base, v)?;
-        let (row, series) = coupled::compare(&l, &valid, identify)?;
-        if let Some(dir) = &a.plot {
-            pidlab_validate::render::time_history(dir, &base.scene.name, &row, &series)?;
-        }
-        coupled.push(row);
-    }
+    let coupled = coupled::compare_excitations(
+        &base,
+        &coupled::excitations(&base, a.all_excitations),
+        identify,
+        &mut |row, series| -> Result<()> {
+            if let Some(dir) = &a.plot {
+                pidlab_validate::render::time_history(dir, &base.scene.name, row, series)?;
+            }
+            Ok(())
+        },
+    )?;
     let transfer = match &a.tasks {
         None => coupled::stepped_sine(&base, &alphas)?,
         Some(dir) => {
@@ -253,12 +233,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             ],
         )?;
     }
-    let report = CompareReport {
-        scene: base.scene.name.clone(),
-        scene_hash: base.hash(),
-        coupled,
-        transfer,
-    };
+    let report = coupled::CompareReport::of(&base, coupled, transfer);
     if a.json {
         return print_json(&report);
     }

@@ -148,6 +148,75 @@ impl Excitation {
     }
 }
 
+/// The excitations `compare` runs: the scene's own, and with `all` a harmonic motion at the
+/// structure's frequency, the white noise and the Kanai–Tajimi motion (those the scene does not
+/// run already).
+pub fn excitations(base: &LoadedScene, all: bool) -> Vec<Excitation> {
+    let mut v = vec![Excitation::Scene];
+    if all {
+        let own = base.scene.excitation.as_ref().map(|e| e.kind);
+        let f_s = base
+            .scene
+            .structure
+            .as_ref()
+            .map_or(1.0, |s| s.frequency_hz());
+        for e in [
+            Excitation::Harmonic(f_s),
+            Excitation::WhiteNoise,
+            Excitation::KanaiTajimi,
+        ] {
+            if own != e.kind() {
+                v.push(e);
+            }
+        }
+    }
+    v
+}
+
+/// [`compare`] under each of `excitations` in turn; `each` sees every row and its series as it
+/// is made (a plot of it, say), and may fail with its own error.
+pub fn compare_excitations<E: From<Error>>(
+    base: &LoadedScene,
+    excitations: &[Excitation],
+    identify: Identified,
+    each: &mut dyn FnMut(&CoupledRow, &CoupledSeries) -> Result<(), E>,
+) -> Result<Vec<CoupledRow>, E> {
+    let mut rows = Vec::with_capacity(excitations.len());
+    for &e in excitations {
+        let (l, valid) = with_excitation(base, e)?;
+        let (row, series) = compare(&l, &valid, identify)?;
+        each(&row, &series)?;
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// What `pidlab compare SCENE --json` writes (docs/cli.md): the scene, its hash, one row per
+/// excitation and the stepped sine.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareReport {
+    /// The scene's name.
+    pub scene: String,
+    /// The hash of its text.
+    pub scene_hash: String,
+    /// One row per excitation.
+    pub coupled: Vec<CoupledRow>,
+    /// The stepped sine's points.
+    pub transfer: Vec<TransferPoint>,
+}
+
+impl CompareReport {
+    /// The report of `base`'s comparison.
+    pub fn of(base: &LoadedScene, coupled: Vec<CoupledRow>, transfer: Vec<TransferPoint>) -> Self {
+        Self {
+            scene: base.scene.name.clone(),
+            scene_hash: base.hash(),
+            coupled,
+            transfer,
+        }
+    }
+}
+
 /// The scene with another excitation, validated like a file (its text, and so its hash, say
 /// what ran).
 pub fn with_excitation(
