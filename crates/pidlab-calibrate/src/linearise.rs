@@ -122,6 +122,53 @@ pub struct HarmonicSolution {
     pub iterations: usize,
 }
 
+/// One point of the calibrated transfer function: the steady response to a_g = A sin(α ω t)
+/// normalised as |U| ω²/A (the uncontrolled structure's is 1/|1 − α² + 2iξα|).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TransferPoint {
+    /// α, the forcing frequency over the structure's.
+    pub alpha: f64,
+    /// |U| ω²/A with the calibrated particles.
+    pub h_u: f64,
+    /// |U| ω²/A with the flywheel's inertance only.
+    pub h_u_inertance_only: f64,
+    /// |U| ω²/A of the uncontrolled structure.
+    pub h_u0: f64,
+    /// The equivalent linearisation at this α.
+    #[serde(flatten)]
+    pub solution: HarmonicSolution,
+}
+
+/// The calibrated SDOF-PID's transfer function at ground amplitude `amplitude_m_per_s2` (the
+/// response depends on it): [`harmonic`] at each α, beside the inertance-only device and the
+/// uncontrolled structure (`pidlab_model::transfer::h_u0`).
+pub fn calibrated_transfer(
+    pid: &Pid,
+    particles: &dyn Particles,
+    amplitude_m_per_s2: f64,
+    alphas: &[f64],
+) -> Result<Vec<TransferPoint>, Error> {
+    let w = pid.structure.omega_rad_per_s();
+    let none = Coefficients::none();
+    let a = amplitude_m_per_s2;
+    alphas
+        .iter()
+        .map(|&alpha| {
+            let solution = harmonic(pid, particles, a, alpha * w / (2.0 * PI))?;
+            let (u0, _) = pid.steady(&pid.device(&none), alpha * w, a);
+            let s = pidlab_model::transfer::s_of(alpha, w);
+            let h0 = pidlab_model::transfer::h_u0(pid.structure.damping_ratio, s, w);
+            Ok(TransferPoint {
+                alpha,
+                h_u: solution.u_amplitude_m * w * w / a,
+                h_u_inertance_only: u0.norm() * w * w / a,
+                h_u0: h0.norm() * w * w,
+                solution,
+            })
+        })
+        .collect()
+}
+
 /// Harmonic equivalent linearisation of the SDOF-PID under a_g = A sin(2πft): starts from the
 /// stroke of the inertance-only device and iterates X_d to the fixed point. With several fixed
 /// points (a jump) this finds the one reached from that start.
@@ -409,6 +456,44 @@ mod tests {
             inertance_kg: 200.0,
             series_stiffness_n_per_m: 2.0e4,
         }
+    }
+
+    /// The calibrated transfer function's exact limits: the uncontrolled column is the SDOF's
+    /// closed form 1/√((1 − α²)² + (2ξα)²) (1/(2ξ) at resonance), and with particles of no
+    /// mass, damping or stiffness the calibrated column is the inertance-only one; with c_eq the
+    /// resonant response falls below it.
+    #[test]
+    fn calibrated_transfer_limits() {
+        struct Zero;
+        impl Particles for Zero {
+            fn at(&self, _: f64, _: f64) -> Coefficients {
+                Coefficients::none()
+            }
+            fn amplitude_range_m(&self) -> (f64, f64) {
+                (1e-9, 1e9)
+            }
+        }
+        let pid = test_pid();
+        let alphas = [0.5, 1.0, 1.5];
+        let t = calibrated_transfer(&pid, &Zero, 0.3, &alphas).unwrap();
+        for p in &t {
+            let a = p.alpha;
+            let closed = 1.0 / ((1.0 - a * a).powi(2) + (0.4 * a).powi(2)).sqrt();
+            assert!(
+                (p.h_u0 / closed - 1.0).abs() < 1e-12,
+                "{a}: {} vs {closed}",
+                p.h_u0
+            );
+            assert!((p.h_u / p.h_u_inertance_only - 1.0).abs() < 1e-9, "{a}");
+        }
+        assert!((t[1].h_u0 - 1.0 / 0.4).abs() < 1e-12);
+        let damped = calibrated_transfer(&pid, &Banded { x0: 0.0, x1: 1e9 }, 0.3, &[1.0]).unwrap();
+        assert!(
+            damped[0].h_u < t[1].h_u,
+            "{} vs {}",
+            damped[0].h_u,
+            t[1].h_u
+        );
     }
 
     /// Constant coefficients over the amplitudes [x0, x1] only.

@@ -675,23 +675,8 @@ pub struct TransferArgs {
     json: bool,
 }
 
-/// One α of the calibrated transfer function.
-#[derive(Debug, Serialize)]
-struct CalibratedTransferPoint {
-    alpha: f64,
-    /// |U| ω²/A with the calibrated particles.
-    h_u: f64,
-    /// |U| ω²/A with the flywheel inertance only.
-    h_u_inertance_only: f64,
-    /// |U| ω²/A of the uncontrolled structure.
-    h_u0: f64,
-    #[serde(flatten)]
-    solution: pidlab_calibrate::linearise::HarmonicSolution,
-}
-
 fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<()> {
-    use pidlab_calibrate::Particles;
-    use pidlab_calibrate::linearise::harmonic;
+    use pidlab_calibrate::linearise::TransferPoint;
     let (cal, pid) = calibrated(path)?;
     if transfer_outputs(a)? {
         return Ok(());
@@ -705,26 +690,9 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
         anyhow::bail!("--ground-amplitude-m-per-s2 = {amp} is out of range: allowed > 0 (m/s²)");
     }
     let alpha = transfer::log_spaced(a.alpha_min, a.alpha_max, a.points).map_err(flag_error)?;
-    let w = pid.structure.omega_rad_per_s();
-    let none = pidlab_calibrate::Coefficients::none();
-    let mut rows = Vec::with_capacity(alpha.len());
-    for &al in &alpha {
-        let f = al * w / (2.0 * std::f64::consts::PI);
-        let s =
-            harmonic(&pid, &cal as &dyn Particles, amp, f).with_context(|| format!("α = {al}"))?;
-        let (u0, _) = pid.steady(&pid.device(&none), al * w, amp);
-        let st = &pid.structure;
-        let h0 = 1.0 / ((1.0 - al * al).powi(2) + (2.0 * st.damping_ratio * al).powi(2)).sqrt();
-        rows.push(CalibratedTransferPoint {
-            alpha: al,
-            h_u: s.u_amplitude_m * w * w / amp,
-            h_u_inertance_only: u0.norm() * w * w / amp,
-            h_u0: h0,
-            solution: s,
-        });
-    }
+    let rows = pidlab_calibrate::linearise::calibrated_transfer(&pid, &cal, amp, &alpha)?;
     // Every α above the grid, named together, before anything is written.
-    let above: Vec<&CalibratedTransferPoint> = rows
+    let above: Vec<&TransferPoint> = rows
         .iter()
         .filter(|r| r.solution.coefficients.above_grid())
         .collect();
@@ -775,11 +743,10 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
         std::fs::write(p, out).with_context(|| format!("writing --csv {}", p.display()))?;
     }
     if let Some(p) = &a.svg {
-        let series =
-            |label: &str, g: &dyn Fn(&CalibratedTransferPoint) -> f64| pidlab_plot::Series {
-                label: label.to_string(),
-                points: rows.iter().map(|r| (r.alpha, g(r))).collect(),
-            };
+        let series = |label: &str, g: &dyn Fn(&TransferPoint) -> f64| pidlab_plot::Series {
+            label: label.to_string(),
+            points: rows.iter().map(|r| (r.alpha, g(r))).collect(),
+        };
         pidlab_plot::lines(
             p,
             &pidlab_plot::Axes {
