@@ -224,12 +224,8 @@ pub fn with_excitation(
     exc: Excitation,
 ) -> Result<(LoadedScene, ValidScene), Error> {
     let changes: Vec<Change> = exc.motion().map(Change::Motion).into_iter().collect();
-    let variant = loaded
-        .with_changes(&changes)
-        .map_err(|e| Error::Config(e.to_string()))?;
-    let valid = variant
-        .validate()
-        .map_err(|e| Error::Config(e.to_string()))?;
+    let variant = loaded.with_changes(&changes)?;
+    let valid = variant.validate()?;
     Ok((variant, valid))
 }
 

@@ -45,6 +45,9 @@ pub enum Error {
     /// The configuration cannot be used for this run.
     #[error("{0}")]
     Config(String),
+    /// A scene (or a variant of it) does not validate.
+    #[error(transparent)]
+    Scene(#[from] pidlab_scene::SceneError),
     /// A setting of a run is out of range (the caller maps `key` to its own name for it: the
     /// CLI's flag).
     #[error("{key} = {value} is out of range: allowed {allowed}")]
