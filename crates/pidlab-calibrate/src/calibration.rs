@@ -64,6 +64,9 @@ pub enum Error {
     /// A scene (or a variant of it) does not validate.
     #[error(transparent)]
     Scene(#[from] pidlab_scene::SceneError),
+    /// A figure could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] pidlab_plot::Error),
     /// An iteration did not converge.
     #[error("{what} did not converge in {iterations} iterations (last change {last_change:e})")]
     NoConvergence {

@@ -8,7 +8,8 @@
 //!   iterated until the coefficients and the response agree) and stationary random input
 //!   (Gaussian statistical linearisation through the harmonic coefficients, iterated to a
 //!   fixed point on the exact stationary RMS of `pidlab-model`).
-//! - [`check`]: the calibrated model held against the coupled DEM, with the energy verdict.
+//! - [`check`]: the calibrated model held against the coupled DEM, with the energy verdict;
+//!   [`report`]: its markdown and figure.
 //! - [`suite`]: design on a record suite (peak drift at a percentile, stroke and force limits,
 //!   robust to the calibration's intervals), confirmed by coupled DEM runs.
 //! - [`intensity`]: the calibrated model on a record suite across intensities, and how far the
@@ -29,6 +30,7 @@ pub mod linearise;
 pub mod options;
 pub mod rayleigh;
 pub mod records;
+pub mod report;
 pub mod suite;
 
 pub use calibration::{Calibration, Coefficients, Error, Particles, calibrate, default_grid};
