@@ -109,7 +109,8 @@ pub struct CheckArgs<'a> {
 }
 
 pub fn compare(a: CompareArgs) -> Result<()> {
-    let (base, _) = crate::args::load(&a.scene, &a.sets, false)?;
+    let scene = crate::args::load_scene(&a.scene, &a.sets, false)?;
+    let base = scene.loaded();
     pidlab_run::OutputPaths::new()
         .input("scene", &a.scene)
         .folder("--plot", a.plot.as_deref())
@@ -128,7 +129,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     if let Some(cal) = &a.calibration {
         return check(
             &a.scene,
-            &base,
+            &scene,
             cal,
             &CheckArgs {
                 all_excitations: a.all_excitations,
@@ -150,7 +151,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     // that finds them all).
     if let (Some(dir), Some(shard)) = (&a.tasks, &a.shard) {
         let (selection, jobs) = crate::args::shard_and_jobs(Some(shard), 0)?;
-        let r = pidlab_sweep::grid::stepped_sine(dir, &base, &alphas, &selection, jobs, &|| {})
+        let r = pidlab_sweep::grid::stepped_sine(dir, base, &alphas, &selection, jobs, &|| {})
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         let (done, total) = match r {
             pidlab_sweep::grid::SteppedSine::Complete(t) => (t.len(), t.len()),
@@ -182,8 +183,8 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         Identified::No
     };
     let coupled = coupled::compare_excitations(
-        &base,
-        &coupled::excitations(&base, a.all_excitations),
+        base,
+        &coupled::excitations(base, a.all_excitations),
         identify,
         &mut |row, series| -> Result<()> {
             if let Some(dir) = &a.plot {
@@ -193,10 +194,10 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         },
     )?;
     let transfer = match &a.tasks {
-        None => coupled::stepped_sine(&base, &alphas)?,
+        None => coupled::stepped_sine(base, &alphas)?,
         Some(dir) => {
             let (selection, jobs) = crate::args::shard_and_jobs(a.shard.as_deref(), 0)?;
-            match pidlab_sweep::grid::stepped_sine(dir, &base, &alphas, &selection, jobs, &|| {})
+            match pidlab_sweep::grid::stepped_sine(dir, base, &alphas, &selection, jobs, &|| {})
                 .map_err(|e| anyhow::anyhow!("{e}"))?
             {
                 pidlab_sweep::grid::SteppedSine::Complete(t) => t,
@@ -233,7 +234,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             ],
         )?;
     }
-    let report = coupled::CompareReport::of(&base, coupled, transfer);
+    let report = coupled::CompareReport::of(base, coupled, transfer);
     if a.json {
         return print_json(&report);
     }
@@ -324,18 +325,16 @@ pub fn compare(a: CompareArgs) -> Result<()> {
 /// coupled DEM.
 pub fn check(
     scene: &std::path::Path,
-    base: &pidlab_scene::LoadedScene,
+    checked: &pidlab_scene::Scene,
     cal_path: &std::path::Path,
     a: &CheckArgs<'_>,
 ) -> Result<()> {
     use pidlab_calibrate::check::{self, Case};
     let cal = Calibration::read(cal_path)?;
+    let (base, valid) = (checked.loaded(), checked.valid());
     let Some(st) = &base.scene.structure else {
         anyhow::bail!("{}: needs a [structure]", scene.display());
     };
-    let checked = pidlab_scene::Scene::validated(base.clone(), &Default::default())
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let valid = checked.valid();
     same_device(
         &cal,
         cal_path,
@@ -390,7 +389,7 @@ pub fn check(
     } else {
         pidlab_calibrate::compatible::Trust::SameDevice
     };
-    let cleared = check::preflight(&checked, &cal, &cases, &seeds, policy, trust)
+    let cleared = check::preflight(checked, &cal, &cases, &seeds, policy, trust)
         .map_err(crate::args::above_grid_hint)?;
     if crate::output::dry_run_stops(format_args!(
         "run {} coupled DEM runs ({} excitations x {} seed(s)) against the calibration{}",
