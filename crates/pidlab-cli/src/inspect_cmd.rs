@@ -2,7 +2,7 @@
 //! `--check` the log read back as Foxglove reads it.
 
 use crate::output::{print_json, sig, table};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -22,85 +22,17 @@ pub struct InspectArgs {
 }
 
 #[derive(Debug, Serialize)]
-struct ChannelInfo {
-    topic: String,
-    schema: String,
-    encoding: String,
-    messages: u64,
-}
-
-#[derive(Debug, Serialize)]
 struct Inspection {
-    file: String,
-    messages: u64,
-    start_s: f64,
-    end_s: f64,
-    duration_s: f64,
-    channels: Vec<ChannelInfo>,
-    metadata: Vec<String>,
-    attachments: Vec<String>,
-    run_info: Option<serde_json::Value>,
+    #[serde(flatten)]
+    contents: pidlab_log::read::Contents,
     /// With --check: the log read back as Foxglove reads it.
     #[serde(skip_serializing_if = "Option::is_none")]
     check: Option<pidlab_log::check::CheckReport>,
 }
 
 pub fn inspect(a: InspectArgs) -> Result<()> {
-    let bytes = std::fs::read(&a.log).with_context(|| format!("reading {}", a.log.display()))?;
-    let summary = mcap::Summary::read(&bytes)
-        .map_err(|e| anyhow::anyhow!("{}: not a readable MCAP file: {e}", a.log.display()))?
-        .ok_or_else(|| {
-            anyhow::anyhow!(
-                "{}: the MCAP has no summary section (not closed?)",
-                a.log.display()
-            )
-        })?;
-    let stats = summary.stats.clone().unwrap_or_default();
-    let mut channels: Vec<ChannelInfo> = summary
-        .channels
-        .values()
-        .map(|c| ChannelInfo {
-            topic: c.topic.clone(),
-            schema: c.schema.as_ref().map_or(String::new(), |s| s.name.clone()),
-            encoding: c.message_encoding.clone(),
-            messages: stats
-                .channel_message_counts
-                .get(&c.id)
-                .copied()
-                .unwrap_or(0),
-        })
-        .collect();
-    channels.sort_by(|x, y| x.topic.cmp(&y.topic));
-    let mut run_info = None;
-    for m in
-        mcap::MessageStream::new(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", a.log.display()))?
-    {
-        let m = m.map_err(|e| anyhow::anyhow!("{}: {e}", a.log.display()))?;
-        if m.channel.topic == "/run/info" {
-            run_info = serde_json::from_slice(&m.data).ok();
-        }
-    }
     let ins = Inspection {
-        file: a.log.display().to_string(),
-        messages: stats.message_count,
-        start_s: stats.message_start_time as f64 * 1e-9,
-        end_s: stats.message_end_time as f64 * 1e-9,
-        duration_s: (stats
-            .message_end_time
-            .saturating_sub(stats.message_start_time)) as f64
-            * 1e-9,
-        channels,
-        metadata: summary
-            .metadata_indexes
-            .iter()
-            .map(|m| m.name.clone())
-            .collect(),
-        attachments: summary
-            .attachment_indexes
-            .iter()
-            .map(|x| x.name.clone())
-            .collect(),
-        run_info,
+        contents: pidlab_log::read::read(&a.log)?,
         check: a.check.then(|| {
             pidlab_log::check::check_file(&a.log, &pidlab_log::check::Requirements::default())
         }),
@@ -113,26 +45,27 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
         }
         return Ok(());
     }
+    let c = &ins.contents;
     println!(
         "{}: {} messages, t = {:.4} … {:.4} s ({:.4} s)",
-        ins.file, ins.messages, ins.start_s, ins.end_s, ins.duration_s
+        c.file, c.messages, c.start_s, c.end_s, c.duration_s
     );
     let mut t = table(&["topic", "schema", "encoding", "messages"]);
-    for c in &ins.channels {
+    for ch in &c.channels {
         t.add_row(vec![
-            c.topic.clone(),
-            c.schema.clone(),
-            c.encoding.clone(),
-            c.messages.to_string(),
+            ch.topic.clone(),
+            ch.schema.clone(),
+            ch.encoding.clone(),
+            ch.messages.to_string(),
         ]);
     }
     println!("{t}");
     println!(
         "metadata: {}; attachments: {}",
-        ins.metadata.join(", "),
-        ins.attachments.join(", ")
+        c.metadata.join(", "),
+        c.attachments.join(", ")
     );
-    if let Some(info) = &ins.run_info {
+    if let Some(info) = &c.run_info {
         // The end message's summary (docs/logging.md): a log of a run that never ended has
         // only the start message, and says so.
         let summary = info.get("summary").filter(|v| !v.is_null());
@@ -169,8 +102,8 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
             println!("summary: none (the log has no end message: the run did not finish)");
         }
     }
-    if let Some(c) = &ins.check {
-        println!("{c}");
+    if let Some(report) = &ins.check {
+        println!("{report}");
     }
     if failed {
         anyhow::bail!("{}: the log check failed", a.log.display());

@@ -10,6 +10,8 @@
 
 #[cfg(feature = "check")]
 pub mod check;
+#[cfg(feature = "check")]
+pub mod read;
 #[cfg_attr(not(feature = "live"), allow(dead_code))]
 mod front;
 
