@@ -5,8 +5,7 @@ use crate::output::sig;
 use anyhow::{Context, Result};
 use clap::Args;
 use pidlab_run::{CsvSeries, McapLog, OutputPaths, Runner, Status};
-use pidlab_scene::{ExcitationKind, LoadedScene};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -45,23 +44,11 @@ pub struct RunArgs {
 /// How long the cost measurement may step the scene.
 pub(crate) const COST_BUDGET: Duration = Duration::from_millis(300);
 
-/// The files a run reads: the scene, and the ground record of a `record` excitation.
-fn inputs(loaded: &LoadedScene, scene_path: &Path) -> OutputPaths {
-    let mut p = OutputPaths::new().input("scene", scene_path);
-    if let Some(e) = &loaded.scene.excitation
-        && e.kind == ExcitationKind::Record
-        && let Some(rec) = &e.path
-    {
-        p = p.input("excitation.path", &loaded.base_dir.join(rec));
-    }
-    p
-}
-
 pub fn run(a: RunArgs) -> Result<()> {
     let (loaded, valid) = crate::args::load(&a.scene, &a.sets, a.force)?;
     // Before the first step: no output may name an input or another output, and every file
     // goes into a folder that exists.
-    inputs(&loaded, &a.scene)
+    OutputPaths::of_scene(&loaded, &a.scene)
         .output("--out", a.out.as_deref())
         .output("--summary", a.summary.as_deref())
         .output("--csv", a.csv.as_deref())

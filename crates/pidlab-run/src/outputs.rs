@@ -52,6 +52,19 @@ impl OutputPaths {
         Self::default()
     }
 
+    /// The files a run of `scene` reads: the scene file (at `scene_path`, as the user named
+    /// it), and the ground record of a `record` excitation.
+    pub fn of_scene(scene: &pidlab_scene::LoadedScene, scene_path: &Path) -> Self {
+        let mut p = Self::new().input("scene", scene_path);
+        if let Some(e) = &scene.scene.excitation
+            && e.kind == pidlab_scene::ExcitationKind::Record
+            && let Some(rec) = &e.path
+        {
+            p = p.input("excitation.path", &scene.base_dir.join(rec));
+        }
+        p
+    }
+
     /// An input the run reads (`what` names it in the error: `scene`, `excitation.path`).
     pub fn input(mut self, what: &str, path: &Path) -> Self {
         self.inputs.push((what.to_string(), path.to_path_buf()));
