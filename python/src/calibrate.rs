@@ -13,6 +13,7 @@ use pidlab::prelude::*;
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
 fn cal_err(e: impl std::fmt::Display) -> PyErr {
     CalibrationError::new_err(e.to_string())
@@ -100,16 +101,21 @@ impl PyCalibration {
     }
 }
 
-/// Raises KeyboardInterrupt if Ctrl-C came while a long computation held no GIL (it cannot
-/// stop one of these midway: their DEM runs go on in parallel until they end).
-fn signals(py: Python<'_>) -> PyResult<()> {
-    py.check_signals().map_err(|e| {
-        if e.is_instance_of::<PyKeyboardInterrupt>(py) {
-            PyKeyboardInterrupt::new_err("interrupted (after the runs under way had ended)")
-        } else {
-            e
-        }
-    })
+/// The error a computation watched for Ctrl-C returns: KeyboardInterrupt if the signal came
+/// (the computation's own "interrupted" is its answer to it), else its own.
+fn outcome<T, E: std::fmt::Display>(
+    py: Python<'_>,
+    r: Result<T, E>,
+    signal: Option<PyErr>,
+    what: &str,
+) -> PyResult<T> {
+    match (r, signal) {
+        (_, Some(e)) if e.is_instance_of::<PyKeyboardInterrupt>(py) => Err(
+            PyKeyboardInterrupt::new_err(format!("{what} interrupted: its DEM runs stopped")),
+        ),
+        (_, Some(e)) => Err(e),
+        (r, None) => r.map_err(cal_err),
+    }
 }
 
 /// Calibrates `scene`'s particles on the DEM: stepped-sine runs over the grid (the scene's
@@ -142,14 +148,15 @@ fn calibrate(
             });
         }
     };
-    let r = py.detach(|| {
+    let stop = AtomicBool::new(false);
+    let (r, signal) = crate::detached_with_signals(py, &stop, || {
         Calibration::of(&scene.inner)
             .options(options)
             .on_progress(&tick)
+            .stop_flag(&stop)
             .run()
     });
-    signals(py)?;
-    r.map(|inner| PyCalibration { inner }).map_err(cal_err)
+    outcome(py, r, signal, "the calibration").map(|inner| PyCalibration { inner })
 }
 
 /// A design: the least added mass that brings the stationary γ_U to a target.
@@ -193,15 +200,17 @@ impl PyDesign {
                 });
             }
         };
-        let r = py.detach(|| {
+        let stop = AtomicBool::new(false);
+        let (r, signal) = crate::detached_with_signals(py, &stop, || {
             self.inner
                 .confirm(&scene.inner)
                 .seeds(seeds)
                 .on_progress(&tick)
                 .run()
         });
-        signals(py)?;
-        let c: Confirmation = r.map_err(cal_err)?;
+        // The confirming runs are coupled DEM runs, which cannot yet be stopped midway: a
+        // Ctrl-C is raised when they end.
+        let c: Confirmation = outcome(py, r, signal, "the confirmation")?;
         to_py(py, &c)
     }
 }

@@ -85,6 +85,37 @@ pub(crate) fn scene_err(py: Python<'_>, e: &pidlab::scene::SceneError) -> PyErr 
     err
 }
 
+/// Runs `f` with the GIL released while a watcher takes it every 100 ms to look for a signal
+/// (Ctrl-C): on one it raises `stop`, which `f`'s computation watches. Returns `f`'s result
+/// and the signal's error, if one came (Python raises it once `f` has ended cleanly).
+pub(crate) fn detached_with_signals<R: Send>(
+    py: Python<'_>,
+    stop: &std::sync::atomic::AtomicBool,
+    f: impl FnOnce() -> R + Send,
+) -> (R, Option<PyErr>) {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let done = AtomicBool::new(false);
+    let mut signal = None;
+    let r = py.detach(|| {
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                while !done.load(Ordering::SeqCst) {
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        signal = Some(e);
+                        stop.store(true, Ordering::SeqCst);
+                        break;
+                    }
+                }
+            });
+            let r = f();
+            done.store(true, Ordering::SeqCst);
+            r
+        })
+    });
+    (r, signal)
+}
+
 /// Any other pidlab error, with its message.
 pub(crate) fn err(e: impl std::fmt::Display) -> PyErr {
     PidlabError::new_err(e.to_string())

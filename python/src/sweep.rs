@@ -9,7 +9,7 @@ use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 fn plan_of(path: &std::path::Path) -> PyResult<Plan> {
     let spec = Spec::load(path).map_err(err)?;
@@ -48,28 +48,14 @@ fn run<'py>(
         jobs,
         stop: Some(stop.clone()),
     };
-    // A watcher takes the GIL now and then to see Ctrl-C while the tasks run.
-    let done = Arc::new(AtomicBool::new(false));
-    let interrupted = Arc::new(AtomicBool::new(false));
-    let r = py.detach(|| {
-        std::thread::scope(|s| {
-            s.spawn(|| {
-                while !done.load(Ordering::SeqCst) {
-                    std::thread::sleep(std::time::Duration::from_millis(100));
-                    if Python::attach(|py| py.check_signals()).is_err() {
-                        interrupted.store(true, Ordering::SeqCst);
-                        stop.store(true, Ordering::SeqCst);
-                        break;
-                    }
-                }
-            });
-            let r = pidlab::sweep::run::run(&plan, &out, &selection, &opts, &|_| {});
-            done.store(true, Ordering::SeqCst);
-            r
-        })
+    let (r, signal) = crate::detached_with_signals(py, &stop, || {
+        pidlab::sweep::run::run(&plan, &out, &selection, &opts, &|_| {})
     });
     let r = r.map_err(err)?;
-    if interrupted.load(Ordering::SeqCst) {
+    if let Some(e) = signal {
+        if !e.is_instance_of::<PyKeyboardInterrupt>(py) {
+            return Err(e);
+        }
         return Err(PyKeyboardInterrupt::new_err(format!(
             "{}: interrupted ({} completed, {} interrupted: a rerun runs them)",
             path.display(),

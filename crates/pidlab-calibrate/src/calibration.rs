@@ -611,7 +611,7 @@ pub fn calibrate(
     valid: &pidlab_scene::ValidScene,
     grid: &Grid,
     seeds: &[u64],
-    progress: &(dyn Fn() + Sync),
+    progress: &dyn pidlab_validate::Watch,
 ) -> Result<Calibration, Error> {
     let meta = meta(loaded, valid, seeds.to_vec(), grid.cycles);
     if seeds.len() >= 2 {

@@ -210,7 +210,7 @@ pub fn cover(
     seeds: &[u64],
     served: &[Served],
     grid_started: &dyn Fn(&Grid),
-    progress: &(dyn Fn() + Sync),
+    progress: &dyn pidlab_validate::Watch,
 ) -> Result<Covered, Error> {
     let mut amps = grid.amplitudes_m.clone();
     let mut grids_m = Vec::new();

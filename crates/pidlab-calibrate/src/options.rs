@@ -12,7 +12,9 @@
 //! ```
 
 use crate::calibration::{Calibration, Error, calibrate, default_grid};
+use pidlab_validate::Watch;
 use pidlab_validate::report::Grid;
+use std::sync::atomic::AtomicBool;
 
 /// What a calibration runs.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,7 +46,8 @@ impl Default for CalibrationOptions {
 pub struct Calibrate<'a> {
     scene: &'a pidlab_scene::Scene,
     options: CalibrationOptions,
-    progress: Option<&'a (dyn Fn() + Sync)>,
+    progress: Option<&'a dyn Watch>,
+    stop: Option<&'a AtomicBool>,
 }
 
 impl Calibration {
@@ -55,6 +58,7 @@ impl Calibration {
             scene,
             options: CalibrationOptions::default(),
             progress: None,
+            stop: None,
         }
     }
 }
@@ -85,9 +89,17 @@ impl<'a> Calibrate<'a> {
         self
     }
 
-    /// Called once per finished DEM run (a progress bar's tick).
-    pub fn on_progress(mut self, f: &'a (dyn Fn() + Sync)) -> Self {
+    /// Ticked once per finished DEM run (a progress bar's: `&|| bar.inc()`).
+    pub fn on_progress(mut self, f: &'a dyn Watch) -> Self {
         self.progress = Some(f);
+        self
+    }
+
+    /// Stops the calibration when `flag` turns true (Ctrl-C): the runs under way end at their
+    /// next check, none starts, and [`Calibrate::run`] returns the interruption (no
+    /// calibration is made of part of a grid).
+    pub fn stop_flag(mut self, flag: &'a AtomicBool) -> Self {
+        self.stop = Some(flag);
         self
     }
 
@@ -123,13 +135,18 @@ impl<'a> Calibrate<'a> {
     pub fn run(self) -> Result<Calibration, Error> {
         let grid = self.planned_grid()?;
         let seeds = self.planned_seeds()?;
-        let none = || {};
+        let progress = self.progress.unwrap_or(pidlab_validate::watch::none());
+        let never = AtomicBool::new(false);
+        let watch = pidlab_validate::Stoppable {
+            progress,
+            stop: self.stop.unwrap_or(&never),
+        };
         calibrate(
             self.scene.loaded(),
             self.scene.valid(),
             &grid,
             &seeds,
-            self.progress.unwrap_or(&none),
+            &watch,
         )
     }
 }
@@ -137,6 +154,7 @@ impl<'a> Calibrate<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Particles as _;
 
     fn scene() -> pidlab_scene::Scene {
         let p = format!(
@@ -169,5 +187,44 @@ mod tests {
         assert!(e.contains("seeds = 0"), "{e}");
         let e = Calibration::of(&s).cycles(1).run().unwrap_err().to_string();
         assert!(e.contains("cycles = 1"), "{e}");
+    }
+
+    /// A calibration stops when its flag is raised: raised after the first finished run, the
+    /// grid's other runs end at their next check and the result is the interruption, not a
+    /// calibration of part of the grid; the same grid with the flag never raised calibrates
+    /// (so the interruption is the flag's doing).
+    #[test]
+    fn the_stop_flag_interrupts_a_calibration() {
+        use std::sync::atomic::Ordering;
+        let s = scene()
+            .with_overrides(&[
+                "particles.count=40".into(),
+                "particles.settle_s=0.02".into(),
+            ])
+            .unwrap();
+        let grid = || {
+            Calibration::of(&s)
+                .grid(vec![1.0, 1.5, 2.0, 2.5], vec![5e-4, 1e-3])
+                .cycles(2)
+        };
+        let stop = AtomicBool::new(false);
+        let ticks = std::sync::atomic::AtomicUsize::new(0);
+        let tick = || {
+            ticks.fetch_add(1, Ordering::SeqCst);
+            stop.store(true, Ordering::SeqCst);
+        };
+        let r = grid().on_progress(&tick).stop_flag(&stop).run();
+        assert!(
+            matches!(
+                r,
+                Err(Error::Runs(pidlab_validate::runs::Error::Interrupted))
+            ),
+            "{r:?}"
+        );
+        // Two workers at most were past their start when the flag rose.
+        assert!(ticks.load(Ordering::SeqCst) < 8);
+        let never = AtomicBool::new(false);
+        let cal = grid().stop_flag(&never).run().unwrap();
+        assert!(cal.at(7e-4, 1.7).c_eq_n_s_per_m.is_finite());
     }
 }

@@ -20,3 +20,6 @@ pub mod references;
 pub mod render;
 pub mod report;
 pub mod runs;
+pub mod watch;
+
+pub use watch::{Stoppable, Watch};

@@ -170,7 +170,7 @@ pub fn ensemble(
     settle_s: f64,
     grid: &Grid,
     seeds: &[u64],
-    progress: &(dyn Fn() + Sync),
+    progress: &dyn crate::Watch,
 ) -> Result<Vec<EnsembleRow>, Error> {
     use crate::identify::mean_ci95;
     let mut per_seed = Vec::new();
@@ -376,7 +376,7 @@ pub fn budget(
     base: &pidlab_dem::SimConfig,
     settle_s: f64,
     grid: &Grid,
-    progress: &(dyn Fn() + Sync),
+    progress: &dyn crate::Watch,
 ) -> Result<Vec<Budget>, Error> {
     budget_amplitudes(grid)
         .into_iter()
@@ -795,7 +795,7 @@ pub fn validate(
     loaded: &LoadedScene,
     valid: &ValidScene,
     grid: &Grid,
-    progress: &(dyn Fn() + Sync),
+    progress: &dyn crate::Watch,
 ) -> Result<(Report, Extras), Error> {
     let t0 = std::time::Instant::now();
     let (rows, loops) = runs::coefficients(
@@ -818,13 +818,13 @@ pub fn validate_given(
     rows: Vec<CoefficientRow>,
     loops: Vec<ForceLoop>,
     t0: std::time::Instant,
-    progress: &(dyn Fn() + Sync),
+    progress: &dyn crate::Watch,
 ) -> Result<(Report, Extras), Error> {
     let scene = &loaded.scene;
     let v1 = runs::inertance(&valid.sim, grid.amplitudes_m[0])?;
     let v1c = runs::inertance_coupled(&valid.sim)?;
     let v2 = runs::rolling_friction(&valid.sim, 0.0002, 3.0)?;
-    progress();
+    progress.tick();
     let mut coupled = Vec::new();
     let mut coupled_series = Vec::new();
     if let (Some(st), Some(_), pidlab_dem::Drive::Coupled { .. }) =

@@ -48,6 +48,10 @@ pub enum Error {
     /// A scene (or a variant of it) does not validate.
     #[error(transparent)]
     Scene(#[from] pidlab_scene::SceneError),
+    /// Stopped by its watch ([`crate::Watch::stopped`]: Ctrl-C); nothing of the unfinished runs
+    /// is kept.
+    #[error("interrupted")]
+    Interrupted,
     /// A setting of a run is out of range (the caller maps `key` to its own name for it: the
     /// CLI's flag).
     #[error("{key} = {value} is out of range: allowed {allowed}")]
@@ -138,6 +142,25 @@ pub fn drive_from(
     amplitude_m: f64,
     cycles: usize,
 ) -> Result<DriveRun, Error> {
+    drive_watched(
+        base,
+        start,
+        frequency_hz,
+        amplitude_m,
+        cycles,
+        crate::watch::none(),
+    )
+}
+
+/// [`drive_from`], stopping with [`Error::Interrupted`] when `watch` says so.
+fn drive_watched(
+    base: &SimConfig,
+    start: Start<'_>,
+    frequency_hz: f64,
+    amplitude_m: f64,
+    cycles: usize,
+    watch: &dyn crate::Watch,
+) -> Result<DriveRun, Error> {
     let err = |error| Error::Dem {
         frequency_hz,
         amplitude_m,
@@ -165,7 +188,10 @@ pub fn drive_from(
         force_is: Vec::with_capacity(steps),
         force_particles: Vec::with_capacity(steps),
     };
-    for _ in 0..steps {
+    for k in 0..steps as u64 {
+        if k % crate::watch::CHECK_EVERY_STEPS == 0 && watch.stopped() {
+            return Err(Error::Interrupted);
+        }
         sim.step().map_err(err)?;
         let s = sim.sample();
         r.x.push(s.xd_m);
@@ -534,7 +560,33 @@ pub fn run_point(
     amplitude_m: f64,
     cycles: usize,
 ) -> Result<PointResult, Error> {
-    let r = drive_from(grid, Start::Bed(bed), frequency_hz, amplitude_m, cycles)?;
+    run_point_watched(
+        grid,
+        bed,
+        frequency_hz,
+        amplitude_m,
+        cycles,
+        crate::watch::none(),
+    )
+}
+
+/// [`run_point`] under a watch.
+fn run_point_watched(
+    grid: &SimConfig,
+    bed: &pidlab_dem::Bed,
+    frequency_hz: f64,
+    amplitude_m: f64,
+    cycles: usize,
+    watch: &dyn crate::Watch,
+) -> Result<PointResult, Error> {
+    let r = drive_watched(
+        grid,
+        Start::Bed(bed),
+        frequency_hz,
+        amplitude_m,
+        cycles,
+        watch,
+    )?;
     let identification = identify_run(&r, &r.force_particles, 1)?;
     Ok(PointResult {
         identification,
@@ -542,15 +594,16 @@ pub fn run_point(
     })
 }
 
-/// V3 over the grid (runs in parallel from one settled bed; `progress` is called once per
-/// finished run). Returns the rows and the force–displacement loop of each run.
+/// V3 over the grid (runs in parallel from one settled bed; `watch` is ticked once per
+/// finished run, and stops them when it says so). Returns the rows and the force–displacement
+/// loop of each run.
 pub fn coefficients(
     base: &SimConfig,
     settle_s: f64,
     frequencies_hz: &[f64],
     amplitudes_m: &[f64],
     cycles: usize,
-    progress: &(dyn Fn() + Sync),
+    watch: &dyn crate::Watch,
 ) -> Result<(Vec<CoefficientRow>, Vec<ForceLoop>), Error> {
     if frequencies_hz.len() < 2 {
         return Err(Error::Grid);
@@ -560,8 +613,11 @@ pub fn coefficients(
     let done: Vec<PointResult> = points
         .par_iter()
         .map(|&(f, x)| {
-            let r = run_point(&grid, &bed, f, x, cycles)?;
-            progress();
+            if watch.stopped() {
+                return Err(Error::Interrupted);
+            }
+            let r = run_point_watched(&grid, &bed, f, x, cycles, watch)?;
+            watch.tick();
             Ok(r)
         })
         .collect::<Result<_, Error>>()?;

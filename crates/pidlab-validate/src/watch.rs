@@ -1,0 +1,48 @@
+//! What watches a long computation (a calibration's grid, an ensemble, a design's confirming
+//! runs): a tick per finished DEM run, and a stop asked for between steps. A closure `Fn()` is
+//! a watch that only ticks, so `&|| bar.inc()` is one; [`Stoppable`] adds a stop flag (Ctrl-C).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A long computation's observer: progress and cancellation.
+pub trait Watch: Sync {
+    /// One DEM run finished.
+    fn tick(&self);
+    /// Whether to stop: the runs under way end with `Error::Interrupted` at their next check
+    /// (every [`CHECK_EVERY_STEPS`] steps), and no new one starts.
+    fn stopped(&self) -> bool {
+        false
+    }
+}
+
+impl<F: Fn() + Sync> Watch for F {
+    fn tick(&self) {
+        self()
+    }
+}
+
+/// Steps between two looks at [`Watch::stopped`] (a few milliseconds of a 200-particle bed).
+pub const CHECK_EVERY_STEPS: u64 = 256;
+
+/// A watch that ticks `progress` and stops when `stop` turns true.
+#[derive(Clone, Copy)]
+pub struct Stoppable<'a> {
+    /// Ticked once per finished run.
+    pub progress: &'a dyn Watch,
+    /// Raised to stop (a Ctrl-C handler's).
+    pub stop: &'a AtomicBool,
+}
+
+impl Watch for Stoppable<'_> {
+    fn tick(&self) {
+        self.progress.tick()
+    }
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst) || self.progress.stopped()
+    }
+}
+
+/// The watch that does nothing.
+pub fn none() -> &'static dyn Watch {
+    &|| {}
+}
