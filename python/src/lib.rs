@@ -85,35 +85,34 @@ pub(crate) fn scene_err(py: Python<'_>, e: &pidlab::scene::SceneError) -> PyErr 
     err
 }
 
-/// Runs `f` with the GIL released while a watcher takes it every 100 ms to look for a signal
-/// (Ctrl-C): on one it raises `stop`, which `f`'s computation watches. Returns `f`'s result
-/// and the signal's error, if one came (Python raises it once `f` has ended cleanly).
+/// Runs `f` on a worker thread while this (Python's main) thread, the GIL released between
+/// looks, checks every 50 ms for a signal (Python runs signal handlers on the main thread
+/// only): on Ctrl-C it raises `stop`, which `f`'s computation watches, and waits for `f` to
+/// end. Returns `f`'s result and the signal's error, if one came.
 pub(crate) fn detached_with_signals<R: Send>(
     py: Python<'_>,
     stop: &std::sync::atomic::AtomicBool,
     f: impl FnOnce() -> R + Send,
 ) -> (R, Option<PyErr>) {
-    use std::sync::atomic::{AtomicBool, Ordering};
-    let done = AtomicBool::new(false);
+    use std::sync::atomic::Ordering;
     let mut signal = None;
-    let r = py.detach(|| {
-        std::thread::scope(|s| {
-            s.spawn(|| {
-                while !done.load(Ordering::SeqCst) {
-                    std::thread::sleep(std::time::Duration::from_millis(100));
-                    if let Err(e) = Python::attach(|py| py.check_signals()) {
-                        signal = Some(e);
-                        stop.store(true, Ordering::SeqCst);
-                        break;
-                    }
-                }
-            });
-            let r = f();
-            done.store(true, Ordering::SeqCst);
-            r
-        })
+    let r = std::thread::scope(|s| {
+        let worker = s.spawn(f);
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(50)));
+            if signal.is_none()
+                && let Err(e) = py.check_signals()
+            {
+                signal = Some(e);
+                stop.store(true, Ordering::SeqCst);
+            }
+        }
+        worker.join()
     });
-    (r, signal)
+    match r {
+        Ok(r) => (r, signal),
+        Err(panic) => std::panic::resume_unwind(panic),
+    }
 }
 
 /// Any other pidlab error, with its message.
