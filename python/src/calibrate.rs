@@ -101,6 +101,20 @@ impl PyCalibration {
     }
 }
 
+/// A Python callable as a tick per finished DEM run (its exceptions printed, not raised: a
+/// progress bar's failure does not stop the runs).
+fn ticker(progress: Option<&Py<PyAny>>) -> impl Fn() + Sync + '_ {
+    move || {
+        if let Some(cb) = progress {
+            Python::attach(|py| {
+                if let Err(e) = cb.call0(py) {
+                    e.print(py);
+                }
+            });
+        }
+    }
+}
+
 /// The error a computation watched for Ctrl-C returns: KeyboardInterrupt if the signal came
 /// (the computation's own "interrupted" is its answer to it), else its own.
 fn outcome<T, E: std::fmt::Display>(
@@ -139,15 +153,7 @@ fn calibrate(
         cycles,
         seeds,
     };
-    let tick = || {
-        if let Some(cb) = &progress {
-            Python::attach(|py| {
-                if let Err(e) = cb.call0(py) {
-                    e.print(py);
-                }
-            });
-        }
-    };
+    let tick = ticker(progress.as_ref());
     let stop = AtomicBool::new(false);
     let (r, signal) = crate::detached_with_signals(py, &stop, || {
         Calibration::of(&scene.inner)
@@ -191,15 +197,7 @@ impl PyDesign {
         seeds: u64,
         progress: Option<Py<PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let tick = || {
-            if let Some(cb) = &progress {
-                Python::attach(|py| {
-                    if let Err(e) = cb.call0(py) {
-                        e.print(py);
-                    }
-                });
-            }
-        };
+        let tick = ticker(progress.as_ref());
         let stop = AtomicBool::new(false);
         let (r, signal) = crate::detached_with_signals(py, &stop, || {
             self.inner
