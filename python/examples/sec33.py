@@ -19,7 +19,8 @@ fig, ax = plt.subplots(figsize=(9, 4))
 ax.plot(t, u, lw=0.5, label=f"coupled DEM: u_rms = {s['u_rms_m'] * 1e3:.3f} mm")
 for sig, style, what in ((model["sigma_u_m"], "--", "calibrated model"),
                          (model["sigma_u_uncontrolled_m"], ":", "uncontrolled")):
-    ax.axhline(sig * 1e3, ls=style, c="k", label=f"{what}: σ_u = {sig * 1e3:.3f} mm")
+    for y, label in ((sig, f"{what}: ±σ_u = {sig * 1e3:.3f} mm"), (-sig, None)):
+        ax.axhline(y * 1e3, ls=style, c="k", lw=0.8, label=label)
 ax.set(xlabel="t (s)", ylabel="u (mm)", title=f"{scene.name}: γ_U = {model['gamma_u']:.3f}")
 ax.legend(loc="lower right"); fig.savefig("sec33.png", dpi=120, bbox_inches="tight")
 print(f"DEM u_rms {s['u_rms_m']:.4e} m, model σ_u {model['sigma_u_m']:.4e} m -> sec33.png")
