@@ -324,6 +324,169 @@ pub struct Coefficients {
     pub rigid_lock_inertance_kg: f64,
 }
 
+/// One row of the coefficients' table (`pidlab model coefficients`): the quantity, its value,
+/// unit and where it comes from (the paper's equation, or docs/model.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Row {
+    /// What it is, with its symbol.
+    pub quantity: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// Its unit.
+    pub unit: &'static str,
+    /// The equation (or the decision) it comes from.
+    pub source: &'static str,
+}
+
+impl Coefficients {
+    /// Every coefficient with its symbol, unit and equation, in the order the paper derives
+    /// them; `particle_mass_kg` is the input's m_i.
+    pub fn rows(&self, particle_mass_kg: f64) -> Vec<Row> {
+        let rows: Vec<(&'static str, f64, &'static str, &'static str)> = vec![
+            (
+                "flywheel inertia J_s",
+                self.flywheel_inertia_kg_m2,
+                "kg m^2",
+                "Eq. 3",
+            ),
+            ("inertance m_in", self.inertance_kg, "kg", "Eq. 7"),
+            (
+                "inertance ratio mu1 = m_in/m0",
+                self.inertance_ratio_mu1,
+                "-",
+                "Eq. 8",
+            ),
+            (
+                "particle mass m_i (one)",
+                particle_mass_kg,
+                "kg",
+                "rho 4/3 pi r^3",
+            ),
+            (
+                "friction inertance m_i0 (all N)",
+                self.particle_inertance_kg,
+                "kg",
+                "Eq. 7",
+            ),
+            ("mu2 = m_i0/m0", self.mu2, "-", "Eq. 8"),
+            ("friction force m_i0 g", self.friction_force_n, "N", "Eq. 7"),
+            (
+                "effective modulus E*",
+                self.effective_modulus_pa,
+                "Pa",
+                "Eq. 17",
+            ),
+            (
+                "Hertz coefficient k_H",
+                self.hertz_coefficient_n_per_m1_5,
+                "N/m^1.5",
+                "Eq. 17 (not N/m)",
+            ),
+            (
+                "linear contact stiffness k_n",
+                self.contact_stiffness_n_per_m,
+                "N/m",
+                "1.5 k_H sqrt(d0)",
+            ),
+            (
+                "contact damping c_n",
+                self.contact_damping_n_s_per_m,
+                "N s/m",
+                "Eq. 16",
+            ),
+            (
+                "particle frequency w_i",
+                self.particle_frequency_rad_per_s,
+                "rad/s",
+                "Eq. 20",
+            ),
+            ("transmissibility |T|", self.transmissibility, "-", "Eq. 21"),
+            ("kappa = (2 pi r/P)|T|", self.kappa, "-", "Eq. 21"),
+            ("lambda, paper (Eq. 27)", self.lambda_paper, "-", "Eq. 27"),
+            (
+                "lambda, paper A5 stage 1",
+                self.lambda_paper_a5_stage1,
+                "-",
+                "A5",
+            ),
+            (
+                "lambda, paper A7-A11 stages 2-4",
+                self.lambda_paper_a5_stages234,
+                "-",
+                "A7-A11",
+            ),
+            (
+                "lambda, paper sqrt(Q_A5) at f0",
+                self.lambda_paper_sqrt_q_a5,
+                "-",
+                "A4/A5",
+            ),
+            (
+                "lambda, paper sqrt(Q_25) at f0",
+                self.lambda_paper_sqrt_q_eq25,
+                "-",
+                "Eq. 25",
+            ),
+            (
+                "lambda, consistent (1 + |T|)",
+                self.lambda_consistent,
+                "-",
+                "model.md D6",
+            ),
+            (
+                "c_d = lambda_paper c_n",
+                self.damping_n_s_per_m,
+                "N s/m",
+                "Eq. 25",
+            ),
+            (
+                "k_d = lambda_paper k_n",
+                self.stiffness_n_per_m,
+                "N/m",
+                "Eq. 25",
+            ),
+            (
+                "c_d, consistent",
+                self.damping_consistent_n_s_per_m,
+                "N s/m",
+                "model.md D6",
+            ),
+            (
+                "k_d, consistent",
+                self.stiffness_consistent_n_per_m,
+                "N/m",
+                "model.md D6",
+            ),
+            (
+                "linear particles: added inertance",
+                self.linear_particle_added_inertance_kg,
+                "kg",
+                "exact impedance",
+            ),
+            (
+                "linear particles: damping",
+                self.linear_particle_damping_n_s_per_m,
+                "N s/m",
+                "exact impedance",
+            ),
+            (
+                "rigid-lock inertance N m_i R_i^2 (2pi/P)^2",
+                self.rigid_lock_inertance_kg,
+                "kg",
+                "particles locked",
+            ),
+        ];
+        rows.into_iter()
+            .map(|(quantity, value, unit, source)| Row {
+                quantity,
+                value,
+                unit,
+                source,
+            })
+            .collect()
+    }
+}
+
 /// Computes every coefficient (see [`Coefficients`]) for one device.
 pub fn coefficients(d: &DeviceInput) -> Result<Coefficients> {
     d.validate()?;
