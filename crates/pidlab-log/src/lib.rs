@@ -10,10 +10,10 @@
 
 #[cfg(feature = "check")]
 pub mod check;
-#[cfg(feature = "check")]
-pub mod read;
 #[cfg_attr(not(feature = "live"), allow(dead_code))]
 mod front;
+#[cfg(feature = "check")]
+pub mod read;
 
 pub use front::SERVED_SUBPROTOCOLS;
 

@@ -112,7 +112,9 @@ pub fn read(path: &Path) -> Result<Contents, ReadError> {
             for (k, x) in v {
                 // Every field of these channels is a number (their schemas say so); null is
                 // how JSON carries a non-finite one.
-                cols.entry(k).or_default().push(x.as_f64().unwrap_or(f64::NAN));
+                cols.entry(k)
+                    .or_default()
+                    .push(x.as_f64().unwrap_or(f64::NAN));
             }
         }
     }
