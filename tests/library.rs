@@ -121,6 +121,26 @@ fn calibrate_design_and_confirm_from_rust_as_the_cli_does() {
         carried.file().damper.flywheel_mass_kg,
         d.chosen.hardware.flywheel_mass_kg
     );
+    // With its stop flag already raised the confirmation makes no run and returns the
+    // interruption (the unraised one below confirms, so the refusal is the flag's doing).
+    let raised = std::sync::atomic::AtomicBool::new(true);
+    let ticks = std::sync::atomic::AtomicUsize::new(0);
+    let tick = || {
+        ticks.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    };
+    let r = d
+        .confirm(&scene)
+        .seeds(2)
+        .on_progress(&tick)
+        .stop_flag(&raised)
+        .run();
+    assert!(
+        matches!(
+            r,
+            Err(Error::Runs(pidlab::validate::runs::Error::Interrupted))
+        ),
+        "{r:?}"
+    );
     match d.confirm(&scene).seeds(1).run().unwrap() {
         Confirmation::Confirmed(c) => {
             assert_eq!(c.seeds.len(), 1);
@@ -129,4 +149,43 @@ fn calibrate_design_and_confirm_from_rust_as_the_cli_does() {
         Confirmation::BeyondTheDem { reason } => assert!(reason.contains("seed"), "{reason}"),
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A coupled DEM run (what `compare` and a design's confirmation make) stops between steps when
+/// its watch says so: asked at the third look (step 2 × CHECK_EVERY_STEPS), it ends with the
+/// interruption; never asked, the same run goes to the end of its record, which is longer.
+#[test]
+fn a_coupled_run_stops_when_its_watch_says_so() {
+    use pidlab::validate::coupled::{Identified, compare_watched};
+    use pidlab::validate::{Watch, runs, watch::CHECK_EVERY_STEPS};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    struct StopAtThirdLook(AtomicUsize);
+    impl Watch for StopAtThirdLook {
+        fn tick(&self) {}
+        fn stopped(&self) -> bool {
+            self.0.fetch_add(1, Ordering::SeqCst) >= 2
+        }
+    }
+    let scene = Scene::load_with(
+        root("scenes/quickstart.toml"),
+        &[
+            "particles.count=20".to_string(),
+            "particles.settle_s=0.02".into(),
+            "duration_s=0.2".into(),
+        ],
+    )
+    .unwrap();
+    let w = StopAtThirdLook(AtomicUsize::new(0));
+    let r = compare_watched(scene.loaded(), scene.valid(), Identified::No, &w);
+    assert!(matches!(r, Err(runs::Error::Interrupted)), "{:?}", r.err());
+    assert_eq!(w.0.load(Ordering::SeqCst), 3);
+    let (row, _) = compare_watched(
+        scene.loaded(),
+        scene.valid(),
+        Identified::No,
+        pidlab::validate::watch::none(),
+    )
+    .unwrap();
+    let steps = (row.duration_s / row.dt_s).round() as u64;
+    assert!(steps > 2 * CHECK_EVERY_STEPS, "{steps} steps");
 }

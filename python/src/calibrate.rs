@@ -204,10 +204,9 @@ impl PyDesign {
                 .confirm(&scene.inner)
                 .seeds(seeds)
                 .on_progress(&tick)
+                .stop_flag(&stop)
                 .run()
         });
-        // The confirming runs are coupled DEM runs, which cannot yet be stopped midway: a
-        // Ctrl-C is raised when they end.
         let c: Confirmation = outcome(py, r, signal, "the confirmation")?;
         to_py(py, &c)
     }

@@ -425,9 +425,10 @@ fn run_one(
     cal: &Calibration,
     case: &Case,
     seed: u64,
+    watch: &dyn pidlab_validate::Watch,
 ) -> Result<SeedRun, Error> {
     let (variant, valid) = variant(loaded, case, seed)?;
-    let (row, series) = coupled::compare(&variant, &valid, Identified::No)?;
+    let (row, series) = coupled::compare_watched(&variant, &valid, Identified::No, watch)?;
     let pid = pid_of(cal)?;
     let (dt, ag) = (series.dt_s, &series.ag_m_per_s2);
     let h = calibrated_history(&pid, cal, stroke_kind(case), dt, ag)?;
@@ -483,18 +484,19 @@ fn run_one(
 
 /// Every case × seed the pre-flight cleared (in parallel; [`preflight`] first: under
 /// `GridPolicy::Refuse` a prediction above the calibrated amplitudes stops the check before any
-/// DEM run), each case's row. `progress` is called per finished run.
+/// DEM run), each case's row. `watch` is ticked per finished run; when it says stop, the runs
+/// under way end at their next check and the check returns the interruption.
 pub fn check(
     loaded: &LoadedScene,
     cal: &Calibration,
     cleared: Cleared<'_>,
-    progress: &(dyn Fn() + Sync),
+    watch: &dyn pidlab_validate::Watch,
 ) -> Result<Vec<CheckRow>, Error> {
     let outcomes: Vec<Outcome> = (0..cleared.runs())
         .into_par_iter()
         .map(|i| {
-            let r = run_job(loaded, cal, &cleared, i);
-            progress();
+            let r = run_job(loaded, cal, &cleared, i, watch);
+            watch.tick();
             r
         })
         .collect::<Result<_, Error>>()?;
@@ -503,15 +505,17 @@ pub fn check(
 
 /// Runs job `i` of a cleared check (`0..cleared.runs()`): the coupled DEM on its case and seed
 /// and the models on the record that ran. A DEM that stops is an [`Outcome::Stopped`]; a
-/// calibration or model failure is an error of the whole check.
+/// calibration or model failure, or a stop asked for by `watch` (never ticked here), is an
+/// error of the whole check.
 pub fn run_job(
     loaded: &LoadedScene,
     cal: &Calibration,
     cleared: &Cleared<'_>,
     i: usize,
+    watch: &dyn pidlab_validate::Watch,
 ) -> Result<Outcome, Error> {
     let (case, seed) = cleared.job(i);
-    match run_one(loaded, cal, case, seed) {
+    match run_one(loaded, cal, case, seed, watch) {
         Ok(r) => Ok(Outcome::Ran(Box::new(r))),
         Err(Error::Runs(
             e @ (pidlab_validate::runs::Error::Coupled { .. }

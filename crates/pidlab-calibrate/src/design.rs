@@ -179,6 +179,7 @@ impl Design {
             scene,
             seeds: 3,
             progress: None,
+            stop: None,
         }
     }
 
@@ -255,7 +256,8 @@ pub struct DesignConfirm<'a> {
     design: &'a Design,
     scene: &'a pidlab_scene::Scene,
     seeds: u64,
-    progress: Option<&'a (dyn Fn() + Sync)>,
+    progress: Option<&'a dyn pidlab_validate::Watch>,
+    stop: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
 impl<'a> DesignConfirm<'a> {
@@ -266,9 +268,16 @@ impl<'a> DesignConfirm<'a> {
         self
     }
 
-    /// Called once per finished DEM run.
-    pub fn on_progress(mut self, f: &'a (dyn Fn() + Sync)) -> Self {
+    /// Ticked once per finished DEM run (a progress bar's: `&|| bar.inc()`).
+    pub fn on_progress(mut self, f: &'a dyn pidlab_validate::Watch) -> Self {
         self.progress = Some(f);
+        self
+    }
+
+    /// Stops the confirmation when `flag` turns true (Ctrl-C): the coupled runs under way end
+    /// at their next check, none starts, and [`DesignConfirm::run`] returns the interruption.
+    pub fn stop_flag(mut self, flag: &'a std::sync::atomic::AtomicBool) -> Self {
+        self.stop = Some(flag);
         self
     }
 
@@ -277,14 +286,12 @@ impl<'a> DesignConfirm<'a> {
         let d = self.design;
         let variant = d.scene_of(self.scene)?;
         let seeds = pidlab_scene::ensemble_seeds(self.scene.file().seed, self.seeds);
-        let none = || {};
-        confirm(
-            variant.loaded(),
-            &d.species,
-            &d.chosen,
-            &seeds,
-            self.progress.unwrap_or(&none),
-        )
+        let never = std::sync::atomic::AtomicBool::new(false);
+        let watch = pidlab_validate::Stoppable {
+            progress: self.progress.unwrap_or(pidlab_validate::watch::none()),
+            stop: self.stop.unwrap_or(&never),
+        };
+        confirm(variant.loaded(), &d.species, &d.chosen, &seeds, &watch)
     }
 }
 
@@ -632,7 +639,7 @@ pub fn confirm(
     species: &[Calibration],
     chosen: &Candidate,
     seeds: &[u64],
-    progress: &(dyn Fn() + Sync),
+    watch: &dyn pidlab_validate::Watch,
 ) -> Result<Confirmation, Error> {
     use rayon::prelude::*;
     if seeds.is_empty() {
@@ -651,12 +658,13 @@ pub fn confirm(
                 )?
                 .into_parts();
                 let t = std::time::Instant::now();
-                let r = pidlab_validate::coupled::compare(
+                let r = pidlab_validate::coupled::compare_watched(
                     &variant,
                     &valid,
                     pidlab_validate::coupled::Identified::No,
+                    watch,
                 );
-                progress();
+                watch.tick();
                 let (row, series) = match r {
                     Ok(r) => r,
                     Err(

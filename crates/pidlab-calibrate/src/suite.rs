@@ -501,7 +501,7 @@ pub fn confirm_suite(
     species: &[Calibration],
     chosen: &SuiteCandidate,
     records: &[SuiteRecord],
-    progress: &(dyn Fn() + Sync),
+    watch: &dyn pidlab_validate::Watch,
 ) -> Result<Vec<ConfirmedRecord>, Error> {
     let hw_scene = &design.scene;
     let hw = HardwareSpace::of(hw_scene, species)?;
@@ -522,12 +522,13 @@ pub fn confirm_suite(
                 &Default::default(),
             )?
             .into_parts();
-            let out = pidlab_validate::coupled::compare(
+            let out = pidlab_validate::coupled::compare_watched(
                 &variant,
                 &valid,
                 pidlab_validate::coupled::Identified::No,
+                watch,
             );
-            progress();
+            watch.tick();
             let (row, series) = match out {
                 Ok(x) => x,
                 Err(

@@ -244,7 +244,7 @@ pub fn calibration_check(
     cleared: pidlab_calibrate::check::Cleared<'_>,
     selection: &Selection,
     jobs: usize,
-    progress: &(dyn Fn() + Sync),
+    watch: &dyn pidlab_validate::Watch,
 ) -> Result<CalibrationCheck> {
     use pidlab_calibrate::check;
     let task = |e: pidlab_calibrate::Error| Error::Task(format!("{}: {e}", loaded.file));
@@ -256,8 +256,8 @@ pub fn calibration_check(
                 .map_err(task)
         })
         .collect::<Result<_>>()?;
-    let done = stored(dir, &ids, selection, jobs, progress, |i| {
-        check::run_job(loaded, cal, &cleared, i).map_err(task)
+    let done = stored(dir, &ids, selection, jobs, &|| watch.tick(), |i| {
+        check::run_job(loaded, cal, &cleared, i, watch).map_err(task)
     })?;
     Ok(match done {
         Stored::Complete(outcomes) => {

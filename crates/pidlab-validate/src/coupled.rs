@@ -242,6 +242,17 @@ pub fn compare(
     valid: &ValidScene,
     identify: Identified,
 ) -> Result<(CoupledRow, CoupledSeries), Error> {
+    compare_watched(loaded, valid, identify, crate::watch::none())
+}
+
+/// [`compare`], its DEM runs stopping with [`Error::Interrupted`] when `watch` says so (not
+/// ticked: the caller ticks per finished comparison).
+pub fn compare_watched(
+    loaded: &LoadedScene,
+    valid: &ValidScene,
+    identify: Identified,
+    watch: &dyn crate::Watch,
+) -> Result<(CoupledRow, CoupledSeries), Error> {
     let scene = &loaded.scene;
     let (Some(st), Some(ks), Some(exc)) = (
         &scene.structure,
@@ -250,7 +261,7 @@ pub fn compare(
     ) else {
         return Err(Error::NotCoupled);
     };
-    let dem = runs::coupled(&valid.sim, valid.settle_s, valid.duration_s)?;
+    let dem = runs::coupled_watched(&valid.sim, valid.settle_s, valid.duration_s, watch)?;
     let structure = Structure {
         mass_kg: st.mass_kg,
         stiffness_n_per_m: st.stiffness_n_per_m,
@@ -306,7 +317,7 @@ pub fn compare(
                 &[0.8 * f_s, 1.2 * f_s],
                 &[x],
                 4,
-                &|| {},
+                &crate::watch::StopOnly(watch),
             )?;
             let c_mean = 0.5 * (rows[0].c_eq_n_s_per_m + rows[1].c_eq_n_s_per_m);
             Some((rows[0].m_eq_kg, c_mean, rows[0].k_eq_n_per_m))

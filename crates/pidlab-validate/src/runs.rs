@@ -752,6 +752,18 @@ impl CoupledRun {
 /// Runs the coupled configuration `base` (drive must be coupled) for `duration_s` after
 /// `settle_s`.
 pub fn coupled(base: &SimConfig, settle_s: f64, duration_s: f64) -> Result<CoupledRun, Error> {
+    coupled_watched(base, settle_s, duration_s, crate::watch::none())
+}
+
+/// [`coupled`], stopping with [`Error::Interrupted`] when `watch` says so (it is looked at
+/// every [`crate::watch::CHECK_EVERY_STEPS`] steps of the record; not ticked: the caller ticks
+/// per finished run).
+pub fn coupled_watched(
+    base: &SimConfig,
+    settle_s: f64,
+    duration_s: f64,
+    watch: &dyn crate::Watch,
+) -> Result<CoupledRun, Error> {
     let Drive::Coupled { count, .. } = base.drive else {
         return Err(Error::NotCoupled);
     };
@@ -770,7 +782,10 @@ pub fn coupled(base: &SimConfig, settle_s: f64, duration_s: f64) -> Result<Coupl
         energy: EnergyTerms::default(),
     };
     let mut end = start;
-    for _ in 0..steps {
+    for k in 0..steps as u64 {
+        if k % crate::watch::CHECK_EVERY_STEPS == 0 && watch.stopped() {
+            return Err(Error::Interrupted);
+        }
         sim.step().map_err(err)?;
         let s = sim.sample();
         r.u_m.push(s.u_m);

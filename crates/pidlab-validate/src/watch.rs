@@ -42,6 +42,17 @@ impl Watch for Stoppable<'_> {
     }
 }
 
+/// `0`'s stop without its ticks: for the runs inside one unit of a caller's progress.
+#[derive(Clone, Copy)]
+pub struct StopOnly<'a>(pub &'a dyn Watch);
+
+impl Watch for StopOnly<'_> {
+    fn tick(&self) {}
+    fn stopped(&self) -> bool {
+        self.0.stopped()
+    }
+}
+
 /// The watch that does nothing.
 pub fn none() -> &'static dyn Watch {
     &|| {}
