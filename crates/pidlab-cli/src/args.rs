@@ -176,27 +176,23 @@ pub fn flag_error(e: impl Into<pidlab_calibrate::Error>) -> anyhow::Error {
 pub fn same_device(
     cal: &pidlab_calibrate::Calibration,
     cal_path: &std::path::Path,
-    loaded: &pidlab_scene::LoadedScene,
-    valid: &pidlab_scene::ValidScene,
+    scene: &pidlab_scene::Scene,
     aspects: pidlab_calibrate::compatible::Aspects,
     allow: bool,
 ) -> anyhow::Result<()> {
-    let diffs = pidlab_calibrate::compatible::differences(cal, loaded, valid, aspects);
-    if diffs.is_empty() {
-        return Ok(());
-    }
-    let text = format!(
-        "the calibration {} (made on {}) does not describe {}: {}",
-        cal_path.display(),
-        cal.meta.scene_file,
-        loaded.file,
-        pidlab_calibrate::compatible::describe(&diffs)
-    );
-    if allow {
-        eprintln!("warning: {text} (used anyway: --allow-other-device)");
-        Ok(())
-    } else {
-        anyhow::bail!("{text}; calibrate this scene, or pass --allow-other-device to use it anyway")
+    match pidlab_calibrate::compatible::require(cal, scene, aspects) {
+        Ok(()) => Ok(()),
+        Err(e) if allow => {
+            eprintln!(
+                "warning: {}: {e} (used anyway: --allow-other-device)",
+                cal_path.display()
+            );
+            Ok(())
+        }
+        Err(e) => anyhow::bail!(
+            "{}: {e}; calibrate this scene, or pass --allow-other-device to use it anyway",
+            cal_path.display()
+        ),
     }
 }
 

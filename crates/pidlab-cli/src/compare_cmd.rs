@@ -331,15 +331,14 @@ pub fn check(
 ) -> Result<()> {
     use pidlab_calibrate::check::{self, Case};
     let cal = Calibration::read(cal_path)?;
-    let (base, valid) = (checked.loaded(), checked.valid());
+    let base = checked.loaded();
     let Some(st) = &base.scene.structure else {
         anyhow::bail!("{}: needs a [structure]", scene.display());
     };
     same_device(
         &cal,
         cal_path,
-        base,
-        valid,
+        checked,
         pidlab_calibrate::compatible::Aspects::ALL,
         a.allow_other_device,
     )?;

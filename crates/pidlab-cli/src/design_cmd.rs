@@ -121,8 +121,7 @@ pub fn design(a: DesignArgs) -> Result<()> {
         same_device(
             c,
             p,
-            loaded,
-            valid,
+            &scene,
             pidlab_calibrate::compatible::Aspects::SPECIES,
             false,
         )?;

@@ -51,17 +51,17 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
     let cal = pidlab_calibrate::Calibration::read(&a.calibration)?;
     let pid = pidlab_calibrate::linearise::pid_of(&cal)
         .with_context(|| format!("--calibration {}", a.calibration.display()))?;
-    let (loaded, valid) = crate::args::load(&a.scene, &a.sets, false)?;
+    let scene = crate::args::load_scene(&a.scene, &a.sets, false)?;
     crate::args::same_device(
         &cal,
         &a.calibration,
-        &loaded,
-        &valid,
+        &scene,
         pidlab_calibrate::compatible::Aspects::ALL,
         false,
     )?;
+    let (loaded, valid) = (scene.loaded(), scene.valid());
     let records = pidlab_calibrate::records::read_records(&a.records, a.records_count)?;
-    let reference = pidlab_scene::stationary_spectrum(&loaded, &valid).and_then(|s| {
+    let reference = pidlab_scene::stationary_spectrum(loaded, valid).and_then(|s| {
         valid.record.as_ref().map(|r| Reference {
             spectrum: s,
             peak_m_per_s2: r.peak(),

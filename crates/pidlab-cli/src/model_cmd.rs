@@ -313,17 +313,17 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
     let mut used_scene = None;
     let spectrum = match (&a.scene, a.s0) {
         (Some(scene), _) => {
-            let (loaded, valid) = crate::args::load(scene, &[], false)?;
+            let checked = crate::args::load_scene(scene, &[], false)?;
             crate::args::same_device(
                 &cal,
                 path,
-                &loaded,
-                &valid,
+                &checked,
                 pidlab_calibrate::compatible::Aspects::ALL,
                 a.allow_other_device,
             )?;
+            let (loaded, valid) = (checked.loaded(), checked.valid());
             used_scene = Some((loaded.scene.name.clone(), loaded.hash()));
-            pidlab_scene::stationary_spectrum(&loaded, &valid).ok_or_else(|| {
+            pidlab_scene::stationary_spectrum(loaded, valid).ok_or_else(|| {
                 anyhow::anyhow!(
                     "--scene {}: excitation.kind is not \"white-noise\" or \"kanai-tajimi\" (a \
                      stationary analysis needs a spectrum)",
