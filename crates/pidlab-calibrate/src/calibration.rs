@@ -643,7 +643,7 @@ pub fn default_grid(
     loaded: &pidlab_scene::LoadedScene,
     valid: &pidlab_scene::ValidScene,
 ) -> (Vec<f64>, Vec<f64>) {
-    use pidlab_model::history::{Control, LinearModel, PidDevice};
+    use pidlab_model::history::{Control, LinearModel, Output, PidDevice};
     let fallback = (vec![1.0, 2.0, 3.0, 4.0], vec![0.0002, 0.0004, 0.0008]);
     let scene = &loaded.scene;
     let (Some(st), Some(ks)) = (&scene.structure, scene.damper.series_stiffness_n_per_m) else {
@@ -677,15 +677,14 @@ pub fn default_grid(
     // scene's grid reaches 2 × √2 σ_xd; a harmonic or recorded motion's reaches its peak.
     let stroke = (|| -> Option<(f64, &'static [f64])> {
         let model = LinearModel::new(&structure, &Control::Pid(dev)).ok()?;
-        let names = model.output_names();
-        let xd = names.iter().position(|n| *n == "xd")?;
+        let xd = model.index(Output::Xd).ok()?;
         if let Some(sp) = pidlab_scene::stationary_spectrum(loaded, valid) {
             let x = 2f64.sqrt() * model.stationary_rms_under(&sp).ok()?[xd];
             return Some((x, &[0.125, 0.25, 0.5, 1.0, 2.0]));
         }
         let rec = valid.record.as_ref()?;
         let h = model.simulate(rec.dt_s, &rec.values_m_per_s2).ok()?;
-        let x = h.column("xd")?;
+        let x = h.output(Output::Xd).ok()?;
         Some((
             x.iter().fold(0.0_f64, |m, v| m.max(v.abs())),
             &[0.125, 0.25, 0.5, 1.0],

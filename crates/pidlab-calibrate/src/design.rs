@@ -795,9 +795,7 @@ pub fn record_scatter(
                 &rec.values_m_per_s2,
             )?;
             let u0 = uncontrolled.simulate(rec.dt_s, &rec.values_m_per_s2)?;
-            let u0 = u0
-                .column("u")
-                .ok_or_else(|| Error::Mismatch("the linear model has no output u".into()))?;
+            let u0 = u0.u_m();
             Ok((
                 rms(&h.history.u_m) / rms(u0),
                 rec.dt_s * rec.values_m_per_s2.len() as f64,

@@ -17,7 +17,7 @@ use crate::linearise::{
     ModelHistory, Pid, Prediction, Stroke, calibrated_history, piecewise_history, stochastic,
 };
 use crate::suite::{SuiteRecord, mean_square, peak, percentile};
-use pidlab_model::history::{Control, GroundSpectrum, LinearModel};
+use pidlab_model::history::{Control, GroundSpectrum, LinearModel, Output};
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -220,12 +220,7 @@ fn stationary(
         ..s.coefficients
     };
     let m = LinearModel::new(&pid.structure, &Control::Pid(pid.device(&c0)))?;
-    let i = m
-        .output_names()
-        .iter()
-        .position(|n| *n == "u")
-        .ok_or_else(|| Error::Mismatch("the linear model has no output u".into()))?;
-    let sigma0 = m.stationary_rms_under(spectrum)?[i];
+    let sigma0 = m.stationary_rms_under(spectrum)?[m.index(Output::U)?];
     Ok((
         s.gamma_u,
         sigma0 / s.sigma_u_uncontrolled_m,
@@ -492,7 +487,7 @@ mod tests {
                         .unwrap()
                         .simulate(rec.dt_s, &rec.values_m_per_s2)
                         .unwrap();
-                let v = h.column("v").unwrap();
+                let v = h.output(Output::V).unwrap();
                 -p.structure.mass_kg
                     * rec
                         .values_m_per_s2

@@ -19,7 +19,7 @@
 
 use crate::calibration::{Coefficients, Error, GridPolicy, Particles, rayleigh_top_m};
 use nalgebra::Complex;
-use pidlab_model::history::{Control, GroundSpectrum, LinearModel, PidDevice, Structure};
+use pidlab_model::history::{Control, GroundSpectrum, LinearModel, Output, PidDevice, Structure};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -297,16 +297,9 @@ pub fn stochastic(
 ) -> Result<StochasticSolution, Error> {
     let rms = |c: &Coefficients| -> Result<(f64, f64, f64), Error> {
         let m = LinearModel::new(&pid.structure, &Control::Pid(pid.device(c)))?;
-        let names = m.output_names();
         let r = m.stationary_rms_under(spectrum)?;
-        let col = |n: &str| {
-            names
-                .iter()
-                .position(|x| *x == n)
-                .map(|i| r[i])
-                .ok_or_else(|| Error::Mismatch(format!("linear model has no output {n}")))
-        };
-        Ok((col("u")?, col("xd")?, col("vd")?))
+        let col = |o: Output| m.index(o).map(|i| r[i]);
+        Ok((col(Output::U)?, col(Output::Xd)?, col(Output::Vd)?))
     };
     let bare = Coefficients::none();
     // Start from the inertance-only device with a small damping (a bare inerter on an undamped
@@ -876,17 +869,13 @@ pub fn model_history(
     ag: &[f64],
 ) -> Result<ModelHistory, Error> {
     let h = LinearModel::new(&pid.structure, &Control::Pid(pid.device(c)))?.simulate(dt_s, ag)?;
-    let col = |n: &str| -> Result<Vec<f64>, Error> {
-        h.column(n)
-            .map(<[f64]>::to_vec)
-            .ok_or_else(|| Error::Mismatch(format!("linear model has no output {n}")))
-    };
+    let col = |o: Output| h.output(o).map(<[f64]>::to_vec);
     Ok(ModelHistory {
-        u_m: col("u")?,
-        v_m_per_s: col("v")?,
-        xd_m: col("xd")?,
-        vd_m_per_s: col("vd")?,
-        force_n: col("force_total")?,
+        u_m: col(Output::U)?,
+        v_m_per_s: col(Output::V)?,
+        xd_m: col(Output::Xd)?,
+        vd_m_per_s: col(Output::Vd)?,
+        force_n: col(Output::ForceTotal)?,
     })
 }
 
@@ -992,15 +981,13 @@ pub fn piecewise_history(
         let m = LinearModel::new(&pid.structure, &Control::Pid(pid.device(c)))?;
         let (h, xe) = m.simulate_from(dt_s, &ag[a..=end], &x)?;
         let take = b - a;
-        let col = |name: &str| -> Result<&[f64], Error> {
-            h.column(name)
-                .ok_or_else(|| Error::Mismatch(format!("linear model has no output {name}")))
-        };
-        out.u_m.extend_from_slice(&col("u")?[..take]);
-        out.v_m_per_s.extend_from_slice(&col("v")?[..take]);
-        out.xd_m.extend_from_slice(&col("xd")?[..take]);
-        out.vd_m_per_s.extend_from_slice(&col("vd")?[..take]);
-        out.force_n.extend_from_slice(&col("force_total")?[..take]);
+        out.u_m.extend_from_slice(&h.output(Output::U)?[..take]);
+        out.v_m_per_s
+            .extend_from_slice(&h.output(Output::V)?[..take]);
+        out.xd_m.extend_from_slice(&h.output(Output::Xd)?[..take]);
+        out.vd_m_per_s
+            .extend_from_slice(&h.output(Output::Vd)?[..take]);
+        out.force_n.extend_from_slice(&h.output(Output::ForceTotal)?[..take]);
         x = xe;
     }
     Ok(out)

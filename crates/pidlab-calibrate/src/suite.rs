@@ -258,9 +258,7 @@ pub(crate) fn uncontrolled(
         .iter()
         .map(|r| {
             let h = m.simulate(r.record.dt_s, &r.record.values_m_per_s2)?;
-            h.column("u")
-                .map(<[f64]>::to_vec)
-                .ok_or_else(|| Error::Mismatch("the linear model has no output u".into()))
+            Ok(h.u_m().to_vec())
         })
         .collect()
 }

@@ -38,6 +38,12 @@ pub enum Error {
         /// What was reachable instead.
         detail: String,
     },
+    /// An output asked of a linear model whose control has none (x_d of a TMD).
+    #[error("the linear model has no output {output}")]
+    NoOutput {
+        /// The output's name.
+        output: &'static str,
+    },
     /// A numerical method failed (singular system, no convergence).
     #[error("numerical failure in {0}")]
     Numerical(String),

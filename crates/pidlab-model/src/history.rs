@@ -186,12 +186,56 @@ pub enum Control {
     Tmd(TmdDevice),
 }
 
+/// One output of a [`LinearModel`]: a column of its [`TimeHistory`] and an entry of its
+/// stationary RMS. Which a model has depends on its [`Control`] ([`LinearModel::new`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Output {
+    /// The structure's displacement relative to the ground, u. m.
+    U,
+    /// Its velocity u̇. m/s.
+    V,
+    /// Its absolute acceleration ü + a_g. m/s².
+    AAbs,
+    /// The structure's own damping force c u̇ (no control). N.
+    ForceDamping,
+    /// The screw's stroke x_d (PID). m.
+    Xd,
+    /// Its velocity ẋ_d (PID). m/s.
+    Vd,
+    /// One PID's force through its series spring, k_s (u − x_d). N.
+    ForceIs,
+    /// All the PIDs' force, n k_s (u − x_d). N.
+    ForceTotal,
+    /// The TMD mass's displacement relative to the ground, z. m.
+    Z,
+    /// The TMD's link force. N.
+    ForceTmd,
+}
+
+impl Output {
+    /// The output's column name (`u`, `xd`, `force_total`, …), as CSV headers carry it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Output::U => "u",
+            Output::V => "v",
+            Output::AAbs => "a_abs",
+            Output::ForceDamping => "force_damping",
+            Output::Xd => "xd",
+            Output::Vd => "vd",
+            Output::ForceIs => "force_is",
+            Output::ForceTotal => "force_total",
+            Output::Z => "z",
+            Output::ForceTmd => "force_tmd",
+        }
+    }
+}
+
 /// A continuous linear model ẋ = A x + B a_g, y = C x + D a_g with named outputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearModel {
     a: DMatrix<f64>,
     b: DVector<f64>,
-    outputs: Vec<(&'static str, DVector<f64>, f64)>,
+    outputs: Vec<(Output, DVector<f64>, f64)>,
 }
 
 impl LinearModel {
@@ -215,10 +259,18 @@ impl LinearModel {
                 let b = DVector::from_row_slice(&[0.0, -1.0]);
                 Ok(Self {
                     outputs: vec![
-                        ("u", unit(2, 0), 0.0),
-                        ("v", unit(2, 1), 0.0),
-                        ("a_abs", DVector::from_row_slice(&[-k / m, -c / m]), 0.0),
-                        ("force_damping", DVector::from_row_slice(&[0.0, c]), 0.0),
+                        (Output::U, unit(2, 0), 0.0),
+                        (Output::V, unit(2, 1), 0.0),
+                        (
+                            Output::AAbs,
+                            DVector::from_row_slice(&[-k / m, -c / m]),
+                            0.0,
+                        ),
+                        (
+                            Output::ForceDamping,
+                            DVector::from_row_slice(&[0.0, c]),
+                            0.0,
+                        ),
                     ],
                     a,
                     b,
@@ -243,22 +295,22 @@ impl LinearModel {
                 let b = DVector::from_row_slice(&[0.0, -1.0, 0.0, 0.0]);
                 Ok(Self {
                     outputs: vec![
-                        ("u", unit(4, 0), 0.0),
-                        ("v", unit(4, 1), 0.0),
+                        (Output::U, unit(4, 0), 0.0),
+                        (Output::V, unit(4, 1), 0.0),
                         (
-                            "a_abs",
+                            Output::AAbs,
                             DVector::from_row_slice(&[-(k + n * ks) / m, -c / m, n * ks / m, 0.0]),
                             0.0,
                         ),
-                        ("xd", unit(4, 2), 0.0),
-                        ("vd", unit(4, 3), 0.0),
+                        (Output::Xd, unit(4, 2), 0.0),
+                        (Output::Vd, unit(4, 3), 0.0),
                         (
-                            "force_is",
+                            Output::ForceIs,
                             DVector::from_row_slice(&[ks, 0.0, -ks, 0.0]),
                             0.0,
                         ),
                         (
-                            "force_total",
+                            Output::ForceTotal,
                             DVector::from_row_slice(&[n * ks, 0.0, -n * ks, 0.0]),
                             0.0,
                         ),
@@ -282,10 +334,10 @@ impl LinearModel {
                 let b = DVector::from_row_slice(&[0.0, -1.0, 0.0, 0.0]);
                 Ok(Self {
                     outputs: vec![
-                        ("u", unit(4, 0), 0.0),
-                        ("v", unit(4, 1), 0.0),
+                        (Output::U, unit(4, 0), 0.0),
+                        (Output::V, unit(4, 1), 0.0),
                         (
-                            "a_abs",
+                            Output::AAbs,
                             DVector::from_row_slice(&[
                                 -(k + kt) / m,
                                 -(c + ct) / m,
@@ -294,9 +346,9 @@ impl LinearModel {
                             ]),
                             0.0,
                         ),
-                        ("z", unit(4, 2), 0.0),
+                        (Output::Z, unit(4, 2), 0.0),
                         (
-                            "force_tmd",
+                            Output::ForceTmd,
                             DVector::from_row_slice(&[-kt, -ct, kt, ct]),
                             0.0,
                         ),
@@ -310,7 +362,22 @@ impl LinearModel {
 
     /// Names of the outputs, in column order of [`TimeHistory`].
     pub fn output_names(&self) -> Vec<&'static str> {
+        self.outputs.iter().map(|o| o.0.name()).collect()
+    }
+
+    /// The outputs, in column order of [`TimeHistory`] and of the stationary RMS.
+    pub fn outputs(&self) -> Vec<Output> {
         self.outputs.iter().map(|o| o.0).collect()
+    }
+
+    /// Where `output` is among the outputs ([`Error::NoOutput`] if this control has none).
+    pub fn index(&self, output: Output) -> Result<usize> {
+        self.outputs
+            .iter()
+            .position(|o| o.0 == output)
+            .ok_or(Error::NoOutput {
+                output: output.name(),
+            })
     }
 
     /// Number of states.
@@ -452,6 +519,7 @@ impl LinearModel {
             TimeHistory {
                 dt_s,
                 names: self.output_names(),
+                outputs: self.outputs(),
                 columns,
             },
             x,
@@ -479,11 +547,30 @@ pub struct TimeHistory {
     pub dt_s: f64,
     /// Output names, one per column.
     pub names: Vec<&'static str>,
+    /// The outputs, one per column.
+    #[serde(skip)]
+    pub outputs: Vec<Output>,
     /// Output samples, one column per name.
     pub columns: Vec<Vec<f64>>,
 }
 
 impl TimeHistory {
+    /// Samples of `output` ([`Error::NoOutput`] if the model has none).
+    pub fn output(&self, output: Output) -> Result<&[f64]> {
+        self.outputs
+            .iter()
+            .position(|o| *o == output)
+            .map(|i| self.columns[i].as_slice())
+            .ok_or(Error::NoOutput {
+                output: output.name(),
+            })
+    }
+
+    /// Samples of u, the structure's displacement (every model's first output). m.
+    pub fn u_m(&self) -> &[f64] {
+        &self.columns[0]
+    }
+
     /// Samples of the named output.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
         self.names
@@ -535,8 +622,8 @@ mod tests {
         let x0 = DVector::zeros(4);
         let (a, x1) = m.simulate_from(0.002, &ag[..=1700], &x0).unwrap();
         let (b, _) = m.simulate_from(0.002, &ag[1700..], &x1).unwrap();
-        let u = whole.column("u").unwrap();
-        let (ua, ub) = (a.column("u").unwrap(), b.column("u").unwrap());
+        let u = whole.u_m();
+        let (ua, ub) = (a.u_m(), b.u_m());
         let scale = u.iter().fold(0.0_f64, |p, v| p.max(v.abs()));
         for k in 0..ag.len() {
             let piece = if k < 1700 { ua[k] } else { ub[k - 1700] };

@@ -5,7 +5,7 @@
 
 use crate::references::{self, References};
 use crate::runs::{self, Error};
-use pidlab_model::history::{Control, LinearModel, PidDevice, Structure};
+use pidlab_model::history::{Control, LinearModel, Output, PidDevice, Structure};
 use pidlab_scene::{Change, ExcitationKind, LoadedScene, Motion, ValidScene};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -284,12 +284,8 @@ pub fn compare_watched(
             .map_err(model_err)?
             .simulate(dem.dt_s, &dem.ag_m_per_s2)
             .map_err(model_err)?;
-        let col = |name: &str| -> Result<Vec<f64>, Error> {
-            h.column(name)
-                .map(<[f64]>::to_vec)
-                .ok_or_else(|| Error::Config(format!("linear model has no column {name}")))
-        };
-        Ok((col("u")?, col("force_total")?))
+        let force = h.output(Output::ForceTotal).map_err(model_err)?.to_vec();
+        Ok((h.u_m().to_vec(), force))
     };
     let (u_p, f_p) = linear(
         0.0,
@@ -302,9 +298,8 @@ pub fn compare_watched(
         .map_err(model_err)?
         .simulate(dem.dt_s, &dem.ag_m_per_s2)
         .map_err(model_err)?
-        .column("u")
-        .map(<[f64]>::to_vec)
-        .ok_or_else(|| Error::Config("linear model has no column u".into()))?;
+        .u_m()
+        .to_vec();
     let coefficients = match identify {
         Identified::No => None,
         Identified::Given(m, c, k) => Some((m, c, k)),

@@ -300,7 +300,7 @@ pub const COUPLED_TOLERANCE: f64 = 1e-3;
 /// tuned to 1.5 × that frequency. Ground motion at 0.9 f_s with a static response of 1 mm, for
 /// four structure periods from rest.
 pub fn inertance_coupled(base: &SimConfig) -> Result<CoupledInertance, Error> {
-    use pidlab_model::history::{Control, LinearModel, PidDevice};
+    use pidlab_model::history::{Control, LinearModel, Output, PidDevice};
     let mut cfg = base.clone();
     for s in &mut cfg.species {
         s.count = 0;
@@ -381,10 +381,6 @@ pub fn inertance_coupled(base: &SimConfig) -> Result<CoupledInertance, Error> {
         .map_err(model_err)?
         .simulate(dt, &ag)
         .map_err(model_err)?;
-    let col = |name: &str| -> Result<&[f64], Error> {
-        h.column(name)
-            .ok_or_else(|| Error::Config(format!("linear model has no column {name}")))
-    };
     let peak = |v: &[f64]| v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
     let rel = |dem: &[f64], exact: &[f64]| {
         dem.iter()
@@ -392,7 +388,7 @@ pub fn inertance_coupled(base: &SimConfig) -> Result<CoupledInertance, Error> {
             .fold(0.0_f64, |m, (p, q)| m.max((p - q).abs()))
             / peak(exact).max(f64::MIN_POSITIVE)
     };
-    let (u_x, xd_x) = (col("u")?, col("xd")?);
+    let (u_x, xd_x) = (h.u_m(), h.output(Output::Xd).map_err(model_err)?);
     let fit = identify::least_squares(&xd, &vd, &ad, &fis);
     if !fit.separable {
         return Err(Error::Config(
