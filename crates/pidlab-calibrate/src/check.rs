@@ -82,6 +82,115 @@ impl Case {
     }
 }
 
+/// What a check runs ([`CheckOptions::cases`], [`CheckOptions::seeds`]) and how it treats the
+/// calibration, every default in one place ([`CheckOptions::default`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckOptions {
+    /// Beside the scene's own motion: harmonic at the structure frequency, white noise and
+    /// Kanai–Tajimi (the scene's peak). Default off.
+    pub all_excitations: bool,
+    /// Harmonic steps over 0.7–1.3 × the structure frequency
+    /// ([`coupled::stepped_sine_alphas`]): 0 (the default) or at least 2.
+    pub stepped_sine_points: usize,
+    /// Recorded motions from this index (id, file, pga columns), the first
+    /// [`CheckOptions::records_count`], each at every [`CheckOptions::intensities_m_per_s2`].
+    /// Default none.
+    pub records: Option<std::path::PathBuf>,
+    /// How many records of the index. Default 10.
+    pub records_count: usize,
+    /// The records' peak ground accelerations. m/s². Default 0.5 and 1.0.
+    pub intensities_m_per_s2: Vec<f64>,
+    /// Seeds per excitation: the scene's and the N − 1 after it (at least 1; 2, the default,
+    /// gives an interval).
+    pub seeds: u64,
+    /// Predictions above the calibrated amplitudes: refused before any run (the default) or
+    /// taken, marked.
+    pub policy: GridPolicy,
+    /// Whether the calibration must describe the scene (the default) or is used anyway.
+    pub trust: crate::compatible::Trust,
+}
+
+impl Default for CheckOptions {
+    fn default() -> Self {
+        Self {
+            all_excitations: false,
+            stepped_sine_points: 0,
+            records: None,
+            records_count: 10,
+            intensities_m_per_s2: vec![0.5, 1.0],
+            seeds: 2,
+            policy: GridPolicy::Refuse,
+            trust: crate::compatible::Trust::SameDevice,
+        }
+    }
+}
+
+impl CheckOptions {
+    /// The excitations, in report order: the scene's own motion (a harmonic one as its α), the
+    /// other synthetic kinds and α = 1 with [`CheckOptions::all_excitations`], the stepped
+    /// sine, then every record at every intensity (each record file read here, so a bad one
+    /// stops the check before any run).
+    pub fn cases(&self, scene: &pidlab_scene::Scene) -> Result<Vec<Case>, Error> {
+        let loaded = scene.loaded();
+        let Some(st) = &loaded.scene.structure else {
+            return Err(Error::Mismatch(format!(
+                "{}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")",
+                loaded.file
+            )));
+        };
+        let f_s = st.frequency_hz();
+        let alphas = coupled::stepped_sine_alphas(self.stepped_sine_points)?;
+        let own = loaded.scene.excitation.as_ref().map(|e| e.kind);
+        let mut cases: Vec<Case> = Vec::new();
+        match own {
+            Some(ExcitationKind::Harmonic) => cases.push(Case::harmonic(
+                loaded
+                    .scene
+                    .excitation
+                    .as_ref()
+                    .and_then(|e| e.frequency_hz)
+                    .map_or(1.0, |f| f / f_s),
+                f_s,
+            )),
+            Some(k) => cases.extend(Case::synthetic(k)),
+            None => {}
+        }
+        if self.all_excitations {
+            for k in [ExcitationKind::WhiteNoise, ExcitationKind::KanaiTajimi] {
+                if own != Some(k) {
+                    cases.extend(Case::synthetic(k));
+                }
+            }
+            if !alphas.iter().any(|x| (*x - 1.0).abs() < 1e-9) {
+                cases.push(Case::harmonic(1.0, f_s));
+            }
+        }
+        for &al in &alphas {
+            cases.push(Case::harmonic(al, f_s));
+        }
+        if let Some(index) = &self.records {
+            for (id, path) in crate::records::records(index, self.records_count)? {
+                for &pga in &self.intensities_m_per_s2 {
+                    cases.push(Case::record(&id, &path, pga));
+                }
+            }
+        }
+        Ok(cases)
+    }
+
+    /// The seeds every excitation runs.
+    pub fn seeds(&self, scene: &pidlab_scene::Scene) -> Result<Vec<u64>, Error> {
+        match self.seeds {
+            0 => Err(Error::OutOfRange {
+                key: "seeds",
+                value: "0".into(),
+                allowed: ">= 1".into(),
+            }),
+            n => Ok(pidlab_scene::ensemble_seeds(scene.loaded().scene.seed, n)),
+        }
+    }
+}
+
 /// The calibrated model's particle dissipation must match the DEM's within this: 20 %. The
 /// calibration's own 95 % intervals of c_eq are 1–18 % on the Section 3.3 grid
 /// (docs/calibration.md), and the energy scales one-to-one with c_eq, so a c_eq wrong by a

@@ -8,7 +8,7 @@ use crate::output::{print_json, sig};
 use anyhow::{Context, Result};
 use clap::Args;
 use pidlab_calibrate::calibration::Calibration;
-use pidlab_scene::ExcitationKind;
+use pidlab_calibrate::check::CheckOptions;
 use pidlab_validate::coupled::{self, Identified, TransferPoint};
 use std::path::{Path, PathBuf};
 
@@ -57,14 +57,14 @@ pub struct CompareArgs {
     #[arg(long, value_name = "INDEX.csv", requires = "calibration")]
     records: Option<PathBuf>,
     /// How many records of --records.
-    #[arg(long, default_value_t = 10, requires = "records")]
+    #[arg(long, default_value_t = CheckOptions::default().records_count, requires = "records")]
     records_count: usize,
     /// Peak ground accelerations the records are scaled to, m/s².
-    #[arg(long, value_delimiter = ',', default_values_t = [0.5, 1.0], requires = "records", value_parser = finite)]
+    #[arg(long, value_delimiter = ',', default_values_t = CheckOptions::default().intensities_m_per_s2, requires = "records", value_parser = finite)]
     intensities_m_per_s2: Vec<f64>,
     /// With --calibration: seeds per excitation (the scene's seed and the N − 1 after it; at least 2 for an
     /// interval).
-    #[arg(long, default_value_t = 2, requires = "calibration")]
+    #[arg(long, default_value_t = CheckOptions::default().seeds, requires = "calibration")]
     seeds: u64,
     /// With --calibration: write comparison.md, comparison.json and a figure into DIR.
     #[arg(long, value_name = "DIR", requires = "calibration")]
@@ -80,32 +80,18 @@ pub struct CompareArgs {
     extrapolate: bool,
 }
 
-/// What `compare --calibration` was asked for.
-pub struct CheckArgs<'a> {
-    /// Harmonic at f_s, white noise and Kanai–Tajimi too.
-    pub all_excitations: bool,
-    /// Harmonic steps at these α.
-    pub alphas: &'a [f64],
-    /// The record index.
-    pub records: Option<&'a Path>,
-    /// How many records.
-    pub records_count: usize,
-    /// Their peaks. m/s².
-    pub intensities_m_per_s2: &'a [f64],
-    /// Seeds per excitation.
-    pub seeds: u64,
+/// What `compare --calibration` writes, beside what it runs ([`CheckOptions`]).
+pub struct CheckOutputs<'a> {
     /// Report directory.
     pub report: Option<&'a Path>,
     /// JSON on stdout.
     pub json: bool,
-    /// Warn instead of refusing a calibration of another device.
-    pub allow_other_device: bool,
-    /// Take predictions above the calibrated amplitudes, marked.
-    pub extrapolate: bool,
     /// Keep each (case, seed) run in this store (resumable, shardable).
     pub tasks: Option<&'a Path>,
     /// With `tasks`: this shard (`i/n`) only.
     pub shard: Option<&'a str>,
+    /// Warn instead of refusing a calibration of another device.
+    pub allow_other_device: bool,
 }
 
 pub fn compare(a: CompareArgs) -> Result<()> {
@@ -127,23 +113,31 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     let alphas = coupled::stepped_sine_alphas(a.sweep)
         .map_err(|e| anyhow::anyhow!("--sweep = {}: {e}", a.sweep))?;
     if let Some(cal) = &a.calibration {
+        let options = CheckOptions {
+            all_excitations: a.all_excitations,
+            stepped_sine_points: a.sweep,
+            records: a.records.clone(),
+            records_count: a.records_count,
+            intensities_m_per_s2: a.intensities_m_per_s2.clone(),
+            seeds: a.seeds,
+            policy: crate::args::policy(a.extrapolate),
+            trust: if a.allow_other_device {
+                pidlab_calibrate::compatible::Trust::AllowOtherDevice
+            } else {
+                pidlab_calibrate::compatible::Trust::SameDevice
+            },
+        };
         return check(
             &a.scene,
             &scene,
             cal,
-            &CheckArgs {
-                all_excitations: a.all_excitations,
-                alphas: &alphas,
-                records: a.records.as_deref(),
-                records_count: a.records_count,
-                intensities_m_per_s2: &a.intensities_m_per_s2,
-                seeds: a.seeds,
+            &options,
+            &CheckOutputs {
                 report: a.report.as_deref(),
                 json: a.json,
-                allow_other_device: a.allow_other_device,
-                extrapolate: a.extrapolate,
                 tasks: a.tasks.as_deref(),
                 shard: a.shard.as_deref(),
+                allow_other_device: a.allow_other_device,
             },
         );
     }
@@ -152,7 +146,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     if let (Some(dir), Some(shard)) = (&a.tasks, &a.shard) {
         let (selection, jobs) = crate::args::shard_and_jobs(Some(shard), 0)?;
         let r = pidlab_sweep::grid::stepped_sine(dir, base, &alphas, &selection, jobs, &|| {})
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+            .map_err(crate::args::sweep_error)?;
         let (done, total) = match r {
             pidlab_sweep::grid::SteppedSine::Complete(t) => (t.len(), t.len()),
             pidlab_sweep::grid::SteppedSine::Partial { done, total } => (done, total),
@@ -198,7 +192,7 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         Some(dir) => {
             let (selection, jobs) = crate::args::shard_and_jobs(a.shard.as_deref(), 0)?;
             match pidlab_sweep::grid::stepped_sine(dir, base, &alphas, &selection, jobs, &|| {})
-                .map_err(|e| anyhow::anyhow!("{e}"))?
+                .map_err(crate::args::sweep_error)?
             {
                 pidlab_sweep::grid::SteppedSine::Complete(t) => t,
                 pidlab_sweep::grid::SteppedSine::Partial { done, total } => {
@@ -327,14 +321,12 @@ pub fn check(
     scene: &std::path::Path,
     checked: &pidlab_scene::Scene,
     cal_path: &std::path::Path,
-    a: &CheckArgs<'_>,
+    options: &CheckOptions,
+    a: &CheckOutputs<'_>,
 ) -> Result<()> {
-    use pidlab_calibrate::check::{self, Case};
+    use pidlab_calibrate::check;
     let cal = Calibration::read(cal_path)?;
     let base = checked.loaded();
-    let Some(st) = &base.scene.structure else {
-        anyhow::bail!("{}: needs a [structure]", scene.display());
-    };
     same_device(
         &cal,
         cal_path,
@@ -342,52 +334,14 @@ pub fn check(
         pidlab_calibrate::compatible::Aspects::ALL,
         a.allow_other_device,
     )?;
-    let f_s = st.frequency_hz();
-    let own = base.scene.excitation.as_ref().map(|e| e.kind);
-    let mut cases: Vec<Case> = Vec::new();
-    match own {
-        Some(ExcitationKind::Harmonic) => cases.push(Case::harmonic(
-            base.scene
-                .excitation
-                .as_ref()
-                .and_then(|e| e.frequency_hz)
-                .map_or(1.0, |f| f / f_s),
-            f_s,
-        )),
-        Some(k) => cases.extend(Case::synthetic(k)),
-        None => {}
-    }
-    if a.all_excitations {
-        for k in [ExcitationKind::WhiteNoise, ExcitationKind::KanaiTajimi] {
-            if own != Some(k) {
-                cases.extend(Case::synthetic(k));
-            }
+    let cases = options.cases(checked).map_err(|e| match e {
+        pidlab_calibrate::Error::Runs(pidlab_validate::runs::Error::Config(m)) => {
+            anyhow::anyhow!("--sweep = {}: {m}", options.stepped_sine_points)
         }
-        if !a.alphas.iter().any(|x| (*x - 1.0).abs() < 1e-9) {
-            cases.push(Case::harmonic(1.0, f_s));
-        }
-    }
-    for &al in a.alphas {
-        cases.push(Case::harmonic(al, f_s));
-    }
-    if let Some(index) = a.records {
-        for (id, path) in pidlab_calibrate::records::records(index, a.records_count)? {
-            for &pga in a.intensities_m_per_s2 {
-                cases.push(Case::record(&id, &path, pga));
-            }
-        }
-    }
-    if a.seeds < 1 {
-        anyhow::bail!("--seeds = {} is out of range: allowed >= 1", a.seeds);
-    }
-    let seed0 = base.scene.seed;
-    let seeds = pidlab_scene::ensemble_seeds(seed0, a.seeds);
-    let policy = crate::args::policy(a.extrapolate);
-    let trust = if a.allow_other_device {
-        pidlab_calibrate::compatible::Trust::AllowOtherDevice
-    } else {
-        pidlab_calibrate::compatible::Trust::SameDevice
-    };
+        e => crate::args::flag_error(e),
+    })?;
+    let seeds = options.seeds(checked).map_err(crate::args::flag_error)?;
+    let (policy, trust) = (options.policy, options.trust);
     let cleared = check::preflight(checked, &cal, &cases, &seeds, policy, trust)
         .map_err(crate::args::above_grid_hint)?;
     if crate::output::dry_run_stops(format_args!(
@@ -414,7 +368,7 @@ pub fn check(
                 jobs,
                 &|| bar.inc(),
             )
-            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .map_err(crate::args::sweep_error)?
             {
                 pidlab_sweep::grid::CalibrationCheck::Complete(rows) => rows,
                 pidlab_sweep::grid::CalibrationCheck::Partial { done, total } => {

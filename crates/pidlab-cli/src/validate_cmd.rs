@@ -6,9 +6,8 @@ use crate::output::print_json;
 use crate::store::tasks_v3;
 use anyhow::{Context, Result};
 use clap::Args;
-use pidlab_scene::LoadedScene;
-use pidlab_validate::report::{self, Grid};
-use std::path::{Path, PathBuf};
+use pidlab_validate::{Validation, ValidationOptions};
+use std::path::PathBuf;
 
 /// Arguments of `pidlab validate`.
 #[derive(Debug, Args)]
@@ -22,15 +21,15 @@ pub struct ValidateArgs {
     #[arg(long)]
     json: bool,
     /// Drive frequencies of the V3 grid, Hz (at least two; sorted before use).
-    #[arg(long, value_delimiter = ',', default_values_t = [1.0, 2.0, 3.0, 4.0], value_parser = finite)]
+    #[arg(long, value_delimiter = ',', default_values_t = ValidationOptions::default().frequencies_hz, value_parser = finite)]
     frequencies_hz: Vec<f64>,
     /// Drive amplitudes x_d of the V3 grid, m (θ = 2π x_d/P: with P = 10 mm the defaults turn
     /// the flywheel by 0.13, 0.25 and 0.5 rad).
-    #[arg(long, value_delimiter = ',', default_values_t = [0.0002, 0.0004, 0.0008], value_parser = finite)]
+    #[arg(long, value_delimiter = ',', default_values_t = ValidationOptions::default().amplitudes_m, value_parser = finite)]
     amplitudes_m: Vec<f64>,
     /// Steady cycles identified per run, exactly (each run adds a ramp cycle and a discarded
     /// one before them); at least 2, since one cycle has no interval.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = ValidationOptions::default().cycles)]
     cycles: usize,
     /// Override a scene key (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -58,38 +57,28 @@ pub struct ValidateArgs {
     no_budget: bool,
 }
 
-/// Reads and validates a scene as `pidlab run` does (no `--force` here).
-fn load(scene: &Path, sets: &[String]) -> Result<(LoadedScene, pidlab_scene::ValidScene)> {
-    crate::args::load(scene, sets, false)
-}
-
 pub fn run(a: ValidateArgs) -> Result<()> {
-    let grid = Grid::new(a.frequencies_hz.clone(), a.amplitudes_m.clone(), a.cycles)
-        .map_err(crate::args::flag_error)?;
-    let (loaded, valid) = load(&a.scene, &a.sets)?;
+    let scene = crate::args::load_scene(&a.scene, &a.sets, false)?;
     pidlab_run::OutputPaths::new()
         .input("scene", &a.scene)
         .folder("--report", a.report.as_deref())
         .folder("--tasks", a.tasks.as_deref())
         .check()?;
-    let seeds = match a.seeds {
-        None => None,
-        Some(n) if n >= 2 => Some(pidlab_scene::ensemble_seeds(valid.sim.seed, n)),
-        Some(n) => {
-            anyhow::bail!("--seeds = {n} is out of range: allowed >= 2 (one seed has no scatter)")
-        }
-    };
-    let budget_runs = if a.no_budget {
-        0
-    } else {
-        report::budget_runs(&valid.sim, &grid)
-    };
-    let ensemble_runs = seeds.as_ref().map_or(0, |s| s.len() * grid.len());
+    let validation = Validation::of(&scene).options(ValidationOptions {
+        frequencies_hz: a.frequencies_hz.clone(),
+        amplitudes_m: a.amplitudes_m.clone(),
+        cycles: a.cycles,
+        seeds: a.seeds,
+        budget: !a.no_budget,
+    });
+    let planned = validation.runs().map_err(crate::args::flag_error)?;
     if crate::output::dry_run_stops(format_args!(
-        "make {} DEM runs ({} V3 grid points and V1/V2, {ensemble_runs} over seeds, {budget_runs} \
-         for the error budget){}",
-        grid.len() + 1 + ensemble_runs + budget_runs,
-        grid.len(),
+        "make {} DEM runs ({} V3 grid points and V1/V2, {} over seeds, {} for the error \
+         budget){}",
+        planned.total(),
+        planned.grid,
+        planned.ensemble,
+        planned.budget,
         a.report.as_ref().map_or(String::new(), |d| format!(
             " and write the report into {}",
             d.display()
@@ -97,9 +86,11 @@ pub fn run(a: ValidateArgs) -> Result<()> {
     )) {
         return Ok(());
     }
-    let bar = crate::output::Progress::new(grid.len() as u64 + 1, "validation runs");
+    let bar = crate::output::Progress::new(planned.total() as u64, "validation runs");
+    let tick = || bar.inc();
+    let validation = validation.on_progress(&tick);
     let (report, extras) = match &a.tasks {
-        None => report::validate(&loaded, &valid, &grid, &|| bar.inc()).context("validation")?,
+        None => validation.run().context("validation")?,
         Some(dir) => {
             let t0 = std::time::Instant::now();
             let then = format!(
@@ -107,43 +98,26 @@ pub fn run(a: ValidateArgs) -> Result<()> {
                 a.scene.display(),
                 dir.display()
             );
-            let shard = a.shard.as_deref();
+            let grid = validation.planned_grid().map_err(crate::args::flag_error)?;
             match tasks_v3(
                 dir,
-                shard,
+                a.shard.as_deref(),
                 a.jobs,
-                &loaded,
-                &valid,
+                scene.loaded(),
+                scene.valid(),
                 &grid,
                 &bar,
                 "V3 points",
                 &then,
             )? {
                 None => return Ok(()),
-                Some((rows, loops)) => {
-                    report::validate_given(&loaded, &valid, &grid, rows, loops, t0, &|| bar.inc())
-                        .context("validation")?
-                }
+                Some((rows, loops)) => validation
+                    .run_given(rows, loops, t0)
+                    .context("validation")?,
             }
         }
     };
     bar.finish();
-    let mut report = report;
-    if let Some(seeds) = &seeds {
-        let bar = crate::output::Progress::new(ensemble_runs as u64, "ensemble runs over seeds");
-        report.ensemble = report::ensemble(&valid.sim, valid.settle_s, &grid, seeds, &|| bar.inc())
-            .context("the ensemble over seeds")?;
-        bar.finish();
-    }
-    if !a.no_budget {
-        let bar = crate::output::Progress::new(budget_runs as u64, "error-budget runs");
-        report.budget = Some(
-            report::budget(&valid.sim, valid.settle_s, &grid, &|| bar.inc()).context(
-                "the error budget (dt/2; E = 1e8, 1e9, 1e10 Pa; restitution and friction ± 0.1)",
-            )?,
-        );
-        bar.finish();
-    }
     if let Some(dir) = &a.report {
         let figures = pidlab_validate::render::write(dir, &report, &extras)
             .with_context(|| format!("--report {}", dir.display()))?;

@@ -11,15 +11,19 @@
 //! - [`coupled`]: V4, the coupled DEM against the linear SDOF-PID, and the stepped sine;
 //! - [`report`]: all of it for one scene, as `report.json`, with the ensemble over seeds and the
 //!   systematic-error budget;
-//! - [`render`]: the report as a reader gets it: report.md, figures, runs.mcap, report.html.
+//! - [`render`]: the report as a reader gets it: report.md, figures, runs.mcap, report.html;
+//! - [`options`]: [`Validation::of`]`(&scene)`, the whole validation with its options' defaults
+//!   in one place.
 #![warn(missing_docs)]
 
 pub mod coupled;
 pub mod identify;
+pub mod options;
 pub mod references;
 pub mod render;
 pub mod report;
 pub mod runs;
 pub mod watch;
 
+pub use options::{PlannedRuns, Validation, ValidationOptions};
 pub use watch::{Stoppable, Watch};
