@@ -226,8 +226,8 @@ fn time_history_is_exact_for_piecewise_linear_input() {
         .unwrap()
         .simulate(dt, &ag)
         .unwrap();
-    let u = h.column("u").unwrap();
-    let peak = h.peak("u").unwrap();
+    let u = h.u_m();
+    let peak = h.peak(pidlab_model::history::Output::U).unwrap();
     for (k, uk) in u.iter().enumerate() {
         let t = k as f64 * dt;
         let exact = a1 * (ramp(t) - ramp(t - t1));
@@ -266,11 +266,12 @@ fn time_history_approaches_the_exact_stationary_variance() {
     // Skip 100 s of start-up (≫ the 1/(ξω) ≈ 4 s decay). Over the remaining 9900 s the
     // sampling error of an RMS is ≈ ½√(2τ/T) ≈ 1 % with τ ≈ 4 s, so 4 % is a 4σ bound.
     let skip = (100.0 / dt) as usize;
-    for (i, name) in model.output_names().iter().enumerate() {
-        let got = h.rms(name, skip).unwrap();
+    for (i, output) in model.outputs().into_iter().enumerate() {
+        let got = h.rms(output, skip).unwrap();
         assert!(
             (got / exact[i] - 1.0).abs() < 0.04,
-            "{name}: {got} vs {}",
+            "{}: {got} vs {}",
+            output.name(),
             exact[i]
         );
     }
@@ -377,7 +378,7 @@ fn white_noise_record_drives_the_exact_stationary_variance() {
     for seed in 0..5 {
         let r = ground::white_noise(rms, cutoff, 0.01, 200.0, seed).unwrap();
         let h = model.simulate(r.dt_s, &r.values_m_per_s2).unwrap();
-        mean += h.rms("u", 500).unwrap() / 5.0;
+        mean += h.rms(pidlab_model::history::Output::U, 500).unwrap() / 5.0;
     }
     assert!((mean / exact - 1.0).abs() < 0.06, "{mean} vs {exact}");
 }

@@ -443,8 +443,8 @@ fn coupled_system_without_particles_equals_linear_sdof_inerter() {
             .unwrap()
             .simulate(dt, &ag_s)
             .unwrap();
-        let exact = h.column("u").unwrap();
-        let peak = h.peak("u").unwrap();
+        let exact = h.u_m();
+        let peak = h.peak(pidlab_model::history::Output::U).unwrap();
         let err = u
             .iter()
             .zip(exact)

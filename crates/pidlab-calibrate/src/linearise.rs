@@ -688,18 +688,14 @@ mod tests {
             .unwrap()
             .simulate(dt, &ag)
             .unwrap();
-        let tail = |name: &str| {
-            h.column(name).unwrap()[50_000..]
-                .iter()
-                .fold(0.0_f64, |m, v| m.max(v.abs()))
-        };
+        let tail = |output| pidlab_model::signal::peak(&h.output(output).unwrap()[50_000..]);
         assert!(
-            (tail("u") / u.norm() - 1.0).abs() < 1e-4,
+            (tail(Output::U) / u.norm() - 1.0).abs() < 1e-4,
             "{} {}",
-            tail("u"),
+            tail(Output::U),
             u.norm()
         );
-        assert!((tail("xd") / xd.norm() - 1.0).abs() < 1e-4);
+        assert!((tail(Output::Xd) / xd.norm() - 1.0).abs() < 1e-4);
     }
 }
 
@@ -987,7 +983,8 @@ pub fn piecewise_history(
         out.xd_m.extend_from_slice(&h.output(Output::Xd)?[..take]);
         out.vd_m_per_s
             .extend_from_slice(&h.output(Output::Vd)?[..take]);
-        out.force_n.extend_from_slice(&h.output(Output::ForceTotal)?[..take]);
+        out.force_n
+            .extend_from_slice(&h.output(Output::ForceTotal)?[..take]);
         x = xe;
     }
     Ok(out)

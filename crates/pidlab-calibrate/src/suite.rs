@@ -63,10 +63,7 @@ pub fn pseudo_spectral_acceleration(record: &Record, period_s: f64) -> Result<f6
         damping_ratio: SPECTRUM_DAMPING,
     };
     let h = LinearModel::new(&s, &Control::None)?.simulate(record.dt_s, &record.values_m_per_s2)?;
-    let peak = h
-        .peak("u")
-        .ok_or_else(|| Error::Mismatch("the linear model has no output u".into()))?;
-    Ok(w * w * peak)
+    Ok(w * w * pidlab_model::signal::peak(h.u_m()))
 }
 
 /// The records `(id, path, record)` scaled as `scaling` asks (at the structure's period for a

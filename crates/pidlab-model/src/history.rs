@@ -571,24 +571,16 @@ impl TimeHistory {
         &self.columns[0]
     }
 
-    /// Samples of the named output.
-    pub fn column(&self, name: &str) -> Option<&[f64]> {
-        self.names
-            .iter()
-            .position(|n| *n == name)
-            .map(|i| self.columns[i].as_slice())
+    /// RMS of `output` over samples `from..` (0 when there are none).
+    pub fn rms(&self, output: Output, from: usize) -> Result<f64> {
+        Ok(crate::signal::rms(
+            self.output(output)?.get(from..).unwrap_or_default(),
+        ))
     }
 
-    /// RMS of the named output over samples `from..`.
-    pub fn rms(&self, name: &str, from: usize) -> Option<f64> {
-        let c = self.column(name)?.get(from..)?;
-        (!c.is_empty()).then(|| (c.iter().map(|v| v * v).sum::<f64>() / c.len() as f64).sqrt())
-    }
-
-    /// Peak absolute value of the named output.
-    pub fn peak(&self, name: &str) -> Option<f64> {
-        self.column(name)
-            .map(|c| c.iter().fold(0.0_f64, |m, v| m.max(v.abs())))
+    /// Peak |value| of `output`.
+    pub fn peak(&self, output: Output) -> Result<f64> {
+        Ok(crate::signal::peak(self.output(output)?))
     }
 }
 
