@@ -137,7 +137,7 @@ pub fn shard_and_jobs(
     jobs: usize,
 ) -> anyhow::Result<(pidlab_sweep::Selection, usize)> {
     let selection = match shard {
-        Some(s) => pidlab_sweep::Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
+        Some(s) => pidlab_sweep::Selection::shard(s).map_err(sweep_error)?,
         None => pidlab_sweep::Selection::All,
     };
     let jobs = if jobs == 0 {
@@ -146,6 +146,22 @@ pub fn shard_and_jobs(
         jobs
     };
     Ok((selection, jobs))
+}
+
+/// A sweep's or task store's error, its selection named by the flag that gave it (the library
+/// names `shard`, `task` and `jobs`; the CLI's flags are `--shard`, `--task`, `--jobs`).
+pub fn sweep_error(e: pidlab_sweep::Error) -> anyhow::Error {
+    use pidlab_sweep::Error;
+    match e {
+        Error::Shard { text } => {
+            anyhow::anyhow!("--shard {text}: expected i/n with 0 <= i < n (for example 0/4)")
+        }
+        Error::NoTask { id, of } => anyhow::anyhow!(
+            "--task {id}: {of} has no task of this id (pidlab sweep plan lists a sweep's)"
+        ),
+        Error::Jobs { jobs, message } => anyhow::anyhow!("--jobs {jobs}: {message}"),
+        e => anyhow::anyhow!("{e}"),
+    }
 }
 
 /// A grid's or calibration's setting out of range, named by its flag (`frequencies_hz` is

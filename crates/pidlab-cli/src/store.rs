@@ -28,7 +28,7 @@ pub fn tasks_v3(
 > {
     let (selection, jobs) = crate::args::shard_and_jobs(shard, jobs)?;
     match pidlab_sweep::grid::v3(dir, loaded, valid, grid, &selection, jobs, &|| bar.inc())
-        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .map_err(crate::args::sweep_error)?
     {
         pidlab_sweep::grid::V3::Partial { done, total } => {
             bar.finish();

@@ -130,8 +130,8 @@ pub struct K8sArgs {
 }
 
 fn load(path: &Path) -> Result<(Spec, Plan)> {
-    let spec = Spec::load(path).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let plan = Plan::new(&spec).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let spec = Spec::load(path).map_err(crate::args::sweep_error)?;
+    let plan = Plan::new(&spec).map_err(crate::args::sweep_error)?;
     Ok((spec, plan))
 }
 
@@ -156,7 +156,7 @@ pub fn run(c: SweepCommand) -> Result<()> {
 fn plan(a: PlanArgs) -> Result<()> {
     let (_, plan) = load(&a.sweep)?;
     let tasks: Vec<&pidlab_sweep::Task> = match &a.shard {
-        Some(s) => match Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))? {
+        Some(s) => match Selection::shard(s).map_err(crate::args::sweep_error)? {
             Selection::Shard { index, count } => plan.shard(index, count),
             _ => unreachable!("shard parses to a shard"),
         },
@@ -203,7 +203,7 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
         .folder("--out", Some(&a.out))
         .check()?;
     let selection = match (&a.shard, &a.task) {
-        (Some(s), _) => Selection::shard(s).map_err(|e| anyhow::anyhow!("{e}"))?,
+        (Some(s), _) => Selection::shard(s).map_err(crate::args::sweep_error)?,
         (None, Some(id)) => Selection::Task(id.clone()),
         (None, None) => Selection::All,
     };
@@ -241,7 +241,7 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
         bar.set_position(p.finished as u64);
         bar.set_message(format!("({} failed)", p.failed));
     })
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    .map_err(crate::args::sweep_error)?;
     bar.finish_and_clear();
     if !a.quiet {
         eprintln!(
@@ -288,7 +288,7 @@ fn collect(a: CollectArgs) -> Result<()> {
     )) {
         return Ok(());
     }
-    let c = pidlab_sweep::collect(&a.dir).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let c = pidlab_sweep::collect(&a.dir).map_err(crate::args::sweep_error)?;
     if a.json {
         #[derive(serde::Serialize)]
         struct Out<'a> {
@@ -366,7 +366,7 @@ fn slurm(a: SlurmArgs) -> Result<()> {
     )) {
         return Ok(());
     }
-    let w = s.write().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let w = s.write().map_err(crate::args::sweep_error)?;
     for f in &w.files {
         println!("wrote {}", f.display());
     }
@@ -404,7 +404,7 @@ fn k8s(a: K8sArgs) -> Result<()> {
     )) {
         return Ok(());
     }
-    let w = k.write(&a.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let w = k.write(&a.out).map_err(crate::args::sweep_error)?;
     for f in &w.files {
         println!("wrote {}", f.display());
     }

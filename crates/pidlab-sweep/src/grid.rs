@@ -128,16 +128,22 @@ where
     T: serde::Serialize + serde::de::DeserializeOwned + Send,
     F: Fn(usize) -> Result<T> + Sync,
 {
-    let selected: Vec<usize> =
-        match selection {
-            Selection::All => (0..ids.len()).collect(),
-            Selection::Shard { index, count } => {
-                crate::plan::balance(&vec![1.0; ids.len()], *index, *count)
-            }
-            Selection::Task(id) => vec![ids.iter().position(|i| i == id).ok_or_else(|| {
-                Error::Selection(format!("--task {id}: not a point of this grid"))
-            })?],
-        };
+    let selected: Vec<usize> = match selection {
+        Selection::All => (0..ids.len()).collect(),
+        Selection::Shard { index, count } => {
+            crate::plan::balance(&vec![1.0; ids.len()], *index, *count)
+        }
+        Selection::Task(id) => {
+            vec![
+                ids.iter()
+                    .position(|i| i == id)
+                    .ok_or_else(|| Error::NoTask {
+                        id: id.clone(),
+                        of: "this grid".into(),
+                    })?,
+            ]
+        }
+    };
     let pending: Vec<usize> = selected
         .into_iter()
         .filter(|&i| !point_path(dir, &ids[i]).exists())
@@ -146,7 +152,10 @@ where
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(jobs)
             .build()
-            .map_err(|e| Error::Selection(format!("--jobs {jobs}: {e}")))?;
+            .map_err(|e| Error::Jobs {
+                jobs,
+                message: e.to_string(),
+            })?;
         pool.install(|| {
             pending.par_iter().try_for_each(|&i| -> Result<()> {
                 let r = run(i)?;

@@ -56,9 +56,28 @@ pub enum Error {
         /// What failed.
         message: String,
     },
-    /// A selection that names no task, or a malformed one.
-    #[error("{0}")]
-    Selection(String),
+    /// A shard that is not `i/n` with 0 ≤ i < n.
+    #[error("shard = {text}: expected i/n with 0 <= i < n (for example 0/4)")]
+    Shard {
+        /// What was given.
+        text: String,
+    },
+    /// A task id that names no task.
+    #[error("task = {id}: {of} has no task of this id")]
+    NoTask {
+        /// The id given.
+        id: String,
+        /// What was searched (the sweep file, or "this grid").
+        of: String,
+    },
+    /// The pool of `jobs` workers could not be made.
+    #[error("jobs = {jobs}: {message}")]
+    Jobs {
+        /// Workers asked for.
+        jobs: usize,
+        /// Why not.
+        message: String,
+    },
 }
 
 /// Result with this crate's [`Error`].

@@ -33,10 +33,8 @@ pub enum Selection {
 impl Selection {
     /// Parses `i/n` (0-based shard i of n).
     pub fn shard(text: &str) -> Result<Self> {
-        let bad = || {
-            Error::Selection(format!(
-                "--shard {text}: expected i/n with 0 <= i < n (for example 0/4)"
-            ))
+        let bad = || Error::Shard {
+            text: text.to_string(),
         };
         let (i, n) = text.split_once('/').ok_or_else(bad)?;
         let (i, n): (usize, usize) = (
@@ -121,11 +119,9 @@ pub fn run(
     let selected: Vec<&Task> = match selection {
         Selection::All => plan.tasks.iter().collect(),
         Selection::Shard { index, count } => plan.shard(*index, *count),
-        Selection::Task(id) => vec![plan.find(id).ok_or_else(|| {
-            Error::Selection(format!(
-                "--task {id}: no task of {} has this id (pidlab sweep plan lists them)",
-                plan.sweep.display()
-            ))
+        Selection::Task(id) => vec![plan.find(id).ok_or_else(|| Error::NoTask {
+            id: id.clone(),
+            of: plan.sweep.display().to_string(),
         })?],
     };
     std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
@@ -151,7 +147,10 @@ pub fn run(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
-        .map_err(|e| Error::Selection(format!("--jobs {jobs}: {e}")))?;
+        .map_err(|e| Error::Jobs {
+            jobs,
+            message: e.to_string(),
+        })?;
     let stopped = || opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
 
     // Each distinct bed once (its first pending task's scene settles it).
