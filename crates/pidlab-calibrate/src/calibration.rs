@@ -80,6 +80,12 @@ pub enum Error {
     /// The calibration does not describe the structure or device asked about.
     #[error("{0}")]
     Mismatch(String),
+    /// A scene without a structure where a coupled one is needed (the check against the DEM).
+    #[error("{file}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")")]
+    NotCoupled {
+        /// The scene file.
+        file: String,
+    },
     /// A calibration made on another device, particles, material, cavity or structure than
     /// the scene it is used for ([`crate::compatible::require`]).
     #[error(
@@ -205,6 +211,22 @@ pub struct Point {
     pub k_eq_n_per_m: Estimate,
     /// Energy per cycle. J.
     pub energy_per_cycle_j: Estimate,
+}
+
+impl Point {
+    /// The stroke's peak velocity 2π f X of x_d = X sin(2π f t). m/s.
+    pub fn peak_velocity_m_per_s(&self) -> f64 {
+        2.0 * std::f64::consts::PI * self.frequency_hz * self.amplitude_m
+    }
+
+    /// F = E/(4X): the friction force that takes out the point's energy per cycle
+    /// ([`crate::intensity::friction_equivalent_force_n`]). N.
+    pub fn friction_equivalent_force_n(&self) -> f64 {
+        crate::intensity::friction_equivalent_force_n(
+            self.energy_per_cycle_j.value,
+            self.amplitude_m,
+        )
+    }
 }
 
 /// The particles' equivalent coefficients at one (X, f), interpolated.

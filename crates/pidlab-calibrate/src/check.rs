@@ -133,10 +133,9 @@ impl CheckOptions {
     pub fn cases(&self, scene: &pidlab_scene::Scene) -> Result<Vec<Case>, Error> {
         let loaded = scene.loaded();
         let Some(st) = &loaded.scene.structure else {
-            return Err(Error::Mismatch(format!(
-                "{}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")",
-                loaded.file
-            )));
+            return Err(Error::NotCoupled {
+                file: loaded.file.clone(),
+            });
         };
         let f_s = st.frequency_hz();
         let alphas = coupled::stepped_sine_alphas(self.stepped_sine_points)?;
@@ -475,10 +474,9 @@ pub fn preflight<'a>(
         crate::compatible::require(cal, scene, crate::compatible::Aspects::ALL)?;
     }
     if loaded.scene.structure.is_none() {
-        return Err(Error::Mismatch(format!(
-            "{}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")",
-            loaded.file
-        )));
+        return Err(Error::NotCoupled {
+            file: loaded.file.clone(),
+        });
     }
     let cleared = Cleared { cases, seeds };
     if policy == GridPolicy::Extrapolate {

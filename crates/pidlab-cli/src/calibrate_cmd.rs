@@ -205,7 +205,6 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     let pm = pidlab_validate::render::pm;
     let rim = pidlab_calibrate::intensity::Rim::of_scene(&loaded.scene);
     for p in &cal.points {
-        let peak_velocity = 2.0 * std::f64::consts::PI * p.frequency_hz * p.amplitude_m;
         t.add_row(vec![
             sig(p.frequency_hz, 4),
             sig(p.amplitude_m, 3),
@@ -225,14 +224,8 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
                 sig(p.energy_per_cycle_j.value, 4),
                 pm(p.energy_per_cycle_j.ci95)
             ),
-            sig(
-                pidlab_calibrate::intensity::friction_equivalent_force_n(
-                    p.energy_per_cycle_j.value,
-                    p.amplitude_m,
-                ),
-                3,
-            ),
-            sig(rim.centrifugal_number(peak_velocity), 3),
+            sig(p.friction_equivalent_force_n(), 3),
+            sig(rim.centrifugal_number(p.peak_velocity_m_per_s()), 3),
         ]);
     }
     println!("{t}");

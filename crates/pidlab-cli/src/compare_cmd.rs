@@ -301,14 +301,14 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     // |H_U| as `pidlab model transfer` gives it, |U| w^2 / A (dimensionless), beside the
     // steady |u| over the peak |a_g| (s^2) that report.json carries.
     for p in &report.transfer {
-        let w = 2.0 * std::f64::consts::PI * p.alpha * f_s;
+        let w2 = p.omega_squared(f_s);
         println!(
             "alpha = {:.3}: |H_U| = |U| w^2/A: DEM {}, linear paper {}, inertance only {} (|U|/A: \
              DEM {} s^2)",
             p.alpha,
-            sig(p.h_u_dem * w * w, 4),
-            sig(p.h_u_linear_paper * w * w, 4),
-            sig(p.h_u_linear_inertance_only * w * w, 4),
+            sig(p.h_u_dem * w2, 4),
+            sig(p.h_u_linear_paper * w2, 4),
+            sig(p.h_u_linear_inertance_only * w2, 4),
             sig(p.h_u_dem, 4),
         );
     }

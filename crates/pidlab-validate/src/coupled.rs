@@ -117,6 +117,15 @@ pub struct TransferPoint {
     pub h_u_linear_inertance_only: f64,
 }
 
+impl TransferPoint {
+    /// ω² at this α on a structure of frequency `structure_hz`: the factor that makes |u|/A
+    /// (s²) the dimensionless |H_U| = |U| ω²/A that `pidlab model transfer` gives. rad²/s².
+    pub fn omega_squared(&self, structure_hz: f64) -> f64 {
+        let w = 2.0 * std::f64::consts::PI * self.alpha * structure_hz;
+        w * w
+    }
+}
+
 /// A ground motion in place of the scene's own, for `compare --all-excitations` and the
 /// stepped sine. The scene's peak, seed and record settings are kept.
 #[derive(Debug, Clone, Copy, PartialEq)]
