@@ -220,13 +220,17 @@ impl Point {
     }
 
     /// F = E/(4X): the friction force that takes out the point's energy per cycle
-    /// ([`crate::intensity::friction_equivalent_force_n`]). N.
+    /// ([`friction_equivalent_force_n`]). N.
     pub fn friction_equivalent_force_n(&self) -> f64 {
-        crate::intensity::friction_equivalent_force_n(
-            self.energy_per_cycle_j.value,
-            self.amplitude_m,
-        )
+        friction_equivalent_force_n(self.energy_per_cycle_j.value, self.amplitude_m)
     }
+}
+
+/// The friction force F sign(ẋ_d) that takes out `energy_per_cycle_j` in one cycle of
+/// amplitude `amplitude_m`: E = 4 F X. Constant over the amplitudes for a friction-like
+/// dissipation, ∝ X for a viscous one. N.
+pub fn friction_equivalent_force_n(energy_per_cycle_j: f64, amplitude_m: f64) -> f64 {
+    energy_per_cycle_j / (4.0 * amplitude_m)
 }
 
 /// The particles' equivalent coefficients at one (X, f), interpolated.

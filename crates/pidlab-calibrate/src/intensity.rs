@@ -77,12 +77,7 @@ impl Rim {
     }
 }
 
-/// The friction force F sign(ẋ_d) that takes out `energy_per_cycle_j` in one cycle of
-/// amplitude `amplitude_m`: E = 4 F X. Constant over the amplitudes for a friction-like
-/// dissipation, ∝ X for a viscous one. N.
-pub fn friction_equivalent_force_n(energy_per_cycle_j: f64, amplitude_m: f64) -> f64 {
-    energy_per_cycle_j / (4.0 * amplitude_m)
-}
+pub use crate::calibration::friction_equivalent_force_n;
 
 /// The calibrated model on a suite at one intensity.
 #[derive(Debug, Clone, PartialEq, Serialize)]
