@@ -286,11 +286,7 @@ impl<'a> DesignConfirm<'a> {
         let d = self.design;
         let variant = d.scene_of(self.scene)?;
         let seeds = pidlab_scene::ensemble_seeds(self.scene.file().seed, self.seeds);
-        let never = std::sync::atomic::AtomicBool::new(false);
-        let watch = pidlab_validate::Stoppable {
-            progress: self.progress.unwrap_or(pidlab_validate::watch::none()),
-            stop: self.stop.unwrap_or(&never),
-        };
+        let watch = pidlab_validate::Stoppable::of(self.progress, self.stop);
         confirm(variant.loaded(), &d.species, &d.chosen, &seeds, &watch)
     }
 }

@@ -135,12 +135,7 @@ impl<'a> Calibrate<'a> {
     pub fn run(self) -> Result<Calibration, Error> {
         let grid = self.planned_grid()?;
         let seeds = self.planned_seeds()?;
-        let progress = self.progress.unwrap_or(pidlab_validate::watch::none());
-        let never = AtomicBool::new(false);
-        let watch = pidlab_validate::Stoppable {
-            progress,
-            stop: self.stop.unwrap_or(&never),
-        };
+        let watch = pidlab_validate::Stoppable::of(self.progress, self.stop);
         calibrate(
             self.scene.loaded(),
             self.scene.valid(),

@@ -198,11 +198,7 @@ impl<'a> Validate<'a> {
     ) -> Result<(Report, Extras), Error> {
         let grid = self.planned_grid()?;
         let seeds = self.planned_seeds()?;
-        let never = AtomicBool::new(false);
-        let watch = Stoppable {
-            progress: self.progress.unwrap_or(crate::watch::none()),
-            stop: self.stop.unwrap_or(&never),
-        };
+        let watch = Stoppable::of(self.progress, self.stop);
         let (loaded, valid) = (self.scene.loaded(), self.scene.valid());
         let (mut report, extras) = match given {
             None => report::validate(loaded, valid, &grid, &watch)?,

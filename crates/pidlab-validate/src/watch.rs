@@ -33,6 +33,18 @@ pub struct Stoppable<'a> {
     pub stop: &'a AtomicBool,
 }
 
+impl<'a> Stoppable<'a> {
+    /// The watch of a computation's optional progress and stop flag (a builder's
+    /// `.on_progress(…)` and `.stop_flag(…)`): no ticks and never a stop where not given.
+    pub fn of(progress: Option<&'a dyn Watch>, stop: Option<&'a AtomicBool>) -> Self {
+        static NEVER: AtomicBool = AtomicBool::new(false);
+        Self {
+            progress: progress.unwrap_or(none()),
+            stop: stop.unwrap_or(&NEVER),
+        }
+    }
+}
+
 impl Watch for Stoppable<'_> {
     fn tick(&self) {
         self.progress.tick()
