@@ -67,8 +67,9 @@ async def subscribe_all(ws, channels):
     return {s["id"]: channels[s["channelId"]]["topic"] for s in subs}
 
 
-async def collect(ws, by_sub, seconds):
-    """Messages per topic received in `seconds` (binary MessageData: opcode 1, u32 sub, u64 t)."""
+async def collect(ws, by_sub, seconds, times=None):
+    """Messages per topic received in `seconds` (binary MessageData: opcode 1, u32 sub, u64 t);
+    the Time messages among them (opcode 2, u64 ns) are appended to `times` when given."""
     got = {t: 0 for t in by_sub.values()}
     first = {}
     end = time.monotonic() + seconds
@@ -83,6 +84,8 @@ async def collect(ws, by_sub, seconds):
             if topic is not None:
                 got[topic] += 1
                 first.setdefault(topic, (log_time, msg[13:]))
+        elif isinstance(msg, bytes) and msg and msg[0] == 2 and times is not None:
+            times.append(struct.unpack_from("<Q", msg, 1)[0])
     return got, first
 
 
@@ -103,9 +106,10 @@ async def refused_v1_client(url, failures):
     failures.append("v1-only client: accepted (expected HTTP 400)")
 
 
-async def stay_to_the_end(ws, by_sub, duration, timeout, failures):
-    """5 and 6: time messages on simulation time, then a normal close when the run ends."""
-    times = []
+async def stay_to_the_end(ws, by_sub, duration, timeout, failures, times):
+    """5 and 6: time messages on simulation time, then a normal close when the run ends.
+    `times` holds those the client got while it listened before (a fast run can end while the
+    late client is still listening: its time messages count all the same)."""
     deadline = time.monotonic() + timeout
     try:
         while time.monotonic() < deadline:
@@ -165,8 +169,9 @@ async def main_async(a, out, failures):
         if "time" not in (info.get("capabilities") or []):
             failures.append(f"serverInfo capabilities {info.get('capabilities')}: no 'time'")
         by_sub = await subscribe_all(ws, channels)
-        got, first = await collect(ws, by_sub, a.listen)
-        await stay_to_the_end(ws, by_sub, a.duration, a.timeout, failures)
+        times = []
+        got, first = await collect(ws, by_sub, a.listen, times)
+        await stay_to_the_end(ws, by_sub, a.duration, a.timeout, failures, times)
         for t in ("/damper/geometry", "/run/info"):
             if got.get(t, 0) == 0:
                 failures.append(f"late client: no {t} (logged once at the start)")
