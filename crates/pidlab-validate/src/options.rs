@@ -206,11 +206,25 @@ impl<'a> Validate<'a> {
                 report::validate_given(loaded, valid, &grid, rows, loops, t0, &watch)?
             }
         };
+        let part = |part: &'static str| {
+            move |e: Error| match e {
+                Error::Interrupted => e,
+                e => Error::In {
+                    part,
+                    error: Box::new(e),
+                },
+            }
+        };
         if let Some(seeds) = &seeds {
-            report.ensemble = report::ensemble(&valid.sim, valid.settle_s, &grid, seeds, &watch)?;
+            report.ensemble = report::ensemble(&valid.sim, valid.settle_s, &grid, seeds, &watch)
+                .map_err(part("the ensemble over seeds"))?;
         }
         if self.options.budget {
-            report.budget = Some(report::budget(&valid.sim, valid.settle_s, &grid, &watch)?);
+            report.budget = Some(
+                report::budget(&valid.sim, valid.settle_s, &grid, &watch).map_err(part(
+                    "the error budget (dt/2; other moduli; restitution and friction ± 0.1)",
+                ))?,
+            );
         }
         Ok((report, extras))
     }

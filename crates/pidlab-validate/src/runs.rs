@@ -52,6 +52,15 @@ pub enum Error {
     /// is kept.
     #[error("interrupted")]
     Interrupted,
+    /// A part of a validation failed (the ensemble over seeds, the error budget): which, and
+    /// why. An interruption is never wrapped, so it stays [`Error::Interrupted`].
+    #[error("{part}: {error}")]
+    In {
+        /// The part (`the error budget (…)`).
+        part: &'static str,
+        /// What went wrong in it.
+        error: Box<Error>,
+    },
     /// A setting of a run is out of range (the caller maps `key` to its own name for it: the
     /// CLI's flag).
     #[error("{key} = {value} is out of range: allowed {allowed}")]
