@@ -80,6 +80,14 @@ pub enum Error {
     /// The calibration does not describe the structure or device asked about.
     #[error("{0}")]
     Mismatch(String),
+    /// A computation given none of what it needs at least one of.
+    #[error("{needs} needs at least one {of}")]
+    NoneGiven {
+        /// The computation (`a design`).
+        needs: &'static str,
+        /// What it was given none of (`calibration`).
+        of: &'static str,
+    },
     /// A scene without a structure where a coupled one is needed (the check against the DEM).
     #[error("{file}: the check needs a coupled scene ([structure], drive.kind = \"coupled\")")]
     NotCoupled {

@@ -346,9 +346,10 @@ impl<'a> HardwareSpace<'a> {
         scene: &'a pidlab_scene::SceneFile,
         species: &'a [Calibration],
     ) -> Result<Self, Error> {
-        let first = species
-            .first()
-            .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
+        let first = species.first().ok_or(Error::NoneGiven {
+            needs: "a design",
+            of: "calibration",
+        })?;
         if scene.damper.flywheel_inertia_kg_m2.is_some() {
             return Err(Error::Mismatch(
                 "damper.flywheel_inertia_kg_m2 is given: the design varies \
@@ -564,9 +565,10 @@ fn linear_design<'a>(
     species: &'a [Calibration],
     chosen: &Candidate,
 ) -> Result<(Pid, Mixture<'a>), Error> {
-    let first = species
-        .first()
-        .ok_or_else(|| Error::Mismatch("a design needs at least one calibration".into()))?;
+    let first = species.first().ok_or(Error::NoneGiven {
+        needs: "a design",
+        of: "calibration",
+    })?;
     let pid = Pid {
         structure: pid_of(first)?.structure,
         count: first.meta.device.count,
@@ -639,9 +641,10 @@ pub fn confirm(
 ) -> Result<Confirmation, Error> {
     use rayon::prelude::*;
     if seeds.is_empty() {
-        return Err(Error::Mismatch(
-            "a confirmation needs at least one seed".into(),
-        ));
+        return Err(Error::NoneGiven {
+            needs: "a confirmation",
+            of: "seed",
+        });
     }
     let (pid, mixture) = linear_design(species, chosen)?;
     let runs: Vec<Result<(ConfirmedSeed, f64), String>> = seeds

@@ -237,7 +237,10 @@ pub fn across_intensities(
 ) -> Result<Vec<IntensityRow>, Error> {
     use rayon::prelude::*;
     if suite.is_empty() {
-        return Err(Error::Mismatch("the suite has no records".into()));
+        return Err(Error::NoneGiven {
+            needs: "an intensity table",
+            of: "record",
+        });
     }
     let u0 = crate::suite::uncontrolled(&pid.structure, suite)?;
     pgas_m_per_s2

@@ -372,9 +372,10 @@ pub fn search_suite(
     progress: &(dyn Fn() + Sync),
 ) -> Result<SuiteDesign, Error> {
     if suite.is_empty() {
-        return Err(Error::Mismatch(
-            "a suite design needs at least one record".into(),
-        ));
+        return Err(Error::NoneGiven {
+            needs: "a suite design",
+            of: "record",
+        });
     }
     let hw = HardwareSpace::served(scene, species)?;
     let u0 = uncontrolled(&hw.base.structure, &suite)?;
