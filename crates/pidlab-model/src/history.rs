@@ -518,7 +518,6 @@ impl LinearModel {
         Ok((
             TimeHistory {
                 dt_s,
-                names: self.output_names(),
                 outputs: self.outputs(),
                 columns,
             },
@@ -545,13 +544,18 @@ pub struct Discrete {
 pub struct TimeHistory {
     /// Sample spacing. s.
     pub dt_s: f64,
-    /// Output names, one per column.
-    pub names: Vec<&'static str>,
-    /// The outputs, one per column.
-    #[serde(skip)]
+    /// The outputs, one per column (written as their names, `names` in JSON).
+    #[serde(rename = "names", serialize_with = "output_names")]
     pub outputs: Vec<Output>,
     /// Output samples, one column per name.
     pub columns: Vec<Vec<f64>>,
+}
+
+fn output_names<S: serde::Serializer>(
+    outputs: &[Output],
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    s.collect_seq(outputs.iter().map(|o| o.name()))
 }
 
 impl TimeHistory {
