@@ -90,8 +90,6 @@ pub struct CheckOutputs<'a> {
     pub tasks: Option<&'a Path>,
     /// With `tasks`: this shard (`i/n`) only.
     pub shard: Option<&'a str>,
-    /// Warn instead of refusing a calibration of another device.
-    pub allow_other_device: bool,
 }
 
 pub fn compare(a: CompareArgs) -> Result<()> {
@@ -137,7 +135,6 @@ pub fn compare(a: CompareArgs) -> Result<()> {
                 json: a.json,
                 tasks: a.tasks.as_deref(),
                 shard: a.shard.as_deref(),
-                allow_other_device: a.allow_other_device,
             },
         );
     }
@@ -332,14 +329,10 @@ pub fn check(
         cal_path,
         checked,
         pidlab_calibrate::compatible::Aspects::ALL,
-        a.allow_other_device,
+        options.trust == pidlab_calibrate::compatible::Trust::AllowOtherDevice,
     )?;
-    let cases = options.cases(checked).map_err(|e| match e {
-        pidlab_calibrate::Error::Runs(pidlab_validate::runs::Error::Config(m)) => {
-            anyhow::anyhow!("--sweep = {}: {m}", options.stepped_sine_points)
-        }
-        e => crate::args::flag_error(e),
-    })?;
+    // The stepped sine's points were refused by compare (--sweep) before this.
+    let cases = options.cases(checked).map_err(crate::args::flag_error)?;
     let seeds = options.seeds(checked).map_err(crate::args::flag_error)?;
     let (policy, trust) = (options.policy, options.trust);
     let cleared = check::preflight(checked, &cal, &cases, &seeds, policy, trust)
