@@ -229,7 +229,7 @@ fn calibrate_cover_extends_the_grid_until_the_prediction_lies_inside() {
         .concat(),
     );
     assert!(
-        !ok && err.contains("not the device this calibration describes"),
+        !ok && err.contains("--cover") && err.contains("does not describe"),
         "{err}"
     );
     assert!(!d.join("x.json").exists());

@@ -117,6 +117,25 @@ impl Served {
 }
 
 impl Served {
+    /// [`Served::from_scene`] of a scene that must describe the device, particles, material,
+    /// cavity and structure of the calibration `meta` is of ([`Error::OtherDevice`] when not).
+    pub fn from_scene_of(
+        meta: &crate::calibration::Meta,
+        loaded: &pidlab_scene::LoadedScene,
+        valid: &pidlab_scene::ValidScene,
+    ) -> Result<Served, Error> {
+        use crate::compatible::{Aspects, differences_from};
+        let differences = differences_from(meta, loaded, valid, Aspects::ALL);
+        if !differences.is_empty() {
+            return Err(Error::OtherDevice {
+                made_on: meta.scene_file.clone(),
+                scene: loaded.file.clone(),
+                differences,
+            });
+        }
+        Self::from_scene(loaded.file.clone(), loaded, valid)
+    }
+
     fn label(&self) -> &str {
         match self {
             Served::Stationary { label, .. } | Served::Record { label, .. } => label,

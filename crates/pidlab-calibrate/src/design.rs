@@ -291,6 +291,144 @@ impl<'a> DesignConfirm<'a> {
     }
 }
 
+/// A design as it is filed ([`Design::report`]): the search, the scene that carries it (its
+/// keys, and its text for design.toml), how one record's γ_U scatters about the stationary
+/// prediction, and the confirming coupled DEM runs, or why the DEM could not make them.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignReport {
+    /// The scene's name.
+    pub scene: String,
+    /// The hash of the scene's text.
+    pub scene_hash: String,
+    /// The search.
+    #[serde(flatten)]
+    pub design: Design,
+    /// The scene keys the design sets (`damper.flywheel_mass_kg = …`).
+    pub scene_keys: Vec<String>,
+    /// The spread of one record's γ_U (`None` for a recorded or harmonic motion, or 0 records).
+    pub record_scatter: Option<RecordScatter>,
+    /// The confirmation (`None` when not asked for, or when the DEM stopped).
+    pub confirmed: Option<Confirmed>,
+    /// Why the DEM stopped on a confirming run (its overlap guard, say): the design lies
+    /// outside what the DEM can confirm.
+    pub confirm_error: Option<String>,
+    /// Wall time. s.
+    pub wall_time_s: f64,
+    /// The scene carrying the design, as TOML (design.toml).
+    #[serde(skip)]
+    pub scene_toml: String,
+}
+
+impl DesignReport {
+    /// Writes design.toml (the scene with the design) and design.json (this) into `dir`.
+    pub fn write(&self, dir: &std::path::Path) -> Result<(), Error> {
+        write_design(dir, &self.scene_toml, self)
+    }
+}
+
+/// Writes a design's scene (design.toml) and report (design.json) into `dir`, created if
+/// missing.
+pub fn write_design(
+    dir: &std::path::Path,
+    scene_toml: &str,
+    report: &impl Serialize,
+) -> Result<(), Error> {
+    let io = |path: &std::path::Path| {
+        let path = path.display().to_string();
+        move |source| Error::Io { path, source }
+    };
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let toml = dir.join("design.toml");
+    std::fs::write(&toml, scene_toml).map_err(io(&toml))?;
+    let json = dir.join("design.json");
+    let text = serde_json::to_string_pretty(report).expect("a design report serialises");
+    std::fs::write(&json, text).map_err(io(&json))
+}
+
+/// A design's report about to be made: [`Design::report`].
+pub struct DesignStudy<'a> {
+    design: &'a Design,
+    scene: &'a pidlab_scene::Scene,
+    scatter_records: usize,
+    confirm_seeds: Option<u64>,
+    progress: Option<&'a dyn pidlab_validate::Watch>,
+    stop: Option<&'a std::sync::atomic::AtomicBool>,
+}
+
+impl Design {
+    /// The report of this design on `scene` (the scene it was searched on): by default the
+    /// scatter over 200 records and a confirmation on 3 seeds.
+    pub fn report<'a>(&'a self, scene: &'a pidlab_scene::Scene) -> DesignStudy<'a> {
+        DesignStudy {
+            design: self,
+            scene,
+            scatter_records: 200,
+            confirm_seeds: Some(3),
+            progress: None,
+            stop: None,
+        }
+    }
+}
+
+impl<'a> DesignStudy<'a> {
+    /// Realisations of the scene's synthetic motion for [`RecordScatter`] (0: none).
+    pub fn scatter_records(mut self, records: usize) -> Self {
+        self.scatter_records = records;
+        self
+    }
+
+    /// Confirming coupled DEM runs on this many seeds ([`Design::confirm`]); `None`: none.
+    pub fn confirm_seeds(mut self, seeds: Option<u64>) -> Self {
+        self.confirm_seeds = seeds;
+        self
+    }
+
+    /// Ticked once per finished confirming run.
+    pub fn on_progress(mut self, f: &'a dyn pidlab_validate::Watch) -> Self {
+        self.progress = Some(f);
+        self
+    }
+
+    /// Stops the confirmation when `flag` turns true ([`DesignConfirm::stop_flag`]).
+    pub fn stop_flag(mut self, flag: &'a std::sync::atomic::AtomicBool) -> Self {
+        self.stop = Some(flag);
+        self
+    }
+
+    /// Makes the report.
+    pub fn run(self) -> Result<DesignReport, Error> {
+        let t0 = std::time::Instant::now();
+        let d = self.design;
+        let loaded = self.scene.loaded();
+        let changes = design_changes(&d.chosen, &d.species);
+        let variant = loaded.with_changes(&changes)?;
+        let record_scatter = record_scatter(&variant, &d.species, &d.chosen, self.scatter_records)?;
+        let (confirmed, confirm_error) = match self.confirm_seeds {
+            None => (None, None),
+            Some(seeds) => {
+                let mut c = d.confirm(self.scene).seeds(seeds);
+                c.progress = self.progress;
+                c.stop = self.stop;
+                match c.run()? {
+                    Confirmation::Confirmed(c) => (Some(c), None),
+                    Confirmation::BeyondTheDem { reason } => (None, Some(reason)),
+                }
+            }
+        };
+        Ok(DesignReport {
+            scene: loaded.scene.name.clone(),
+            scene_hash: loaded.hash(),
+            design: d.clone(),
+            scene_keys: changes.iter().flat_map(|c| c.labels()).collect(),
+            record_scatter,
+            confirmed,
+            confirm_error,
+            wall_time_s: t0.elapsed().as_secs_f64(),
+            scene_toml: variant.text,
+        })
+    }
+}
+
 /// The flywheel inertance of the scene's damper with another flywheel mass. kg.
 fn inertance_with(scene: &pidlab_scene::SceneFile, flywheel_mass_kg: f64) -> f64 {
     let mut s = scene.clone();

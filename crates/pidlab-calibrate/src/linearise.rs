@@ -169,6 +169,91 @@ pub fn calibrated_transfer(
         .collect()
 }
 
+/// `Ok` when no point of a calibrated transfer function leans above the grid, or `policy`
+/// takes them; otherwise [`Error::AboveGrid`] naming every such α together (at the largest
+/// stroke among them), before anything is written.
+pub fn transfer_within_grid(
+    points: &[TransferPoint],
+    particles: &dyn Particles,
+    policy: GridPolicy,
+) -> Result<(), Error> {
+    let above: Vec<&TransferPoint> = points
+        .iter()
+        .filter(|r| r.solution.coefficients.above_grid())
+        .collect();
+    let Some(worst) = above.iter().max_by(|x, y| {
+        x.solution
+            .stroke_amplitude_m
+            .total_cmp(&y.solution.stroke_amplitude_m)
+    }) else {
+        return Ok(());
+    };
+    let alphas: Vec<String> = above.iter().map(|r| format!("{:.3}", r.alpha)).collect();
+    let what = format!(
+        "{} of {} points (α = {})",
+        above.len(),
+        points.len(),
+        alphas.join(", ")
+    );
+    worst.solution.within_grid(&what, particles, policy)
+}
+
+/// A calibrated transfer function as CSV, one row per α with its coefficients.
+pub fn transfer_csv(points: &[TransferPoint]) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::from(
+        "alpha,h_u,h_u_inertance_only,h_u0,stroke_amplitude_m,u_amplitude_m,m_eq_kg,\
+         c_eq_n_s_per_m,k_eq_n_per_m,clamped\n",
+    );
+    for r in points {
+        let c = &r.solution.coefficients;
+        let _ = writeln!(
+            out,
+            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{}",
+            r.alpha,
+            r.h_u,
+            r.h_u_inertance_only,
+            r.h_u0,
+            r.solution.stroke_amplitude_m,
+            r.solution.u_amplitude_m,
+            c.m_eq_kg,
+            c.c_eq_n_s_per_m,
+            c.k_eq_n_per_m,
+            c.clamped
+        );
+    }
+    out
+}
+
+/// A calibrated transfer function as SVG: the calibrated particles, the inertance only and
+/// the uncontrolled structure on log axes.
+pub fn transfer_figure(
+    path: &std::path::Path,
+    title: &str,
+    points: &[TransferPoint],
+) -> Result<(), Error> {
+    let series = |label: &str, g: &dyn Fn(&TransferPoint) -> f64| pidlab_plot::Series {
+        label: label.to_string(),
+        points: points.iter().map(|r| (r.alpha, g(r))).collect(),
+    };
+    pidlab_plot::lines(
+        path,
+        &pidlab_plot::Axes {
+            title: title.to_string(),
+            x_label: "alpha = w0/w".into(),
+            y_label: "|U| w^2 / A".into(),
+            log_x: true,
+            log_y: true,
+        },
+        &[
+            series("calibrated particles", &|r| r.h_u),
+            series("inertance only", &|r| r.h_u_inertance_only),
+            series("uncontrolled", &|r| r.h_u0),
+        ],
+    )?;
+    Ok(())
+}
+
 /// Harmonic equivalent linearisation of the SDOF-PID under a_g = A sin(2πft): starts from the
 /// stroke of the inertance-only device and iterates X_d to the fixed point. With several fixed
 /// points (a jump) this finds the one reached from that start.

@@ -5,6 +5,82 @@ use crate::Calibration;
 use crate::calibration::Error;
 use pidlab_plot::sig;
 
+/// comparison.json of a check: the scene and calibration it held, its tolerances and rows.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CheckReport<'a> {
+    /// The scene's name.
+    pub scene: &'a str,
+    /// The hash of the scene's text.
+    pub scene_hash: String,
+    /// The calibration's file.
+    pub calibration: String,
+    /// The hash of the scene the calibration was made on.
+    pub calibration_scene_hash: &'a str,
+    /// The u_rms tolerance ([`crate::check::TOLERANCE`]).
+    pub tolerance: f64,
+    /// The dissipation tolerance ([`crate::check::ENERGY_TOLERANCE`]).
+    pub energy_tolerance: f64,
+    /// One row per case.
+    pub rows: &'a [crate::check::CheckRow],
+    #[serde(skip)]
+    base: &'a pidlab_scene::LoadedScene,
+    #[serde(skip)]
+    cal_path: &'a std::path::Path,
+    #[serde(skip)]
+    cal: &'a Calibration,
+}
+
+impl<'a> CheckReport<'a> {
+    /// The report of a check of `cal` (read from `cal_path`) on `base`.
+    pub fn of(
+        base: &'a pidlab_scene::LoadedScene,
+        cal_path: &'a std::path::Path,
+        cal: &'a Calibration,
+        rows: &'a [crate::check::CheckRow],
+    ) -> Self {
+        Self {
+            scene: &base.scene.name,
+            scene_hash: base.hash(),
+            calibration: cal_path.display().to_string(),
+            calibration_scene_hash: &cal.meta.scene_hash,
+            tolerance: crate::check::TOLERANCE,
+            energy_tolerance: crate::check::ENERGY_TOLERANCE,
+            rows,
+            base,
+            cal_path,
+            cal,
+        }
+    }
+
+    /// comparison.md ([`markdown`]).
+    pub fn markdown(&self) -> String {
+        markdown(
+            &self.scene_hash,
+            self.base,
+            self.cal_path,
+            self.cal,
+            self.rows,
+        )
+    }
+
+    /// Writes comparison.md, comparison.json and comparison.svg into `dir` (created if
+    /// missing); the file names.
+    pub fn write(&self, dir: &std::path::Path) -> Result<[&'static str; 3], Error> {
+        let io = |path: &std::path::Path| {
+            let path = path.display().to_string();
+            move |source| Error::Io { path, source }
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let md = dir.join("comparison.md");
+        std::fs::write(&md, self.markdown()).map_err(io(&md))?;
+        let json = dir.join("comparison.json");
+        let text = serde_json::to_string_pretty(self).expect("a report serialises");
+        std::fs::write(&json, text).map_err(io(&json))?;
+        figure(&dir.join("comparison.svg"), self.scene, self.rows)?;
+        Ok(["comparison.md", "comparison.json", "comparison.svg"])
+    }
+}
+
 /// comparison.md of a check: the scene and calibration it held, one row per case with the
 /// DEM's, the calibrated, the paper's and the uncontrolled u_rms and peaks, the strokes, the
 /// energy verdict with its ×0.5 and ×2 columns, and what each row can and cannot tell.

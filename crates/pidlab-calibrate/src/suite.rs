@@ -468,6 +468,79 @@ pub fn search_suite(
     })
 }
 
+/// A suite design as it is filed: the search, the scene keys and text that carry it, and the
+/// confirming coupled DEM runs on the suite's first records.
+#[derive(Debug, Clone, Serialize)]
+pub struct SuiteReport {
+    /// The scene's name.
+    pub scene: String,
+    /// The hash of the scene's text.
+    pub scene_hash: String,
+    /// The search.
+    #[serde(flatten)]
+    pub design: SuiteDesign,
+    /// The scene keys the design sets.
+    pub scene_keys: Vec<String>,
+    /// The confirming runs (`None` when not asked for).
+    pub confirmed: Option<Vec<ConfirmedRecord>>,
+    /// Wall time. s.
+    pub wall_time_s: f64,
+    /// The scene carrying the design, as TOML (design.toml).
+    #[serde(skip)]
+    pub scene_toml: String,
+}
+
+impl SuiteReport {
+    /// The report of `design` (searched on `scene` with `species`), confirmed by coupled DEM
+    /// runs on the suite's first `confirm_records` records (0: none), `watch` ticked per run.
+    pub fn of(
+        scene: &pidlab_scene::Scene,
+        species: &[Calibration],
+        design: SuiteDesign,
+        confirm_records: usize,
+        watch: &dyn pidlab_validate::Watch,
+    ) -> Result<Self, Error> {
+        let t0 = std::time::Instant::now();
+        let h = &design.chosen.hardware;
+        let changes = crate::design::hardware_changes(
+            h.flywheel_mass_kg,
+            h.series_stiffness_n_per_m,
+            &h.counts,
+            species,
+        );
+        let loaded = scene.loaded();
+        let variant = loaded.with_changes(&changes)?;
+        let confirmed = match confirm_records.min(design.suite.len()) {
+            0 => None,
+            n => {
+                variant.validate()?;
+                let records = &design.suite[..n];
+                Some(confirm_suite(
+                    &variant,
+                    species,
+                    &design.chosen,
+                    records,
+                    watch,
+                )?)
+            }
+        };
+        Ok(Self {
+            scene: loaded.scene.name.clone(),
+            scene_hash: loaded.hash(),
+            design,
+            scene_keys: changes.iter().flat_map(|c| c.labels()).collect(),
+            confirmed,
+            wall_time_s: t0.elapsed().as_secs_f64(),
+            scene_toml: variant.text,
+        })
+    }
+
+    /// Writes design.toml and design.json into `dir`.
+    pub fn write(&self, dir: &std::path::Path) -> Result<(), Error> {
+        crate::design::write_design(dir, &self.scene_toml, self)
+    }
+}
+
 /// One record of a suite design's confirming coupled DEM run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ConfirmedRecord {

@@ -84,9 +84,6 @@ fn served(
                     p.display()
                 );
             }
-            if let Some(bad) = a.cover_peaks_m_per_s2.iter().find(|x| **x <= 0.0) {
-                anyhow::bail!("--cover-peaks-m-per-s2 = {bad} is out of range: allowed > 0 (m/s²)");
-            }
             out.extend(
                 Served::from_records(p, a.cover_records_count, &a.cover_peaks_m_per_s2)
                     .with_context(|| format!("--cover {}", p.display()))?,
@@ -95,22 +92,8 @@ fn served(
         }
         // The same overrides as the calibrated scene: a covered scene describes the same device.
         let (l, v) = crate::args::load(p, &a.sets, false)?;
-        let diffs = pidlab_calibrate::compatible::differences_from(
-            &meta,
-            &l,
-            &v,
-            pidlab_calibrate::compatible::Aspects::ALL,
-        );
-        if !diffs.is_empty() {
-            anyhow::bail!(
-                "--cover {}: not the device this calibration describes ({}): {}",
-                p.display(),
-                loaded.file,
-                pidlab_calibrate::compatible::describe(&diffs)
-            );
-        }
         out.push(
-            Served::from_scene(p.display().to_string(), &l, &v)
+            Served::from_scene_of(&meta, &l, &v)
                 .with_context(|| format!("--cover {}", p.display()))?,
         );
     }

@@ -5,11 +5,11 @@
 
 use crate::args::{finite, same_device};
 use crate::output::{print_json, sig};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use pidlab_calibrate::calibration::Calibration;
 use pidlab_calibrate::check::CheckOptions;
-use pidlab_validate::coupled::{self, Identified, TransferPoint};
+use pidlab_validate::coupled::{self, Identified};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `pidlab compare`.
@@ -204,89 +204,74 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     if let Some(dir) = &a.plot
         && !transfer.is_empty()
     {
-        let series = |label: &str, g: &dyn Fn(&TransferPoint) -> f64| pidlab_plot::Series {
-            label: label.to_string(),
-            points: transfer.iter().map(|t| (t.alpha, g(t))).collect(),
-        };
-        pidlab_plot::lines(
-            &dir.join("transfer.svg"),
-            &pidlab_plot::Axes {
-                title: "|H_U| from a stepped sine (steady amplitude / peak ground acceleration)"
-                    .into(),
-                x_label: "alpha = f/f_s".into(),
-                y_label: "|H_U| (s^2)".into(),
-                log_x: false,
-                log_y: false,
-            },
-            &[
-                series("DEM", &|t| t.h_u_dem),
-                series("linear, paper", &|t| t.h_u_linear_paper),
-                series("linear, inertance only", &|t| t.h_u_linear_inertance_only),
-            ],
-        )?;
+        pidlab_validate::render::transfer(dir, &transfer)?;
     }
     let report = coupled::CompareReport::of(base, coupled, transfer);
     if a.json {
         return print_json(&report);
     }
-    let mut t = crate::output::table(&[
+    let header = [
         "excitation",
         "model",
         "u_rms (m)",
         "u_peak (m)",
         "F_rms (N)",
-    ]);
-    for r in &report.coupled {
-        t.add_row(vec![
-            r.excitation.clone(),
-            "DEM".into(),
-            sig(r.u_rms_dem_m, 5),
-            sig(r.u_peak_dem_m, 5),
-            sig(r.force_rms_dem_n, 5),
-        ]);
-        t.add_row(vec![
-            "".into(),
-            "linear, paper coefficients".into(),
-            sig(r.u_rms_linear_paper_m, 5),
-            sig(r.u_peak_linear_paper_m, 5),
-            sig(r.force_rms_linear_paper_n, 5),
-        ]);
-        if let (Some(u), Some(p), Some(f)) = (
+    ];
+    let rows = report.coupled.iter().flat_map(|r| {
+        let mut first = Some(r.excitation.clone());
+        let mut line = |model: &str, values: [Option<f64>; 3]| -> Option<Vec<String>> {
+            let cells = values.map(|v| v.map_or("-".into(), |v| sig(v, 5)));
+            Some(
+                [
+                    vec![first.take().unwrap_or_default(), model.into()],
+                    cells.to_vec(),
+                ]
+                .concat(),
+            )
+        };
+        let identified = [
             r.u_rms_linear_identified_m,
             r.u_peak_linear_identified_m,
             r.force_rms_linear_identified_n,
-        ) {
-            t.add_row(vec![
-                "".into(),
-                "linear, identified".into(),
-                sig(u, 5),
-                sig(p, 5),
-                sig(f, 5),
-            ]);
-        }
-        t.add_row(vec![
-            "".into(),
-            "linear, inertance only".into(),
-            sig(r.u_rms_linear_inertance_only_m, 5),
-            sig(r.u_peak_linear_inertance_only_m, 5),
-            "-".into(),
-        ]);
-        t.add_row(vec![
-            "".into(),
-            "linear, rigid-lock particles".into(),
-            sig(r.u_rms_linear_rigid_lock_m, 5),
-            "-".into(),
-            "-".into(),
-        ]);
-        t.add_row(vec![
-            "".into(),
-            "uncontrolled".into(),
-            sig(r.u_rms_uncontrolled_m, 5),
-            "-".into(),
-            "-".into(),
-        ]);
-    }
-    println!("{t}");
+        ];
+        [
+            line(
+                "DEM",
+                [r.u_rms_dem_m, r.u_peak_dem_m, r.force_rms_dem_n].map(Some),
+            ),
+            line(
+                "linear, paper coefficients",
+                [
+                    r.u_rms_linear_paper_m,
+                    r.u_peak_linear_paper_m,
+                    r.force_rms_linear_paper_n,
+                ]
+                .map(Some),
+            ),
+            identified
+                .iter()
+                .all(Option::is_some)
+                .then(|| line("linear, identified", identified))
+                .flatten(),
+            line(
+                "linear, inertance only",
+                [
+                    Some(r.u_rms_linear_inertance_only_m),
+                    Some(r.u_peak_linear_inertance_only_m),
+                    None,
+                ],
+            ),
+            line(
+                "linear, rigid-lock particles",
+                [Some(r.u_rms_linear_rigid_lock_m), None, None],
+            ),
+            line("uncontrolled", [Some(r.u_rms_uncontrolled_m), None, None]),
+        ]
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>()
+    });
+    println!("{}", crate::output::table_of(&header, rows));
     for r in &report.coupled {
         println!(
             "{} ({} s): the particles change u by up to {:.2} % of its peak",
@@ -378,42 +363,14 @@ pub fn check(
         }
     };
     bar.finish();
-    #[derive(serde::Serialize)]
-    struct Out<'a> {
-        scene: &'a str,
-        scene_hash: String,
-        calibration: String,
-        calibration_scene_hash: &'a str,
-        tolerance: f64,
-        energy_tolerance: f64,
-        rows: &'a [check::CheckRow],
-    }
-    let out = Out {
-        scene: &base.scene.name,
-        scene_hash: base.hash(),
-        calibration: cal_path.display().to_string(),
-        calibration_scene_hash: &cal.meta.scene_hash,
-        tolerance: check::TOLERANCE,
-        energy_tolerance: check::ENERGY_TOLERANCE,
-        rows: &rows,
-    };
-    let md = pidlab_calibrate::report::markdown(&out.scene_hash, base, cal_path, &cal, &rows);
+    let report = pidlab_calibrate::report::CheckReport::of(base, cal_path, &cal, &rows);
     if let Some(dir) = a.report {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        std::fs::write(dir.join("comparison.md"), &md)?;
-        std::fs::write(
-            dir.join("comparison.json"),
-            serde_json::to_string_pretty(&out)?,
-        )?;
-        pidlab_calibrate::report::figure(&dir.join("comparison.svg"), &base.scene.name, &rows)?;
-        eprintln!(
-            "wrote {}: comparison.md, comparison.json, comparison.svg",
-            dir.display()
-        );
+        let files = report.write(dir)?;
+        eprintln!("wrote {}: {}", dir.display(), files.join(", "));
     }
     if a.json {
-        return print_json(&out);
+        return print_json(&report);
     }
-    println!("{md}");
+    println!("{}", report.markdown());
     Ok(())
 }

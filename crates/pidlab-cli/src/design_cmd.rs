@@ -4,10 +4,11 @@
 //! and `pidlab_calibrate::suite`.
 
 use crate::args::{finite, same_device};
-use crate::output::{print_json, sig, table};
+use crate::output::{print_json, sig, table_of};
 use anyhow::{Context, Result};
 use clap::Args;
 use pidlab_calibrate::calibration::{self, Calibration};
+use pidlab_calibrate::design;
 use pidlab_calibrate::suite::{self, Goal, Percentile, Scaling};
 use pidlab_model::ground::Record;
 use pidlab_validate::report::Grid;
@@ -92,7 +93,6 @@ pub struct DesignArgs {
 }
 
 pub fn design(a: DesignArgs) -> Result<()> {
-    use pidlab_calibrate::design;
     if let Some(g) = a.target_gamma_u
         && !(g > 0.0 && g < 1.0)
     {
@@ -178,166 +178,51 @@ pub fn design(a: DesignArgs) -> Result<()> {
     let d = search
         .search(&scene)
         .map_err(crate::args::above_grid_hint)?;
-    let changes = design::design_changes(&d.chosen, &species);
-    let variant = loaded
-        .with_changes(&changes)
-        .context("the design as a scene")?;
-    let scatter = design::record_scatter(&variant, &species, &d.chosen, a.scatter_records)?;
     // A design outside the DEM's validity (its guard stops a run) is reported as such.
-    let (confirmed, confirm_error) = if a.no_confirm {
-        (None, None)
-    } else {
-        variant
-            .validate()
-            .context("the design as a scene (its particles may not fit the cavity)")?;
-        let bar = crate::output::Progress::new(a.confirm_seeds, "confirming coupled DEM runs");
-        let r = d
-            .confirm(&scene)
-            .seeds(a.confirm_seeds)
-            .on_progress(&|| bar.inc())
-            .run()?;
-        bar.finish();
-        match r {
-            design::Confirmation::Confirmed(c) => (Some(c), None),
-            design::Confirmation::BeyondTheDem { reason } => (None, Some(reason)),
-        }
-    };
-    finish_design(
-        &a,
-        loaded,
-        &d,
-        &changes,
-        &variant,
-        scatter,
-        confirmed,
-        confirm_error,
-        t0,
-    )
-}
-
-/// Writes a design's scene (design.toml) and report (design.json) into `dir`.
-pub fn write_design(
-    dir: &std::path::Path,
-    scene: &str,
-    report: &impl serde::Serialize,
-) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    std::fs::write(dir.join("design.toml"), scene)?;
-    std::fs::write(
-        dir.join("design.json"),
-        serde_json::to_string_pretty(report)?,
-    )?;
-    Ok(())
-}
-
-/// Writes and prints a design and its confirmation (or why the DEM could not confirm it).
-#[allow(clippy::too_many_arguments)]
-fn finish_design(
-    a: &DesignArgs,
-    loaded: &pidlab_scene::LoadedScene,
-    d: &pidlab_calibrate::design::Design,
-    changes: &[pidlab_scene::Change],
-    variant: &pidlab_scene::LoadedScene,
-    record_scatter: Option<pidlab_calibrate::design::RecordScatter>,
-    confirmed: Option<pidlab_calibrate::design::Confirmed>,
-    confirm_error: Option<String>,
-    t0: std::time::Instant,
-) -> Result<()> {
-    use pidlab_calibrate::design;
-    #[derive(serde::Serialize)]
-    struct Out<'a> {
-        scene: &'a str,
-        scene_hash: String,
-        #[serde(flatten)]
-        design: &'a design::Design,
-        scene_keys: Vec<String>,
-        record_scatter: Option<pidlab_calibrate::design::RecordScatter>,
-        confirmed: Option<pidlab_calibrate::design::Confirmed>,
-        confirm_error: Option<String>,
-        wall_time_s: f64,
-    }
-    let out = Out {
-        scene: &loaded.scene.name,
-        scene_hash: loaded.hash(),
-        design: d,
-        scene_keys: changes.iter().flat_map(|c| c.labels()).collect(),
-        record_scatter,
-        confirmed,
-        confirm_error,
-        wall_time_s: t0.elapsed().as_secs_f64(),
-    };
+    let bar = (!a.no_confirm)
+        .then(|| crate::output::Progress::new(a.confirm_seeds, "confirming coupled DEM runs"));
+    let tick = || bar.iter().for_each(|b| b.inc());
+    let mut out = d
+        .report(&scene)
+        .scatter_records(a.scatter_records)
+        .confirm_seeds((!a.no_confirm).then_some(a.confirm_seeds))
+        .on_progress(&tick)
+        .run()?;
+    bar.iter().for_each(|b| b.finish());
+    out.wall_time_s = t0.elapsed().as_secs_f64();
     if let Some(dir) = &a.out {
-        write_design(dir, &variant.text, &out)?;
+        out.write(dir)?;
     }
     if a.json {
         return print_json(&out);
     }
-    let c = &d.chosen;
-    let mut t = table(&["", "scene's device", "design"]);
-    let b = &d.baseline;
-    for (k, x, y) in [
-        (
-            "flywheel mass (kg, one PID)",
-            sig(b.hardware.flywheel_mass_kg, 4),
-            sig(c.hardware.flywheel_mass_kg, 4),
-        ),
-        (
-            "series stiffness (N/m)",
-            sig(b.hardware.series_stiffness_n_per_m, 4),
-            sig(c.hardware.series_stiffness_n_per_m, 4),
-        ),
-        (
-            "particles per species",
-            format!("{:?}", b.hardware.counts),
-            format!("{:?}", c.hardware.counts),
-        ),
-        (
-            "added mass, all PIDs (kg)",
-            sig(b.hardware.added_mass_kg, 4),
-            sig(c.hardware.added_mass_kg, 4),
-        ),
-        (
-            "inertance, one PID (kg)",
-            sig(b.hardware.inertance_kg, 4),
-            sig(c.hardware.inertance_kg, 4),
-        ),
-        (
-            "gamma_u predicted (stationary)",
-            sig(b.predicted.gamma_u, 4),
-            sig(c.predicted.gamma_u, 4),
-        ),
-        (
-            "c_eq (N s/m, one PID)",
-            sig(b.predicted.coefficients.c_eq_n_s_per_m, 4),
-            sig(c.predicted.coefficients.c_eq_n_s_per_m, 4),
-        ),
-        (
-            "stroke sigma_xd (m)",
-            sig(b.predicted.sigma_xd_m, 4),
-            sig(c.predicted.sigma_xd_m, 4),
-        ),
-        (
-            "Rayleigh weight below / above the calibration",
-            format!(
-                "{:.0} % / {:.0} %",
-                100.0 * b.predicted.coefficients.weight_below_grid,
-                100.0 * b.predicted.coefficients.weight_above_grid
-            ),
-            format!(
-                "{:.0} % / {:.0} %{}",
-                100.0 * c.predicted.coefficients.weight_below_grid,
-                100.0 * c.predicted.coefficients.weight_above_grid,
-                if d.extrapolated {
-                    " (extrapolated)"
-                } else {
-                    ""
-                }
-            ),
-        ),
-    ] {
-        t.add_row(vec![k.to_string(), x, y]);
-    }
-    println!("{t}");
+    let (b, c) = (&d.baseline, &d.chosen);
+    let row = |k: &str, f: &dyn Fn(&design::Candidate) -> String| vec![k.into(), f(b), f(c)];
+    let weights = |x: &design::Candidate| {
+        let w = &x.predicted.coefficients;
+        let (lo, hi) = (100.0 * w.weight_below_grid, 100.0 * w.weight_above_grid);
+        let mark = if d.extrapolated && std::ptr::eq(x, c) {
+            " (extrapolated)"
+        } else {
+            ""
+        };
+        format!("{lo:.0} % / {hi:.0} %{mark}")
+    };
+    let mut rows = hardware_rows(&b.hardware, &c.hardware);
+    rows.extend([
+        row("inertance, one PID (kg)", &|x| {
+            sig(x.hardware.inertance_kg, 4)
+        }),
+        row("gamma_u predicted (stationary)", &|x| {
+            sig(x.predicted.gamma_u, 4)
+        }),
+        row("c_eq (N s/m, one PID)", &|x| {
+            sig(x.predicted.coefficients.c_eq_n_s_per_m, 4)
+        }),
+        row("stroke sigma_xd (m)", &|x| sig(x.predicted.sigma_xd_m, 4)),
+        row("Rayleigh weight below / above the calibration", &weights),
+    ]);
+    println!("{}", table_of(&["", "scene's device", "design"], rows));
     if d.left_outside_grid > 0 {
         println!(
             "{} of {} candidates were left out: their stroke puts more than 5 % of its weight \
@@ -405,6 +290,21 @@ fn finish_design(
         );
     }
     Ok(())
+}
+
+/// The rows both design tables begin with: the hardware of the scene's device and the design.
+fn hardware_rows(b: &design::Hardware, c: &design::Hardware) -> Vec<Vec<String>> {
+    let row = |k: &str, f: &dyn Fn(&design::Hardware) -> String| vec![k.into(), f(b), f(c)];
+    vec![
+        row("flywheel mass (kg, one PID)", &|h| {
+            sig(h.flywheel_mass_kg, 4)
+        }),
+        row("series stiffness (N/m)", &|h| {
+            sig(h.series_stiffness_n_per_m, 4)
+        }),
+        row("particles per species", &|h| format!("{:?}", h.counts)),
+        row("added mass, all PIDs (kg)", &|h| sig(h.added_mass_kg, 4)),
+    ]
 }
 
 /// A suite as asked for, read and checked before any work.
@@ -489,7 +389,6 @@ fn run_suite(
         suite::candidates(species, &space) as u64,
         &format!("candidate designs, each on {} records", records.len()),
     );
-    let loaded = scene.loaded();
     let d = suite::search_suite(
         scene,
         species,
@@ -501,127 +400,64 @@ fn run_suite(
         &|| bar.inc(),
     )?;
     bar.finish();
-    let h = &d.chosen.hardware;
-    let changes = pidlab_calibrate::design::hardware_changes(
-        h.flywheel_mass_kg,
-        h.series_stiffness_n_per_m,
-        &h.counts,
-        species,
-    );
-    let variant = loaded
-        .with_changes(&changes)
-        .context("the design as a scene")?;
-    let confirmed = if a.no_confirm {
-        None
+    let n = if a.no_confirm {
+        0
     } else {
-        variant
-            .validate()
-            .context("the design as a scene (its particles may not fit the cavity)")?;
-        let n = a.confirm_records.min(d.suite.len());
-        let bar = crate::output::Progress::new(n as u64, "confirming coupled DEM runs");
-        let c = suite::confirm_suite(&variant, species, &d.chosen, &d.suite[..n], &|| bar.inc())?;
-        bar.finish();
-        Some(c)
+        a.confirm_records.min(d.suite.len())
     };
-    #[derive(serde::Serialize)]
-    struct Out<'a> {
-        scene: &'a str,
-        scene_hash: String,
-        #[serde(flatten)]
-        design: &'a suite::SuiteDesign,
-        scene_keys: Vec<String>,
-        confirmed: Option<Vec<suite::ConfirmedRecord>>,
-        wall_time_s: f64,
-    }
-    let out = Out {
-        scene: &loaded.scene.name,
-        scene_hash: loaded.hash(),
-        design: &d,
-        scene_keys: changes.iter().flat_map(|c| c.labels()).collect(),
-        confirmed,
-        wall_time_s: t0.elapsed().as_secs_f64(),
-    };
+    let bar =
+        (n > 0).then(|| crate::output::Progress::new(n as u64, "confirming coupled DEM runs"));
+    let tick = || bar.iter().for_each(|b| b.inc());
+    let mut out = suite::SuiteReport::of(scene, species, d, n, &tick)?;
+    bar.iter().for_each(|b| b.finish());
+    out.wall_time_s = t0.elapsed().as_secs_f64();
     if let Some(dir) = &a.out {
-        write_design(dir, &variant.text, &out)?;
+        out.write(dir)?;
     }
     if a.json {
         return print_json(&out);
     }
+    let d = &out.design;
     let (b, c) = (&d.baseline, &d.chosen);
     let p = d.goal.percentile;
-    let mut t = table(&["", "scene's device", "design", "uncontrolled"]);
     let pct = |x: f64| format!("{:.1} %", 100.0 * x);
-    for (k, x, y, z) in [
-        (
-            "flywheel mass (kg, one PID)",
-            sig(b.hardware.flywheel_mass_kg, 4),
-            sig(c.hardware.flywheel_mass_kg, 4),
-            String::new(),
-        ),
-        (
-            "series stiffness (N/m)",
-            sig(b.hardware.series_stiffness_n_per_m, 4),
-            sig(c.hardware.series_stiffness_n_per_m, 4),
-            String::new(),
-        ),
-        (
-            "particles per species",
-            format!("{:?}", b.hardware.counts),
-            format!("{:?}", c.hardware.counts),
-            String::new(),
-        ),
-        (
-            "added mass, all PIDs (kg)",
-            sig(b.hardware.added_mass_kg, 4),
-            sig(c.hardware.added_mass_kg, 4),
-            String::new(),
-        ),
-        (
+    let row = |k: &str, f: &dyn Fn(&suite::SuiteScore) -> f64, u: Option<f64>| {
+        let u = u.map_or(String::new(), |u| sig(u, 4));
+        vec![k.into(), sig(f(&b.score), 4), sig(f(&c.score), 4), u]
+    };
+    let s = &c.score;
+    let mut rows = hardware_rows(&b.hardware, &c.hardware);
+    rows.extend([
+        row(
             "peak drift, median (m)",
-            sig(b.score.peak_drift_median_m, 4),
-            sig(c.score.peak_drift_median_m, 4),
-            sig(c.score.uncontrolled_median_m, 4),
+            &|x| x.peak_drift_median_m,
+            Some(s.uncontrolled_median_m),
         ),
-        (
+        row(
             "peak drift, 84th percentile (m)",
-            sig(b.score.peak_drift_p84_m, 4),
-            sig(c.score.peak_drift_p84_m, 4),
-            sig(c.score.uncontrolled_p84_m, 4),
+            &|x| x.peak_drift_p84_m,
+            Some(s.uncontrolled_p84_m),
         ),
-        (
+        row(
             "suite mean-square ratio (Σu²/Σu0²)",
-            sig(b.score.suite_mean_square_ratio, 4),
-            sig(c.score.suite_mean_square_ratio, 4),
-            String::new(),
+            &|x| x.suite_mean_square_ratio,
+            None,
         ),
-        (
+        row(
             "mean of per-record mean-square ratios",
-            sig(b.score.mean_of_mean_square_ratios, 4),
-            sig(c.score.mean_of_mean_square_ratios, 4),
-            String::new(),
+            &|x| x.mean_of_mean_square_ratios,
+            None,
         ),
-        (
-            "largest peak stroke (m)",
-            sig(b.score.max_stroke_m, 4),
-            sig(c.score.max_stroke_m, 4),
-            String::new(),
-        ),
-        (
-            "largest peak force, one PID (N)",
-            sig(b.score.max_force_n, 4),
-            sig(c.score.max_force_n, 4),
-            String::new(),
-        ),
-        (
-            "records above the calibration",
+        row("largest peak stroke (m)", &|x| x.max_stroke_m, None),
+        row("largest peak force, one PID (N)", &|x| x.max_force_n, None),
+        vec![
+            "records above the calibration".into(),
             b.score.records_above_grid.to_string(),
-            c.score.records_above_grid.to_string(),
-            String::new(),
-        ),
-    ] {
-        t.add_row(vec![k.to_string(), x, y, z]);
-    }
-    println!("{t}");
+            s.records_above_grid.to_string(),
+        ],
+    ]);
+    let header = ["", "scene's device", "design", "uncontrolled"];
+    println!("{}", table_of(&header, rows));
     let target = d.goal.peak_drift_m;
     println!(
         "{} records scaled to {}; target: peak drift at the {} percentile <= {} m{}{}: {} ({} \
@@ -668,7 +504,7 @@ fn run_suite(
         println!("robust: every response at the lower ends of c_eq's and m_eq's 95 % intervals");
     }
     if let Some(cf) = &out.confirmed {
-        let mut t = table(&[
+        let header = [
             "record",
             "peak drift DEM (m)",
             "calibrated",
@@ -676,22 +512,24 @@ fn run_suite(
             "peak stroke DEM (m)",
             "calibrated",
             "uncontrolled peak drift (m)",
-        ]);
-        for r in cf {
-            match &r.dem_error {
-                Some(e) => t.add_row(vec![r.id.clone(), format!("DEM stopped: {e}")]),
-                None => t.add_row(vec![
-                    r.id.clone(),
-                    sig(r.peak_drift_dem_m, 4),
-                    sig(r.peak_drift_calibrated_m, 4),
-                    sig(r.calibrated_over_dem, 4),
-                    sig(r.stroke_peak_dem_m, 4),
-                    sig(r.stroke_peak_calibrated_m, 4),
-                    sig(r.uncontrolled_peak_drift_m, 4),
-                ]),
-            };
-        }
-        println!("{t}");
+        ];
+        let rows = cf.iter().map(|r| match &r.dem_error {
+            Some(e) => vec![r.id.clone(), format!("DEM stopped: {e}")],
+            None => std::iter::once(r.id.clone())
+                .chain(
+                    [
+                        r.peak_drift_dem_m,
+                        r.peak_drift_calibrated_m,
+                        r.calibrated_over_dem,
+                        r.stroke_peak_dem_m,
+                        r.stroke_peak_calibrated_m,
+                        r.uncontrolled_peak_drift_m,
+                    ]
+                    .map(|v| sig(v, 4)),
+                )
+                .collect(),
+        });
+        println!("{}", table_of(&header, rows));
     }
     if let Some(dir) = &a.out {
         println!("wrote {}: design.toml, design.json", dir.display());

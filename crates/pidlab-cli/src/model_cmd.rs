@@ -1,7 +1,7 @@
 //! `pidlab model coefficients|rms|transfer|map` (`intensities` in `intensities_cmd.rs`).
 
 use crate::args::{ExcitationArgs, ParamArgs, SystemKind, finite};
-use crate::output::{flag_error, print_json, sig, table};
+use crate::output::{flag_error, pairs, print_json, sig, table_of};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use pidlab_calibrate::linearise::Prediction as _;
@@ -173,17 +173,14 @@ fn coefficients(a: CoefficientsArgs) -> Result<()> {
             ),
         });
     }
-    let mut t = table(&["quantity", "value", "unit", "source"]);
-    let rows = c.rows(input.particle_mass_kg);
-    for r in rows {
-        t.add_row(vec![
-            r.quantity.to_string(),
-            sig(r.value, 5),
-            r.unit.to_string(),
-            r.source.to_string(),
-        ]);
-    }
-    println!("{t}");
+    let rows = c.rows(input.particle_mass_kg).into_iter().map(|r| {
+        let (q, u, s) = (r.quantity, r.unit, r.source);
+        vec![q.into(), sig(r.value, 5), u.into(), s.into()]
+    });
+    println!(
+        "{}",
+        table_of(&["quantity", "value", "unit", "source"], rows)
+    );
     println!(
         "k_n is the Hertz tangent at an overlap of {} m{}, f0 = {} Hz; the paper's lambda is its \
          Eq. 27 form. c_d and k_d scale with sqrt(delta0) and change with f0: `pidlab validate` \
@@ -331,22 +328,12 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
                 )
             })?
         }
-        (None, Some(s0)) => {
-            if !(s0.is_finite() && s0 > 0.0) {
-                anyhow::bail!("--s0 = {s0} is out of range: allowed > 0 (m²/s³)");
-            }
-            match a.excitation.spectrum() {
-                pidlab_model::Spectrum::WhiteNoise => GroundSpectrum::WhiteNoise { s0 },
-                pidlab_model::Spectrum::KanaiTajimi {
-                    ground_damping,
-                    frequency_ratio,
-                } => GroundSpectrum::KanaiTajimi {
-                    s0,
-                    ground_frequency_rad_per_s: frequency_ratio * pid.structure.omega_rad_per_s(),
-                    ground_damping,
-                },
-            }
-        }
+        (None, Some(s0)) => GroundSpectrum::of_shape(
+            &a.excitation.spectrum(),
+            s0,
+            pid.structure.omega_rad_per_s(),
+        )
+        .map_err(flag_error)?,
         (None, None) => anyhow::bail!("--calibration needs --s0 S0 or --scene SCENE"),
     };
     let r = pidlab_calibrate::linearise::stochastic(&pid, &cal, &spectrum)?;
@@ -385,48 +372,31 @@ fn calibrated_rms_cmd(a: &RmsArgs, path: &std::path::Path) -> Result<()> {
         });
     }
     let c = &r.coefficients;
-    let mut t = table(&["quantity", "value"]);
-    for (k, v) in [
-        ("gamma_u = sigma_u/sigma_u0".to_string(), sig(r.gamma_u, 6)),
-        ("sigma_u (m)".into(), sig(r.sigma_u_m, 6)),
+    let mark = match (extrapolated, c.clamped) {
+        (true, _) => " (extrapolated)",
+        (false, true) => " (clamped)",
+        _ => "",
+    };
+    let (below, above) = (100.0 * c.weight_below_grid, 100.0 * c.weight_above_grid);
+    let c_eq = sig(c.c_eq_n_s_per_m, 4) + &pidlab_validate::render::pm(c.c_eq_ci95_n_s_per_m);
+    let t = pairs(&[
+        ("gamma_u = sigma_u/sigma_u0", sig(r.gamma_u, 6)),
+        ("sigma_u (m)", sig(r.sigma_u_m, 6)),
         (
-            "sigma_u0, uncontrolled (m)".into(),
+            "sigma_u0, uncontrolled (m)",
             sig(r.sigma_u_uncontrolled_m, 6),
         ),
-        ("sigma_xd, stroke (m)".into(), sig(r.sigma_xd_m, 6)),
+        ("sigma_xd, stroke (m)", sig(r.sigma_xd_m, 6)),
+        ("stroke mean frequency (Hz)", sig(r.stroke_frequency_hz, 4)),
+        ("m_eq (kg)", sig(c.m_eq_kg, 4)),
+        ("c_eq (N s/m)", c_eq),
+        ("k_eq (N/m)", sig(c.k_eq_n_per_m, 4)),
         (
-            "stroke mean frequency (Hz)".into(),
-            sig(r.stroke_frequency_hz, 4),
+            "Rayleigh weight below / above the calibrated amplitudes",
+            format!("{below:.1} % / {above:.1} %{mark}"),
         ),
-        ("m_eq (kg)".into(), sig(c.m_eq_kg, 4)),
-        (
-            "c_eq (N s/m)".into(),
-            format!(
-                "{}{}",
-                sig(c.c_eq_n_s_per_m, 4),
-                pidlab_validate::render::pm(c.c_eq_ci95_n_s_per_m)
-            ),
-        ),
-        ("k_eq (N/m)".into(), sig(c.k_eq_n_per_m, 4)),
-        (
-            "Rayleigh weight below / above the calibrated amplitudes".into(),
-            format!(
-                "{:.1} % / {:.1} %{}",
-                100.0 * c.weight_below_grid,
-                100.0 * c.weight_above_grid,
-                if extrapolated {
-                    " (extrapolated)"
-                } else if c.clamped {
-                    " (clamped)"
-                } else {
-                    ""
-                }
-            ),
-        ),
-        ("iterations".into(), r.iterations.to_string()),
-    ] {
-        t.add_row(vec![k, v]);
-    }
+        ("iterations", r.iterations.to_string()),
+    ]);
     println!("{t}");
     println!(
         "calibration {} of {} (hash {}); statistical equivalent linearisation (Caughey 1963) \
@@ -488,21 +458,18 @@ fn rms_cmd(a: RmsArgs) -> Result<()> {
         }
         return print_json(&Out { r, psi });
     }
-    let mut t = table(&["quantity", "value"]);
-    for (k, v) in [
+    let mut rows: Vec<(&str, String)> = [
         ("gamma_u = sigma_u/sigma_u0", r.gamma_u),
         ("gamma_fd = sigma_fd/sigma_fd0", r.gamma_fd),
         ("sigma_u", r.sigma_u),
         ("sigma_fd (F_d/m)", r.sigma_fd),
         ("sigma_u0", r.sigma_u0),
         ("sigma_fd0 (c u0'/m)", r.sigma_fd0),
-    ] {
-        t.add_row(vec![k.to_string(), sig(v, 8)]);
-    }
-    if let Some(p) = psi {
-        t.add_row(vec!["psi (Eq. 47, mean square)".to_string(), sig(p, 6)]);
-    }
-    println!("{t}");
+    ]
+    .map(|(k, v)| (k, sig(v, 8)))
+    .to_vec();
+    rows.extend(psi.map(|p| ("psi (Eq. 47, mean square)", sig(p, 6))));
+    println!("{}", pairs(&rows));
     println!("S0 = 1, omega = 1, excitation {}", spectrum.label());
     Ok(())
 }
@@ -548,7 +515,6 @@ pub struct TransferArgs {
 }
 
 fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<()> {
-    use pidlab_calibrate::linearise::TransferPoint;
     let (cal, pid) = calibrated(path)?;
     if transfer_outputs(a)? {
         return Ok(());
@@ -563,110 +529,49 @@ fn calibrated_transfer_cmd(a: &TransferArgs, path: &std::path::Path) -> Result<(
     }
     let alpha = transfer::log_spaced(a.alpha_min, a.alpha_max, a.points).map_err(flag_error)?;
     let rows = pidlab_calibrate::linearise::calibrated_transfer(&pid, &cal, amp, &alpha)?;
-    // Every α above the grid, named together, before anything is written.
-    let above: Vec<&TransferPoint> = rows
-        .iter()
-        .filter(|r| r.solution.coefficients.above_grid())
-        .collect();
-    if !above.is_empty() && !a.extrapolate {
-        let worst = above
-            .iter()
-            .max_by(|x, y| {
-                x.solution
-                    .stroke_amplitude_m
-                    .total_cmp(&y.solution.stroke_amplitude_m)
-            })
-            .expect("not empty");
-        let what = format!(
-            "{} of {} points (α = {})",
-            above.len(),
-            rows.len(),
-            above
-                .iter()
-                .map(|r| format!("{:.3}", r.alpha))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        worst
-            .solution
-            .within_grid(&what, &cal, crate::args::policy(false))
-            .map_err(crate::args::above_grid_hint)?;
-    }
+    pidlab_calibrate::linearise::transfer_within_grid(
+        &rows,
+        &cal,
+        crate::args::policy(a.extrapolate),
+    )
+    .map_err(crate::args::above_grid_hint)?;
     if let Some(p) = &a.csv {
-        let mut out = String::from(
-            "alpha,h_u,h_u_inertance_only,h_u0,stroke_amplitude_m,u_amplitude_m,m_eq_kg,c_eq_n_s_per_m,k_eq_n_per_m,clamped\n",
-        );
-        for r in &rows {
-            let c = &r.solution.coefficients;
-            out.push_str(&format!(
-                "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{}\n",
-                r.alpha,
-                r.h_u,
-                r.h_u_inertance_only,
-                r.h_u0,
-                r.solution.stroke_amplitude_m,
-                r.solution.u_amplitude_m,
-                c.m_eq_kg,
-                c.c_eq_n_s_per_m,
-                c.k_eq_n_per_m,
-                c.clamped
-            ));
-        }
-        std::fs::write(p, out).with_context(|| format!("writing --csv {}", p.display()))?;
+        std::fs::write(p, pidlab_calibrate::linearise::transfer_csv(&rows))
+            .with_context(|| format!("writing --csv {}", p.display()))?;
     }
     if let Some(p) = &a.svg {
-        let series = |label: &str, g: &dyn Fn(&TransferPoint) -> f64| pidlab_plot::Series {
-            label: label.to_string(),
-            points: rows.iter().map(|r| (r.alpha, g(r))).collect(),
-        };
-        pidlab_plot::lines(
-            p,
-            &pidlab_plot::Axes {
-                title: format!(
-                    "Displacement transfer function, calibrated model of {} at A = {} m/s^2",
-                    cal.meta.scene, amp
-                ),
-                x_label: "alpha = w0/w".into(),
-                y_label: "|U| w^2 / A".into(),
-                log_x: true,
-                log_y: true,
-            },
-            &[
-                series("calibrated particles", &|r| r.h_u),
-                series("inertance only", &|r| r.h_u_inertance_only),
-                series("uncontrolled", &|r| r.h_u0),
-            ],
-        )?;
+        let title = format!(
+            "Displacement transfer function, calibrated model of {} at A = {} m/s^2",
+            cal.meta.scene, amp
+        );
+        pidlab_calibrate::linearise::transfer_figure(p, &title, &rows)?;
     }
     if a.json {
         return print_json(&rows);
     }
-    let mut t = table(&[
+    let header = [
         "alpha",
         "|U| w^2/A",
         "inertance only",
         "uncontrolled",
         "stroke X (m)",
         "c_eq (N s/m)",
-    ]);
-    for r in &rows {
-        t.add_row(vec![
-            sig(r.alpha, 4),
-            sig(r.h_u, 5),
-            sig(r.h_u_inertance_only, 5),
-            sig(r.h_u0, 5),
-            sig(r.solution.stroke_amplitude_m, 4),
-            format!(
-                "{}{}",
-                sig(r.solution.coefficients.c_eq_n_s_per_m, 4),
-                if r.solution.coefficients.clamped {
-                    " (clamped)"
-                } else {
-                    ""
-                }
-            ),
-        ]);
-    }
+    ];
+    let t = table_of(
+        &header,
+        rows.iter().map(|r| {
+            let c = &r.solution.coefficients;
+            let clamped = if c.clamped { " (clamped)" } else { "" };
+            vec![
+                sig(r.alpha, 4),
+                sig(r.h_u, 5),
+                sig(r.h_u_inertance_only, 5),
+                sig(r.h_u0, 5),
+                sig(r.solution.stroke_amplitude_m, 4),
+                sig(c.c_eq_n_s_per_m, 4) + clamped,
+            ]
+        }),
+    );
     println!("{t}");
     Ok(())
 }
@@ -702,68 +607,30 @@ fn transfer_cmd(a: TransferArgs) -> Result<()> {
     let alpha = transfer::log_spaced(a.alpha_min, a.alpha_max, a.points).map_err(flag_error)?;
     let c = transfer::sweep(&system, &alpha).map_err(flag_error)?;
     if let Some(path) = &a.csv {
-        let mut out = String::from("alpha,h_u,h_fd,h_u0,h_fd0");
-        if c.h_u1.is_some() {
-            out.push_str(",h_u1");
-        }
-        out.push('\n');
-        for i in 0..c.alpha.len() {
-            out.push_str(&format!(
-                "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
-                c.alpha[i], c.h_u[i], c.h_fd[i], c.h_u0[i], c.h_fd0[i]
-            ));
-            if let Some(h1) = &c.h_u1 {
-                out.push_str(&format!(",{:.9e}", h1[i]));
-            }
-            out.push('\n');
-        }
-        std::fs::write(path, out).with_context(|| format!("writing --csv {}", path.display()))?;
+        std::fs::write(path, c.to_csv())
+            .with_context(|| format!("writing --csv {}", path.display()))?;
     }
     if let Some(path) = &a.svg {
-        let series = |label: &str, y: &[f64]| pidlab_plot::Series {
-            label: label.to_string(),
-            points: c.alpha.iter().copied().zip(y.iter().copied()).collect(),
-        };
-        let mut ss = vec![
-            series("|H_U| controlled", &c.h_u),
-            series("|H_U0| uncontrolled", &c.h_u0),
-        ];
-        if let Some(h1) = &c.h_u1 {
-            ss.push(series("|H_U1| no collision", h1));
-        }
-        pidlab_plot::lines(
-            path,
-            &pidlab_plot::Axes {
-                title: "Displacement transfer function".into(),
-                x_label: "alpha = w0/w".into(),
-                y_label: "|H_U| w^2".into(),
-                log_x: true,
-                log_y: true,
-            },
-            &ss,
-        )?;
+        c.figure(path)?;
     }
     if a.json {
         return print_json(&c);
     }
     let mut header = vec!["alpha", "|H_U|w^2", "|H_Fd|", "|H_U0|w^2", "|H_Fd0|"];
-    if c.h_u1.is_some() {
-        header.push("|H_U1|w^2");
-    }
-    let mut t = table(&header);
-    for i in 0..c.alpha.len() {
-        let mut row = vec![
-            sig(c.alpha[i], 5),
-            sig(c.h_u[i], 6),
-            sig(c.h_fd[i], 6),
-            sig(c.h_u0[i], 6),
-            sig(c.h_fd0[i], 6),
-        ];
-        if let Some(h1) = &c.h_u1 {
-            row.push(sig(h1[i], 6));
-        }
-        t.add_row(row);
-    }
+    header.extend(c.h_u1.as_ref().map(|_| "|H_U1|w^2"));
+    let t = table_of(
+        &header,
+        (0..c.alpha.len()).map(|i| {
+            let cols = [c.alpha[i], c.h_u[i], c.h_fd[i], c.h_u0[i], c.h_fd0[i]];
+            let h1 = c.h_u1.as_ref().map(|h| h[i]);
+            let digits = |k: usize| if k == 0 { 5 } else { 6 };
+            cols.iter()
+                .chain(&h1)
+                .enumerate()
+                .map(|(k, v)| sig(*v, digits(k)))
+                .collect()
+        }),
+    );
     println!("{t}");
     Ok(())
 }
@@ -840,107 +707,21 @@ fn map_cmd(a: MapArgs) -> Result<()> {
     let elapsed = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(&a.out_dir)
         .with_context(|| format!("creating --out-dir {}", a.out_dir.display()))?;
-    let fig = match a.figure {
-        Figure::Six => "fig6",
-        Figure::Seven => "fig7",
-    };
-    let csv = a.out_dir.join(format!("{fig}_gamma_u.csv"));
-    std::fs::write(&csv, map::to_csv(&spec, &pts))
-        .with_context(|| format!("writing {}", csv.display()))?;
-    // Slices as in the paper: five values of each axis, a heat map of the other two.
-    let v = spec.axis_values();
-    let n = v.len();
-    let picks: Vec<usize> = [0.01_f64, 0.03, 0.1, 0.3, 1.0]
-        .iter()
-        .map(|target| {
-            (0..n)
-                .min_by(|&i, &j| {
-                    (v[i].ln() - target.ln())
-                        .abs()
-                        .total_cmp(&(v[j].ln() - target.ln()).abs())
-                })
-                .unwrap_or(0)
-        })
-        .collect();
-    let third = spec.axis.name();
-    let at = |imu: usize, ixi: usize, id: usize| pts[id * n * n + ixi * n + imu].gamma_u;
-    let mut svgs = Vec::new();
-    for (slice, (xl, yl)) in [
-        ("mu", ("xi2", third)),
-        ("xi2", ("mu", third)),
-        (third, ("mu", "xi2")),
-    ] {
-        let panels: Vec<pidlab_plot::Panel> = picks
-            .iter()
-            .map(|&k| {
-                let mut values = Vec::with_capacity(n * n);
-                for j in 0..n {
-                    for i in 0..n {
-                        values.push(match slice {
-                            "mu" => at(k, i, j),
-                            "xi2" => at(i, k, j),
-                            _ => at(i, j, k),
-                        });
-                    }
-                }
-                pidlab_plot::Panel {
-                    title: format!("{slice} = {:.3}", v[k]),
-                    xs: v.clone(),
-                    ys: v.clone(),
-                    values,
-                    labels: Vec::new(),
-                }
-            })
-            .collect();
-        let path = a.out_dir.join(format!("{fig}_gamma_u_by_{}.svg", slice));
-        pidlab_plot::heatmaps(
-            &path,
-            &pidlab_plot::Axes {
-                title: format!(
-                    "gamma_u, {} (xi1 = {}, {} = {})",
-                    match a.figure {
-                        Figure::Six => "Fig. 6",
-                        Figure::Seven => "Fig. 7",
-                    },
-                    a.xi1,
-                    match axis {
-                        ThirdAxis::Delta2 { .. } => "delta1",
-                        ThirdAxis::Delta1 { .. } => "delta2",
-                    },
-                    match axis {
-                        ThirdAxis::Delta2 { delta1 } => delta1,
-                        ThirdAxis::Delta1 { delta2 } => delta2,
-                    }
-                ),
-                x_label: xl.to_string(),
-                y_label: yl.to_string(),
-                log_x: true,
-                log_y: true,
-            },
-            "gamma_u",
-            &panels,
-        )?;
-        svgs.push(path);
-    }
-    let best = pts
-        .iter()
-        .min_by(|x, y| x.gamma_u.total_cmp(&y.gamma_u))
-        .copied()
-        .context("empty map")?;
+    let files = map::write(&a.out_dir, &spec, &pts)?;
+    let best = map::lowest(&pts).context("empty map")?;
     if a.json {
         #[derive(Serialize)]
         struct Out {
             points: usize,
-            csv: PathBuf,
-            svg: Vec<PathBuf>,
+            #[serde(flatten)]
+            files: map::MapFiles,
             min_gamma_u: f64,
             at: map::MapPoint,
             seconds: f64,
         }
         return print_json(&Out {
             points: pts.len(),
-            csv,
-            svg: svgs,
+            files,
             min_gamma_u: best.gamma_u,
             at: best,
             seconds: elapsed,
@@ -954,11 +735,11 @@ fn map_cmd(a: MapArgs) -> Result<()> {
         best.gamma_u,
         best.mu,
         best.xi2,
-        third,
+        spec.axis.name(),
         best.delta
     );
-    println!("wrote {}", csv.display());
-    for s in svgs {
+    println!("wrote {}", files.csv.display());
+    for s in files.svg {
         println!("wrote {}", s.display());
     }
     Ok(())

@@ -90,6 +90,23 @@ pub fn table(header: &[&str]) -> Table {
     t
 }
 
+/// A table with a header row and these rows (a row may be shorter than the header).
+pub fn table_of(header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) -> Table {
+    let mut t = table(header);
+    for r in rows {
+        t.add_row(r);
+    }
+    t
+}
+
+/// A two-column "quantity | value" table.
+pub fn pairs(rows: &[(&str, String)]) -> Table {
+    table_of(
+        &["quantity", "value"],
+        rows.iter().map(|(k, v)| vec![k.to_string(), v.clone()]),
+    )
+}
+
 /// Formats a number with `digits` significant digits (shared with the reports).
 pub use pidlab_plot::sig;
 

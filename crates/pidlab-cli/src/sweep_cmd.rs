@@ -1,7 +1,7 @@
 //! `pidlab sweep …` and `pidlab settle`: arguments, progress and tables; the sweep itself is
 //! `pidlab_sweep`.
 
-use crate::output::{print_json, table};
+use crate::output::{print_json, table_of};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use pidlab_sweep::{Plan, RunOptions, Selection, Spec};
@@ -155,43 +155,33 @@ pub fn run(c: SweepCommand) -> Result<()> {
 
 fn plan(a: PlanArgs) -> Result<()> {
     let (_, plan) = load(&a.sweep)?;
-    let tasks: Vec<&pidlab_sweep::Task> = match &a.shard {
+    let shard = match &a.shard {
         Some(s) => match Selection::shard(s).map_err(crate::args::sweep_error)? {
-            Selection::Shard { index, count } => plan.shard(index, count),
+            Selection::Shard { index, count } => Some((index, count)),
             _ => unreachable!("shard parses to a shard"),
         },
-        None => plan.tasks.iter().collect(),
+        None => None,
     };
+    let s = plan.selected(shard);
     if a.json {
-        #[derive(serde::Serialize)]
-        struct Out<'a> {
-            tasks: &'a [&'a pidlab_sweep::Task],
-            particle_steps: f64,
-            beds: usize,
-        }
-        let beds: std::collections::BTreeSet<&str> = tasks.iter().map(|t| t.bed.as_str()).collect();
-        return print_json(&Out {
-            particle_steps: tasks.iter().map(|t| t.particle_steps).sum(),
-            beds: beds.len(),
-            tasks: &tasks,
-        });
+        return print_json(&s);
     }
-    let mut t = table(&["#", "id", "overrides", "particle-steps"]);
-    for task in &tasks {
-        t.add_row(vec![
+    let rows = s.tasks.iter().map(|task| {
+        let (i, cost) = (
             task.index.to_string(),
-            task.id.clone(),
-            task.sets.join(" "),
             format!("{:.3e}", task.particle_steps),
-        ]);
-    }
-    println!("{t}");
-    let beds: std::collections::BTreeSet<&str> = tasks.iter().map(|t| t.bed.as_str()).collect();
+        );
+        vec![i, task.id.clone(), task.sets.join(" "), cost]
+    });
+    println!(
+        "{}",
+        table_of(&["#", "id", "overrides", "particle-steps"], rows)
+    );
     println!(
         "{} tasks, {} distinct beds (each settled once), {:.3e} particle-steps",
-        tasks.len(),
-        beds.len(),
-        tasks.iter().map(|t| t.particle_steps).sum::<f64>()
+        s.tasks.len(),
+        s.beds,
+        s.particle_steps
     );
     Ok(())
 }
@@ -290,27 +280,7 @@ fn collect(a: CollectArgs) -> Result<()> {
     }
     let c = pidlab_sweep::collect(&a.dir).map_err(crate::args::sweep_error)?;
     if a.json {
-        #[derive(serde::Serialize)]
-        struct Out<'a> {
-            tasks: usize,
-            completed: usize,
-            missing: &'a [String],
-            failed: &'a [(String, String)],
-            results_csv: &'a Path,
-            results_arrow: &'a Path,
-            timing_csv: &'a Path,
-            plots: &'a [PathBuf],
-        }
-        return print_json(&Out {
-            tasks: c.tasks,
-            completed: c.completed,
-            missing: &c.missing,
-            failed: &c.failed,
-            results_csv: &c.results_csv,
-            results_arrow: &c.results_arrow,
-            timing_csv: &c.timing_csv,
-            plots: &c.plots,
-        });
+        return print_json(&c);
     }
     println!(
         "{}: {} of {} tasks completed, {} missing, {} failed",

@@ -33,6 +33,24 @@ pub enum GroundSpectrum {
 }
 
 impl GroundSpectrum {
+    /// The physical spectrum of density `s0` (m²/s³) with the non-dimensional `shape`, its
+    /// ground frequency the ratio × the structure's `omega_rad_per_s`; `s0` must be finite
+    /// and positive.
+    pub fn of_shape(shape: &crate::Spectrum, s0: f64, omega_rad_per_s: f64) -> Result<Self> {
+        check::positive("s0", s0)?;
+        Ok(match *shape {
+            crate::Spectrum::WhiteNoise => GroundSpectrum::WhiteNoise { s0 },
+            crate::Spectrum::KanaiTajimi {
+                ground_damping,
+                frequency_ratio,
+            } => GroundSpectrum::KanaiTajimi {
+                s0,
+                ground_frequency_rad_per_s: frequency_ratio * omega_rad_per_s,
+                ground_damping,
+            },
+        })
+    }
+
     /// The spectrum of the ground acceleration scaled by `factor` (its density by factor²).
     pub fn scaled(self, factor: f64) -> Self {
         let f2 = factor * factor;

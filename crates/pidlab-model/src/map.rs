@@ -32,6 +32,22 @@ impl ThirdAxis {
             Self::Delta1 { .. } => "delta1",
         }
     }
+
+    /// The parameter held fixed: its name and value.
+    pub fn fixed(&self) -> (&'static str, f64) {
+        match *self {
+            Self::Delta2 { delta1 } => ("delta1", delta1),
+            Self::Delta1 { delta2 } => ("delta2", delta2),
+        }
+    }
+
+    /// The paper's figure this axis draws: 6 (δ2) or 7 (δ1).
+    pub fn figure(&self) -> u8 {
+        match self {
+            Self::Delta2 { .. } => 6,
+            Self::Delta1 { .. } => 7,
+        }
+    }
 }
 
 /// A map to compute.
@@ -98,10 +114,7 @@ pub fn gamma_u_map(spec: &MapSpec) -> Result<Vec<MapPoint>> {
     check::open_closed("lo", spec.lo, 0.0, 100.0)?;
     check::open_closed("hi", spec.hi, spec.lo, 100.0)?;
     check::open_closed("xi1", spec.xi1, 0.0, 1.0)?;
-    let (fixed_name, fixed) = match spec.axis {
-        ThirdAxis::Delta2 { delta1 } => ("delta1", delta1),
-        ThirdAxis::Delta1 { delta2 } => ("delta2", delta2),
-    };
+    let (fixed_name, fixed) = spec.axis.fixed();
     check::open_closed(fixed_name, fixed, 0.0, 100.0)?;
     let v = spec.axis_values();
     let n = v.len();
@@ -147,4 +160,95 @@ pub fn to_csv(spec: &MapSpec, points: &[MapPoint]) -> String {
         );
     }
     s
+}
+
+/// The lowest γ_U of a map (`None` when it is empty).
+pub fn lowest(points: &[MapPoint]) -> Option<MapPoint> {
+    points
+        .iter()
+        .min_by(|x, y| x.gamma_u.total_cmp(&y.gamma_u))
+        .copied()
+}
+
+/// The files [`write`] made.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MapFiles {
+    /// `fig<N>_gamma_u.csv`: every point ([`to_csv`]).
+    pub csv: std::path::PathBuf,
+    /// `fig<N>_gamma_u_by_<axis>.svg`: one figure per axis, five slices of it (the values
+    /// nearest 0.01, 0.03, 0.1, 0.3 and 1) as heat maps of the other two, as in the paper.
+    pub svg: Vec<std::path::PathBuf>,
+}
+
+/// Writes a map computed by [`gamma_u_map`] into `dir` (which must exist) as CSV and SVG.
+pub fn write(
+    dir: &std::path::Path,
+    spec: &MapSpec,
+    points: &[MapPoint],
+) -> std::result::Result<MapFiles, pidlab_plot::Error> {
+    let fig = spec.axis.figure();
+    let csv = dir.join(format!("fig{fig}_gamma_u.csv"));
+    std::fs::write(&csv, to_csv(spec, points)).map_err(|source| pidlab_plot::Error::Io {
+        path: csv.display().to_string(),
+        source,
+    })?;
+    let v = spec.axis_values();
+    let n = v.len();
+    let nearest = |target: f64| {
+        (0..n)
+            .min_by(|&i, &j| {
+                (v[i].ln() - target.ln())
+                    .abs()
+                    .total_cmp(&(v[j].ln() - target.ln()).abs())
+            })
+            .unwrap_or(0)
+    };
+    let picks: Vec<usize> = [0.01, 0.03, 0.1, 0.3, 1.0].map(nearest).to_vec();
+    let third = spec.axis.name();
+    let (fixed_name, fixed) = spec.axis.fixed();
+    let at = |imu: usize, ixi: usize, id: usize| points[id * n * n + ixi * n + imu].gamma_u;
+    let mut svg = Vec::new();
+    for (slice, (x_label, y_label)) in [
+        ("mu", ("xi2", third)),
+        ("xi2", ("mu", third)),
+        (third, ("mu", "xi2")),
+    ] {
+        let panels: Vec<pidlab_plot::Panel> = picks
+            .iter()
+            .map(|&k| pidlab_plot::Panel {
+                title: format!("{slice} = {:.3}", v[k]),
+                xs: v.clone(),
+                ys: v.clone(),
+                values: (0..n * n)
+                    .map(|c| {
+                        let (i, j) = (c % n, c / n);
+                        match slice {
+                            "mu" => at(k, i, j),
+                            "xi2" => at(i, k, j),
+                            _ => at(i, j, k),
+                        }
+                    })
+                    .collect(),
+                labels: Vec::new(),
+            })
+            .collect();
+        let path = dir.join(format!("fig{fig}_gamma_u_by_{slice}.svg"));
+        pidlab_plot::heatmaps(
+            &path,
+            &pidlab_plot::Axes {
+                title: format!(
+                    "gamma_u, Fig. {fig} (xi1 = {}, {fixed_name} = {fixed})",
+                    spec.xi1
+                ),
+                x_label: x_label.to_string(),
+                y_label: y_label.to_string(),
+                log_x: true,
+                log_y: true,
+            },
+            "gamma_u",
+            &panels,
+        )?;
+        svg.push(path);
+    }
+    Ok(MapFiles { csv, svg })
 }

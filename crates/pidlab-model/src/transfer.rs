@@ -209,6 +209,53 @@ pub struct Sweep {
     pub h_u1: Option<Vec<f64>>,
 }
 
+impl Sweep {
+    /// The curves as CSV: `alpha,h_u,h_fd,h_u0,h_fd0` and, for the PID, `h_u1`.
+    pub fn to_csv(&self) -> String {
+        use std::fmt::Write as _;
+        let mut out = String::from("alpha,h_u,h_fd,h_u0,h_fd0");
+        out.push_str(if self.h_u1.is_some() { ",h_u1\n" } else { "\n" });
+        for i in 0..self.alpha.len() {
+            let _ = write!(
+                out,
+                "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+                self.alpha[i], self.h_u[i], self.h_fd[i], self.h_u0[i], self.h_fd0[i]
+            );
+            if let Some(h1) = &self.h_u1 {
+                let _ = write!(out, ",{:.9e}", h1[i]);
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    /// |H_U| controlled, uncontrolled and (PID) without collision, on log axes, as SVG.
+    pub fn figure(&self, path: &std::path::Path) -> Result<(), pidlab_plot::Error> {
+        let series = |label: &str, y: &[f64]| pidlab_plot::Series {
+            label: label.to_string(),
+            points: self.alpha.iter().copied().zip(y.iter().copied()).collect(),
+        };
+        let mut curves = vec![
+            series("|H_U| controlled", &self.h_u),
+            series("|H_U0| uncontrolled", &self.h_u0),
+        ];
+        if let Some(h1) = &self.h_u1 {
+            curves.push(series("|H_U1| no collision", h1));
+        }
+        pidlab_plot::lines(
+            path,
+            &pidlab_plot::Axes {
+                title: "Displacement transfer function".into(),
+                x_label: "alpha = w0/w".into(),
+                y_label: "|H_U| w^2".into(),
+                log_x: true,
+                log_y: true,
+            },
+            &curves,
+        )
+    }
+}
+
 /// The system a [`sweep`] tabulates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum System {

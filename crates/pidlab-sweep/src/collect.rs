@@ -37,7 +37,7 @@ pub const PLOTTED: [&str; 4] = [
 ];
 
 /// What collect found and wrote.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct Collected {
     /// Tasks of the plan.
     pub tasks: usize,

@@ -232,6 +232,32 @@ impl Plan {
     pub fn particle_steps(&self) -> f64 {
         self.tasks.iter().map(|t| t.particle_steps).sum()
     }
+
+    /// The tasks of shard `index` of `count` (every task with `None`), with their cost and
+    /// the distinct beds they settle.
+    pub fn selected(&self, shard: Option<(usize, usize)>) -> Selected<'_> {
+        let tasks = match shard {
+            Some((index, count)) => self.shard(index, count),
+            None => self.tasks.iter().collect(),
+        };
+        let beds: std::collections::BTreeSet<&str> = tasks.iter().map(|t| t.bed.as_str()).collect();
+        Selected {
+            particle_steps: tasks.iter().map(|t| t.particle_steps).sum(),
+            beds: beds.len(),
+            tasks,
+        }
+    }
+}
+
+/// Some of a plan's tasks ([`Plan::selected`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct Selected<'a> {
+    /// The tasks, in plan order.
+    pub tasks: Vec<&'a Task>,
+    /// Their cost. particle-steps.
+    pub particle_steps: f64,
+    /// The distinct beds they settle (each once).
+    pub beds: usize,
 }
 
 /// The items of shard `index` of `count`, balanced by `costs`: the costliest first, each to

@@ -718,6 +718,31 @@ pub fn time_history(
     })
 }
 
+/// The stepped sine's |H_U| (steady amplitude over the peak ground acceleration) of the DEM,
+/// the paper's linear model and the inertance alone, as `transfer.svg` in `dir`.
+pub fn transfer(dir: &Path, points: &[crate::coupled::TransferPoint]) -> Result<PathBuf, Error> {
+    let series = |label: &str, g: &dyn Fn(&crate::coupled::TransferPoint) -> f64| Series {
+        label: label.to_string(),
+        points: points.iter().map(|t| (t.alpha, g(t))).collect(),
+    };
+    let path = dir.join("transfer.svg");
+    pidlab_plot::lines(
+        &path,
+        &axes(
+            "|H_U| from a stepped sine (steady amplitude / peak ground acceleration)",
+            "alpha = f/f_s",
+            "|H_U| (s^2)",
+            false,
+        ),
+        &[
+            series("DEM", &|t| t.h_u_dem),
+            series("linear, paper", &|t| t.h_u_linear_paper),
+            series("linear, inertance only", &|t| t.h_u_linear_inertance_only),
+        ],
+    )?;
+    Ok(path)
+}
+
 /// Escapes text for HTML.
 fn escape(t: &str) -> String {
     t.replace('&', "&amp;")
