@@ -77,9 +77,74 @@ pub enum Error {
         /// The last relative change.
         last_change: f64,
     },
-    /// The calibration does not describe the structure or device asked about.
-    #[error("{0}")]
-    Mismatch(String),
+    /// A calibration of a scene with no structure or no series stiffness, used where the
+    /// coupled SDOF-PID is needed.
+    #[error(
+        "calibration of {scene} ({file}): its scene has no [structure] and \
+         damper.series_stiffness_n_per_m; calibrate a coupled scene"
+    )]
+    Uncoupled {
+        /// The calibration's scene name.
+        scene: String,
+        /// The calibration's scene file.
+        file: String,
+    },
+    /// A scene whose motion is not white noise or Kanai–Tajimi where a stationary spectrum
+    /// is needed (and none was given).
+    #[error("{file}: excitation.kind is not white-noise or kanai-tajimi: give the spectrum")]
+    NotStationary {
+        /// The scene file.
+        file: String,
+    },
+    /// A scene with no ground motion where a response to one is asked for.
+    #[error("{file}: not a coupled scene with a ground motion (nothing to predict)")]
+    NoMotion {
+        /// The scene file.
+        file: String,
+    },
+    /// A quantity that must be positive and finite is not (a diverging iteration, a record
+    /// that cannot be scaled).
+    #[error("{what}: {value} is not positive and finite")]
+    NotFinite {
+        /// What it is.
+        what: String,
+        /// The value.
+        value: f64,
+    },
+    /// The design varies the flywheel's mass, and the scene gives its inertia instead.
+    #[error(
+        "damper.flywheel_inertia_kg_m2 is given: the design varies damper.flywheel_mass_kg, so \
+         the scene must give the mass"
+    )]
+    InertiaGiven,
+    /// No candidate design could be evaluated inside the calibration.
+    #[error(
+        "no candidate design lies inside the calibration ({outside} of {evaluated} evaluated \
+         lean above the calibrated amplitudes; a calibration covering them, or extrapolation, \
+         is needed)"
+    )]
+    NoCandidate {
+        /// Candidates evaluated.
+        evaluated: usize,
+        /// Of them, those left out above the grid.
+        outside: usize,
+    },
+    /// `calibrate --cover` extended the grid this many times and some predictions still lean
+    /// above (or below) it.
+    #[error(
+        "the grid did not cover its predictions in {rounds} calibrations (amplitudes tried: \
+         {}); the predictions {}",
+        tried_m.iter().map(|g| format!("{g:?}")).collect::<Vec<_>>().join(" → "),
+        predictions.join(", ")
+    )]
+    NotCovered {
+        /// Calibrations made.
+        rounds: usize,
+        /// The amplitudes of each grid tried. m.
+        tried_m: Vec<Vec<f64>>,
+        /// The predictions served.
+        predictions: Vec<String>,
+    },
     /// A computation given none of what it needs at least one of.
     #[error("{needs} needs at least one {of}")]
     NoneGiven {

@@ -438,7 +438,7 @@ impl Cleared<'_> {
                 .flat_map(f64::to_le_bytes)
                 .collect()
         });
-        let cal_json = serde_json::to_vec(cal).map_err(|e| Error::Mismatch(e.to_string()))?;
+        let cal_json = serde_json::to_vec(cal).expect("a calibration serialises");
         Ok(format!(
             "calibration-check|{}|{}|motion {}|calibration {}",
             case.kind.label(),

@@ -61,10 +61,11 @@ impl Served {
         peaks_m_per_s2: &[f64],
     ) -> Result<Vec<Served>, Error> {
         if let Some(bad) = peaks_m_per_s2.iter().find(|x| x.is_nan() || **x <= 0.0) {
-            return Err(Error::Mismatch(format!(
-                "{}: a peak to scale its records to is {bad}: allowed > 0 (m/s²)",
-                index.display()
-            )));
+            return Err(Error::OutOfRange {
+                key: "peaks_m_per_s2",
+                value: bad.to_string(),
+                allowed: "> 0 (m/s²)".into(),
+            });
         }
         let mut out = Vec::new();
         for (id, _, rec) in crate::records::read_records(index, count)? {
@@ -93,10 +94,9 @@ impl Served {
             return Ok(Served::Stationary { label, spectrum });
         }
         let Some(rec) = &valid.record else {
-            return Err(Error::Mismatch(format!(
-                "{}: not a coupled scene with a ground motion (nothing to predict)",
-                loaded.file
-            )));
+            return Err(Error::NoMotion {
+                file: loaded.file.clone(),
+            });
         };
         let harmonic = loaded
             .scene
@@ -295,20 +295,11 @@ pub fn cover(
         }
         amps = next;
     }
-    Err(Error::Mismatch(format!(
-        "the grid did not cover its predictions in {MAX_ROUNDS} calibrations (amplitudes tried: \
-         {}); the predictions {}",
-        grids_m
-            .iter()
-            .map(|g| format!("{g:?}"))
-            .collect::<Vec<_>>()
-            .join(" → "),
-        served
-            .iter()
-            .map(Served::label)
-            .collect::<Vec<_>>()
-            .join(", ")
-    )))
+    Err(Error::NotCovered {
+        rounds: MAX_ROUNDS,
+        tried_m: grids_m,
+        predictions: served.iter().map(|s| s.label().to_string()).collect(),
+    })
 }
 
 #[cfg(test)]

@@ -232,13 +232,11 @@ impl<'a> DesignSearch<'a> {
         }
         let spectrum = match self.spectrum {
             Some(s) => s,
-            None => scene.stationary_spectrum().ok_or_else(|| {
-                Error::Mismatch(format!(
-                    "{}: excitation.kind is not white-noise or kanai-tajimi: give the \
-                         spectrum",
-                    scene.path()
-                ))
-            })?,
+            None => scene
+                .stationary_spectrum()
+                .ok_or_else(|| Error::NotStationary {
+                    file: scene.path().to_string(),
+                })?,
         };
         search(
             scene,
@@ -489,11 +487,7 @@ impl<'a> HardwareSpace<'a> {
             of: "calibration",
         })?;
         if scene.damper.flywheel_inertia_kg_m2.is_some() {
-            return Err(Error::Mismatch(
-                "damper.flywheel_inertia_kg_m2 is given: the design varies \
-                 damper.flywheel_mass_kg, so the scene must give the mass"
-                    .into(),
-            ));
+            return Err(Error::InertiaGiven);
         }
         Ok(Self {
             scene,
@@ -640,9 +634,10 @@ pub fn search(
                 GridPolicy::Refuse,
             )?;
         }
-        return Err(Error::Mismatch(
-            "no candidate design could be evaluated".into(),
-        ));
+        return Err(Error::NoCandidate {
+            evaluated,
+            outside: left_outside_grid,
+        });
     };
     Ok(Design {
         target_gamma_u,
@@ -921,9 +916,9 @@ pub fn record_scatter(
             let v = design
                 .with_changes(&[pidlab_scene::Change::Seed(seed)])?
                 .validate()?;
-            let rec = v
-                .record
-                .ok_or_else(|| Error::Mismatch("the scene has no ground record".into()))?;
+            let rec = v.record.ok_or_else(|| Error::NoMotion {
+                file: design.file.clone(),
+            })?;
             let h = crate::linearise::calibrated_history(
                 &pid,
                 &mixture,

@@ -84,9 +84,10 @@ pub fn fixed_point(
     for it in 1..=2000 {
         let y = g(x)?;
         if !(y.is_finite() && y > 0.0) {
-            return Err(Error::Mismatch(format!(
-                "{what}: the response {y} is not positive and finite"
-            )));
+            return Err(Error::NotFinite {
+                what: format!("{what}: the response"),
+                value: y,
+            });
         }
         let change = (y / x).ln().abs();
         if change < 1e-10 {
@@ -877,11 +878,10 @@ pub fn pid_of(cal: &crate::Calibration) -> Result<Pid, Error> {
     let (Some(structure), Some(ks)) =
         (cal.meta.structure, cal.meta.device.series_stiffness_n_per_m)
     else {
-        return Err(Error::Mismatch(format!(
-            "calibration of {} ({}): its scene has no [structure] and damper.series_stiffness_n_per_m; \
-             calibrate a coupled scene",
-            cal.meta.scene, cal.meta.scene_file
-        )));
+        return Err(Error::Uncoupled {
+            scene: cal.meta.scene.clone(),
+            file: cal.meta.scene_file.clone(),
+        });
     };
     Ok(Pid {
         structure,
@@ -1174,10 +1174,10 @@ pub fn windowed_history(
             .map(|(a, b)| (b.0 / a.0).ln().abs())
             .fold(0.0, f64::max);
         if let Some(bad) = new.iter().find(|n| !n.0.is_finite()) {
-            return Err(Error::Mismatch(format!(
-                "time-domain equivalent linearisation: a window's stroke {} is not finite",
-                bad.0
-            )));
+            return Err(Error::NotFinite {
+                what: "time-domain equivalent linearisation: a window's stroke".into(),
+                value: bad.0,
+            });
         }
         if change < 1e-10 {
             sig = new;

@@ -84,10 +84,10 @@ pub fn scale_suite(
                 }
             };
             if !(scale.is_finite() && scale > 0.0) {
-                return Err(Error::Mismatch(format!(
-                    "record {id} ({}): cannot be scaled (factor {scale})",
-                    path.display()
-                )));
+                return Err(Error::NotFinite {
+                    what: format!("record {id} ({}): the scale factor", path.display()),
+                    value: scale,
+                });
             }
             let record = r.scaled(scale)?;
             Ok(SuiteRecord {
@@ -446,14 +446,9 @@ pub fn search_suite(
     let chosen = best(feasible, true)
         .or_else(|| best(limited, false))
         .or_else(|| best(inside.iter().collect(), false))
-        .ok_or_else(|| {
-            Error::Mismatch(format!(
-                "no candidate design lies inside the calibration on every record ({} of {} \
-                 evaluated have a record above the calibrated amplitudes; a calibration covering \
-                 the suite, or extrapolation, is needed)",
-                outside.len(),
-                evaluated
-            ))
+        .ok_or(Error::NoCandidate {
+            evaluated,
+            outside: outside.len(),
         })?;
     Ok(SuiteDesign {
         goal,
