@@ -197,19 +197,35 @@ fn drive_watched(
         force_is: Vec::with_capacity(steps),
         force_particles: Vec::with_capacity(steps),
     };
-    for k in 0..steps as u64 {
-        if k % crate::watch::CHECK_EVERY_STEPS == 0 && watch.stopped() {
-            return Err(Error::Interrupted);
-        }
-        sim.step().map_err(err)?;
-        let s = sim.sample();
+    record_steps(&mut sim, steps, watch, err, |s| {
         r.x.push(s.xd_m);
         r.v.push(s.vd_m_per_s);
         r.a.push(s.ad_m_per_s2);
         r.force_is.push(s.force_is_n);
         r.force_particles.push(-k2 * s.torque_particles_n_m);
-    }
+    })?;
     Ok(r)
+}
+
+/// The one stepping loop of the validator's runs: `steps` steps of `sim`, each step's sample
+/// handed to `record`, `watch` asked every [`crate::watch::CHECK_EVERY_STEPS`] steps whether
+/// to stop ([`Error::Interrupted`]). Scenes with outputs run in `pidlab_run::Runner`; these
+/// runs keep every step of a few channels in memory instead.
+fn record_steps(
+    sim: &mut Simulation,
+    steps: usize,
+    watch: &dyn crate::Watch,
+    err: impl Fn(pidlab_dem::Error) -> Error,
+    mut record: impl FnMut(&pidlab_dem::Sample),
+) -> Result<(), Error> {
+    for k in 0..steps as u64 {
+        if k % crate::watch::CHECK_EVERY_STEPS == 0 && watch.stopped() {
+            return Err(Error::Interrupted);
+        }
+        sim.step().map_err(&err)?;
+        record(sim.sample());
+    }
+    Ok(())
 }
 
 /// V1: inertance of the empty cavity.
@@ -368,16 +384,14 @@ pub fn inertance_coupled(base: &SimConfig) -> Result<CoupledInertance, Error> {
         Vec::with_capacity(steps),
         Vec::with_capacity(steps),
     );
-    for _ in 0..steps {
-        sim.step().map_err(err)?;
-        let s = sim.sample();
+    record_steps(&mut sim, steps, crate::watch::none(), err, |s| {
         u.push(s.u_m);
         xd.push(s.xd_m);
         vd.push(s.vd_m_per_s);
         ad.push(s.ad_m_per_s2);
         fis.push(s.force_is_n);
         ag.push(s.ag_m_per_s2);
-    }
+    })?;
     let model_err = |e: pidlab_model::Error| Error::Config(format!("linear model: {e}"));
     let dev = PidDevice {
         count,
@@ -787,18 +801,13 @@ pub fn coupled_watched(
         energy: EnergyTerms::default(),
     };
     let mut end = start;
-    for k in 0..steps as u64 {
-        if k % crate::watch::CHECK_EVERY_STEPS == 0 && watch.stopped() {
-            return Err(Error::Interrupted);
-        }
-        sim.step().map_err(err)?;
-        let s = sim.sample();
+    record_steps(&mut sim, steps, watch, err, |s| {
         r.u_m.push(s.u_m);
         r.xd_m.push(s.xd_m);
         r.force_n.push(f64::from(count) * s.force_is_n);
         r.ag_m_per_s2.push(s.ag_m_per_s2);
         end = s.energy;
-    }
+    })?;
     r.energy = end.since(&start);
     Ok(r)
 }
