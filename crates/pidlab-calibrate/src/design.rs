@@ -13,6 +13,7 @@ use crate::linearise::{Pid, Prediction, StochasticSolution, pid_of, stochastic};
 use pidlab_model::history::GroundSpectrum;
 use pidlab_scene::{Change, Species};
 use pidlab_validate::identify::{Estimate, mean_ci95};
+use pidlab_validate::{Observed, Observers};
 use serde::Serialize;
 
 /// Species of a mixture: each calibration scaled by count / calibrated count.
@@ -178,8 +179,7 @@ impl Design {
             design: self,
             scene,
             seeds: 3,
-            progress: None,
-            stop: None,
+            observers: Observers::default(),
         }
     }
 
@@ -254,8 +254,13 @@ pub struct DesignConfirm<'a> {
     design: &'a Design,
     scene: &'a pidlab_scene::Scene,
     seeds: u64,
-    progress: Option<&'a dyn pidlab_validate::Watch>,
-    stop: Option<&'a std::sync::atomic::AtomicBool>,
+    observers: Observers<'a>,
+}
+
+impl<'a> Observed<'a> for DesignConfirm<'a> {
+    fn observers(&mut self) -> &mut Observers<'a> {
+        &mut self.observers
+    }
 }
 
 impl<'a> DesignConfirm<'a> {
@@ -266,25 +271,12 @@ impl<'a> DesignConfirm<'a> {
         self
     }
 
-    /// Ticked once per finished DEM run (a progress bar's: `&|| bar.inc()`).
-    pub fn on_progress(mut self, f: &'a dyn pidlab_validate::Watch) -> Self {
-        self.progress = Some(f);
-        self
-    }
-
-    /// Stops the confirmation when `flag` turns true (Ctrl-C): the coupled runs under way end
-    /// at their next check, none starts, and [`DesignConfirm::run`] returns the interruption.
-    pub fn stop_flag(mut self, flag: &'a std::sync::atomic::AtomicBool) -> Self {
-        self.stop = Some(flag);
-        self
-    }
-
     /// Runs them ([`confirm`]).
     pub fn run(self) -> Result<Confirmation, Error> {
         let d = self.design;
         let variant = d.scene_of(self.scene)?;
         let seeds = pidlab_scene::ensemble_seeds(self.scene.file().seed, self.seeds);
-        let watch = pidlab_validate::Stoppable::of(self.progress, self.stop);
+        let watch = self.observers.watch();
         confirm(variant.loaded(), &d.species, &d.chosen, &seeds, &watch)
     }
 }
@@ -349,8 +341,13 @@ pub struct DesignStudy<'a> {
     scene: &'a pidlab_scene::Scene,
     scatter_records: usize,
     confirm_seeds: Option<u64>,
-    progress: Option<&'a dyn pidlab_validate::Watch>,
-    stop: Option<&'a std::sync::atomic::AtomicBool>,
+    observers: Observers<'a>,
+}
+
+impl<'a> Observed<'a> for DesignStudy<'a> {
+    fn observers(&mut self) -> &mut Observers<'a> {
+        &mut self.observers
+    }
 }
 
 impl Design {
@@ -362,8 +359,7 @@ impl Design {
             scene,
             scatter_records: 200,
             confirm_seeds: Some(3),
-            progress: None,
-            stop: None,
+            observers: Observers::default(),
         }
     }
 }
@@ -381,18 +377,6 @@ impl<'a> DesignStudy<'a> {
         self
     }
 
-    /// Ticked once per finished confirming run.
-    pub fn on_progress(mut self, f: &'a dyn pidlab_validate::Watch) -> Self {
-        self.progress = Some(f);
-        self
-    }
-
-    /// Stops the confirmation when `flag` turns true ([`DesignConfirm::stop_flag`]).
-    pub fn stop_flag(mut self, flag: &'a std::sync::atomic::AtomicBool) -> Self {
-        self.stop = Some(flag);
-        self
-    }
-
     /// Makes the report.
     pub fn run(self) -> Result<DesignReport, Error> {
         let t0 = std::time::Instant::now();
@@ -405,8 +389,7 @@ impl<'a> DesignStudy<'a> {
             None => (None, None),
             Some(seeds) => {
                 let mut c = d.confirm(self.scene).seeds(seeds);
-                c.progress = self.progress;
-                c.stop = self.stop;
+                c.observers = self.observers;
                 match c.run()? {
                     Confirmation::Confirmed(c) => (Some(c), None),
                     Confirmation::BeyondTheDem { reason } => (None, Some(reason)),

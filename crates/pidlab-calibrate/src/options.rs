@@ -12,9 +12,9 @@
 //! ```
 
 use crate::calibration::{Calibration, Error, calibrate, default_grid};
-use pidlab_validate::Watch;
+use pidlab_validate::{Observed, Observers};
+
 use pidlab_validate::report::Grid;
-use std::sync::atomic::AtomicBool;
 
 /// What a calibration runs.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,8 +46,13 @@ impl Default for CalibrationOptions {
 pub struct Calibrate<'a> {
     scene: &'a pidlab_scene::Scene,
     options: CalibrationOptions,
-    progress: Option<&'a dyn Watch>,
-    stop: Option<&'a AtomicBool>,
+    observers: Observers<'a>,
+}
+
+impl<'a> Observed<'a> for Calibrate<'a> {
+    fn observers(&mut self) -> &mut Observers<'a> {
+        &mut self.observers
+    }
 }
 
 impl Calibration {
@@ -57,8 +62,7 @@ impl Calibration {
         Calibrate {
             scene,
             options: CalibrationOptions::default(),
-            progress: None,
-            stop: None,
+            observers: Observers::default(),
         }
     }
 }
@@ -86,20 +90,6 @@ impl<'a> Calibrate<'a> {
     /// Steady cycles per point ([`CalibrationOptions::cycles`]).
     pub fn cycles(mut self, cycles: usize) -> Self {
         self.options.cycles = cycles;
-        self
-    }
-
-    /// Ticked once per finished DEM run (a progress bar's: `&|| bar.inc()`).
-    pub fn on_progress(mut self, f: &'a dyn Watch) -> Self {
-        self.progress = Some(f);
-        self
-    }
-
-    /// Stops the calibration when `flag` turns true (Ctrl-C): the runs under way end at their
-    /// next check, none starts, and [`Calibrate::run`] returns the interruption (no
-    /// calibration is made of part of a grid).
-    pub fn stop_flag(mut self, flag: &'a AtomicBool) -> Self {
-        self.stop = Some(flag);
         self
     }
 
@@ -135,7 +125,7 @@ impl<'a> Calibrate<'a> {
     pub fn run(self) -> Result<Calibration, Error> {
         let grid = self.planned_grid()?;
         let seeds = self.planned_seeds()?;
-        let watch = pidlab_validate::Stoppable::of(self.progress, self.stop);
+        let watch = self.observers.watch();
         calibrate(
             self.scene.loaded(),
             self.scene.valid(),
@@ -150,6 +140,7 @@ impl<'a> Calibrate<'a> {
 mod tests {
     use super::*;
     use crate::Particles as _;
+    use std::sync::atomic::AtomicBool;
 
     fn scene() -> pidlab_scene::Scene {
         let p = format!(

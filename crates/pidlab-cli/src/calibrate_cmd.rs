@@ -7,6 +7,7 @@ use crate::store::tasks_v3;
 use anyhow::{Context, Result};
 use clap::Args;
 use pidlab_calibrate::calibration::{self, Calibration};
+use pidlab_validate::Observed as _;
 use pidlab_validate::report::Grid;
 use std::path::PathBuf;
 

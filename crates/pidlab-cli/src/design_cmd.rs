@@ -11,6 +11,7 @@ use pidlab_calibrate::calibration::{self, Calibration};
 use pidlab_calibrate::design;
 use pidlab_calibrate::suite::{self, Goal, Percentile, Scaling};
 use pidlab_model::ground::Record;
+use pidlab_validate::Observed as _;
 use pidlab_validate::report::Grid;
 use std::path::PathBuf;
 

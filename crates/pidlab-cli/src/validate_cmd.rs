@@ -6,6 +6,7 @@ use crate::output::print_json;
 use crate::store::tasks_v3;
 use anyhow::{Context, Result};
 use clap::Args;
+use pidlab_validate::Observed as _;
 use pidlab_validate::{Validation, ValidationOptions};
 use std::path::PathBuf;
 

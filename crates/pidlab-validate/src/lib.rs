@@ -26,4 +26,4 @@ pub mod runs;
 pub mod watch;
 
 pub use options::{PlannedRuns, Validation, ValidationOptions};
-pub use watch::{Stoppable, Watch};
+pub use watch::{Observed, Observers, Stoppable, Watch};

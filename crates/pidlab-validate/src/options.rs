@@ -14,8 +14,7 @@
 
 use crate::report::{self, Extras, Grid, Report};
 use crate::runs::{CoefficientRow, Error, ForceLoop};
-use crate::{Stoppable, Watch};
-use std::sync::atomic::AtomicBool;
+use crate::watch::{Observed, Observers};
 
 /// What a validation runs.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,8 +72,13 @@ impl PlannedRuns {
 pub struct Validate<'a> {
     scene: &'a pidlab_scene::Scene,
     options: ValidationOptions,
-    progress: Option<&'a dyn Watch>,
-    stop: Option<&'a AtomicBool>,
+    observers: Observers<'a>,
+}
+
+impl<'a> Observed<'a> for Validate<'a> {
+    fn observers(&mut self) -> &mut Observers<'a> {
+        &mut self.observers
+    }
 }
 
 /// The validation of a scene's damper ([`Validation::of`]).
@@ -87,8 +91,7 @@ impl Validation {
         Validate {
             scene,
             options: ValidationOptions::default(),
-            progress: None,
-            stop: None,
+            observers: Observers::default(),
         }
     }
 }
@@ -122,19 +125,6 @@ impl<'a> Validate<'a> {
     /// With or without the error budget ([`ValidationOptions::budget`]).
     pub fn budget(mut self, budget: bool) -> Self {
         self.options.budget = budget;
-        self
-    }
-
-    /// Ticked once per finished DEM run ([`PlannedRuns::total`] in all).
-    pub fn on_progress(mut self, watch: &'a dyn Watch) -> Self {
-        self.progress = Some(watch);
-        self
-    }
-
-    /// Stops the validation when `flag` turns true (Ctrl-C): the runs under way end at their
-    /// next check and [`Validate::run`] returns [`Error::Interrupted`].
-    pub fn stop_flag(mut self, flag: &'a AtomicBool) -> Self {
-        self.stop = Some(flag);
         self
     }
 
@@ -198,7 +188,7 @@ impl<'a> Validate<'a> {
     ) -> Result<(Report, Extras), Error> {
         let grid = self.planned_grid()?;
         let seeds = self.planned_seeds()?;
-        let watch = Stoppable::of(self.progress, self.stop);
+        let watch = self.observers.watch();
         let (loaded, valid) = (self.scene.loaded(), self.scene.valid());
         let (mut report, extras) = match given {
             None => report::validate(loaded, valid, &grid, &watch)?,

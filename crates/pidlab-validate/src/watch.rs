@@ -54,6 +54,41 @@ impl Watch for Stoppable<'_> {
     }
 }
 
+/// A long computation's optional observers, as its builder holds them ([`Observed`]).
+#[derive(Clone, Copy, Default)]
+pub struct Observers<'a> {
+    progress: Option<&'a dyn Watch>,
+    stop: Option<&'a AtomicBool>,
+}
+
+impl<'a> Observers<'a> {
+    /// The watch they make: no ticks and never a stop where not given ([`Stoppable::of`]).
+    pub fn watch(&self) -> Stoppable<'a> {
+        Stoppable::of(self.progress, self.stop)
+    }
+}
+
+/// A builder of a long computation (a calibration, a validation, a design's confirmation or
+/// report): `.on_progress(…)` and `.stop_flag(…)`, written once for all of them.
+pub trait Observed<'a>: Sized {
+    /// The builder's observers.
+    fn observers(&mut self) -> &mut Observers<'a>;
+
+    /// Ticked once per finished DEM run (a progress bar's: `&|| bar.inc()`).
+    fn on_progress(mut self, f: &'a dyn Watch) -> Self {
+        self.observers().progress = Some(f);
+        self
+    }
+
+    /// Stops the computation when `flag` turns true (Ctrl-C): the runs under way end at their
+    /// next check, none starts, and its `run` returns the interruption (nothing is made of
+    /// part of its runs).
+    fn stop_flag(mut self, flag: &'a AtomicBool) -> Self {
+        self.observers().stop = Some(flag);
+        self
+    }
+}
+
 /// `0`'s stop without its ticks: for the runs inside one unit of a caller's progress.
 #[derive(Clone, Copy)]
 pub struct StopOnly<'a>(pub &'a dyn Watch);

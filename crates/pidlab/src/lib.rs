@@ -93,7 +93,7 @@ pub mod prelude {
         CsvSeries, McapLog, Observer, Outcome, Progress, Recorder, Runner, Status, Summary,
     };
     pub use pidlab_scene::{Change, Motion, Scene, SceneError, SceneFile, Species};
-    pub use pidlab_validate::{Validation, Watch};
+    pub use pidlab_validate::{Observed, Validation, Watch};
 }
 
 /// docs/running.md's program, compiled as a doctest so that the page cannot drift from the
