@@ -66,31 +66,14 @@ pub struct DemArgs {
 
 #[derive(Debug, Serialize)]
 struct Out {
-    particles: u32,
-    /// Who held and integrated the particles.
+    #[serde(flatten)]
+    m: bench_scene::Measurement,
     host: pidlab_dem::ParticleHost,
-    threads: usize,
-    /// Untimed run time before the timed steps. s.
     after_s: f64,
-    steps: u64,
-    dt_s: f64,
-    wall_time_s: f64,
-    particle_steps_per_s: f64,
-    mean_contacts: f64,
-    /// Particle–wall contacts per step, on average (the rest of `mean_contacts` are pairs).
-    mean_wall_contacts: f64,
-    /// Pairs in the candidate list per step, on average.
-    mean_candidate_pairs: f64,
-    candidate_rebuilds: u64,
-    /// Wall time of each stage over the timed steps.
-    stages: pidlab_dem::StageTimes,
-    /// Peak resident memory of the process (Linux: VmHWM; `null` elsewhere). bytes.
     peak_rss_bytes: Option<u64>,
-    /// `peak_rss_bytes` over the particles. bytes.
     bytes_per_particle: Option<f64>,
 }
 
-/// "arrays" or "rapier".
 fn parse_host(s: &str) -> std::result::Result<pidlab_dem::ParticleHost, String> {
     match s {
         "arrays" => Ok(pidlab_dem::ParticleHost::Arrays),
@@ -199,19 +182,9 @@ pub fn run(c: BenchCommand) -> Result<()> {
     let m = bench_scene::measure(&mut sim, 0.0, a.steps).context("timing the DEM")?;
     let peak = peak_rss_bytes();
     let o = Out {
-        particles,
+        m,
         host: a.host,
-        threads: m.threads,
         after_s: a.after_s,
-        steps: m.steps,
-        dt_s: m.dt_s,
-        wall_time_s: m.wall_time_s,
-        particle_steps_per_s: m.particle_steps_per_s,
-        mean_contacts: m.mean_contacts,
-        mean_wall_contacts: m.mean_wall_contacts,
-        mean_candidate_pairs: m.mean_candidate_pairs,
-        candidate_rebuilds: m.candidate_rebuilds,
-        stages: m.stages,
         peak_rss_bytes: peak,
         bytes_per_particle: peak.map(|b| b as f64 / f64::from(particles.max(1))),
     };
@@ -220,19 +193,19 @@ pub fn run(c: BenchCommand) -> Result<()> {
     }
     println!(
         "pidlab DEM: {} particles, {} steps of {:.3e} s in {:.2} s: {:.3} M particle-steps/s ({} thread{}; {:.0} contacts a step on average, {:.0} of them with walls; {:.0} candidate pairs; candidate list rebuilt {} times)",
-        o.particles,
-        o.steps,
-        o.dt_s,
-        o.wall_time_s,
-        o.particle_steps_per_s / 1e6,
-        o.threads,
-        if o.threads == 1 { "" } else { "s" },
-        o.mean_contacts,
-        o.mean_wall_contacts,
-        o.mean_candidate_pairs,
-        o.candidate_rebuilds
+        o.m.particles,
+        o.m.steps,
+        o.m.dt_s,
+        o.m.wall_time_s,
+        o.m.particle_steps_per_s / 1e6,
+        o.m.threads,
+        if o.m.threads == 1 { "" } else { "s" },
+        o.m.mean_contacts,
+        o.m.mean_wall_contacts,
+        o.m.mean_candidate_pairs,
+        o.m.candidate_rebuilds
     );
-    let st = &o.stages;
+    let st = &o.m.stages;
     let total = st.total_s().max(1e-12);
     let per_step = |x: f64| 1e6 * x / st.steps.max(1) as f64;
     println!("  stage            µs/step   share");

@@ -2,7 +2,7 @@
 //! amplitude × frequency grid (`pidlab_calibrate`), as a table and a calibration file.
 
 use crate::args::finite;
-use crate::output::{print_json, sig, table};
+use crate::output::{print_json, sig, table_of};
 use crate::store::tasks_v3;
 use anyhow::{Context, Result};
 use clap::Args;
@@ -176,7 +176,7 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     if a.json {
         return print_json(&cal);
     }
-    let mut t = table(&[
+    let header = [
         "f (Hz)",
         "X (m)",
         "m_eq (kg)",
@@ -185,34 +185,24 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         "E/cycle (J)",
         "F = E/4X (N)",
         "Gamma",
-    ]);
-    let pm = pidlab_validate::render::pm;
+    ];
+    let est = |e: pidlab_validate::identify::Estimate| {
+        sig(e.value, 4) + &pidlab_validate::render::pm(e.ci95)
+    };
     let rim = pidlab_calibrate::intensity::Rim::of_scene(&loaded.scene);
-    for p in &cal.points {
-        t.add_row(vec![
-            sig(p.frequency_hz, 4),
-            sig(p.amplitude_m, 3),
-            format!("{}{}", sig(p.m_eq_kg.value, 4), pm(p.m_eq_kg.ci95)),
-            format!(
-                "{}{}",
-                sig(p.c_eq_n_s_per_m.value, 4),
-                pm(p.c_eq_n_s_per_m.ci95)
-            ),
-            format!(
-                "{}{}",
-                sig(p.k_eq_n_per_m.value, 4),
-                pm(p.k_eq_n_per_m.ci95)
-            ),
-            format!(
-                "{}{}",
-                sig(p.energy_per_cycle_j.value, 4),
-                pm(p.energy_per_cycle_j.ci95)
-            ),
-            sig(p.friction_equivalent_force_n(), 3),
-            sig(rim.centrifugal_number(p.peak_velocity_m_per_s()), 3),
-        ]);
-    }
-    println!("{t}");
+    let rows = cal.points.iter().map(|p| {
+        let (f, x) = (sig(p.frequency_hz, 4), sig(p.amplitude_m, 3));
+        let estimates = [
+            p.m_eq_kg,
+            p.c_eq_n_s_per_m,
+            p.k_eq_n_per_m,
+            p.energy_per_cycle_j,
+        ];
+        let force = sig(p.friction_equivalent_force_n(), 3);
+        let gamma = sig(rim.centrifugal_number(p.peak_velocity_m_per_s()), 3);
+        [vec![f, x], estimates.map(est).to_vec(), vec![force, gamma]].concat()
+    });
+    println!("{}", table_of(&header, rows));
     println!(
         "F: the friction force that takes out E/cycle at X; Gamma: the centrifugal field at the \
          rim (r = {} m) over g at the peak stroke velocity 2 pi f X",
@@ -281,16 +271,18 @@ fn cover_run(
     if a.json {
         return print_json(&c.calibration);
     }
-    let mut t = table(&["prediction", "sigma_xd (m)", "weight below", "weight above"]);
-    for r in &c.coverage {
-        t.add_row(vec![
+    let pct = |w: f64| format!("{:.1} %", 100.0 * w);
+    let rows = c.coverage.iter().map(|r| {
+        let s = sig(r.sigma_xd_m, 3);
+        vec![
             r.label.clone(),
-            sig(r.sigma_xd_m, 3),
-            format!("{:.1} %", 100.0 * r.weight_below_grid),
-            format!("{:.1} %", 100.0 * r.weight_above_grid),
-        ]);
-    }
-    println!("{t}");
+            s,
+            pct(r.weight_below_grid),
+            pct(r.weight_above_grid),
+        ]
+    });
+    let header = ["prediction", "sigma_xd (m)", "weight below", "weight above"];
+    println!("{}", table_of(&header, rows));
     println!(
         "amplitudes (m): {}; wrote {}",
         c.grids_m

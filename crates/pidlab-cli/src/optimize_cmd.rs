@@ -1,7 +1,7 @@
 //! `pidlab optimize fixed-point|performance-cost|tmd`.
 
 use crate::args::{ExcitationArgs, finite};
-use crate::output::{flag_error, print_json, sig, table};
+use crate::output::{flag_error, print_json, sig, table_of};
 use anyhow::Result;
 use clap::{Args, Subcommand, ValueEnum};
 use pidlab_model::design::{self, Design, DesignTarget};
@@ -68,32 +68,20 @@ impl OptimizeArgs {
     }
 }
 
+/// The design, and with the performance-cost method its two solves.
 #[derive(Serialize)]
 struct Out {
-    method: &'static str,
-    mu: f64,
-    xi2: f64,
-    delta1: f64,
-    delta2: f64,
-    gamma_u: f64,
-    gamma_fd: f64,
-    psi: f64,
+    #[serde(flatten)]
+    design: Design,
     #[serde(skip_serializing_if = "Option::is_none")]
     reduced: Option<Design>,
     #[serde(skip_serializing_if = "Option::is_none")]
     general: Option<Design>,
 }
 
-fn out(d: &Design) -> Out {
+fn out(design: Design) -> Out {
     Out {
-        method: d.method.label(),
-        mu: d.mu,
-        xi2: d.xi2,
-        delta1: d.delta1,
-        delta2: d.delta2,
-        gamma_u: d.gamma_u,
-        gamma_fd: d.gamma_fd,
-        psi: d.psi,
+        design,
         reduced: None,
         general: None,
     }
@@ -103,15 +91,15 @@ pub fn run(c: OptimizeCommand) -> Result<()> {
     let (a, o) = match c {
         OptimizeCommand::FixedPoint(a) => {
             let d = design::fixed_point(&a.target()).map_err(flag_error)?;
-            (a, out(&d))
+            (a, out(d))
         }
         OptimizeCommand::Tmd(a) => {
             let d = design::tmd(&a.target()).map_err(flag_error)?;
-            (a, out(&d))
+            (a, out(d))
         }
         OptimizeCommand::PerformanceCost(a) => {
             let r = design::performance_cost(&a.target()).map_err(flag_error)?;
-            let mut o = out(&r.design);
+            let mut o = out(r.design);
             o.reduced = r.reduced;
             o.general = r.general;
             (a, o)
@@ -120,20 +108,19 @@ pub fn run(c: OptimizeCommand) -> Result<()> {
     if a.json {
         return print_json(&o);
     }
-    let mut t = table(&[
+    let d = &o.design;
+    let values = [
+        d.mu, d.xi2, d.delta1, d.delta2, d.gamma_u, d.gamma_fd, d.psi,
+    ];
+    let row = [
+        vec![d.method.label().to_string()],
+        values.map(|v| sig(v, 5)).to_vec(),
+    ]
+    .concat();
+    let header = [
         "method", "mu", "xi2", "delta1", "delta2", "gamma_u", "gamma_fd", "psi",
-    ]);
-    t.add_row(vec![
-        o.method.to_string(),
-        sig(o.mu, 5),
-        sig(o.xi2, 5),
-        sig(o.delta1, 5),
-        sig(o.delta2, 5),
-        sig(o.gamma_u, 5),
-        sig(o.gamma_fd, 5),
-        sig(o.psi, 5),
-    ]);
-    println!("{t}");
+    ];
+    println!("{}", table_of(&header, [row]));
     if let (Some(r), Some(g)) = (o.reduced, o.general) {
         println!(
             "reduced 1-D solve: mu = {:.6}, gamma_fd = {:.6}; general COBYLA: mu = {:.6}, gamma_fd = {:.6}",

@@ -107,6 +107,24 @@ pub fn pairs(rows: &[(&str, String)]) -> Table {
     )
 }
 
+/// A flag that Ctrl-C raises: the command's runs stop cleanly at their next check.
+pub fn ctrl_c_flag() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let raised = stop.clone();
+    let _ = ctrlc::set_handler(move || raised.store(true, std::sync::atomic::Ordering::SeqCst));
+    stop
+}
+
+/// A bar of unknown length yet, in this `template` (hidden when `quiet`).
+pub fn bar(quiet: bool, template: &str) -> indicatif::ProgressBar {
+    if quiet {
+        return indicatif::ProgressBar::hidden();
+    }
+    let style = indicatif::ProgressStyle::with_template(template)
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    indicatif::ProgressBar::new(0).with_style(style)
+}
+
 /// Formats a number with `digits` significant digits (shared with the reports).
 pub use pidlab_plot::sig;
 

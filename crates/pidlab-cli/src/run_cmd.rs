@@ -6,8 +6,6 @@ use anyhow::{Context, Result};
 use clap::Args;
 use pidlab_run::{CsvSeries, McapLog, OutputPaths, Runner, Status};
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// Arguments of `pidlab run`.
@@ -89,11 +87,7 @@ pub fn run(a: RunArgs) -> Result<()> {
     }
 
     // Ctrl-C stops the loop cleanly; the outputs are closed and marked "interrupted".
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
+    let stop = crate::output::ctrl_c_flag();
     #[allow(unused_mut)]
     let mut mcap = a.out.as_deref().map(McapLog::new);
     #[cfg(feature = "live")]
@@ -108,16 +102,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         Some(p) => Some(CsvSeries::create(p).with_context(|| format!("--csv {}", p.display()))?),
         None => None,
     };
-    let bar = if a.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{bar:40}] {msg} ETA {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    };
+    let bar = crate::output::bar(a.quiet, "{spinner} [{bar:40}] {msg} ETA {eta}");
     let duration_s = valid.duration_s;
     let mut runner = Runner::new(&loaded, &valid)?
         .stop_flag(stop)

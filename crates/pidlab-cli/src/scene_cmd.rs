@@ -1,7 +1,7 @@
 //! `pidlab scene check SCENE`: every problem of a scene at once, its derived quantities and
 //! what running it costs here.
 
-use crate::output::{print_json, sig, table};
+use crate::output::{print_json, sig, table_of};
 use anyhow::Result;
 use clap::{Args, Subcommand};
 use serde::Serialize;
@@ -51,36 +51,32 @@ pub fn scene(c: SceneCommand) -> Result<()> {
             warnings: &v.warnings,
         });
     }
-    let mut t = table(&["derived quantity", "value", "unit"]);
     let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| sig(x, 5));
-    for (k, v, u) in [
+    let (s4, s5) = (|x| sig(x, 4), |x| sig(x, 5));
+    let rows: [(&str, String, &str); 17] = [
         (
             "flywheel inertia J_s",
-            sig(d.flywheel_inertia_kg_m2, 5),
+            s5(d.flywheel_inertia_kg_m2),
             "kg m^2",
         ),
-        ("inertance m_in (one PID)", sig(d.inertance_kg, 5), "kg"),
+        ("inertance m_in (one PID)", s5(d.inertance_kg), "kg"),
         ("mu = n m_in / m", opt(d.mu), "-"),
         ("delta1 = n k_s / k", opt(d.delta1), "-"),
         ("structure frequency", opt(d.structure_frequency_hz), "Hz"),
         (
             "Hertz coefficient k_n (wall)",
-            sig(d.hertz_coefficient_n_per_m1_5, 5),
+            s5(d.hertz_coefficient_n_per_m1_5),
             "N/m^1.5",
         ),
-        ("Rayleigh time", sig(d.rayleigh_time_s, 4), "s"),
-        ("Hertz time", sig(d.hertz_time_s, 4), "s"),
-        (
-            "expected impact speed",
-            sig(d.impact_speed_m_per_s, 4),
-            "m/s",
-        ),
-        ("time step dt", sig(d.dt_s, 4), "s"),
-        ("automatic time step", sig(d.dt_auto_s, 4), "s"),
-        ("particle mass (one)", sig(d.particle_mass_kg, 5), "kg"),
+        ("Rayleigh time", s4(d.rayleigh_time_s), "s"),
+        ("Hertz time", s4(d.hertz_time_s), "s"),
+        ("expected impact speed", s4(d.impact_speed_m_per_s), "m/s"),
+        ("time step dt", s4(d.dt_s), "s"),
+        ("automatic time step", s4(d.dt_auto_s), "s"),
+        ("particle mass (one)", s5(d.particle_mass_kg), "kg"),
         (
             "filling ratio beta = N m_i / m0",
-            sig(d.filling_ratio_beta, 4),
+            s4(d.filling_ratio_beta),
             "-",
         ),
         ("particles", d.particles.to_string(), "-"),
@@ -91,9 +87,9 @@ pub fn scene(c: SceneCommand) -> Result<()> {
             crate::output::human_duration(cost.wall_s),
             "",
         ),
-    ] {
-        t.add_row(vec![k.to_string(), v, u.to_string()]);
-    }
+    ];
+    let rows = rows.map(|(k, v, u)| vec![k.to_string(), v, u.to_string()]);
+    let t = table_of(&["derived quantity", "value", "unit"], rows);
     println!("{} is valid", a.scene.display());
     println!("{t}");
     for w in &v.warnings {

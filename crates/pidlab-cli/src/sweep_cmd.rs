@@ -6,8 +6,7 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use pidlab_sweep::{Plan, RunOptions, Selection, Spec};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 
 /// `pidlab sweep …`.
 #[derive(Debug, Subcommand)]
@@ -205,23 +204,9 @@ fn sweep_run(a: SweepRunArgs) -> Result<()> {
     )) {
         return Ok(());
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
-    let bar = if a.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} [{bar:40}] {pos}/{len} tasks {msg} ETA {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    };
+    let stop = crate::output::ctrl_c_flag();
+    let template = "{spinner} [{bar:40}] {pos}/{len} tasks {msg} ETA {eta}";
+    let bar = crate::output::bar(a.quiet, template);
     let opts = RunOptions {
         jobs: a.jobs,
         stop: Some(stop.clone()),

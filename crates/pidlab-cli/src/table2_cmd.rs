@@ -41,17 +41,12 @@ pub fn run(a: Table2Args) -> Result<()> {
         #[derive(Serialize)]
         struct Out<'a> {
             rows: &'a [table2::Row],
-            ground_damping: f64,
-            mu1: f64,
-            xi1: f64,
-            delta2: f64,
+            #[serde(flatten)]
+            options: Options,
         }
         return print_json(&Out {
             rows: &rows,
-            ground_damping: opts.ground_damping,
-            mu1: opts.mu1,
-            xi1: opts.xi1,
-            delta2: opts.delta2,
+            options: opts,
         });
     }
     let mut t = table(&[
