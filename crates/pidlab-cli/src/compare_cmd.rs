@@ -9,6 +9,7 @@ use anyhow::Result;
 use clap::Args;
 use pidlab_calibrate::calibration::Calibration;
 use pidlab_calibrate::check::CheckOptions;
+use pidlab_sweep::grid::SteppedSine;
 use pidlab_validate::coupled::{self, Identified};
 use std::path::{Path, PathBuf};
 
@@ -138,15 +139,21 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             },
         );
     }
+    if crate::output::dry_run_stops(format_args!(
+        "run {} coupled DEM runs ({} excitation(s), {} stepped-sine points{})",
+        1 + if a.all_excitations { 3 } else { 0 } + alphas.len() + if a.identify { 2 } else { 0 },
+        1 + if a.all_excitations { 3 } else { 0 },
+        alphas.len(),
+        if a.identify { ", 2 to identify" } else { "" }
+    )) {
+        return Ok(());
+    }
     // A shard of the stepped sine runs only its points (the comparison is written by the run
     // that finds them all).
-    if let (Some(dir), Some(shard)) = (&a.tasks, &a.shard) {
-        let (selection, jobs) = crate::args::shard_and_jobs(Some(shard), 0)?;
-        let r = pidlab_sweep::grid::stepped_sine(dir, base, &alphas, &selection, jobs, &|| {})
-            .map_err(crate::args::sweep_error)?;
-        let (done, total) = match r {
-            pidlab_sweep::grid::SteppedSine::Complete(t) => (t.len(), t.len()),
-            pidlab_sweep::grid::SteppedSine::Partial { done, total } => (done, total),
+    if let (Some(dir), Some(_)) = (&a.tasks, &a.shard) {
+        let (done, total) = match stepped_sine_in(dir, base, &alphas, a.shard.as_deref())? {
+            SteppedSine::Complete(t) => (t.len(), t.len()),
+            SteppedSine::Partial { done, total } => (done, total),
         };
         eprintln!(
             "{}: {done} of {total} stepped-sine points done in {}; pidlab compare {} --sweep {} \
@@ -157,15 +164,6 @@ pub fn compare(a: CompareArgs) -> Result<()> {
             a.sweep,
             dir.display()
         );
-        return Ok(());
-    }
-    if crate::output::dry_run_stops(format_args!(
-        "run {} coupled DEM runs ({} excitation(s), {} stepped-sine points{})",
-        1 + if a.all_excitations { 3 } else { 0 } + alphas.len() + if a.identify { 2 } else { 0 },
-        1 + if a.all_excitations { 3 } else { 0 },
-        alphas.len(),
-        if a.identify { ", 2 to identify" } else { "" }
-    )) {
         return Ok(());
     }
     let identify = if a.identify {
@@ -186,20 +184,15 @@ pub fn compare(a: CompareArgs) -> Result<()> {
     )?;
     let transfer = match &a.tasks {
         None => coupled::stepped_sine(base, &alphas)?,
-        Some(dir) => {
-            let (selection, jobs) = crate::args::shard_and_jobs(a.shard.as_deref(), 0)?;
-            match pidlab_sweep::grid::stepped_sine(dir, base, &alphas, &selection, jobs, &|| {})
-                .map_err(crate::args::sweep_error)?
-            {
-                pidlab_sweep::grid::SteppedSine::Complete(t) => t,
-                pidlab_sweep::grid::SteppedSine::Partial { done, total } => {
-                    anyhow::bail!(
-                        "{done} of {total} stepped-sine points done in {}",
-                        dir.display()
-                    )
-                }
+        Some(dir) => match stepped_sine_in(dir, base, &alphas, None)? {
+            SteppedSine::Complete(t) => t,
+            SteppedSine::Partial { done, total } => {
+                anyhow::bail!(
+                    "{done} of {total} stepped-sine points done in {}",
+                    dir.display()
+                )
             }
-        }
+        },
     };
     if let Some(dir) = &a.plot
         && !transfer.is_empty()
@@ -295,6 +288,19 @@ pub fn compare(a: CompareArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The stepped sine's points kept in the task directory `dir`: this shard's run (all
+/// without one), and every point once all are done.
+fn stepped_sine_in(
+    dir: &Path,
+    base: &pidlab_scene::LoadedScene,
+    alphas: &[f64],
+    shard: Option<&str>,
+) -> Result<SteppedSine> {
+    let (selection, jobs) = crate::args::shard_and_jobs(shard, 0)?;
+    pidlab_sweep::grid::stepped_sine(dir, base, alphas, &selection, jobs, &|| {})
+        .map_err(crate::args::sweep_error)
 }
 
 /// `pidlab compare SCENE --calibration CAL.json …`: the calibrated model held against the

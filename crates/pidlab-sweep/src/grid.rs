@@ -30,7 +30,7 @@ pub enum V3 {
 /// The stable id of a grid point: the scene (text after overrides), the grid's step, f, X and
 /// the cycles.
 pub fn point_id(loaded: &LoadedScene, dt_s: f64, f: f64, x: f64, cycles: usize) -> String {
-    crate::fnv(&[
+    pidlab_scene::fnv(&[
         loaded.hash().as_bytes(),
         format!("{dt_s:?}|{f:?}|{x:?}|{cycles}").as_bytes(),
     ])
@@ -72,7 +72,7 @@ pub fn v3(
             .map_err(|e| Error::Task(format!("{}: {e}", loaded.file)))?;
         let path = dir.join("beds").join(format!(
             "{fp}-{}.json",
-            crate::fnv(&[format!("{:?}", valid.settle_s).as_bytes()])
+            pidlab_scene::fnv(&[format!("{:?}", valid.settle_s).as_bytes()])
         ));
         let b = match std::fs::read(&path) {
             Ok(b) => serde_json::from_slice(&b).map_err(|e| io_err(&path, e))?,
@@ -212,7 +212,7 @@ pub fn stepped_sine(
     let ids: Vec<String> = alphas
         .iter()
         .map(|a| {
-            crate::fnv(&[
+            pidlab_scene::fnv(&[
                 loaded.hash().as_bytes(),
                 format!("stepped-sine|{a:?}").as_bytes(),
             ])
@@ -261,7 +261,7 @@ pub fn calibration_check(
         .map(|i| {
             cleared
                 .job_key(loaded, cal, i)
-                .map(|k| crate::fnv(&[k.as_bytes()]))
+                .map(|k| pidlab_scene::fnv(&[k.as_bytes()]))
                 .map_err(task)
         })
         .collect::<Result<_>>()?;

@@ -90,11 +90,6 @@ pub(crate) fn io_err(path: &std::path::Path, e: impl std::fmt::Display) -> Error
     }
 }
 
-/// FNV-1a of bytes, as hex: the ids of tasks ([`pidlab_scene::fnv`]).
-pub(crate) fn fnv(parts: &[&[u8]]) -> String {
-    pidlab_scene::fnv(parts)
-}
-
 /// Writes `bytes` to `path` under a temporary name in the same folder, then renames it: a
 /// reader sees the whole file or none.
 pub(crate) fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {

@@ -183,7 +183,7 @@ impl Plan {
             &id_sets,
         )
         .map_err(|e| blame(spec, &sets, &e.to_string()))?;
-        let id = crate::fnv(&[id_text.as_bytes(), &record_bytes]);
+        let id = pidlab_scene::fnv(&[id_text.as_bytes(), &record_bytes]);
         let bed = match &valid.bed {
             Some(b) => format!("given-{}", b.fingerprint),
             None => {
@@ -191,7 +191,7 @@ impl Plan {
                     .map_err(|e| blame(spec, &sets, &e.to_string()))?;
                 format!(
                     "{fp}-{}",
-                    crate::fnv(&[format!("{:?}", valid.settle_s).as_bytes()])
+                    pidlab_scene::fnv(&[format!("{:?}", valid.settle_s).as_bytes()])
                 )
             }
         };
