@@ -42,7 +42,7 @@ pub enum Error {
     #[error("the linear model has no output {output}")]
     NoOutput {
         /// The output's name.
-        output: &'static str,
+        output: String,
     },
     /// A numerical method failed (singular system, no convergence).
     #[error("numerical failure in {0}")]

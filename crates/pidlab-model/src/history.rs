@@ -153,7 +153,7 @@ impl PidDevice {
         }
     }
 
-    fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         check::open_closed("count", f64::from(self.count), 0.0, 1e6)?;
         check::positive("inertance_kg", self.inertance_kg)?;
         check::non_negative("damping_n_s_per_m", self.damping_n_s_per_m)?;
@@ -248,12 +248,25 @@ impl Output {
     }
 }
 
+/// What names an output of a [`LinearModel`]: [`Output`] for the SDOF and its controls,
+/// `crate::building::BuildingOutput` for a building.
+pub trait OutputKind: Copy + PartialEq + std::fmt::Debug {
+    /// The output's column name (`u`, `drift_2`).
+    fn label(&self) -> String;
+}
+
+impl OutputKind for Output {
+    fn label(&self) -> String {
+        self.name().to_string()
+    }
+}
+
 /// A continuous linear model ẋ = A x + B a_g, y = C x + D a_g with named outputs.
 #[derive(Debug, Clone, PartialEq)]
-pub struct LinearModel {
+pub struct LinearModel<O = Output> {
     a: DMatrix<f64>,
     b: DVector<f64>,
-    outputs: Vec<(Output, DVector<f64>, f64)>,
+    outputs: Vec<(O, DVector<f64>, f64)>,
 }
 
 impl LinearModel {
@@ -382,19 +395,62 @@ impl LinearModel {
     pub fn output_names(&self) -> Vec<&'static str> {
         self.outputs.iter().map(|o| o.0.name()).collect()
     }
+}
+
+impl<O: OutputKind> LinearModel<O> {
+    /// The model ẋ = A x + B a_g with outputs y_k = c_k·x + d_k a_g (`outputs`: (kind, c_k,
+    /// d_k)); `a` square, `b` and every c_k as long as it.
+    pub fn from_parts(
+        a: DMatrix<f64>,
+        b: DVector<f64>,
+        outputs: Vec<(O, DVector<f64>, f64)>,
+    ) -> Self {
+        debug_assert!(a.is_square() && b.len() == a.nrows());
+        debug_assert!(outputs.iter().all(|o| o.1.len() == a.nrows()));
+        Self { a, b, outputs }
+    }
+
+    /// The state matrix A.
+    pub fn a(&self) -> &DMatrix<f64> {
+        &self.a
+    }
+
+    /// Every output's complex response to a unit ground acceleration at ω:
+    /// c (iωI − A)⁻¹ b + d (an independent path to the stationary RMS, σ² = ∫₀^∞ |H|² S dω).
+    pub fn frequency_response(&self, omega_rad_per_s: f64) -> Result<Vec<nalgebra::Complex<f64>>> {
+        use nalgebra::Complex;
+        let n = self.states();
+        let m = DMatrix::from_fn(n, n, |i, j| {
+            let diag = if i == j {
+                Complex::new(0.0, omega_rad_per_s)
+            } else {
+                Complex::default()
+            };
+            diag - Complex::from(self.a[(i, j)])
+        });
+        let b = self.b.map(Complex::from);
+        let x = m.lu().solve(&b).ok_or_else(|| {
+            Error::Numerical(format!("(iωI − A) is singular at ω = {omega_rad_per_s}"))
+        })?;
+        Ok(self
+            .outputs
+            .iter()
+            .map(|(_, c, d)| c.map(Complex::from).dot(&x) + Complex::from(*d))
+            .collect())
+    }
 
     /// The outputs, in column order of [`TimeHistory`] and of the stationary RMS.
-    pub fn outputs(&self) -> Vec<Output> {
+    pub fn outputs(&self) -> Vec<O> {
         self.outputs.iter().map(|o| o.0).collect()
     }
 
     /// Where `output` is among the outputs ([`Error::NoOutput`] if this control has none).
-    pub fn index(&self, output: Output) -> Result<usize> {
+    pub fn index(&self, output: O) -> Result<usize> {
         self.outputs
             .iter()
             .position(|o| o.0 == output)
-            .ok_or(Error::NoOutput {
-                output: output.name(),
+            .ok_or_else(|| Error::NoOutput {
+                output: output.label(),
             })
     }
 
@@ -487,7 +543,11 @@ impl LinearModel {
 
     /// Response from rest to the ground acceleration sampled every `dt_s` (linear between
     /// samples), exact up to round-off. Column k of the result is output k at every sample.
-    pub fn simulate(&self, dt_s: f64, ground_acceleration_m_per_s2: &[f64]) -> Result<TimeHistory> {
+    pub fn simulate(
+        &self,
+        dt_s: f64,
+        ground_acceleration_m_per_s2: &[f64],
+    ) -> Result<TimeHistory<O>> {
         let x0 = DVector::<f64>::zeros(self.states());
         Ok(self
             .simulate_from(dt_s, ground_acceleration_m_per_s2, &x0)?
@@ -503,7 +563,7 @@ impl LinearModel {
         dt_s: f64,
         ground_acceleration_m_per_s2: &[f64],
         x0: &DVector<f64>,
-    ) -> Result<(TimeHistory, DVector<f64>)> {
+    ) -> Result<(TimeHistory<O>, DVector<f64>)> {
         let ag = ground_acceleration_m_per_s2;
         if x0.len() != self.states() {
             return Err(Error::OutOfRange {
@@ -559,32 +619,33 @@ pub struct Discrete {
 
 /// Sampled outputs of a simulation.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TimeHistory {
+#[serde(bound = "")]
+pub struct TimeHistory<O: OutputKind = Output> {
     /// Sample spacing. s.
     pub dt_s: f64,
     /// The outputs, one per column (written as their names, `names` in JSON).
     #[serde(rename = "names", serialize_with = "output_names")]
-    pub outputs: Vec<Output>,
+    pub outputs: Vec<O>,
     /// Output samples, one column per name.
     pub columns: Vec<Vec<f64>>,
 }
 
-fn output_names<S: serde::Serializer>(
-    outputs: &[Output],
+fn output_names<O: OutputKind, S: serde::Serializer>(
+    outputs: &[O],
     s: S,
 ) -> std::result::Result<S::Ok, S::Error> {
-    s.collect_seq(outputs.iter().map(|o| o.name()))
+    s.collect_seq(outputs.iter().map(|o| o.label()))
 }
 
-impl TimeHistory {
+impl<O: OutputKind> TimeHistory<O> {
     /// Samples of `output` ([`Error::NoOutput`] if the model has none).
-    pub fn output(&self, output: Output) -> Result<&[f64]> {
+    pub fn output(&self, output: O) -> Result<&[f64]> {
         self.outputs
             .iter()
             .position(|o| *o == output)
             .map(|i| self.columns[i].as_slice())
-            .ok_or(Error::NoOutput {
-                output: output.name(),
+            .ok_or_else(|| Error::NoOutput {
+                output: output.label(),
             })
     }
 
@@ -594,14 +655,14 @@ impl TimeHistory {
     }
 
     /// RMS of `output` over samples `from..` (0 when there are none).
-    pub fn rms(&self, output: Output, from: usize) -> Result<f64> {
+    pub fn rms(&self, output: O, from: usize) -> Result<f64> {
         Ok(crate::signal::rms(
             self.output(output)?.get(from..).unwrap_or_default(),
         ))
     }
 
     /// Peak |value| of `output`.
-    pub fn peak(&self, output: Output) -> Result<f64> {
+    pub fn peak(&self, output: O) -> Result<f64> {
         Ok(crate::signal::peak(self.output(output)?))
     }
 }

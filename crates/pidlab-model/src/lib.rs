@@ -12,6 +12,9 @@
 //! - [`table2`]: the paper's Table 2 recomputed beside the printed values.
 //! - [`map`]: the γ_U parameter maps of Figs. 6–7.
 //! - [`history`]: exact (first-order-hold) linear time histories of the SDOF, SDOF-PID, SDOF-TMD.
+//! - [`building`]: linear shear buildings of any number of storeys with PIDs on any storeys:
+//!   M, C, K, modes, and the state-space model whose stationary RMS and histories [`history`]
+//!   computes.
 //! - [`signal`]: RMS and peak of a sampled signal.
 //! - [`ground`]: ground motions shared with the DEM: harmonic, band-limited white noise,
 //!   Kanai–Tajimi (with an optional envelope), recorded motions from CSV and PEER `.AT2`.
@@ -19,6 +22,7 @@
 //! Everything is SI; non-dimensional ratios follow docs/model.md, notation (ξ2 is referred to m and ω).
 #![warn(missing_docs)]
 
+pub mod building;
 mod check;
 pub mod design;
 pub mod device;
@@ -36,6 +40,8 @@ pub mod table2;
 pub mod transfer;
 
 pub use error::{Error, Result};
+/// nalgebra, whose matrices the API hands out (a building's M, C, K).
+pub use nalgebra;
 pub use params::{PidParams, TmdParams};
 pub use quadrature::{GaussKronrod, integrate_adaptive};
 pub use spectrum::Spectrum;

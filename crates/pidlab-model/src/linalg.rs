@@ -92,9 +92,19 @@ pub(crate) fn routh_hurwitz(poly: &[f64]) -> std::result::Result<(), String> {
     Ok(())
 }
 
-/// Is A Hurwitz (all eigenvalues with negative real part)?
+/// Is A Hurwitz (all eigenvalues with negative real part)? Routh–Hurwitz on the
+/// characteristic polynomial up to 8 states; above, where Faddeev–LeVerrier's coefficients lose
+/// their accuracy (a building's), the eigenvalues of A (Schur form).
 pub(crate) fn is_hurwitz(a: &DMatrix<f64>) -> std::result::Result<(), String> {
-    routh_hurwitz(&char_poly(a))
+    if a.nrows() <= 8 {
+        return routh_hurwitz(&char_poly(a));
+    }
+    let eig = a.complex_eigenvalues();
+    let scale = eig.iter().fold(0.0_f64, |m, l| m.max(l.norm()));
+    match eig.iter().find(|l| l.re.is_nan() || l.re >= -1e-13 * scale) {
+        Some(l) => Err(format!("eigenvalue {} + {}i", l.re, l.im)),
+        None => Ok(()),
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,822 @@
+//! Linear shear buildings with equivalent linear PIDs on any storeys (docs/model.md §9).
+//!
+//! Storey s (1-based) joins floor s − 1 (the ground for s = 1) to floor s; floor f carries the
+//! mass m_f, storey s the stiffness k_s. A placement puts n identical PIDs on one storey: each
+//! PID's inertance b (with its c_d and k_d beside it) and its series spring k_s in series
+//! between the storey's two floors, in either order, joined at an internal node z. The degrees
+//! of freedom are the floors' displacements relative to the ground, then one z per placement
+//! (also relative to the ground):
+//!
+//! M q̈ + C q̇ + K q = −M_g 1 a_g,
+//!
+//! where M holds the floor masses and each inerter's n b [[1, −1], [−1, 1]] between its two
+//! terminals, C the building's damping and each n c_d, K the storey stiffnesses, each n k_d
+//! and each n k_s. M_g (the floor masses alone) carries the ground load: an inerter's force is
+//! b times the relative acceleration of its terminals, in which the ground's cancels, so it
+//! takes none (a terminal on the ground moves with it). With one storey and the inerter below
+//! the spring these are the SDOF-PID's equations (docs/dem.md §2), x_d = z.
+//!
+//! The building's own damping is Rayleigh, C = a0 M + a1 K from two modes' ratios, or modal,
+//! C = M Φ diag(2 ζ_r ω_r) Φᵀ M with Φ the mass-normalised modes; either from the bare
+//! building, the PIDs adding their own c_d.
+
+use crate::history::{LinearModel, OutputKind, PidDevice, Structure};
+use crate::{Error, Result, check};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// The building's inherent damping.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Damping {
+    /// C = a0 M + a1 K with the ratios `ratios` at the modes `modes` (1-based, distinct).
+    Rayleigh {
+        /// The two modes (1-based).
+        modes: [usize; 2],
+        /// Their damping ratios.
+        ratios: [f64; 2],
+    },
+    /// Every mode its own ratio (one per mode, the first mode's first).
+    Modal {
+        /// One ratio per mode.
+        ratios: Vec<f64>,
+    },
+}
+
+/// Which way round a PID and its series spring sit in their storey.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Order {
+    /// The inerter on the lower floor (the ground for storey 1), the spring to the upper: the
+    /// SDOF-PID's arrangement.
+    #[default]
+    InerterBelow,
+    /// The spring on the lower floor, the inerter to the upper.
+    InerterAbove,
+}
+
+/// n identical PIDs on one storey.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Placement {
+    /// The storey (1-based).
+    pub storey: usize,
+    /// The PIDs (their count n and per-device values).
+    pub device: PidDevice,
+    /// Which way round each PID and its spring sit.
+    #[serde(default)]
+    pub order: Order,
+}
+
+/// A linear shear building.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShearBuilding {
+    /// Floor masses, the first floor's first. kg.
+    pub masses_kg: Vec<f64>,
+    /// Storey stiffnesses, the first storey's first. N/m.
+    pub stiffnesses_n_per_m: Vec<f64>,
+    /// The inherent damping.
+    pub damping: Damping,
+}
+
+/// Undamped modes of the bare building, the lowest first.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Modes {
+    /// Circular frequencies ω_r. rad/s.
+    pub omega_rad_per_s: Vec<f64>,
+    /// Periods T_r = 2π/ω_r. s.
+    pub periods_s: Vec<f64>,
+    /// Mass-normalised shapes (Φᵀ M Φ = I), one column per mode, the roof's entry positive.
+    #[serde(skip)]
+    pub shapes: DMatrix<f64>,
+}
+
+/// One mode of the building with its PIDs: an eigenvalue pair λ = −ζω ± iω√(1 − ζ²) of the
+/// state matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DampedMode {
+    /// |λ|. rad/s.
+    pub omega_rad_per_s: f64,
+    /// −Re λ / |λ|.
+    pub damping_ratio: f64,
+}
+
+/// What a building's [`LinearModel`] puts out. Floors, storeys and placements are 1-based.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BuildingOutput {
+    /// A floor's displacement relative to the ground. m.
+    Displacement(usize),
+    /// A storey's drift, the displacement of its upper floor relative to its lower. m.
+    Drift(usize),
+    /// A floor's absolute acceleration ü + a_g. m/s².
+    AbsAcceleration(usize),
+    /// A placement's stroke: the displacement across its inerter (the screw's travel). m.
+    Stroke(usize),
+    /// Its rate. m/s.
+    StrokeVelocity(usize),
+    /// The force of all a placement's PIDs through their series springs, n k_s × the
+    /// spring's extension (the SDOF's n k_s (u − x_d)). N.
+    DamperForce(usize),
+}
+
+impl OutputKind for BuildingOutput {
+    fn label(&self) -> String {
+        match self {
+            Self::Displacement(f) => format!("u_{f}"),
+            Self::Drift(s) => format!("drift_{s}"),
+            Self::AbsAcceleration(f) => format!("a_abs_{f}"),
+            Self::Stroke(p) => format!("xd_{p}"),
+            Self::StrokeVelocity(p) => format!("vd_{p}"),
+            Self::DamperForce(p) => format!("force_{p}"),
+        }
+    }
+}
+
+/// The building with its PIDs, assembled: [`ShearBuilding::with_pids`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assembled {
+    /// Mass matrix (floors, then one internal node per placement). kg.
+    pub m: DMatrix<f64>,
+    /// Damping matrix. N s/m.
+    pub c: DMatrix<f64>,
+    /// Stiffness matrix. N/m.
+    pub k: DMatrix<f64>,
+    /// The ground load per unit a_g, −M_g 1 (the floor masses; 0 at the internal nodes). kg.
+    pub load: DVector<f64>,
+    /// Floors.
+    pub floors: usize,
+    /// The placements, in the order of their internal nodes.
+    pub placements: Vec<Placement>,
+}
+
+impl ShearBuilding {
+    /// The SDOF `s` as a one-storey building (its ratio as the one mode's).
+    pub fn of_sdof(s: &Structure) -> Self {
+        Self {
+            masses_kg: vec![s.mass_kg],
+            stiffnesses_n_per_m: vec![s.stiffness_n_per_m],
+            damping: Damping::Modal {
+                ratios: vec![s.damping_ratio],
+            },
+        }
+    }
+
+    /// Storeys (= floors).
+    pub fn storeys(&self) -> usize {
+        self.masses_kg.len()
+    }
+
+    /// Checks the lists (equal lengths, every value positive and finite) and the damping
+    /// (modes that exist, ratios in [0, 1), Rayleigh coefficients not negative), naming the
+    /// key and the index of what is wrong.
+    pub fn validate(&self) -> Result<()> {
+        let n = self.masses_kg.len();
+        if n == 0 {
+            return Err(out("masses_kg", 0.0, "at least one storey"));
+        }
+        if self.stiffnesses_n_per_m.len() != n {
+            return Err(Error::OutOfRange {
+                name: "stiffnesses_n_per_m",
+                value: self.stiffnesses_n_per_m.len() as f64,
+                allowed: format!("one per storey: {n} (as masses_kg)"),
+            });
+        }
+        for (name, list) in [
+            ("masses_kg", &self.masses_kg),
+            ("stiffnesses_n_per_m", &self.stiffnesses_n_per_m),
+        ] {
+            if let Some((i, v)) = list
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(v.is_finite() && **v > 0.0))
+            {
+                return Err(indexed(name, i, *v, "a finite number > 0"));
+            }
+        }
+        let ratio_ok = |z: f64| z.is_finite() && (0.0..1.0).contains(&z);
+        match &self.damping {
+            Damping::Modal { ratios } => {
+                if ratios.len() != n {
+                    return Err(Error::OutOfRange {
+                        name: "damping.ratios",
+                        value: ratios.len() as f64,
+                        allowed: format!("one per mode: {n}"),
+                    });
+                }
+                if let Some((i, z)) = ratios.iter().enumerate().find(|(_, z)| !ratio_ok(**z)) {
+                    return Err(indexed("damping.ratios", i, *z, "[0, 1)"));
+                }
+            }
+            Damping::Rayleigh { modes, ratios } => {
+                for (i, &r) in modes.iter().enumerate() {
+                    if !(1..=n).contains(&r) {
+                        return Err(indexed("damping.modes", i, r as f64, &format!("1..={n}")));
+                    }
+                }
+                if modes[0] == modes[1] {
+                    return Err(indexed("damping.modes", 1, modes[1] as f64, "another mode"));
+                }
+                for (i, &z) in ratios.iter().enumerate() {
+                    if !ratio_ok(z) {
+                        return Err(indexed("damping.ratios", i, z, "[0, 1)"));
+                    }
+                }
+                let (a0, a1) = self.rayleigh_coefficients()?;
+                if a0 < 0.0 || a1 < 0.0 {
+                    let (name, v) = if a0 < 0.0 { ("a0", a0) } else { ("a1", a1) };
+                    return Err(Error::OutOfRange {
+                        name: "damping.ratios",
+                        value: v,
+                        allowed: format!(
+                            "ratios whose Rayleigh coefficients are not negative ({name} = {v:e})"
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The bare building's mass matrix (diagonal). kg.
+    pub fn mass_matrix(&self) -> DMatrix<f64> {
+        DMatrix::from_diagonal(&DVector::from_column_slice(&self.masses_kg))
+    }
+
+    /// The bare building's stiffness matrix (tridiagonal). N/m.
+    pub fn stiffness_matrix(&self) -> DMatrix<f64> {
+        let n = self.storeys();
+        let mut k = DMatrix::zeros(n, n);
+        for (s, &ks) in self.stiffnesses_n_per_m.iter().enumerate() {
+            // Storey s (0-based here) joins floor s − 1 (none: the ground) and floor s.
+            k[(s, s)] += ks;
+            if s > 0 {
+                k[(s - 1, s - 1)] += ks;
+                k[(s - 1, s)] -= ks;
+                k[(s, s - 1)] -= ks;
+            }
+        }
+        k
+    }
+
+    /// The bare building's undamped modes: K φ = ω² M φ, the lowest first.
+    pub fn modes(&self) -> Result<Modes> {
+        let n = self.storeys();
+        check::open_closed("storeys", n as f64, 0.0, 1e4)?;
+        // M^(−1/2) K M^(−1/2) is symmetric; its eigenvectors ψ give φ = M^(−1/2) ψ.
+        let inv_sqrt: Vec<f64> = self.masses_kg.iter().map(|m| 1.0 / m.sqrt()).collect();
+        let k = self.stiffness_matrix();
+        let a = DMatrix::from_fn(n, n, |i, j| inv_sqrt[i] * k[(i, j)] * inv_sqrt[j]);
+        let eig = a.symmetric_eigen();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+        let mut shapes = DMatrix::zeros(n, n);
+        let mut omega = Vec::with_capacity(n);
+        for (col, &i) in order.iter().enumerate() {
+            let l = eig.eigenvalues[i];
+            if !(l.is_finite() && l > 0.0) {
+                return Err(Error::Numerical(format!("mode {} has ω² = {l}", col + 1)));
+            }
+            omega.push(l.sqrt());
+            let sign = if eig.eigenvectors[(n - 1, i)] < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            for r in 0..n {
+                shapes[(r, col)] = sign * inv_sqrt[r] * eig.eigenvectors[(r, i)];
+            }
+        }
+        Ok(Modes {
+            periods_s: omega.iter().map(|w| 2.0 * PI / w).collect(),
+            omega_rad_per_s: omega,
+            shapes,
+        })
+    }
+
+    /// (a0, a1) of Rayleigh damping: ζ(ω) = a0/(2ω) + a1 ω/2 through the two given modes'
+    /// ratios (the modal damping of the bare building has no such coefficients: `(0, 0)`).
+    pub fn rayleigh_coefficients(&self) -> Result<(f64, f64)> {
+        let Damping::Rayleigh { modes, ratios } = &self.damping else {
+            return Ok((0.0, 0.0));
+        };
+        let w = self.modes()?.omega_rad_per_s;
+        let (wi, wj) = (w[modes[0] - 1], w[modes[1] - 1]);
+        let (zi, zj) = (ratios[0], ratios[1]);
+        let d = wj * wj - wi * wi;
+        Ok((
+            2.0 * wi * wj * (zi * wj - zj * wi) / d,
+            2.0 * (zj * wj - zi * wi) / d,
+        ))
+    }
+
+    /// The bare building's damping matrix. N s/m.
+    pub fn damping_matrix(&self) -> Result<DMatrix<f64>> {
+        self.validate()?;
+        match &self.damping {
+            Damping::Rayleigh { .. } => {
+                let (a0, a1) = self.rayleigh_coefficients()?;
+                Ok(self.mass_matrix() * a0 + self.stiffness_matrix() * a1)
+            }
+            Damping::Modal { ratios } => {
+                let modes = self.modes()?;
+                let n = self.storeys();
+                let m = self.mass_matrix();
+                let mphi = &m * &modes.shapes;
+                let mut c = DMatrix::zeros(n, n);
+                for (r, z) in ratios.iter().enumerate() {
+                    let col = mphi.column(r);
+                    c += col * col.transpose() * (2.0 * z * modes.omega_rad_per_s[r]);
+                }
+                Ok(c)
+            }
+        }
+    }
+
+    /// The building with `placements`' PIDs: M, C, K and the ground load (module docs).
+    pub fn with_pids(&self, placements: &[Placement]) -> Result<Assembled> {
+        self.validate()?;
+        let floors = self.storeys();
+        for (i, p) in placements.iter().enumerate() {
+            if !(1..=floors).contains(&p.storey) {
+                return Err(indexed(
+                    "placements.storey",
+                    i,
+                    p.storey as f64,
+                    &format!("a storey of the building: 1..={floors}"),
+                ));
+            }
+            p.device.validate()?;
+        }
+        let n = floors + placements.len();
+        let pad = |a: DMatrix<f64>| a.resize(n, n, 0.0);
+        let (mut m, mut c, mut k) = (
+            pad(self.mass_matrix()),
+            pad(self.damping_matrix()?),
+            pad(self.stiffness_matrix()),
+        );
+        // v vᵀ × value for the element between DOFs a and b (None: the ground).
+        let add = |mat: &mut DMatrix<f64>, a: Option<usize>, b: Option<usize>, value: f64| {
+            for (i, si) in [(a, 1.0), (b, -1.0)] {
+                for (j, sj) in [(a, 1.0), (b, -1.0)] {
+                    if let (Some(i), Some(j)) = (i, j) {
+                        mat[(i, j)] += si * sj * value;
+                    }
+                }
+            }
+        };
+        for (p, pl) in placements.iter().enumerate() {
+            let d = &pl.device;
+            let count = f64::from(d.count);
+            let z = Some(floors + p);
+            let (lower, upper) = (pl.storey.checked_sub(2), Some(pl.storey - 1));
+            let (inerter_to, spring_to) = match pl.order {
+                Order::InerterBelow => (lower, upper),
+                Order::InerterAbove => (upper, lower),
+            };
+            add(&mut m, z, inerter_to, count * d.inertance_kg);
+            add(&mut c, z, inerter_to, count * d.damping_n_s_per_m);
+            add(&mut k, z, inerter_to, count * d.stiffness_n_per_m);
+            add(&mut k, spring_to, z, count * d.series_stiffness_n_per_m);
+        }
+        let mut load = DVector::zeros(n);
+        for (f, mf) in self.masses_kg.iter().enumerate() {
+            load[f] = -mf;
+        }
+        Ok(Assembled {
+            m,
+            c,
+            k,
+            load,
+            floors,
+            placements: placements.to_vec(),
+        })
+    }
+}
+
+impl Assembled {
+    /// Degrees of freedom: floors and internal nodes.
+    pub fn dofs(&self) -> usize {
+        self.m.nrows()
+    }
+
+    /// The state-space model, states [q, q̇], with every floor's displacement and absolute
+    /// acceleration, every storey's drift and every placement's stroke, stroke rate and force
+    /// as outputs.
+    pub fn model(&self) -> Result<LinearModel<BuildingOutput>> {
+        let n = self.dofs();
+        let chol =
+            self.m.clone().cholesky().ok_or_else(|| {
+                Error::Numerical("the mass matrix is not positive definite".into())
+            })?;
+        let mk = chol.solve(&self.k);
+        let mc = chol.solve(&self.c);
+        let ml = chol.solve(&self.load);
+        let mut a = DMatrix::zeros(2 * n, 2 * n);
+        for i in 0..n {
+            a[(i, n + i)] = 1.0;
+            for j in 0..n {
+                a[(n + i, j)] = -mk[(i, j)];
+                a[(n + i, n + j)] = -mc[(i, j)];
+            }
+        }
+        let mut b = DVector::zeros(2 * n);
+        b.rows_mut(n, n).copy_from(&ml);
+        let e = |i: usize| {
+            let mut v = DVector::zeros(2 * n);
+            v[i] = 1.0;
+            v
+        };
+        // A DOF as a displacement row (None: the ground, zero).
+        let dof = |i: Option<usize>| i.map_or_else(|| DVector::zeros(2 * n), e);
+        let floor = |f: usize| Some(f - 1);
+        let mut outputs = Vec::new();
+        for f in 1..=self.floors {
+            outputs.push((BuildingOutput::Displacement(f), e(f - 1), 0.0));
+        }
+        for s in 1..=self.floors {
+            let below = if s > 1 { floor(s - 1) } else { None };
+            outputs.push((BuildingOutput::Drift(s), dof(floor(s)) - dof(below), 0.0));
+        }
+        for f in 1..=self.floors {
+            // ü_f + a_g = (A q)_(n+f) + (b_(n+f) + 1) a_g, and b_(n+f) = −1 for every floor: an
+            // inerter's mass matrix takes nothing from a rigid motion (so (M⁻¹ M_g 1)_f = 1).
+            outputs.push((
+                BuildingOutput::AbsAcceleration(f),
+                a.row(n + f - 1).transpose(),
+                0.0,
+            ));
+        }
+        let shift = |v: DVector<f64>| {
+            let mut w = DVector::zeros(2 * n);
+            w.rows_mut(n, n).copy_from(&v.rows(0, n));
+            w
+        };
+        for (p, pl) in self.placements.iter().enumerate() {
+            let z = Some(self.floors + p);
+            let (lower, upper) = (pl.storey.checked_sub(2), Some(pl.storey - 1));
+            let (stroke, spring) = match pl.order {
+                Order::InerterBelow => (dof(z) - dof(lower), dof(upper) - dof(z)),
+                Order::InerterAbove => (dof(upper) - dof(z), dof(z) - dof(lower)),
+            };
+            let nks = f64::from(pl.device.count) * pl.device.series_stiffness_n_per_m;
+            outputs.push((BuildingOutput::Stroke(p + 1), stroke.clone(), 0.0));
+            outputs.push((BuildingOutput::StrokeVelocity(p + 1), shift(stroke), 0.0));
+            outputs.push((BuildingOutput::DamperForce(p + 1), spring * nks, 0.0));
+        }
+        Ok(LinearModel::from_parts(a, b, outputs))
+    }
+
+    /// The undamped circular frequencies of the building with its PIDs, K φ = ω² M φ (M with
+    /// the inerters, so as many as degrees of freedom), the lowest first. rad/s.
+    pub fn undamped_omegas(&self) -> Result<Vec<f64>> {
+        let l = self
+            .m
+            .clone()
+            .cholesky()
+            .ok_or_else(|| Error::Numerical("the mass matrix is not positive definite".into()))?
+            .l();
+        let li = l
+            .try_inverse()
+            .ok_or_else(|| Error::Numerical("the mass matrix's factor is singular".into()))?;
+        let sym = &li * &self.k * li.transpose();
+        let sym = (&sym + sym.transpose()) * 0.5;
+        let mut w: Vec<f64> = sym
+            .symmetric_eigenvalues()
+            .iter()
+            .map(|l| l.max(0.0).sqrt())
+            .collect();
+        w.sort_by(f64::total_cmp);
+        Ok(w)
+    }
+
+    /// The modes of the building with its PIDs: the complex eigenvalue pairs of the state
+    /// matrix, the slowest first (real eigenvalues, overdamped motions, are left out).
+    pub fn damped_modes(&self) -> Result<Vec<DampedMode>> {
+        let model = self.model()?;
+        let mut modes: Vec<DampedMode> = model
+            .a()
+            .complex_eigenvalues()
+            .iter()
+            .filter(|l| l.im > 0.0)
+            .map(|l| DampedMode {
+                omega_rad_per_s: l.norm(),
+                damping_ratio: -l.re / l.norm(),
+            })
+            .collect();
+        modes.sort_by(|x, y| x.omega_rad_per_s.total_cmp(&y.omega_rad_per_s));
+        Ok(modes)
+    }
+}
+
+fn out(name: &'static str, value: f64, allowed: &str) -> Error {
+    Error::OutOfRange {
+        name,
+        value,
+        allowed: allowed.to_string(),
+    }
+}
+
+/// A list entry out of range, its index in the allowed text (`masses_kg[2]`).
+fn indexed(name: &'static str, index: usize, value: f64, allowed: &str) -> Error {
+    Error::OutOfRange {
+        name,
+        value,
+        allowed: format!("{allowed} (entry {index}, 0-based)"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::history::{Control, Output};
+    use crate::{GaussKronrod, integrate_adaptive};
+
+    fn device(count: u32) -> PidDevice {
+        PidDevice {
+            count,
+            inertance_kg: 2.0e4,
+            damping_n_s_per_m: 6.0e4,
+            stiffness_n_per_m: 1.0e5,
+            series_stiffness_n_per_m: 4.0e6,
+        }
+    }
+
+    fn three_storeys(damping: Damping) -> ShearBuilding {
+        ShearBuilding {
+            masses_kg: vec![3.0e5, 2.8e5, 2.5e5],
+            stiffnesses_n_per_m: vec![3.0e8, 2.6e8, 2.0e8],
+            damping,
+        }
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs().max(f64::MIN_POSITIVE)
+    }
+
+    /// One storey with the inerter below its spring is the SDOF-PID: the same stationary RMS
+    /// (to 1e-12, the two assemble A in different orders) and the same history (1e-10 of the
+    /// peak). The other order gives the same again: two elements in series between the same
+    /// floors commute (only their joint moves). Half the PIDs give another response (the
+    /// comparison can fail).
+    #[test]
+    fn one_storey_is_the_sdof_pid_in_either_order() {
+        let s = Structure::PAPER_SEC33;
+        let d = device(2);
+        let sdof = LinearModel::new(&s, &Control::Pid(d)).unwrap();
+        let b = ShearBuilding::of_sdof(&s);
+        let at = |order| {
+            b.with_pids(&[Placement {
+                storey: 1,
+                device: d,
+                order,
+            }])
+            .unwrap()
+            .model()
+            .unwrap()
+        };
+        let bm = at(Order::InerterBelow);
+        let s0 = 2.0e-3;
+        let want = sdof.stationary_rms(s0).unwrap();
+        let got = bm.stationary_rms(s0).unwrap();
+        for (o, bo) in [
+            (Output::U, BuildingOutput::Displacement(1)),
+            (Output::AAbs, BuildingOutput::AbsAcceleration(1)),
+            (Output::Xd, BuildingOutput::Stroke(1)),
+            (Output::Vd, BuildingOutput::StrokeVelocity(1)),
+            (Output::ForceTotal, BuildingOutput::DamperForce(1)),
+        ] {
+            let (w, g) = (want[sdof.index(o).unwrap()], got[bm.index(bo).unwrap()]);
+            assert!(rel(g, w) < 1e-12, "{bo:?}: {g} against {w}");
+        }
+        assert_eq!(
+            got[bm.index(BuildingOutput::Drift(1)).unwrap()],
+            got[bm.index(BuildingOutput::Displacement(1)).unwrap()]
+        );
+        let ag: Vec<f64> = (0..4000)
+            .map(|k| (0.02 * k as f64 + 1e-5 * (k * k) as f64).sin())
+            .collect();
+        let (hs, hb) = (
+            sdof.simulate(0.005, &ag).unwrap(),
+            bm.simulate(0.005, &ag).unwrap(),
+        );
+        let (u, ub) = (
+            hs.u_m(),
+            hb.output(BuildingOutput::Displacement(1)).unwrap(),
+        );
+        let peak = crate::signal::peak(u);
+        assert!(u.iter().zip(ub).all(|(a, b)| (a - b).abs() < 1e-10 * peak));
+        let above = at(Order::InerterAbove);
+        let other = above.stationary_rms(s0).unwrap();
+        for (i, o) in bm.outputs().iter().enumerate() {
+            let j = above.index(*o).unwrap();
+            assert!(
+                rel(other[j], got[i]) < 1e-12,
+                "{o:?}: {} {}",
+                other[j],
+                got[i]
+            );
+        }
+        let half = LinearModel::new(&s, &Control::Pid(device(1))).unwrap();
+        let u_half = half.stationary_rms(s0).unwrap()[0];
+        assert!(rel(u_half, want[0]) > 0.01, "{u_half} {}", want[0]);
+    }
+
+    /// Two equal storeys: ω² = (3 ∓ √5)/2 · k/m.
+    #[test]
+    fn two_equal_storeys_have_their_closed_form_periods() {
+        let (m, k) = (2.0e5, 1.5e8);
+        let b = ShearBuilding {
+            masses_kg: vec![m, m],
+            stiffnesses_n_per_m: vec![k, k],
+            damping: Damping::Modal {
+                ratios: vec![0.02, 0.02],
+            },
+        };
+        let modes = b.modes().unwrap();
+        for (r, sign) in [(0, -1.0), (1, 1.0)] {
+            let exact = ((3.0 + sign * 5.0_f64.sqrt()) / 2.0 * k / m).sqrt();
+            assert!(rel(modes.omega_rad_per_s[r], exact) < 1e-13);
+        }
+        // Mass-normalised: Φᵀ M Φ = I; and Φᵀ K Φ = diag(ω²).
+        let phi = &modes.shapes;
+        let id = phi.transpose() * b.mass_matrix() * phi;
+        let kk = phi.transpose() * b.stiffness_matrix() * phi;
+        for i in 0..2 {
+            for j in 0..2 {
+                let want = if i == j { 1.0 } else { 0.0 };
+                assert!((id[(i, j)] - want).abs() < 1e-12);
+                let wk = if i == j {
+                    modes.omega_rad_per_s[i].powi(2)
+                } else {
+                    0.0
+                };
+                assert!((kk[(i, j)] - wk).abs() < 1e-9 * wk.max(1.0));
+            }
+        }
+    }
+
+    /// Rayleigh damping has its ratios at its two modes and a0/(2ω) + a1ω/2 between; modal
+    /// damping has each mode's own. Measured on the eigenvalues of the bare building's A.
+    #[test]
+    fn damping_gives_the_ratios_asked_for() {
+        let b = three_storeys(Damping::Rayleigh {
+            modes: [1, 3],
+            ratios: [0.02, 0.05],
+        });
+        let damped = b.with_pids(&[]).unwrap().damped_modes().unwrap();
+        let (a0, a1) = b.rayleigh_coefficients().unwrap();
+        let w = b.modes().unwrap().omega_rad_per_s;
+        assert!(rel(damped[0].damping_ratio, 0.02) < 1e-10);
+        assert!(rel(damped[2].damping_ratio, 0.05) < 1e-10);
+        let mid = a0 / (2.0 * w[1]) + a1 * w[1] / 2.0;
+        assert!(rel(damped[1].damping_ratio, mid) < 1e-10);
+        // Between the two modes Rayleigh damping is below both ends' straight line.
+        assert!(mid < 0.02 + (0.05 - 0.02) * (w[1] - w[0]) / (w[2] - w[0]));
+        let ratios = vec![0.01, 0.03, 0.07];
+        let m = three_storeys(Damping::Modal {
+            ratios: ratios.clone(),
+        });
+        let damped = m.with_pids(&[]).unwrap().damped_modes().unwrap();
+        for (d, z) in damped.iter().zip(&ratios) {
+            assert!(rel(d.damping_ratio, *z) < 1e-10, "{d:?} {z}");
+        }
+        // The undamped frequencies are |λ| of the damped modes (classical damping).
+        for (d, w) in damped.iter().zip(&w) {
+            assert!(rel(d.omega_rad_per_s, *w) < 1e-10);
+        }
+    }
+
+    /// The Lyapunov RMS of a 3-storey building with PIDs on storeys 1 (inerter below) and 3
+    /// (inerter above) equals the adaptive quadrature of |H(iω)|² S0 (1e-7): two independent
+    /// paths through the same matrices. Halving S0 halves σ² (a check that could fail).
+    #[test]
+    fn stationary_rms_equals_the_quadrature_of_the_frequency_response() {
+        let b = three_storeys(Damping::Rayleigh {
+            modes: [1, 2],
+            ratios: [0.02, 0.02],
+        });
+        let pl = [
+            Placement {
+                storey: 1,
+                device: device(2),
+                order: Order::InerterBelow,
+            },
+            Placement {
+                storey: 3,
+                device: device(1),
+                order: Order::InerterAbove,
+            },
+        ];
+        let model = b.with_pids(&pl).unwrap().model().unwrap();
+        let s0 = 1.0e-3;
+        let rms = model.stationary_rms(s0).unwrap();
+        let top = model
+            .a()
+            .complex_eigenvalues()
+            .iter()
+            .fold(1.0_f64, |m, l| m.max(l.norm()));
+        for o in [
+            BuildingOutput::Drift(1),
+            BuildingOutput::Drift(3),
+            BuildingOutput::AbsAcceleration(3),
+            BuildingOutput::Stroke(1),
+            BuildingOutput::Stroke(2),
+            BuildingOutput::DamperForce(2),
+        ] {
+            let i = model.index(o).unwrap();
+            let opts = GaussKronrod {
+                rel_tol: 1e-10,
+                abs_tol: 1e-12 * rms[i] * rms[i],
+                ..Default::default()
+            };
+            let h2 = |w: f64| model.frequency_response(w).unwrap()[i].norm_sqr() * s0;
+            let wmax = 20.0 * top;
+            let breaks: Vec<f64> = (1..200).map(|k| wmax * k as f64 / 200.0).collect();
+            let (body, _) = integrate_adaptive(h2, 0.0, wmax, &breaks, opts).unwrap();
+            let tail = |t: f64| {
+                if t <= 0.0 {
+                    0.0
+                } else {
+                    h2(wmax / t) * wmax / (t * t)
+                }
+            };
+            let (rest, _) = integrate_adaptive(tail, 0.0, 1.0, &[], opts).unwrap();
+            let sigma = (body + rest).sqrt();
+            assert!(
+                rel(rms[i], sigma) < 1e-7,
+                "{o:?}: {} against {sigma}",
+                rms[i]
+            );
+        }
+        let half = model.stationary_rms(s0 / 2.0).unwrap();
+        assert!(rel(half[0] * half[0] * 2.0, rms[0] * rms[0]) < 1e-12);
+    }
+
+    /// An inerter takes no ground load: under a rigid ground motion (M⁻¹ M_g 1) every floor
+    /// and every node between two floors accelerates with the ground; a node joined to the
+    /// ground through its inerter does not (it is moved by its spring alone).
+    #[test]
+    fn an_inerter_takes_no_ground_load() {
+        let b = three_storeys(Damping::Modal {
+            ratios: vec![0.02; 3],
+        });
+        let pl: Vec<Placement> = [
+            (1, Order::InerterBelow),
+            (2, Order::InerterAbove),
+            (3, Order::InerterBelow),
+        ]
+        .map(|(storey, order)| Placement {
+            storey,
+            device: device(1),
+            order,
+        })
+        .to_vec();
+        let asm = b.with_pids(&pl).unwrap();
+        let a = asm.m.clone().cholesky().unwrap().solve(&asm.load);
+        for i in 0..asm.dofs() {
+            let want = if i == 3 { 0.0 } else { -1.0 };
+            assert!((a[i] - want).abs() < 1e-12, "dof {i}: {}", a[i]);
+        }
+    }
+
+    /// Bad buildings are refused naming the key (and the entry).
+    #[test]
+    fn bad_buildings_are_refused_naming_the_key() {
+        let msg = |b: &ShearBuilding, pl: &[Placement]| b.with_pids(pl).unwrap_err().to_string();
+        let good = three_storeys(Damping::Modal {
+            ratios: vec![0.02; 3],
+        });
+        let mut b = good.clone();
+        b.stiffnesses_n_per_m.pop();
+        assert!(
+            msg(&b, &[]).starts_with("stiffnesses_n_per_m = 2"),
+            "{}",
+            msg(&b, &[])
+        );
+        let mut b = good.clone();
+        b.masses_kg[1] = -1.0;
+        assert!(msg(&b, &[]).contains("masses_kg = -1") && msg(&b, &[]).contains("entry 1"));
+        let far = Placement {
+            storey: 4,
+            device: device(1),
+            order: Order::InerterBelow,
+        };
+        assert!(msg(&good, &[far]).contains("placements.storey = 4"));
+        let mut b = good.clone();
+        b.damping = Damping::Rayleigh {
+            modes: [1, 2],
+            ratios: [0.2, 0.01],
+        };
+        assert!(msg(&b, &[]).contains("Rayleigh coefficients are not negative"));
+        b.damping = Damping::Rayleigh {
+            modes: [1, 4],
+            ratios: [0.02, 0.02],
+        };
+        assert!(msg(&b, &[]).contains("damping.modes = 4"));
+        b.damping = Damping::Modal {
+            ratios: vec![0.02; 2],
+        };
+        assert!(msg(&b, &[]).contains("damping.ratios = 2"));
+    }
+}
