@@ -57,19 +57,40 @@ fn opensees(py: &str, b: &ShearBuilding, placements: &[Placement]) -> (Rows, Row
         "masses_kg": b.masses_kg,
         "stiffnesses_n_per_m": b.stiffnesses_n_per_m,
         "rayleigh": [a0, a1],
-        "placements": placements.iter().map(|p| serde_json::json!({
-            "storey": p.storey,
-            "count": p.device.count,
-            "inertance_kg": p.device.inertance_kg,
-            "damping_n_s_per_m": p.device.damping_n_s_per_m,
-            "stiffness_n_per_m": p.device.stiffness_n_per_m,
-            "series_stiffness_n_per_m": p.device.series_stiffness_n_per_m,
-            "order": match p.order { Order::InerterBelow => "inerter-below", Order::InerterAbove => "inerter-above" },
-        })).collect::<Vec<_>>(),
+        "placements": placements_json(placements),
     });
+    let v = run(py, &format!("{}-{}", b.storeys(), placements.len()), &spec);
+    let mat = |k: &str| -> Vec<Vec<f64>> { serde_json::from_value(v[k].clone()).unwrap() };
+    let w: Vec<f64> = serde_json::from_value(v["omega_rad_per_s"].clone()).unwrap();
+    (mat("m"), mat("c"), mat("k"), w)
+}
+
+/// The placements as tools/opensees_building.py reads them.
+fn placements_json(placements: &[Placement]) -> Vec<serde_json::Value> {
+    placements
+        .iter()
+        .map(|p| {
+            let order = match p.order {
+                Order::InerterBelow => "inerter-below",
+                Order::InerterAbove => "inerter-above",
+            };
+            serde_json::json!({
+                "storey": p.storey,
+                "count": p.device.count,
+                "inertance_kg": p.device.inertance_kg,
+                "damping_n_s_per_m": p.device.damping_n_s_per_m,
+                "stiffness_n_per_m": p.device.stiffness_n_per_m,
+                "series_stiffness_n_per_m": p.device.series_stiffness_n_per_m,
+                "order": order,
+            })
+        })
+        .collect()
+}
+
+/// Runs tools/opensees_building.py on `spec` (files named by `tag`), its JSON answer.
+fn run(py: &str, tag: &str, spec: &serde_json::Value) -> serde_json::Value {
     let dir = std::env::temp_dir().join(format!("pidlab-opensees-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let tag = format!("{}-{}", b.storeys(), placements.len());
     let (input, output) = (
         dir.join(format!("{tag}.json")),
         dir.join(format!("{tag}.out.json")),
@@ -83,11 +104,7 @@ fn opensees(py: &str, b: &ShearBuilding, placements: &[Placement]) -> (Rows, Row
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&output).unwrap()).unwrap();
-    let mat = |k: &str| -> Vec<Vec<f64>> { serde_json::from_value(v[k].clone()).unwrap() };
-    let w: Vec<f64> = serde_json::from_value(v["omega_rad_per_s"].clone()).unwrap();
-    (mat("m"), mat("c"), mat("k"), w)
+    serde_json::from_str(&std::fs::read_to_string(&output).unwrap()).unwrap()
 }
 
 /// The largest entry difference of two matrices over the largest entry.
@@ -203,5 +220,98 @@ fn pidlab_assembles_what_opensees_assembles() {
             eprintln!("  the PIDs a storey off: K differs by {e:.1e}");
             assert!(e > 1e-3);
         }
+    }
+}
+
+/// pidlab's exact history (first-order hold: exact for a ground acceleration linear between
+/// samples) against OpenSees' Newmark average acceleration on the same piecewise-linear record
+/// (a Path series), at the sample step h and at h/2: Newmark's error falls as h² (the ratio of
+/// the two errors near 4), and its Richardson extrapolation (4 u_(h/2) − u_h)/3 comes at least
+/// ten times closer than u_(h/2). So the ground load too (none on the inerters) is OpenSees':
+/// the same building with the ground load on its inerters as well lies more than ten times
+/// Richardson's error from the limit. The record: a tapered sum of sines through the
+/// building's first modes, 0 at both ends.
+#[test]
+fn pidlab_histories_are_the_limit_of_opensees_newmark() {
+    let Some(py) = python() else { return };
+    let (b, cases) = buildings().swap_remove(0);
+    let pl = &cases[1];
+    let dt = 0.01;
+    let n = 1001;
+    let ag: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            let taper = (std::f64::consts::PI * t / ((n - 1) as f64 * dt))
+                .sin()
+                .powi(2);
+            taper * (2.0 * (31.0 * t).sin() + 1.3 * (19.0 * t).cos() + 0.7 * (83.0 * t).sin())
+        })
+        .collect();
+    let model = b.with_pids(pl).unwrap().model().unwrap();
+    let exact = model.simulate(dt, &ag).unwrap();
+    let newmark = |per: usize| {
+        let (a0, a1) = b.rayleigh_coefficients().unwrap();
+        let spec = serde_json::json!({
+            "masses_kg": b.masses_kg, "stiffnesses_n_per_m": b.stiffnesses_n_per_m,
+            "rayleigh": [a0, a1],
+            "placements": placements_json(pl),
+            "record": {"dt_s": dt, "values_m_per_s2": ag, "steps_per_sample": per},
+        });
+        let v = run(&py, &format!("history-{per}"), &spec);
+        let u: Vec<Vec<f64>> = serde_json::from_value(v["u_m"].clone()).unwrap();
+        u
+    };
+    let (coarse, fine) = (newmark(1), newmark(2));
+    // The check can fail: with the ground load on the inerters as well (−M 1 with the
+    // inerters' mass, which a node on the ground through its inerter would feel), the history
+    // moves far outside Newmark's limit.
+    let mut loaded = b.with_pids(pl).unwrap();
+    loaded.load = -(&loaded.m * pidlab_model::nalgebra::DVector::from_element(loaded.dofs(), 1.0));
+    let wrong = loaded.model().unwrap().simulate(dt, &ag).unwrap();
+    for f in 1..=b.storeys() {
+        let ours = exact
+            .output(pidlab_model::building::BuildingOutput::Displacement(f))
+            .unwrap();
+        let err = |u: &[f64]| {
+            ours.iter()
+                .zip(u)
+                .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+        };
+        let rich: Vec<f64> = coarse[f - 1]
+            .iter()
+            .zip(&fine[f - 1])
+            .map(|(c, h)| (4.0 * h - c) / 3.0)
+            .collect();
+        let peak = pidlab_model::signal::peak(ours);
+        let (e1, e2, er) = (err(&coarse[f - 1]), err(&fine[f - 1]), err(&rich));
+        eprintln!(
+            "floor {f}: Newmark h {:.2e}, h/2 {:.2e} (ratio {:.2}), Richardson {:.2e} of the peak {peak:.3e} m",
+            e1 / peak,
+            e2 / peak,
+            e1 / e2,
+            er / peak
+        );
+        // Measured against the extrapolated limit, as pidlab's own history is.
+        let wrong_u = wrong
+            .output(pidlab_model::building::BuildingOutput::Displacement(f))
+            .unwrap();
+        let ew = wrong_u
+            .iter()
+            .zip(&rich)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        eprintln!(
+            "  with the ground load on the inerters too: {:.2e}",
+            ew / peak
+        );
+        assert!(
+            ew > 10.0 * er,
+            "floor {f}: the wrong load is not told apart"
+        );
+        assert!(
+            (e1 / e2 - 4.0).abs() < 0.4,
+            "floor {f}: not second order ({})",
+            e1 / e2
+        );
+        assert!(er < 0.1 * e2, "floor {f}: Richardson {er:e} against {e2:e}");
     }
 }
