@@ -48,5 +48,42 @@ fn map(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, gamma, table2, map);
+/// Issue 23's target: the stationary RMS of a 10-storey building with PIDs on 3 storeys (26
+/// states) in under 1 ms, assembly included.
+fn building(c: &mut Criterion) {
+    use pidlab_model::building::{Damping, Order, Placement, ShearBuilding};
+    use pidlab_model::history::PidDevice;
+    let b = ShearBuilding {
+        masses_kg: (0..10).map(|i| 4.0e5 - 1.0e4 * i as f64).collect(),
+        stiffnesses_n_per_m: (0..10).map(|i| 6.0e8 - 3.0e7 * i as f64).collect(),
+        damping: Damping::Rayleigh {
+            modes: [1, 3],
+            ratios: [0.02, 0.03],
+        },
+    };
+    let device = PidDevice {
+        count: 2,
+        inertance_kg: 2.0e4,
+        damping_n_s_per_m: 6.0e4,
+        stiffness_n_per_m: 0.0,
+        series_stiffness_n_per_m: 4.0e6,
+    };
+    let placements = [1, 4, 7].map(|storey| Placement {
+        storey,
+        device,
+        order: Order::InerterBelow,
+    });
+    c.bench_function("building_10_storeys_3_placements_stationary_rms", |bench| {
+        bench.iter(|| {
+            let m = b
+                .with_pids(black_box(&placements))
+                .unwrap()
+                .model()
+                .unwrap();
+            m.stationary_rms(1e-3).unwrap()
+        })
+    });
+}
+
+criterion_group!(benches, gamma, table2, map, building);
 criterion_main!(benches);

@@ -4,10 +4,78 @@
 use crate::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 
-/// Solves A Σ + Σ Aᵀ + Q = 0 for symmetric Σ (Q symmetric), by the Kronecker form restricted to
-/// the n(n+1)/2 independent entries of Σ. Exact up to the LU's round-off; A must be Hurwitz
-/// (check with [`is_hurwitz`]) for Σ to be the stationary covariance.
+/// Solves A Σ + Σ Aᵀ + Q = 0 for symmetric Σ (Q symmetric). A must be Hurwitz (check with
+/// [`is_hurwitz`]) for Σ to be the stationary covariance. Up to 8 states by the Kronecker form
+/// ([`lyapunov_kronecker`]); above, by Bartels–Stewart on the real Schur form
+/// ([`lyapunov_schur`]), O(n³) where the Kronecker form's LU is O(n⁶).
 pub(crate) fn lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    if a.nrows() <= 8 {
+        lyapunov_kronecker(a, q)
+    } else {
+        lyapunov_schur(a, q)
+    }
+}
+
+/// Bartels–Stewart: A = U T Uᵀ with T quasi-upper-triangular (real Schur form, 1×1 and 2×2
+/// blocks), then T X + X Tᵀ = −Uᵀ Q U block by block from the last, each block a Sylvester
+/// equation of at most 4 unknowns; Σ = U X Uᵀ.
+pub(crate) fn lyapunov_schur(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let n = a.nrows();
+    let (u, t) = a.clone().schur().unpack();
+    let f = -(u.transpose() * q * &u);
+    // The blocks of T: (start, size).
+    let mut blocks = Vec::new();
+    let mut k = 0;
+    while k < n {
+        let two = k + 1 < n && t[(k + 1, k)] != 0.0;
+        blocks.push((k, if two { 2 } else { 1 }));
+        k += if two { 2 } else { 1 };
+    }
+    let mut x = DMatrix::<f64>::zeros(n, n);
+    for bi in (0..blocks.len()).rev() {
+        let (ri, a_) = blocks[bi];
+        for bj in (0..=bi).rev() {
+            let (cj, b_) = blocks[bj];
+            let (ei, ej) = (ri + a_, cj + b_);
+            // R = F_ij − T_i,(>i) X_(>i),j − X_i,(>j) T_j,(>j)ᵀ.
+            let mut r = f.view((ri, cj), (a_, b_)).into_owned();
+            if ei < n {
+                r -= t.view((ri, ei), (a_, n - ei)) * x.view((ei, cj), (n - ei, b_));
+            }
+            if ej < n {
+                r -= x.view((ri, ej), (a_, n - ej)) * t.view((cj, ej), (b_, n - ej)).transpose();
+            }
+            // (I_b ⊗ T_ii + T_jj ⊗ I_a) vec(X_ij) = vec(R), vec by columns.
+            let m = a_ * b_;
+            let mut kron = DMatrix::<f64>::zeros(m, m);
+            for c in 0..b_ {
+                for p in 0..a_ {
+                    for pp in 0..a_ {
+                        kron[(c * a_ + p, c * a_ + pp)] += t[(ri + p, ri + pp)];
+                    }
+                    for cc in 0..b_ {
+                        kron[(c * a_ + p, cc * a_ + p)] += t[(cj + c, cj + cc)];
+                    }
+                }
+            }
+            let rhs = DVector::from_iterator(m, (0..m).map(|i| r[(i % a_, i / a_)]));
+            let sol = kron.lu().solve(&rhs).ok_or_else(|| {
+                Error::Numerical("Lyapunov equation (a singular Sylvester block)".into())
+            })?;
+            for i in 0..m {
+                let (p, c) = (ri + i % a_, cj + i / a_);
+                x[(p, c)] = sol[i];
+                x[(c, p)] = sol[i];
+            }
+        }
+    }
+    let s = &u * x * u.transpose();
+    Ok((&s + s.transpose()) * 0.5)
+}
+
+/// Solves A Σ + Σ Aᵀ + Q = 0 for symmetric Σ by the Kronecker form restricted to the n(n+1)/2
+/// independent entries of Σ: exact up to the LU's round-off, O(n⁶).
+pub(crate) fn lyapunov_kronecker(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     let n = a.nrows();
     let m = n * (n + 1) / 2;
     // Index of the unknown Σ[i][j], i <= j, in row-major upper-triangular order.
@@ -121,6 +189,34 @@ mod tests {
         assert!((s[(0, 0)] - 1.0 / (4.0 * z)).abs() < 1e-12);
         assert!((s[(1, 1)] - 1.0 / (4.0 * z)).abs() < 1e-12);
         assert!(s[(0, 1)].abs() < 1e-12);
+    }
+
+    /// Bartels–Stewart equals the Kronecker form on stable matrices of 2 to 14 states with
+    /// complex pairs (1e-10 of Σ's largest entry), and its Σ solves the equation (residual).
+    #[test]
+    fn bartels_stewart_equals_the_kronecker_form() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for n in [2, 3, 5, 8, 11, 14] {
+            // A stable matrix: a random one shifted left past its spectral abscissa.
+            let r = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let shift = r
+                .complex_eigenvalues()
+                .iter()
+                .fold(f64::NEG_INFINITY, |m, l| m.max(l.re));
+            let a = &r - DMatrix::identity(n, n) * (shift + 0.3);
+            let b = DMatrix::from_fn(n, 2, |_, _| rng.random_range(-1.0..1.0));
+            let q = &b * b.transpose();
+            let (k, s) = (
+                lyapunov_kronecker(&a, &q).unwrap(),
+                lyapunov_schur(&a, &q).unwrap(),
+            );
+            let scale = k.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let diff = (&k - &s).iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            assert!(diff < 1e-10 * scale, "n = {n}: {diff:e} of {scale:e}");
+            let res = &a * &s + &s * a.transpose() + &q;
+            assert!(res.iter().all(|v| v.abs() < 1e-10 * scale), "n = {n}");
+        }
     }
 
     #[test]
