@@ -8,6 +8,8 @@
 //!   iterated until the coefficients and the response agree) and stationary random input
 //!   (Gaussian statistical linearisation through the harmonic coefficients, iterated to a
 //!   fixed point on the exact stationary RMS of `pidlab-model`).
+//! - [`building`]: the same for PIDs on several storeys of a shear building, each placement
+//!   linearised at its own stroke.
 //! - [`check`]: the calibrated model held against the coupled DEM, with the energy verdict;
 //!   [`report`]: its markdown and figure.
 //! - [`suite`]: design on a record suite (peak drift at a percentile, stroke and force limits,
@@ -19,6 +21,7 @@
 //! - [`interp`]: the monotone (PCHIP) and linear interpolation it uses.
 #![warn(missing_docs)]
 
+pub mod building;
 pub mod calibration;
 pub mod check;
 pub mod compatible;

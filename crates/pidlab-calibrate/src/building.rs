@@ -1,0 +1,327 @@
+//! The calibrated model of a building (issue 23): PIDs on several storeys, each placement's
+//! particles linearised at its own stroke. Under a stationary spectrum each placement's stroke
+//! RMS σ_p sets its Gaussian-equivalent coefficients (the SDOF's statistical linearisation,
+//! [`crate::linearise::gaussian_equivalent`], at the stroke's own mean frequency), the
+//! building's exact stationary solution (`pidlab_model::building`) sets every σ_p, and the
+//! vector of strokes is iterated to its fixed point.
+
+use crate::calibration::{Coefficients, Error, Particles};
+use crate::linearise::gaussian_equivalent;
+use pidlab_model::building::{BuildingOutput, Order, Placement, ShearBuilding};
+use pidlab_model::history::{GroundSpectrum, PidDevice};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// n PIDs of one calibration on one storey.
+pub struct CalibratedPlacement<'a> {
+    /// The storey (1-based).
+    pub storey: usize,
+    /// PIDs in parallel.
+    pub count: u32,
+    /// Which way round each PID and its spring sit.
+    pub order: Order,
+    /// The flywheel's inertance of one PID. kg.
+    pub inertance_kg: f64,
+    /// Series stiffness of one PID. N/m.
+    pub series_stiffness_n_per_m: f64,
+    /// The particles' coefficients (a calibration).
+    pub particles: &'a dyn Particles,
+}
+
+impl CalibratedPlacement<'_> {
+    /// The linear placement with the particles' coefficients `c` added (negative identified
+    /// values taken as zero, as for the SDOF).
+    fn linear(&self, c: &Coefficients) -> Placement {
+        Placement {
+            storey: self.storey,
+            order: self.order,
+            device: PidDevice {
+                count: self.count,
+                inertance_kg: self.inertance_kg + c.m_eq_kg.max(0.0),
+                damping_n_s_per_m: c.c_eq_n_s_per_m.max(0.0),
+                stiffness_n_per_m: c.k_eq_n_per_m.max(0.0),
+                series_stiffness_n_per_m: self.series_stiffness_n_per_m,
+            },
+        }
+    }
+}
+
+/// One placement's linearisation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PlacementSolution {
+    /// The storey.
+    pub storey: usize,
+    /// σ of its stroke. m.
+    pub sigma_xd_m: f64,
+    /// σ of the stroke's rate. m/s.
+    pub sigma_vd_m_per_s: f64,
+    /// The stroke's mean frequency σ_ẋ/(2π σ_x). Hz.
+    pub stroke_frequency_hz: f64,
+    /// The Gaussian-equivalent coefficients at that stroke.
+    pub coefficients: Coefficients,
+}
+
+/// The calibrated building's stationary response.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BuildingSolution {
+    /// Each placement's stroke and coefficients, in the order given.
+    pub placements: Vec<PlacementSolution>,
+    /// σ of every storey's drift, the first storey's first. m.
+    pub sigma_drift_m: Vec<f64>,
+    /// σ of every floor's absolute acceleration. m/s².
+    pub sigma_a_abs_m_per_s2: Vec<f64>,
+    /// σ of every storey's drift without the PIDs. m.
+    pub sigma_drift_uncontrolled_m: Vec<f64>,
+    /// Iterations to the fixed point.
+    pub iterations: usize,
+}
+
+/// Every placement's (σ_x, σ_v), every storey's σ_drift and every floor's σ_a.
+type Stationary = (Vec<(f64, f64)>, Vec<f64>, Vec<f64>);
+
+/// Statistical equivalent linearisation of `building` with `placements` under `spectrum`: the
+/// strokes σ_p iterated together in ln σ (under-relaxed, halved whenever the largest change
+/// grows) until every relative change is below 1e-10.
+pub fn stochastic(
+    building: &ShearBuilding,
+    placements: &[CalibratedPlacement<'_>],
+    spectrum: &GroundSpectrum,
+) -> Result<BuildingSolution, Error> {
+    let floors = building.storeys();
+    // (σ_x, σ_v) of every placement, every drift's σ and every floor's σ_a, for given
+    // coefficients.
+    let solve = |cs: &[Coefficients]| -> Result<Stationary, Error> {
+        let linear: Vec<Placement> = placements
+            .iter()
+            .zip(cs)
+            .map(|(p, c)| p.linear(c))
+            .collect();
+        let model = building.with_pids(&linear)?.model()?;
+        let r = model.stationary_rms_under(spectrum)?;
+        let at = |o: BuildingOutput| model.index(o).map(|i| r[i]);
+        let strokes = (1..=placements.len())
+            .map(|p| {
+                Ok((
+                    at(BuildingOutput::Stroke(p))?,
+                    at(BuildingOutput::StrokeVelocity(p))?,
+                ))
+            })
+            .collect::<Result<Vec<_>, Error>>()?;
+        let drift = (1..=floors)
+            .map(|s| at(BuildingOutput::Drift(s)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let acc = (1..=floors)
+            .map(|f| at(BuildingOutput::AbsAcceleration(f)))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok((strokes, drift, acc))
+    };
+    let coefficients = |strokes: &[(f64, f64)]| -> Vec<Coefficients> {
+        placements
+            .iter()
+            .zip(strokes)
+            .map(|(p, &(sx, sv))| gaussian_equivalent(p.particles, sx, sv / (2.0 * PI * sx)))
+            .collect()
+    };
+    // From the inertance-only devices.
+    let (mut strokes, _, _) = solve(&vec![Coefficients::none(); placements.len()])?;
+    let (mut beta, mut last) = (1.0_f64, f64::INFINITY);
+    let mut iterations = 0;
+    loop {
+        iterations += 1;
+        let (next, _, _) = solve(&coefficients(&strokes))?;
+        if let Some((p, &(sx, _))) = next
+            .iter()
+            .enumerate()
+            .find(|(_, (sx, _))| !(sx.is_finite() && *sx > 0.0))
+        {
+            return Err(Error::NotFinite {
+                what: format!(
+                    "building equivalent linearisation: placement {}'s stroke",
+                    p + 1
+                ),
+                value: sx,
+            });
+        }
+        let change = strokes
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| (b.0 / a.0).ln().abs())
+            .fold(0.0, f64::max);
+        if change < 1e-10 {
+            strokes = next;
+            break;
+        }
+        if iterations >= 2000 {
+            return Err(Error::NoConvergence {
+                what: "building equivalent linearisation",
+                iterations,
+                last_change: change,
+            });
+        }
+        if change >= last {
+            beta = (beta * 0.5).max(1e-3);
+        }
+        last = change;
+        strokes = strokes
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| {
+                let step = |x: f64, y: f64| (x.ln() + beta * (y / x).ln()).exp();
+                (step(a.0, b.0), step(a.1, b.1))
+            })
+            .collect();
+    }
+    let cs = coefficients(&strokes);
+    let (strokes, sigma_drift_m, sigma_a_abs_m_per_s2) = solve(&cs)?;
+    let bare = building.with_pids(&[])?.model()?;
+    let r0 = bare.stationary_rms_under(spectrum)?;
+    let sigma_drift_uncontrolled_m = (1..=floors)
+        .map(|s| bare.index(BuildingOutput::Drift(s)).map(|i| r0[i]))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(BuildingSolution {
+        placements: placements
+            .iter()
+            .zip(strokes.iter().zip(cs))
+            .map(|(p, (&(sx, sv), c))| PlacementSolution {
+                storey: p.storey,
+                sigma_xd_m: sx,
+                sigma_vd_m_per_s: sv,
+                stroke_frequency_hz: sv / (2.0 * PI * sx),
+                coefficients: c,
+            })
+            .collect(),
+        sigma_drift_m,
+        sigma_a_abs_m_per_s2,
+        sigma_drift_uncontrolled_m,
+        iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linearise::Pid;
+    use pidlab_model::building::Damping;
+    use pidlab_model::history::Structure;
+
+    /// A friction force F sign(ẋ_d): c = 4F/(πωX) (the describing function), strongly
+    /// amplitude-dependent, with a small inertance that grows with the amplitude.
+    struct Friction(f64);
+
+    impl Particles for Friction {
+        fn at(&self, x: f64, f: f64) -> Coefficients {
+            Coefficients {
+                m_eq_kg: 200.0 * (x / 1e-3).min(1.0),
+                c_eq_n_s_per_m: 4.0 * self.0 / (PI * 2.0 * PI * f * x.max(1e-5)),
+                ..Coefficients::none()
+            }
+        }
+        fn amplitude_range_m(&self) -> (f64, f64) {
+            (1e-5, f64::INFINITY)
+        }
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    /// One storey with one placement is the SDOF's statistical linearisation
+    /// (`linearise::stochastic`): the same σ_u, σ_xd and c_eq to 1e-8 (both iterate to 1e-10).
+    #[test]
+    fn one_storey_is_the_sdof_linearisation() {
+        let s = Structure::PAPER_SEC33;
+        let pid = Pid {
+            structure: s,
+            count: 5,
+            inertance_kg: 9840.0,
+            series_stiffness_n_per_m: 1.152e6,
+        };
+        let particles = Friction(300.0);
+        let spectrum = GroundSpectrum::WhiteNoise { s0: 2e-4 };
+        let sdof = crate::linearise::stochastic(&pid, &particles, &spectrum).unwrap();
+        let b = ShearBuilding::of_sdof(&s);
+        let placement = CalibratedPlacement {
+            storey: 1,
+            count: 5,
+            order: Order::InerterBelow,
+            inertance_kg: 9840.0,
+            series_stiffness_n_per_m: 1.152e6,
+            particles: &particles,
+        };
+        let r = stochastic(&b, &[placement], &spectrum).unwrap();
+        let p = r.placements[0];
+        assert!(rel(r.sigma_drift_m[0], sdof.sigma_u_m) < 1e-8);
+        assert!(rel(p.sigma_xd_m, sdof.sigma_xd_m) < 1e-8);
+        assert!(
+            rel(
+                p.coefficients.c_eq_n_s_per_m,
+                sdof.coefficients.c_eq_n_s_per_m
+            ) < 1e-8
+        );
+        assert!(rel(r.sigma_drift_uncontrolled_m[0], sdof.sigma_u_uncontrolled_m) < 1e-12);
+    }
+
+    /// On a 3-storey building with the same PIDs on storeys 1 and 3, the two strokes differ,
+    /// each placement's coefficients are its own stroke's (the fixed point), and sharing one
+    /// stroke's coefficients between both (the first's) gives other drifts: the per-placement
+    /// linearisation is not a detail.
+    #[test]
+    fn each_placement_is_linearised_at_its_own_stroke() {
+        let b = ShearBuilding {
+            masses_kg: vec![3.0e5, 2.8e5, 2.5e5],
+            stiffnesses_n_per_m: vec![3.0e8, 2.6e8, 2.0e8],
+            damping: Damping::Rayleigh {
+                modes: [1, 2],
+                ratios: [0.02, 0.02],
+            },
+        };
+        let particles = Friction(400.0);
+        let at = |storey| CalibratedPlacement {
+            storey,
+            count: 2,
+            order: Order::InerterBelow,
+            inertance_kg: 2.0e4,
+            series_stiffness_n_per_m: 4.0e6,
+            particles: &particles,
+        };
+        let spectrum = GroundSpectrum::KanaiTajimi {
+            s0: 5e-4,
+            ground_frequency_rad_per_s: 15.0,
+            ground_damping: 0.4,
+        };
+        let r = stochastic(&b, &[at(1), at(3)], &spectrum).unwrap();
+        let (p1, p3) = (r.placements[0], r.placements[1]);
+        assert!(rel(p1.sigma_xd_m, p3.sigma_xd_m) > 0.05, "{p1:?} {p3:?}");
+        for p in [p1, p3] {
+            let own = gaussian_equivalent(&particles, p.sigma_xd_m, p.stroke_frequency_hz);
+            assert!(rel(own.c_eq_n_s_per_m, p.coefficients.c_eq_n_s_per_m) < 1e-8);
+        }
+        for (d, d0) in r.sigma_drift_m.iter().zip(&r.sigma_drift_uncontrolled_m) {
+            assert!(d < d0, "the PIDs reduce every drift: {d} against {d0}");
+        }
+        // The first placement's coefficients on both: other drifts.
+        let shared = [p1.coefficients, p1.coefficients];
+        let linear: Vec<Placement> = [at(1), at(3)]
+            .iter()
+            .zip(&shared)
+            .map(|(p, c)| p.linear(c))
+            .collect();
+        let m = b.with_pids(&linear).unwrap().model().unwrap();
+        let rr = m.stationary_rms_under(&spectrum).unwrap();
+        let d3 = rr[m.index(BuildingOutput::Drift(3)).unwrap()];
+        eprintln!(
+            "strokes {:.3e} / {:.3e} m, c_eq {:.4e} / {:.4e} N s/m; drift 3 {:.4e} m, with the \
+             first's coefficients shared {d3:.4e} m",
+            p1.sigma_xd_m,
+            p3.sigma_xd_m,
+            p1.coefficients.c_eq_n_s_per_m,
+            p3.coefficients.c_eq_n_s_per_m,
+            r.sigma_drift_m[2]
+        );
+        assert!(
+            rel(d3, r.sigma_drift_m[2]) > 1e-3,
+            "{d3} {}",
+            r.sigma_drift_m[2]
+        );
+    }
+}
