@@ -96,6 +96,12 @@ class model:
         system: str = "pid", alpha_min: float = 0.1, alpha_max: float = 3.0, points: int = 31,
     ) -> Dict[str, np.ndarray]: ...
 
+    @staticmethod
+    def building(
+        masses_kg: List[float], stiffnesses_n_per_m: List[float], damping: Dict[str, Any],
+        placements: Optional[List[Dict[str, Any]]] = None, s0: Optional[float] = None,
+    ) -> Dict[str, Any]: ...
+
 class sweep:
     @staticmethod
     def plan(path: str) -> Dict[str, Any]: ...

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import _pidlab
 
-__all__ = ["coefficients", "rms", "transfer"]
+__all__ = ["coefficients", "rms", "transfer", "building"]
 
 
 def coefficients(
@@ -56,4 +56,25 @@ def transfer(
     """|H_U|·ω², |H_Fd| and the uncontrolled references over log-spaced α = ω0/ω."""
     return _pidlab.model.transfer(
         mu, xi1, xi2, delta1, delta2, system, alpha_min, alpha_max, points
+    )
+
+
+def building(
+    masses_kg,
+    stiffnesses_n_per_m,
+    damping: Dict[str, Any],
+    placements=None,
+    s0: Optional[float] = None,
+) -> Dict[str, Any]:
+    """A linear shear building with PIDs on any storeys (docs/model.md §9).
+
+    ``damping``: ``{"kind": "rayleigh", "modes": [1, 2], "ratios": [0.02, 0.02]}`` or
+    ``{"kind": "modal", "ratios": [...]}`` (one per mode). ``placements``: dicts of ``storey``
+    (1-based), ``count``, ``inertance_kg``, ``damping_n_s_per_m``, ``stiffness_n_per_m``,
+    ``series_stiffness_n_per_m`` and optionally ``order`` (``"inerter-below"``, the default, or
+    ``"inerter-above"``). Returns the bare building's ``periods_s``, the ``damped_modes`` with
+    the PIDs, ``m``, ``c``, ``k`` (floors, then one internal node per placement) and, with
+    ``s0`` (m²/s³), the stationary ``rms`` of every output under white noise."""
+    return _pidlab.model.building(
+        list(masses_kg), list(stiffnesses_n_per_m), damping, placements, s0
     )

@@ -151,11 +151,75 @@ fn transfer<'py>(
     Ok(d)
 }
 
+/// A Python value read as a Rust one through JSON, `what` naming it in the error.
+fn from_py<T: serde::de::DeserializeOwned>(
+    py: Python<'_>,
+    v: &Bound<'_, PyAny>,
+    what: &str,
+) -> PyResult<T> {
+    let text: String = py.import("json")?.call_method1("dumps", (v,))?.extract()?;
+    serde_json::from_str(&text).map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+}
+
+/// A shear building with PIDs on any storeys (docs/model.md §9): the bare building's periods,
+/// the damped modes with the PIDs, M, C and K (floors, then one internal node per placement)
+/// and, with `s0`, the stationary RMS of every output (`u_1`, `drift_2`, `a_abs_3`, `xd_1`,
+/// `force_1`, …) under white noise of one-sided density `s0` (m²/s³, Eq. 36 convention).
+#[pyfunction]
+#[pyo3(signature = (masses_kg, stiffnesses_n_per_m, damping, placements = None, s0 = None))]
+fn building<'py>(
+    py: Python<'py>,
+    masses_kg: Vec<f64>,
+    stiffnesses_n_per_m: Vec<f64>,
+    damping: Bound<'py, PyAny>,
+    placements: Option<Bound<'py, PyAny>>,
+    s0: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use pidlab::model::building::{Damping, Placement, ShearBuilding};
+    let b = ShearBuilding {
+        masses_kg,
+        stiffnesses_n_per_m,
+        damping: from_py::<Damping>(py, &damping, "damping")?,
+    };
+    let placements: Vec<Placement> = match &placements {
+        Some(p) => from_py(py, p, "placements")?,
+        None => Vec::new(),
+    };
+    let value = |e: pidlab::model::Error| PyValueError::new_err(e.to_string());
+    let modes = b.modes().map_err(value)?;
+    let asm = b.with_pids(&placements).map_err(value)?;
+    let d = PyDict::new(py);
+    d.set_item("periods_s", numpy::PyArray1::from_vec(py, modes.periods_s))?;
+    d.set_item(
+        "damped_modes",
+        to_py(py, &asm.damped_modes().map_err(value)?)?,
+    )?;
+    for (name, mat) in [("m", &asm.m), ("c", &asm.c), ("k", &asm.k)] {
+        let rows: Vec<Vec<f64>> = mat
+            .row_iter()
+            .map(|r| r.iter().copied().collect())
+            .collect();
+        d.set_item(name, numpy::PyArray2::from_vec2(py, &rows).map_err(err)?)?;
+    }
+    if let Some(s0) = s0 {
+        use pidlab::model::history::OutputKind as _;
+        let model = asm.model().map_err(value)?;
+        let r = model.stationary_rms(s0).map_err(value)?;
+        let rms = PyDict::new(py);
+        for (o, v) in model.outputs().iter().zip(r) {
+            rms.set_item(o.label(), v)?;
+        }
+        d.set_item("rms", rms)?;
+    }
+    Ok(d)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     let sub = PyModule::new(py, "model")?;
     sub.add_function(wrap_pyfunction!(coefficients, &sub)?)?;
     sub.add_function(wrap_pyfunction!(rms, &sub)?)?;
     sub.add_function(wrap_pyfunction!(transfer, &sub)?)?;
+    sub.add_function(wrap_pyfunction!(building, &sub)?)?;
     m.add_submodule(&sub)
 }

@@ -95,3 +95,32 @@ def test_a_calibration_refuses_another_device(root):
     other = same.with_set({"damper.flywheel_mass_kg": 9.6})
     with pytest.raises(pidlab.CalibrationError, match="flywheel|inertance"):
         cal.stationary(other)
+
+
+def test_a_building_has_its_closed_form_periods_and_inerter_mass():
+    # Two equal storeys: ω² = (3 ∓ √5)/2 · k/m (exact); a PID on storey 2 puts n b between
+    # floor 1 and its internal node, and nothing of it on floor 2.
+    m, k = 2.0e5, 1.5e8
+    pid = dict(storey=2, count=2, inertance_kg=1.0e4, damping_n_s_per_m=5.0e4,
+               stiffness_n_per_m=0.0, series_stiffness_n_per_m=3.0e6)
+    r = pidlab.model.building([m, m], [k, k], {"kind": "modal", "ratios": [0.02, 0.02]},
+                              [pid], s0=1e-3)
+    w = 2 * math.pi / r["periods_s"]
+    for got, sign in zip(w, (-1, 1)):
+        assert got == pytest.approx(math.sqrt((3 + sign * math.sqrt(5)) / 2 * k / m), rel=1e-12)
+    M = r["m"]
+    assert M.shape == (3, 3)
+    assert M[0, 0] == m + 2e4 and M[0, 2] == -2e4 and M[2, 2] == 2e4 and M[1, 1] == m
+    # The stationary RMS scales with √S0 (it can tell: another S0 is another number).
+    r2 = pidlab.model.building([m, m], [k, k], {"kind": "modal", "ratios": [0.02, 0.02]},
+                               [pid], s0=4e-3)
+    assert r2["rms"]["drift_2"] == pytest.approx(2 * r["rms"]["drift_2"], rel=1e-12)
+    assert r["rms"]["xd_1"] > 0
+
+
+def test_a_building_on_a_storey_it_does_not_have_is_refused_naming_the_key():
+    pid = dict(storey=3, count=1, inertance_kg=1.0e4, damping_n_s_per_m=0.0,
+               stiffness_n_per_m=0.0, series_stiffness_n_per_m=3.0e6)
+    with pytest.raises(ValueError, match="placements.storey = 3"):
+        pidlab.model.building([1e5, 1e5], [1e8, 1e8], {"kind": "modal", "ratios": [0.02, 0.02]},
+                              [pid])

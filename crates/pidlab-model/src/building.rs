@@ -61,7 +61,8 @@ pub enum Order {
 pub struct Placement {
     /// The storey (1-based).
     pub storey: usize,
-    /// The PIDs (their count n and per-device values).
+    /// The PIDs (their count n and per-device values; flat beside `storey` in JSON).
+    #[serde(flatten)]
     pub device: PidDevice,
     /// Which way round each PID and its spring sit.
     #[serde(default)]
