@@ -6,7 +6,7 @@
 //! vector of strokes is iterated to its fixed point.
 
 use crate::calibration::{Coefficients, Error, Particles};
-use crate::linearise::gaussian_equivalent;
+use crate::linearise::{fixed_point_pairs, gaussian_equivalent};
 use pidlab_model::building::{BuildingOutput, Order, Placement, ShearBuilding};
 use pidlab_model::history::{GroundSpectrum, PidDevice};
 use serde::Serialize;
@@ -80,8 +80,8 @@ pub struct BuildingSolution {
 type Stationary = (Vec<(f64, f64)>, Vec<f64>, Vec<f64>);
 
 /// Statistical equivalent linearisation of `building` with `placements` under `spectrum`: the
-/// strokes σ_p iterated together in ln σ (under-relaxed, halved whenever the largest change
-/// grows) until every relative change is below 1e-10.
+/// strokes σ_p iterated together ([`crate::linearise`]'s fixed point of strokes, as the
+/// windows of a record are) until every relative change is below 1e-10.
 pub fn stochastic(
     building: &ShearBuilding,
     placements: &[CalibratedPlacement<'_>],
@@ -123,54 +123,13 @@ pub fn stochastic(
             .collect()
     };
     // From the inertance-only devices.
-    let (mut strokes, _, _) = solve(&vec![Coefficients::none(); placements.len()])?;
-    let (mut beta, mut last) = (1.0_f64, f64::INFINITY);
-    let mut iterations = 0;
-    loop {
-        iterations += 1;
-        let (next, _, _) = solve(&coefficients(&strokes))?;
-        if let Some((p, &(sx, _))) = next
-            .iter()
-            .enumerate()
-            .find(|(_, (sx, _))| !(sx.is_finite() && *sx > 0.0))
-        {
-            return Err(Error::NotFinite {
-                what: format!(
-                    "building equivalent linearisation: placement {}'s stroke",
-                    p + 1
-                ),
-                value: sx,
-            });
-        }
-        let change = strokes
-            .iter()
-            .zip(&next)
-            .map(|(a, b)| (b.0 / a.0).ln().abs())
-            .fold(0.0, f64::max);
-        if change < 1e-10 {
-            strokes = next;
-            break;
-        }
-        if iterations >= 2000 {
-            return Err(Error::NoConvergence {
-                what: "building equivalent linearisation",
-                iterations,
-                last_change: change,
-            });
-        }
-        if change >= last {
-            beta = (beta * 0.5).max(1e-3);
-        }
-        last = change;
-        strokes = strokes
-            .iter()
-            .zip(&next)
-            .map(|(a, b)| {
-                let step = |x: f64, y: f64| (x.ln() + beta * (y / x).ln()).exp();
-                (step(a.0, b.0), step(a.1, b.1))
-            })
-            .collect();
-    }
+    let (start, _, _) = solve(&vec![Coefficients::none(); placements.len()])?;
+    let (strokes, iterations) = fixed_point_pairs(
+        "building equivalent linearisation",
+        "placement",
+        start,
+        &mut |strokes| Ok(solve(&coefficients(strokes))?.0),
+    )?;
     let cs = coefficients(&strokes);
     let (strokes, sigma_drift_m, sigma_a_abs_m_per_s2) = solve(&cs)?;
     let bare = building.with_pids(&[])?.model()?;

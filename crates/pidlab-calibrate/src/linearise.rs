@@ -106,6 +106,63 @@ pub fn fixed_point(
     })
 }
 
+/// Iterates strokes (σ_x, σ_ẋ) ← g(strokes) together in ln σ, under-relaxed (the step halved
+/// whenever the largest change grows, as [`fixed_point`]), until every σ_x changes by less than
+/// 1e-10; an entry whose σ_x or its successor is not positive (a window at rest) is taken as
+/// given. `item` names an entry in the errors (`window`, `placement`). Returns the fixed point
+/// and the iterations.
+pub(crate) fn fixed_point_pairs(
+    what: &'static str,
+    item: &str,
+    start: Vec<(f64, f64)>,
+    g: &mut dyn FnMut(&[(f64, f64)]) -> Result<Vec<(f64, f64)>, Error>,
+) -> Result<(Vec<(f64, f64)>, usize), Error> {
+    let mut sig = start;
+    let (mut beta, mut last, mut iterations) = (1.0_f64, f64::INFINITY, 0);
+    loop {
+        iterations += 1;
+        let new = g(&sig)?;
+        let change = sig
+            .iter()
+            .zip(&new)
+            .filter(|(a, b)| a.0 > 0.0 && b.0 > 0.0)
+            .map(|(a, b)| (b.0 / a.0).ln().abs())
+            .fold(0.0, f64::max);
+        if let Some((k, bad)) = new.iter().enumerate().find(|(_, n)| !n.0.is_finite()) {
+            return Err(Error::NotFinite {
+                what: format!("{what}: {item} {}'s stroke", k + 1),
+                value: bad.0,
+            });
+        }
+        if change < 1e-10 {
+            return Ok((new, iterations));
+        }
+        if iterations >= 2000 {
+            return Err(Error::NoConvergence {
+                what,
+                iterations,
+                last_change: change,
+            });
+        }
+        if change >= last {
+            beta = (beta * 0.5).max(1e-3);
+        }
+        last = change;
+        let step = |a: f64, b: f64| {
+            if a > 0.0 && b > 0.0 {
+                (a.ln() + beta * (b / a).ln()).exp()
+            } else {
+                b
+            }
+        };
+        sig = sig
+            .iter()
+            .zip(&new)
+            .map(|(a, b)| (step(a.0, b.0), step(a.1, b.1)))
+            .collect();
+    }
+}
+
 /// The harmonic equivalent linearisation at one excitation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HarmonicSolution {
@@ -1162,51 +1219,13 @@ pub fn windowed_history(
         bounds: bounds.clone(),
         coefficients: vec![Coefficients::none(); nw],
     };
-    let mut sig = stats(&piecewise_history(pid, &bare, dt_s, ag)?);
-    let (mut beta, mut last, mut iterations) = (1.0_f64, f64::INFINITY, 0);
-    loop {
-        iterations += 1;
-        let new = stats(&piecewise_history(pid, &pieces_of(&sig), dt_s, ag)?);
-        let change = sig
-            .iter()
-            .zip(&new)
-            .filter(|(a, b)| a.0 > 0.0 && b.0 > 0.0)
-            .map(|(a, b)| (b.0 / a.0).ln().abs())
-            .fold(0.0, f64::max);
-        if let Some(bad) = new.iter().find(|n| !n.0.is_finite()) {
-            return Err(Error::NotFinite {
-                what: "time-domain equivalent linearisation: a window's stroke".into(),
-                value: bad.0,
-            });
-        }
-        if change < 1e-10 {
-            sig = new;
-            break;
-        }
-        if iterations >= 2000 {
-            return Err(Error::NoConvergence {
-                what: "time-domain equivalent linearisation",
-                iterations,
-                last_change: change,
-            });
-        }
-        if change >= last {
-            beta = (beta * 0.5).max(1e-3);
-        }
-        last = change;
-        let step = |a: f64, b: f64| {
-            if a > 0.0 && b > 0.0 {
-                (a.ln() + beta * (b / a).ln()).exp()
-            } else {
-                b
-            }
-        };
-        sig = sig
-            .iter()
-            .zip(&new)
-            .map(|(a, b)| (step(a.0, b.0), step(a.1, b.1)))
-            .collect();
-    }
+    let start = stats(&piecewise_history(pid, &bare, dt_s, ag)?);
+    let (sig, iterations) = fixed_point_pairs(
+        "time-domain equivalent linearisation",
+        "window",
+        start,
+        &mut |sig| Ok(stats(&piecewise_history(pid, &pieces_of(sig), dt_s, ag)?)),
+    )?;
     let pieces = pieces_of(&sig);
     let history = piecewise_history(pid, &pieces, dt_s, ag)?;
     // Each window weighted by its share of ∫ ẋ_d² dt, the particles' dissipation it carries.
