@@ -1,16 +1,18 @@
 //! Shear buildings with PIDs held against OpenSees (issue 23): the M, C and K pidlab assembles
 //! (`pidlab_model::building`) equal those OpenSees assembles of the same building with its own
-//! `inerter` element (tools/opensees_building.py), and so do the undamped frequencies, on a
-//! 3-storey and a 10-storey building with PIDs on one storey and on several, in both orders.
+//! `inerter` element (the OpenSeesPy script `building::opensees_script` exports), and so do
+//! the undamped frequencies, on a 3-storey and a 10-storey building with PIDs on one storey and
+//! on several, in both orders.
 //!
 //! OpenSees takes the Rayleigh coefficients pidlab derived from the modes' ratios (their fit is
 //! tested in the library against the damped modes' ratios). Skips, saying so, without
 //! `PIDLAB_OPENSEES_PYTHON` (a Python with openseespy: tools/opensees-venv.sh makes one);
 //! `PIDLAB_REQUIRE_OPENSEES=1` (set by `.ci/run`) turns that into a failure.
 
-use pidlab_model::building::{Assembled, Damping, Order, Placement, ShearBuilding};
+use pidlab_model::building::{
+    Assembled, Damping, Order, Placement, ShearBuilding, opensees_script,
+};
 use pidlab_model::history::PidDevice;
-use std::path::PathBuf;
 
 fn python() -> Option<String> {
     match std::env::var("PIDLAB_OPENSEES_PYTHON") {
@@ -50,56 +52,34 @@ fn at(storey: usize, count: u32, order: Order) -> Placement {
 /// A matrix as rows.
 type Rows = Vec<Vec<f64>>;
 
-/// What OpenSees makes of `b` with `placements`: (M, C, K, ω).
+/// What OpenSees makes of `b` with `placements` (pidlab's exported script): (M, C, K, ω).
 fn opensees(py: &str, b: &ShearBuilding, placements: &[Placement]) -> (Rows, Rows, Rows, Vec<f64>) {
-    let (a0, a1) = b.rayleigh_coefficients().unwrap();
-    let spec = serde_json::json!({
-        "masses_kg": b.masses_kg,
-        "stiffnesses_n_per_m": b.stiffnesses_n_per_m,
-        "rayleigh": [a0, a1],
-        "placements": placements_json(placements),
-    });
-    let v = run(py, &format!("{}-{}", b.storeys(), placements.len()), &spec);
-    let mat = |k: &str| -> Vec<Vec<f64>> { serde_json::from_value(v[k].clone()).unwrap() };
+    let v = run(py, b, placements, &["matrices"], "matrices");
+    let mat = |k: &str| -> Rows { serde_json::from_value(v[k].clone()).unwrap() };
     let w: Vec<f64> = serde_json::from_value(v["omega_rad_per_s"].clone()).unwrap();
     (mat("m"), mat("c"), mat("k"), w)
 }
 
-/// The placements as tools/opensees_building.py reads them.
-fn placements_json(placements: &[Placement]) -> Vec<serde_json::Value> {
-    placements
-        .iter()
-        .map(|p| {
-            let order = match p.order {
-                Order::InerterBelow => "inerter-below",
-                Order::InerterAbove => "inerter-above",
-            };
-            serde_json::json!({
-                "storey": p.storey,
-                "count": p.device.count,
-                "inertance_kg": p.device.inertance_kg,
-                "damping_n_s_per_m": p.device.damping_n_s_per_m,
-                "stiffness_n_per_m": p.device.stiffness_n_per_m,
-                "series_stiffness_n_per_m": p.device.series_stiffness_n_per_m,
-                "order": order,
-            })
-        })
-        .collect()
-}
-
-/// Runs tools/opensees_building.py on `spec` (files named by `tag`), its JSON answer.
-fn run(py: &str, tag: &str, spec: &serde_json::Value) -> serde_json::Value {
+/// Writes `opensees_script(b, placements)` and runs it with `args` (then the output file),
+/// files named by `tag`; its JSON answer.
+fn run(
+    py: &str,
+    b: &ShearBuilding,
+    placements: &[Placement],
+    args: &[&str],
+    tag: &str,
+) -> serde_json::Value {
     let dir = std::env::temp_dir().join(format!("pidlab-opensees-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let (input, output) = (
-        dir.join(format!("{tag}.json")),
+    let tag = format!("{}-{}-{tag}", b.storeys(), placements.len());
+    let (script, output) = (
+        dir.join(format!("{tag}.py")),
         dir.join(format!("{tag}.out.json")),
     );
-    std::fs::write(&input, spec.to_string()).unwrap();
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tools/opensees_building.py");
+    std::fs::write(&script, opensees_script(b, placements).unwrap()).unwrap();
     let o = std::process::Command::new(py)
         .arg(&script)
-        .arg(&input)
+        .args(args)
         .arg(&output)
         .output()
         .unwrap();
@@ -249,15 +229,15 @@ fn pidlab_histories_are_the_limit_of_opensees_newmark() {
         .collect();
     let model = b.with_pids(pl).unwrap().model().unwrap();
     let exact = model.simulate(dt, &ag).unwrap();
+    let dir = std::env::temp_dir().join(format!("pidlab-opensees-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let record = dir.join("record.json");
+    let rec = serde_json::json!({"dt_s": dt, "values_m_per_s2": ag});
+    std::fs::write(&record, rec.to_string()).unwrap();
     let newmark = |per: usize| {
-        let (a0, a1) = b.rayleigh_coefficients().unwrap();
-        let spec = serde_json::json!({
-            "masses_kg": b.masses_kg, "stiffnesses_n_per_m": b.stiffnesses_n_per_m,
-            "rayleigh": [a0, a1],
-            "placements": placements_json(pl),
-            "record": {"dt_s": dt, "values_m_per_s2": ag, "steps_per_sample": per},
-        });
-        let v = run(&py, &format!("history-{per}"), &spec);
+        let per = per.to_string();
+        let args = ["history", record.to_str().unwrap(), &per];
+        let v = run(&py, &b, pl, &args, &format!("history-{per}"));
         let u: Vec<Vec<f64>> = serde_json::from_value(v["u_m"].clone()).unwrap();
         u
     };

@@ -101,6 +101,11 @@ class model:
         masses_kg: List[float], stiffnesses_n_per_m: List[float], damping: Dict[str, Any],
         placements: Optional[List[Dict[str, Any]]] = None, s0: Optional[float] = None,
     ) -> Dict[str, Any]: ...
+    @staticmethod
+    def opensees_script(
+        masses_kg: List[float], stiffnesses_n_per_m: List[float], damping: Dict[str, Any],
+        placements: Optional[List[Dict[str, Any]]] = None,
+    ) -> str: ...
 
 class sweep:
     @staticmethod

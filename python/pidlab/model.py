@@ -10,7 +10,7 @@ import numpy as np
 
 from . import _pidlab
 
-__all__ = ["coefficients", "rms", "transfer", "building"]
+__all__ = ["coefficients", "rms", "transfer", "building", "opensees_script"]
 
 
 def coefficients(
@@ -77,4 +77,14 @@ def building(
     ``s0`` (m²/s³), the stationary ``rms`` of every output under white noise."""
     return _pidlab.model.building(
         list(masses_kg), list(stiffnesses_n_per_m), damping, placements, s0
+    )
+
+
+def opensees_script(masses_kg, stiffnesses_n_per_m, damping: Dict[str, Any], placements=None) -> str:
+    """The building of :func:`building` with its PIDs as an OpenSeesPy script (Rayleigh
+    damping only): ``python model.py matrices OUT.json`` writes M, C, K and the undamped
+    frequencies OpenSees assembles; ``python model.py history RECORD.json N OUT.json`` runs the
+    record (``{"dt_s", "values_m_per_s2"}``) by Newmark at dt_s/N."""
+    return _pidlab.model.opensees_script(
+        list(masses_kg), list(stiffnesses_n_per_m), damping, placements
     )

@@ -161,6 +161,56 @@ fn from_py<T: serde::de::DeserializeOwned>(
     serde_json::from_str(&text).map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
 }
 
+/// The building and its placements from Python's lists and dicts.
+fn read_building(
+    py: Python<'_>,
+    masses_kg: Vec<f64>,
+    stiffnesses_n_per_m: Vec<f64>,
+    damping: &Bound<'_, PyAny>,
+    placements: Option<&Bound<'_, PyAny>>,
+) -> PyResult<(
+    pidlab::model::building::ShearBuilding,
+    Vec<pidlab::model::building::Placement>,
+)> {
+    use pidlab::model::building::ShearBuilding;
+    let b = ShearBuilding {
+        masses_kg,
+        stiffnesses_n_per_m,
+        damping: from_py(py, damping, "damping")?,
+    };
+    let placements = match placements {
+        Some(p) => from_py(py, p, "placements")?,
+        None => Vec::new(),
+    };
+    Ok((b, placements))
+}
+
+fn value(e: pidlab::model::Error) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The building with its PIDs as an OpenSeesPy script (Rayleigh damping; docs/model.md §9):
+/// `python model.py matrices OUT.json` writes M, C, K and the frequencies OpenSees assembles,
+/// `python model.py history RECORD.json N OUT.json` runs a record by Newmark.
+#[pyfunction]
+#[pyo3(signature = (masses_kg, stiffnesses_n_per_m, damping, placements = None))]
+fn opensees_script(
+    py: Python<'_>,
+    masses_kg: Vec<f64>,
+    stiffnesses_n_per_m: Vec<f64>,
+    damping: Bound<'_, PyAny>,
+    placements: Option<Bound<'_, PyAny>>,
+) -> PyResult<String> {
+    let (b, placements) = read_building(
+        py,
+        masses_kg,
+        stiffnesses_n_per_m,
+        &damping,
+        placements.as_ref(),
+    )?;
+    pidlab::model::building::opensees_script(&b, &placements).map_err(value)
+}
+
 /// A shear building with PIDs on any storeys (docs/model.md §9): the bare building's periods,
 /// the damped modes with the PIDs, M, C and K (floors, then one internal node per placement)
 /// and, with `s0`, the stationary RMS of every output (`u_1`, `drift_2`, `a_abs_3`, `xd_1`,
@@ -175,17 +225,13 @@ fn building<'py>(
     placements: Option<Bound<'py, PyAny>>,
     s0: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use pidlab::model::building::{Damping, Placement, ShearBuilding};
-    let b = ShearBuilding {
+    let (b, placements) = read_building(
+        py,
         masses_kg,
         stiffnesses_n_per_m,
-        damping: from_py::<Damping>(py, &damping, "damping")?,
-    };
-    let placements: Vec<Placement> = match &placements {
-        Some(p) => from_py(py, p, "placements")?,
-        None => Vec::new(),
-    };
-    let value = |e: pidlab::model::Error| PyValueError::new_err(e.to_string());
+        &damping,
+        placements.as_ref(),
+    )?;
     let modes = b.modes().map_err(value)?;
     let asm = b.with_pids(&placements).map_err(value)?;
     let d = PyDict::new(py);
@@ -221,5 +267,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sub.add_function(wrap_pyfunction!(rms, &sub)?)?;
     sub.add_function(wrap_pyfunction!(transfer, &sub)?)?;
     sub.add_function(wrap_pyfunction!(building, &sub)?)?;
+    sub.add_function(wrap_pyfunction!(opensees_script, &sub)?)?;
     m.add_submodule(&sub)
 }

@@ -510,6 +510,174 @@ impl Assembled {
     }
 }
 
+/// An OpenSeesPy script of `building` with `placements` (docs/model.md §9), for a user who
+/// checks or continues the model in OpenSees. A 1-D model: the floors are nodes with their
+/// masses over a fixed ground node; each storey a `zeroLength` spring with `-doRayleigh 1`;
+/// each placement OpenSees' own `inerter` element (`-inertance n b -damp n c_d`) between its
+/// terminal and an internal node, n k_d as a `zeroLength` spring beside it and the series
+/// spring n k_s from the internal node to the other floor, neither with Rayleigh; Rayleigh
+/// damping `rayleigh(a0, a1, 0, 0)` (a0 on the nodal masses, a1 on the storey springs).
+///
+/// Run as `python model.py matrices OUT.json` it writes M, C, K (GimmeMCK, in this crate's
+/// order of degrees of freedom: floors, then the internal nodes) and the undamped circular
+/// frequencies (`eigen -fullGenLapack`); as `python model.py history RECORD.json N OUT.json`
+/// (RECORD.json: `{"dt_s": …, "values_m_per_s2": […]}`, starting and ending at 0) the floors'
+/// displacements relative to the ground at every sample under that ground acceleration (a
+/// `Path` series, linear between samples; Newmark's average acceleration at dt_s/N).
+/// Modal damping has no OpenSees counterpart here: refused.
+pub fn opensees_script(building: &ShearBuilding, placements: &[Placement]) -> Result<String> {
+    use std::fmt::Write as _;
+    let asm = building.with_pids(placements)?;
+    let Damping::Rayleigh { modes, ratios } = &building.damping else {
+        return Err(out(
+            "damping",
+            0.0,
+            "Rayleigh damping (OpenSees' rayleigh command); modal damping is not exported",
+        ));
+    };
+    let (a0, a1) = building.rayleigh_coefficients()?;
+    let n = building.storeys();
+    let ground = 100_000;
+    let node = |f: usize| if f == 0 { ground } else { f };
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\"\"\"A {n}-storey shear building with {} PID placement(s), written by pidlab \
+         (docs/model.md §9). Rayleigh damping with the ratios {ratios:?} at the modes {modes:?}.\n\n\
+         python model.py matrices OUT.json: M, C, K and the undamped circular frequencies.\n\
+         python model.py history RECORD.json N OUT.json: the floors' displacements relative to \
+         the ground at every sample of RECORD.json ({{\"dt_s\", \"values_m_per_s2\"}}), \
+         Newmark average acceleration at dt_s/N.\n\"\"\"",
+        placements.len()
+    );
+    s.push_str("import json\nimport math\nimport sys\n\nimport openseespy.opensees as ops\n\n");
+    s.push_str("ops.wipe()\nops.model(\"basic\", \"-ndm\", 1, \"-ndf\", 1)\n");
+    let _ = writeln!(s, "ops.node({ground}, 0.0)\nops.fix({ground}, 1)");
+    for (f, m) in building.masses_kg.iter().enumerate() {
+        let _ = writeln!(s, "ops.node({}, 0.0)\nops.mass({}, {m:?})", f + 1, f + 1);
+    }
+    // Element and material tags, counted up.
+    let (mut mat, mut ele) = (0, 0);
+    let spring = |s: &mut String,
+                  mat: &mut usize,
+                  ele: &mut usize,
+                  ends: (usize, usize),
+                  k: f64,
+                  rayleigh: bool| {
+        *mat += 1;
+        *ele += 1;
+        let _ = writeln!(
+            s,
+            "ops.uniaxialMaterial(\"Elastic\", {mat}, {k:?})\nops.element(\"zeroLength\", {ele}, \
+             {}, {}, \"-mat\", {mat}, \"-dir\", 1, \"-doRayleigh\", {})",
+            ends.0,
+            ends.1,
+            u8::from(rayleigh)
+        );
+    };
+    for (st, k) in building.stiffnesses_n_per_m.iter().enumerate() {
+        spring(
+            &mut s,
+            &mut mat,
+            &mut ele,
+            (node(st), node(st + 1)),
+            *k,
+            true,
+        );
+    }
+    let mut internal = Vec::new();
+    for (p, pl) in placements.iter().enumerate() {
+        let z = 1000 + p + 1;
+        internal.push(z);
+        let d = &pl.device;
+        let count = f64::from(d.count);
+        let (lower, upper) = (node(pl.storey - 1), node(pl.storey));
+        let (inerter_to, spring_to) = match pl.order {
+            Order::InerterBelow => (lower, upper),
+            Order::InerterAbove => (upper, lower),
+        };
+        let _ = writeln!(s, "ops.node({z}, 0.0)");
+        ele += 1;
+        let _ = writeln!(
+            s,
+            "ops.element(\"inerter\", {ele}, {inerter_to}, {z}, \"-dir\", 1, \"-inertance\", \
+             {:?}, \"-damp\", {:?})",
+            count * d.inertance_kg,
+            count * d.damping_n_s_per_m
+        );
+        if d.stiffness_n_per_m > 0.0 {
+            let k = count * d.stiffness_n_per_m;
+            spring(&mut s, &mut mat, &mut ele, (inerter_to, z), k, false);
+        }
+        let ks = count * d.series_stiffness_n_per_m;
+        spring(&mut s, &mut mat, &mut ele, (spring_to, z), ks, false);
+    }
+    let _ = writeln!(s, "ops.rayleigh({a0:?}, {a1:?}, 0.0, 0.0)");
+    let dofs: Vec<usize> = (1..=n).chain(internal).collect();
+    let _ = writeln!(
+        s,
+        "FLOORS = {:?}\nDOFS = {dofs:?}\n",
+        (1..=n).collect::<Vec<_>>()
+    );
+    s.push_str(OPENSEES_RUNNER);
+    debug_assert_eq!(dofs.len(), asm.dofs());
+    Ok(s)
+}
+
+/// The part of [`opensees_script`] that reads the model back and runs a record.
+const OPENSEES_RUNNER: &str = r#"
+def analysis(integrator):
+    ops.wipeAnalysis()
+    ops.system("FullGeneral")
+    ops.numberer("Plain")
+    ops.constraints("Transformation")
+    ops.algorithm("Linear")
+    ops.integrator(*integrator)
+    ops.analysis("Transient")
+
+
+def matrix(m, c, k):
+    analysis(("GimmeMCK", m, c, k))
+    ops.analyze(1, 0.0)
+    size = ops.systemSize()
+    a = ops.printA("-ret")
+    eq = [ops.nodeDOFs(tag)[0] for tag in DOFS]
+    return [[a[eq[i] * size + eq[j]] for j in range(len(DOFS))] for i in range(len(DOFS))]
+
+
+def matrices():
+    out = {"m": matrix(1.0, 0.0, 0.0), "c": matrix(0.0, 1.0, 0.0), "k": matrix(0.0, 0.0, 1.0)}
+    ops.wipeAnalysis()
+    lam = ops.eigen("-fullGenLapack", len(DOFS))
+    out["omega_rad_per_s"] = sorted(math.sqrt(max(x, 0.0)) for x in lam)
+    return out
+
+
+def history(dt, values, per):
+    ops.timeSeries("Path", 1, "-dt", dt, "-values", *values)
+    ops.pattern("UniformExcitation", 1, 1, "-accel", 1)
+    analysis(("Newmark", 0.5, 0.25))
+    u = [[0.0] for _ in FLOORS]
+    for _ in range(len(values) - 1):
+        for _ in range(per):
+            if ops.analyze(1, dt / per) != 0:
+                raise SystemExit("OpenSees: analyze failed")
+        for f, tag in enumerate(FLOORS):
+            u[f].append(ops.nodeDisp(tag, 1))
+    return {"u_m": u}
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["matrices"]:
+        result = matrices()
+    elif sys.argv[1:2] == ["history"]:
+        record = json.load(open(sys.argv[2]))
+        result = history(record["dt_s"], record["values_m_per_s2"], int(sys.argv[3]))
+    else:
+        raise SystemExit(__doc__)
+    json.dump(result, open(sys.argv[-1], "w"))
+"#;
+
 fn out(name: &'static str, value: f64, allowed: &str) -> Error {
     Error::OutOfRange {
         name,
@@ -779,6 +947,38 @@ mod tests {
             let want = if i == 3 { 0.0 } else { -1.0 };
             assert!((a[i] - want).abs() < 1e-12, "dof {i}: {}", a[i]);
         }
+    }
+
+    /// The OpenSees export is Rayleigh damping's only (tests/opensees_building.rs runs it): a
+    /// modal-damped building is refused naming the key; a Rayleigh one has every element.
+    #[test]
+    fn the_opensees_export_has_every_element_and_refuses_modal_damping() {
+        let pl = [Placement {
+            storey: 2,
+            device: device(2),
+            order: Order::InerterAbove,
+        }];
+        let modal = three_storeys(Damping::Modal {
+            ratios: vec![0.02; 3],
+        });
+        let e = opensees_script(&modal, &pl).unwrap_err().to_string();
+        assert!(
+            e.starts_with("damping = 0 is out of range: allowed Rayleigh"),
+            "{e}"
+        );
+        let b = three_storeys(Damping::Rayleigh {
+            modes: [1, 2],
+            ratios: [0.02, 0.02],
+        });
+        let s = opensees_script(&b, &pl).unwrap();
+        // 3 storey springs, k_d and k_s beside the inerter; the inerter on floor 2, its spring
+        // from floor 1, both to node 1001.
+        assert_eq!(s.matches("ops.element(\"zeroLength\"").count(), 5);
+        assert!(
+            s.contains("ops.element(\"inerter\", 4, 2, 1001, \"-dir\", 1, \"-inertance\", 40000.0")
+        );
+        assert!(s.contains("\"zeroLength\", 6, 1, 1001,"), "{s}");
+        assert!(s.contains("DOFS = [1, 2, 3, 1001]"));
     }
 
     /// Bad buildings are refused naming the key (and the entry).
