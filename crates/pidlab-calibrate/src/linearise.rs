@@ -109,6 +109,9 @@ pub fn fixed_point(
 /// Strokes as (σ_x, σ_ẋ) pairs (m, m/s), one per window or placement.
 pub(crate) type Strokes = Vec<(f64, f64)>;
 
+/// The map a fixed point of strokes iterates: the strokes the coefficients of `strokes` give.
+pub(crate) type StrokeMap<'a> = dyn FnMut(&[(f64, f64)]) -> Result<Strokes, Error> + 'a;
+
 /// Iterates strokes (σ_x, σ_ẋ) ← g(strokes) together in ln σ, under-relaxed (the step halved
 /// whenever the largest change grows, as [`fixed_point`]), until every σ_x changes by less than
 /// 1e-10; an entry whose σ_x or its successor is not positive (a window at rest) is taken as
@@ -118,7 +121,7 @@ pub(crate) fn fixed_point_pairs(
     what: &'static str,
     item: &str,
     start: Strokes,
-    g: &mut dyn FnMut(&[(f64, f64)]) -> Result<Strokes, Error>,
+    g: &mut StrokeMap<'_>,
 ) -> Result<(Strokes, usize), Error> {
     let mut sig = start;
     let (mut beta, mut last, mut iterations) = (1.0_f64, f64::INFINITY, 0);
