@@ -762,6 +762,23 @@ mod tests {
             got[bm.index(BuildingOutput::Drift(1)).unwrap()],
             got[bm.index(BuildingOutput::Displacement(1)).unwrap()]
         );
+        // Under Kanai–Tajimi too (the filter appended to either model the same way).
+        let kt = crate::history::GroundSpectrum::KanaiTajimi {
+            s0,
+            ground_frequency_rad_per_s: 0.9 * s.omega_rad_per_s(),
+            ground_damping: 0.45,
+        };
+        let (w, g) = (
+            sdof.stationary_rms_under(&kt).unwrap(),
+            bm.stationary_rms_under(&kt).unwrap(),
+        );
+        assert!(
+            rel(
+                g[bm.index(BuildingOutput::Stroke(1)).unwrap()],
+                w[sdof.index(Output::Xd).unwrap()]
+            ) < 1e-12
+        );
+        assert!(rel(g[0], w[0]) < 1e-12);
         let ag: Vec<f64> = (0..4000)
             .map(|k| (0.02 * k as f64 + 1e-5 * (k * k) as f64).sin())
             .collect();
