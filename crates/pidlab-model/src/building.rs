@@ -172,6 +172,11 @@ impl ShearBuilding {
     /// (modes that exist, ratios in [0, 1), Rayleigh coefficients not negative), naming the
     /// key and the index of what is wrong.
     pub fn validate(&self) -> Result<()> {
+        self.checked().map(|_| ())
+    }
+
+    /// [`ShearBuilding::validate`], and the modes it needed (computed once for the damping).
+    fn checked(&self) -> Result<Modes> {
         let n = self.masses_kg.len();
         if n == 0 {
             return Err(out("masses_kg", 0.0, "at least one storey"));
@@ -196,6 +201,7 @@ impl ShearBuilding {
             }
         }
         let ratio_ok = |z: f64| z.is_finite() && (0.0..1.0).contains(&z);
+        let found = self.modes()?;
         match &self.damping {
             Damping::Modal { ratios } => {
                 if ratios.len() != n {
@@ -223,7 +229,7 @@ impl ShearBuilding {
                         return Err(indexed("damping.ratios", i, z, "[0, 1)"));
                     }
                 }
-                let (a0, a1) = self.rayleigh_coefficients()?;
+                let (a0, a1) = self.rayleigh_of(&found.omega_rad_per_s);
                 if a0 < 0.0 || a1 < 0.0 {
                     let (name, v) = if a0 < 0.0 { ("a0", a0) } else { ("a1", a1) };
                     return Err(Error::OutOfRange {
@@ -236,7 +242,7 @@ impl ShearBuilding {
                 }
             }
         }
-        Ok(())
+        Ok(found)
     }
 
     /// The bare building's mass matrix (diagonal). kg.
@@ -298,29 +304,37 @@ impl ShearBuilding {
     /// (a0, a1) of Rayleigh damping: ζ(ω) = a0/(2ω) + a1 ω/2 through the two given modes'
     /// ratios (the modal damping of the bare building has no such coefficients: `(0, 0)`).
     pub fn rayleigh_coefficients(&self) -> Result<(f64, f64)> {
+        Ok(self.rayleigh_of(&self.modes()?.omega_rad_per_s))
+    }
+
+    /// [`ShearBuilding::rayleigh_coefficients`] from the frequencies `w`.
+    fn rayleigh_of(&self, w: &[f64]) -> (f64, f64) {
         let Damping::Rayleigh { modes, ratios } = &self.damping else {
-            return Ok((0.0, 0.0));
+            return (0.0, 0.0);
         };
-        let w = self.modes()?.omega_rad_per_s;
         let (wi, wj) = (w[modes[0] - 1], w[modes[1] - 1]);
         let (zi, zj) = (ratios[0], ratios[1]);
         let d = wj * wj - wi * wi;
-        Ok((
+        (
             2.0 * wi * wj * (zi * wj - zj * wi) / d,
             2.0 * (zj * wj - zi * wi) / d,
-        ))
+        )
     }
 
     /// The bare building's damping matrix. N s/m.
     pub fn damping_matrix(&self) -> Result<DMatrix<f64>> {
-        self.validate()?;
+        let modes = self.checked()?;
+        Ok(self.damping_of(&modes))
+    }
+
+    /// The damping matrix from the bare building's `modes`.
+    fn damping_of(&self, modes: &Modes) -> DMatrix<f64> {
         match &self.damping {
             Damping::Rayleigh { .. } => {
-                let (a0, a1) = self.rayleigh_coefficients()?;
-                Ok(self.mass_matrix() * a0 + self.stiffness_matrix() * a1)
+                let (a0, a1) = self.rayleigh_of(&modes.omega_rad_per_s);
+                self.mass_matrix() * a0 + self.stiffness_matrix() * a1
             }
             Damping::Modal { ratios } => {
-                let modes = self.modes()?;
                 let n = self.storeys();
                 let m = self.mass_matrix();
                 let mphi = &m * &modes.shapes;
@@ -329,14 +343,14 @@ impl ShearBuilding {
                     let col = mphi.column(r);
                     c += col * col.transpose() * (2.0 * z * modes.omega_rad_per_s[r]);
                 }
-                Ok(c)
+                c
             }
         }
     }
 
     /// The building with `placements`' PIDs: M, C, K and the ground load (module docs).
     pub fn with_pids(&self, placements: &[Placement]) -> Result<Assembled> {
-        self.validate()?;
+        let modes = self.checked()?;
         let floors = self.storeys();
         for (i, p) in placements.iter().enumerate() {
             if !(1..=floors).contains(&p.storey) {
@@ -353,7 +367,7 @@ impl ShearBuilding {
         let pad = |a: DMatrix<f64>| a.resize(n, n, 0.0);
         let (mut m, mut c, mut k) = (
             pad(self.mass_matrix()),
-            pad(self.damping_matrix()?),
+            pad(self.damping_of(&modes)),
             pad(self.stiffness_matrix()),
         );
         // v vᵀ × value for the element between DOFs a and b (None: the ground).

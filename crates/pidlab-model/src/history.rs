@@ -5,7 +5,7 @@
 //! Equations (n identical PIDs in parallel, docs/dem.md §2 with the equivalent linear device):
 //! m ü + c u̇ + k u + n k_s (u − x_d) = −m a_g,   m_in ẍ_d + c_d ẋ_d + k_d x_d = k_s (u − x_d).
 
-use crate::linalg::{is_hurwitz, lyapunov};
+use crate::linalg::stationary_covariance;
 use crate::{Error, PidParams, Result, TmdParams, check};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -464,11 +464,11 @@ impl<O: OutputKind> LinearModel<O> {
     /// a discrete white sequence of variance σ_a² at spacing Δ has S0 = σ_a² Δ/π).
     pub fn stationary_rms(&self, s0: f64) -> Result<Vec<f64>> {
         check::positive("s0", s0)?;
-        is_hurwitz(&self.a).map_err(|detail| Error::Unstable {
+        let q = &self.b * self.b.transpose() * (PI * s0);
+        let sigma = stationary_covariance(&self.a, &q).map_err(|detail| Error::Unstable {
             system: "linear model",
             detail,
-        })?;
-        let sigma = lyapunov(&self.a, &(&self.b * self.b.transpose() * (PI * s0)))?;
+        })??;
         Ok(self
             .outputs
             .iter()
@@ -497,11 +497,11 @@ impl<O: OutputKind> LinearModel<O> {
         check::positive("ground_frequency_rad_per_s", wg)?;
         check::open_closed("ground_damping", xg, 0.0, 10.0)?;
         let (a, b) = crate::spectrum::kanai_tajimi_augmented(&self.a, &self.b, wg, xg);
-        is_hurwitz(&a).map_err(|detail| Error::Unstable {
+        let q = &b * b.transpose() * (PI * s0);
+        let sigma = stationary_covariance(&a, &q).map_err(|detail| Error::Unstable {
             system: "linear model",
             detail,
-        })?;
-        let sigma = lyapunov(&a, &(&b * b.transpose() * (PI * s0)))?;
+        })??;
         let n = self.a.nrows();
         Ok(self
             .outputs

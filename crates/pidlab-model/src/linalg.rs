@@ -16,61 +16,117 @@ pub(crate) fn lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64
     }
 }
 
+/// The stationary covariance Σ of ẋ = A x + w with E[w wᵀ] = Q δ: A Σ + Σ Aᵀ + Q = 0, A
+/// checked to be Hurwitz first (`Err` with the failing test otherwise, for the caller's
+/// `Error::Unstable`). Above 8 states the one Schur form serves both: its eigenvalues are the
+/// stability test, and Bartels–Stewart solves on it.
+pub(crate) fn stationary_covariance(
+    a: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+) -> std::result::Result<Result<DMatrix<f64>>, String> {
+    if a.nrows() <= 8 {
+        routh_hurwitz(&char_poly(a))?;
+        return Ok(lyapunov_kronecker(a, q));
+    }
+    let schur = SchurForm::of(a);
+    schur.hurwitz()?;
+    Ok(schur.lyapunov(q))
+}
+
+/// A = U T Uᵀ, T quasi-upper-triangular (the real Schur form), with T's 1×1 and 2×2 blocks.
+struct SchurForm {
+    u: DMatrix<f64>,
+    t: DMatrix<f64>,
+    /// (start, size) of each diagonal block.
+    blocks: Vec<(usize, usize)>,
+}
+
+impl SchurForm {
+    fn of(a: &DMatrix<f64>) -> Self {
+        let n = a.nrows();
+        let (u, t) = a.clone().schur().unpack();
+        let mut blocks = Vec::new();
+        let mut k = 0;
+        while k < n {
+            let two = k + 1 < n && t[(k + 1, k)] != 0.0;
+            blocks.push((k, if two { 2 } else { 1 }));
+            k += if two { 2 } else { 1 };
+        }
+        Self { u, t, blocks }
+    }
+
+    /// Every eigenvalue's real part (a block's diagonal, or half a 2×2 block's trace) below
+    /// −1e-13 of the largest |T_ii|.
+    fn hurwitz(&self) -> std::result::Result<(), String> {
+        let t = &self.t;
+        let scale = (0..t.nrows()).fold(0.0_f64, |m, i| m.max(t[(i, i)].abs()));
+        for &(k, size) in &self.blocks {
+            let re = if size == 1 {
+                t[(k, k)]
+            } else {
+                0.5 * (t[(k, k)] + t[(k + 1, k + 1)])
+            };
+            if re.is_nan() || re >= -1e-13 * scale {
+                return Err(format!("an eigenvalue with real part {re}"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Bartels–Stewart on this form ([`lyapunov_schur`]).
+    fn lyapunov(&self, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+        let (u, t, blocks) = (&self.u, &self.t, &self.blocks);
+        let n = t.nrows();
+        let f = -(u.transpose() * q * u);
+        let mut x = DMatrix::<f64>::zeros(n, n);
+        for bi in (0..blocks.len()).rev() {
+            let (ri, a_) = blocks[bi];
+            for bj in (0..=bi).rev() {
+                let (cj, b_) = blocks[bj];
+                let (ei, ej) = (ri + a_, cj + b_);
+                // R = F_ij − T_i,(>i) X_(>i),j − X_i,(>j) T_j,(>j)ᵀ.
+                let mut r = f.view((ri, cj), (a_, b_)).into_owned();
+                if ei < n {
+                    r -= t.view((ri, ei), (a_, n - ei)) * x.view((ei, cj), (n - ei, b_));
+                }
+                if ej < n {
+                    r -=
+                        x.view((ri, ej), (a_, n - ej)) * t.view((cj, ej), (b_, n - ej)).transpose();
+                }
+                // (I_b ⊗ T_ii + T_jj ⊗ I_a) vec(X_ij) = vec(R), vec by columns.
+                let m = a_ * b_;
+                let mut kron = DMatrix::<f64>::zeros(m, m);
+                for c in 0..b_ {
+                    for p in 0..a_ {
+                        for pp in 0..a_ {
+                            kron[(c * a_ + p, c * a_ + pp)] += t[(ri + p, ri + pp)];
+                        }
+                        for cc in 0..b_ {
+                            kron[(c * a_ + p, cc * a_ + p)] += t[(cj + c, cj + cc)];
+                        }
+                    }
+                }
+                let rhs = DVector::from_iterator(m, (0..m).map(|i| r[(i % a_, i / a_)]));
+                let sol = kron.lu().solve(&rhs).ok_or_else(|| {
+                    Error::Numerical("Lyapunov equation (a singular Sylvester block)".into())
+                })?;
+                for i in 0..m {
+                    let (p, c) = (ri + i % a_, cj + i / a_);
+                    x[(p, c)] = sol[i];
+                    x[(c, p)] = sol[i];
+                }
+            }
+        }
+        let s = u * x * u.transpose();
+        Ok((&s + s.transpose()) * 0.5)
+    }
+}
+
 /// Bartels–Stewart: A = U T Uᵀ with T quasi-upper-triangular (real Schur form, 1×1 and 2×2
 /// blocks), then T X + X Tᵀ = −Uᵀ Q U block by block from the last, each block a Sylvester
 /// equation of at most 4 unknowns; Σ = U X Uᵀ.
 pub(crate) fn lyapunov_schur(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-    let n = a.nrows();
-    let (u, t) = a.clone().schur().unpack();
-    let f = -(u.transpose() * q * &u);
-    // The blocks of T: (start, size).
-    let mut blocks = Vec::new();
-    let mut k = 0;
-    while k < n {
-        let two = k + 1 < n && t[(k + 1, k)] != 0.0;
-        blocks.push((k, if two { 2 } else { 1 }));
-        k += if two { 2 } else { 1 };
-    }
-    let mut x = DMatrix::<f64>::zeros(n, n);
-    for bi in (0..blocks.len()).rev() {
-        let (ri, a_) = blocks[bi];
-        for bj in (0..=bi).rev() {
-            let (cj, b_) = blocks[bj];
-            let (ei, ej) = (ri + a_, cj + b_);
-            // R = F_ij − T_i,(>i) X_(>i),j − X_i,(>j) T_j,(>j)ᵀ.
-            let mut r = f.view((ri, cj), (a_, b_)).into_owned();
-            if ei < n {
-                r -= t.view((ri, ei), (a_, n - ei)) * x.view((ei, cj), (n - ei, b_));
-            }
-            if ej < n {
-                r -= x.view((ri, ej), (a_, n - ej)) * t.view((cj, ej), (b_, n - ej)).transpose();
-            }
-            // (I_b ⊗ T_ii + T_jj ⊗ I_a) vec(X_ij) = vec(R), vec by columns.
-            let m = a_ * b_;
-            let mut kron = DMatrix::<f64>::zeros(m, m);
-            for c in 0..b_ {
-                for p in 0..a_ {
-                    for pp in 0..a_ {
-                        kron[(c * a_ + p, c * a_ + pp)] += t[(ri + p, ri + pp)];
-                    }
-                    for cc in 0..b_ {
-                        kron[(c * a_ + p, cc * a_ + p)] += t[(cj + c, cj + cc)];
-                    }
-                }
-            }
-            let rhs = DVector::from_iterator(m, (0..m).map(|i| r[(i % a_, i / a_)]));
-            let sol = kron.lu().solve(&rhs).ok_or_else(|| {
-                Error::Numerical("Lyapunov equation (a singular Sylvester block)".into())
-            })?;
-            for i in 0..m {
-                let (p, c) = (ri + i % a_, cj + i / a_);
-                x[(p, c)] = sol[i];
-                x[(c, p)] = sol[i];
-            }
-        }
-    }
-    let s = &u * x * u.transpose();
-    Ok((&s + s.transpose()) * 0.5)
+    SchurForm::of(a).lyapunov(q)
 }
 
 /// Solves A Σ + Σ Aᵀ + Q = 0 for symmetric Σ by the Kronecker form restricted to the n(n+1)/2
