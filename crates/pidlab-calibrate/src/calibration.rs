@@ -194,6 +194,12 @@ pub enum Error {
     },
 }
 
+/// The [`Error::Io`] of a failed read or write of `path` (for `map_err`).
+pub(crate) fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> Error {
+    let path = path.display().to_string();
+    move |source| Error::Io { path, source }
+}
+
 /// What to do with a prediction that lies above the calibrated amplitudes for more than
 /// [`ABOVE_GRID_LIMIT`] of its weight.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -611,10 +617,7 @@ impl Calibration {
     /// Reads and checks a calibration file.
     pub fn read(path: &Path) -> Result<Self, Error> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: p.clone(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(io_at(path))?;
         let c: Self = serde_json::from_str(&text).map_err(|e| Error::Parse {
             path: p.clone(),
             message: e.to_string(),
@@ -629,10 +632,7 @@ impl Calibration {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
-        std::fs::write(path, text).map_err(|source| Error::Io {
-            path: path.display().to_string(),
-            source,
-        })
+        std::fs::write(path, text).map_err(io_at(path))
     }
 }
 

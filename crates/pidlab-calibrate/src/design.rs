@@ -323,10 +323,7 @@ pub fn write_design(
     scene_toml: &str,
     report: &impl Serialize,
 ) -> Result<(), Error> {
-    let io = |path: &std::path::Path| {
-        let path = path.display().to_string();
-        move |source| Error::Io { path, source }
-    };
+    let io = crate::calibration::io_at;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let toml = dir.join("design.toml");
     std::fs::write(&toml, scene_toml).map_err(io(&toml))?;

@@ -22,10 +22,7 @@ pub fn read_records(
     index: &std::path::Path,
     count: usize,
 ) -> Result<Vec<(String, std::path::PathBuf, pidlab_model::ground::Record)>, Error> {
-    let text = std::fs::read_to_string(index).map_err(|source| Error::Io {
-        path: index.display().to_string(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(index).map_err(crate::calibration::io_at(index))?;
     let mut lines = text.lines().enumerate();
     let header: Vec<String> = lines
         .next()

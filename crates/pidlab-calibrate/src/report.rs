@@ -66,10 +66,7 @@ impl<'a> CheckReport<'a> {
     /// Writes comparison.md, comparison.json and comparison.svg into `dir` (created if
     /// missing); the file names.
     pub fn write(&self, dir: &std::path::Path) -> Result<[&'static str; 3], Error> {
-        let io = |path: &std::path::Path| {
-            let path = path.display().to_string();
-            move |source| Error::Io { path, source }
-        };
+        let io = crate::calibration::io_at;
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let md = dir.join("comparison.md");
         std::fs::write(&md, self.markdown()).map_err(io(&md))?;
