@@ -100,6 +100,7 @@ class model:
     def building(
         masses_kg: List[float], stiffnesses_n_per_m: List[float], damping: Dict[str, Any],
         placements: Optional[List[Dict[str, Any]]] = None, s0: Optional[float] = None,
+        spectrum: Optional[Dict[str, Any]] = None,
     ) -> Dict[str, Any]: ...
     @staticmethod
     def opensees_script(

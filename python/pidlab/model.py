@@ -65,6 +65,7 @@ def building(
     damping: Dict[str, Any],
     placements=None,
     s0: Optional[float] = None,
+    spectrum: Optional[Dict[str, Any]] = None,
 ) -> Dict[str, Any]:
     """A linear shear building with PIDs on any storeys (docs/model.md §9).
 
@@ -74,9 +75,11 @@ def building(
     ``series_stiffness_n_per_m`` and optionally ``order`` (``"inerter-below"``, the default, or
     ``"inerter-above"``). Returns the bare building's ``periods_s``, the ``damped_modes`` with
     the PIDs, ``m``, ``c``, ``k`` (floors, then one internal node per placement) and, with
-    ``s0`` (m²/s³), the stationary ``rms`` of every output under white noise."""
+    ``s0`` (m²/s³), the stationary ``rms`` of every output under white noise; or with
+    ``spectrum`` (``{"kind": "kanai-tajimi", "s0": ..., "ground_frequency_rad_per_s": ...,
+    "ground_damping": ...}``) under that."""
     return _pidlab.model.building(
-        list(masses_kg), list(stiffnesses_n_per_m), damping, placements, s0
+        list(masses_kg), list(stiffnesses_n_per_m), damping, placements, s0, spectrum
     )
 
 

@@ -214,9 +214,12 @@ fn opensees_script(
 /// A shear building with PIDs on any storeys (docs/model.md §9): the bare building's periods,
 /// the damped modes with the PIDs, M, C and K (floors, then one internal node per placement)
 /// and, with `s0`, the stationary RMS of every output (`u_1`, `drift_2`, `a_abs_3`, `xd_1`,
-/// `force_1`, …) under white noise of one-sided density `s0` (m²/s³, Eq. 36 convention).
+/// `force_1`, …) under white noise of one-sided density `s0` (m²/s³, Eq. 36 convention), or
+/// with `spectrum` (`{"kind": "kanai-tajimi", "s0", "ground_frequency_rad_per_s",
+/// "ground_damping"}` or `{"kind": "white-noise", "s0"}`) under that.
 #[pyfunction]
-#[pyo3(signature = (masses_kg, stiffnesses_n_per_m, damping, placements = None, s0 = None))]
+#[pyo3(signature = (masses_kg, stiffnesses_n_per_m, damping, placements = None, s0 = None,
+    spectrum = None))]
 fn building<'py>(
     py: Python<'py>,
     masses_kg: Vec<f64>,
@@ -224,7 +227,17 @@ fn building<'py>(
     damping: Bound<'py, PyAny>,
     placements: Option<Bound<'py, PyAny>>,
     s0: Option<f64>,
+    spectrum: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    use pidlab::model::history::GroundSpectrum;
+    let spectrum: Option<GroundSpectrum> = match (s0, &spectrum) {
+        (Some(_), Some(_)) => {
+            return Err(PyValueError::new_err("give s0 or spectrum, not both"));
+        }
+        (Some(s0), None) => Some(GroundSpectrum::WhiteNoise { s0 }),
+        (None, Some(g)) => Some(from_py(py, g, "spectrum")?),
+        (None, None) => None,
+    };
     let (b, placements) = read_building(
         py,
         masses_kg,
@@ -247,10 +260,10 @@ fn building<'py>(
             .collect();
         d.set_item(name, numpy::PyArray2::from_vec2(py, &rows).map_err(err)?)?;
     }
-    if let Some(s0) = s0 {
+    if let Some(g) = spectrum {
         use pidlab::model::history::OutputKind as _;
         let model = asm.model().map_err(value)?;
-        let r = model.stationary_rms(s0).map_err(value)?;
+        let r = model.stationary_rms_under(&g).map_err(value)?;
         let rms = PyDict::new(py);
         for (o, v) in model.outputs().iter().zip(r) {
             rms.set_item(o.label(), v)?;

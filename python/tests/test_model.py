@@ -116,6 +116,16 @@ def test_a_building_has_its_closed_form_periods_and_inerter_mass():
                                [pid], s0=4e-3)
     assert r2["rms"]["drift_2"] == pytest.approx(2 * r["rms"]["drift_2"], rel=1e-12)
     assert r["rms"]["xd_1"] > 0
+    # White noise given as a spectrum is the same; Kanai-Tajimi filters it (another number).
+    args = ([m, m], [k, k], {"kind": "modal", "ratios": [0.02, 0.02]}, [pid])
+    wn = pidlab.model.building(*args, spectrum={"kind": "white-noise", "s0": 1e-3})
+    assert wn["rms"] == r["rms"]
+    kt = pidlab.model.building(*args, spectrum={
+        "kind": "kanai-tajimi", "s0": 1e-3, "ground_frequency_rad_per_s": 15.0,
+        "ground_damping": 0.45})
+    assert abs(kt["rms"]["drift_1"] / r["rms"]["drift_1"] - 1) > 0.01
+    with pytest.raises(ValueError, match="s0 or spectrum"):
+        pidlab.model.building(*args, s0=1e-3, spectrum={"kind": "white-noise", "s0": 1e-3})
 
 
 def test_a_building_on_a_storey_it_does_not_have_is_refused_naming_the_key():
