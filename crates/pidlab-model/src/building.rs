@@ -69,6 +69,27 @@ pub struct Placement {
     pub order: Order,
 }
 
+impl Placement {
+    /// The floors (0: the ground) its inerter and its spring join the internal node to:
+    /// (inerter's, spring's).
+    pub fn ends(&self) -> (usize, usize) {
+        let (lower, upper) = (self.storey - 1, self.storey);
+        match self.order {
+            Order::InerterBelow => (lower, upper),
+            Order::InerterAbove => (upper, lower),
+        }
+    }
+
+    /// +1 with the inerter below, −1 above: turns a displacement measured from the inerter's
+    /// floor into one measured upward (from the lower floor to the upper).
+    fn upward(&self) -> f64 {
+        match self.order {
+            Order::InerterBelow => 1.0,
+            Order::InerterAbove => -1.0,
+        }
+    }
+}
+
 /// A linear shear building.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShearBuilding {
@@ -384,11 +405,8 @@ impl ShearBuilding {
             let d = &pl.device;
             let count = f64::from(d.count);
             let z = Some(floors + p);
-            let (lower, upper) = (pl.storey.checked_sub(2), Some(pl.storey - 1));
-            let (inerter_to, spring_to) = match pl.order {
-                Order::InerterBelow => (lower, upper),
-                Order::InerterAbove => (upper, lower),
-            };
+            let (inerter_to, spring_to) = pl.ends();
+            let (inerter_to, spring_to) = (inerter_to.checked_sub(1), spring_to.checked_sub(1));
             add(&mut m, z, inerter_to, count * d.inertance_kg);
             add(&mut c, z, inerter_to, count * d.damping_n_s_per_m);
             add(&mut k, z, inerter_to, count * d.stiffness_n_per_m);
@@ -469,11 +487,11 @@ impl Assembled {
         };
         for (p, pl) in self.placements.iter().enumerate() {
             let z = Some(self.floors + p);
-            let (lower, upper) = (pl.storey.checked_sub(2), Some(pl.storey - 1));
-            let (stroke, spring) = match pl.order {
-                Order::InerterBelow => (dof(z) - dof(lower), dof(upper) - dof(z)),
-                Order::InerterAbove => (dof(upper) - dof(z), dof(z) - dof(lower)),
-            };
+            let (inerter_to, spring_to) = pl.ends();
+            let (inerter_to, spring_to) = (inerter_to.checked_sub(1), spring_to.checked_sub(1));
+            // Across the inerter and along the spring, both measured upward.
+            let stroke = (dof(z) - dof(inerter_to)) * pl.upward();
+            let spring = (dof(spring_to) - dof(z)) * pl.upward();
             let nks = f64::from(pl.device.count) * pl.device.series_stiffness_n_per_m;
             outputs.push((BuildingOutput::Stroke(p + 1), stroke.clone(), 0.0));
             outputs.push((BuildingOutput::StrokeVelocity(p + 1), shift(stroke), 0.0));
@@ -605,11 +623,8 @@ pub fn opensees_script(building: &ShearBuilding, placements: &[Placement]) -> Re
         internal.push(z);
         let d = &pl.device;
         let count = f64::from(d.count);
-        let (lower, upper) = (node(pl.storey - 1), node(pl.storey));
-        let (inerter_to, spring_to) = match pl.order {
-            Order::InerterBelow => (lower, upper),
-            Order::InerterAbove => (upper, lower),
-        };
+        let (inerter_to, spring_to) = pl.ends();
+        let (inerter_to, spring_to) = (node(inerter_to), node(spring_to));
         let _ = writeln!(s, "ops.node({z}, 0.0)");
         ele += 1;
         let _ = writeln!(
