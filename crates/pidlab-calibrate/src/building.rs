@@ -6,9 +6,9 @@
 //! vector of strokes is iterated to its fixed point.
 
 use crate::calibration::{Coefficients, Error, Particles};
-use crate::linearise::{fixed_point_pairs, gaussian_equivalent};
+use crate::linearise::{device_with, fixed_point_pairs, gaussian_equivalent};
 use pidlab_model::building::{BuildingOutput, Order, Placement, ShearBuilding};
-use pidlab_model::history::{GroundSpectrum, PidDevice};
+use pidlab_model::history::GroundSpectrum;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -35,13 +35,12 @@ impl CalibratedPlacement<'_> {
         Placement {
             storey: self.storey,
             order: self.order,
-            device: PidDevice {
-                count: self.count,
-                inertance_kg: self.inertance_kg + c.m_eq_kg.max(0.0),
-                damping_n_s_per_m: c.c_eq_n_s_per_m.max(0.0),
-                stiffness_n_per_m: c.k_eq_n_per_m.max(0.0),
-                series_stiffness_n_per_m: self.series_stiffness_n_per_m,
-            },
+            device: device_with(
+                self.count,
+                self.inertance_kg,
+                self.series_stiffness_n_per_m,
+                c,
+            ),
         }
     }
 }

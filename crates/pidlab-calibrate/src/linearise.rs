@@ -40,13 +40,12 @@ impl Pid {
     /// The linear device with the particles' coefficients added. A negative identified c_eq or
     /// k_eq (within its interval of zero) is taken as zero; the caller reports it.
     pub fn device(&self, c: &Coefficients) -> PidDevice {
-        PidDevice {
-            count: self.count,
-            inertance_kg: self.inertance_kg + c.m_eq_kg.max(0.0),
-            damping_n_s_per_m: c.c_eq_n_s_per_m.max(0.0),
-            stiffness_n_per_m: c.k_eq_n_per_m.max(0.0),
-            series_stiffness_n_per_m: self.series_stiffness_n_per_m,
-        }
+        device_with(
+            self.count,
+            self.inertance_kg,
+            self.series_stiffness_n_per_m,
+            c,
+        )
     }
 
     /// Steady complex amplitudes (U, X_d) under a_g = A e^(iωt) of the linear SDOF-PID with the
@@ -68,6 +67,24 @@ impl Pid {
         ) + i * omega * d.damping_n_s_per_m;
         let u = Complex::new(-s.mass_kg * a, 0.0) / (d11 - n * ks * ks / d22);
         (u, u * ks / d22)
+    }
+}
+
+/// `count` PIDs of a flywheel's inertance and series stiffness with the particles'
+/// coefficients `c` added: m_eq to the inertance, c_eq and k_eq across the inerter, a negative
+/// identified value (within its interval of zero) taken as zero.
+pub fn device_with(
+    count: u32,
+    inertance_kg: f64,
+    series_stiffness_n_per_m: f64,
+    c: &Coefficients,
+) -> PidDevice {
+    PidDevice {
+        count,
+        inertance_kg: inertance_kg + c.m_eq_kg.max(0.0),
+        damping_n_s_per_m: c.c_eq_n_s_per_m.max(0.0),
+        stiffness_n_per_m: c.k_eq_n_per_m.max(0.0),
+        series_stiffness_n_per_m,
     }
 }
 
