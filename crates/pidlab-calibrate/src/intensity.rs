@@ -143,6 +143,19 @@ pub struct Reference {
     pub peak_m_per_s2: f64,
 }
 
+impl Reference {
+    /// A scene's own stationary motion as the reference: its white-noise or Kanai–Tajimi
+    /// spectrum at its record's peak (`None` for a harmonic or recorded motion).
+    pub fn of_scene(scene: &pidlab_scene::Scene) -> Option<Self> {
+        let spectrum = scene.stationary_spectrum()?;
+        let record = scene.valid().record.as_ref()?;
+        Some(Self {
+            spectrum,
+            peak_m_per_s2: record.peak(),
+        })
+    }
+}
+
 /// One record's share of a row.
 struct OnRecord {
     ms_c: f64,

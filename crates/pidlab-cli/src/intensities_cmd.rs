@@ -59,14 +59,9 @@ pub fn run(a: IntensitiesArgs) -> Result<()> {
         pidlab_calibrate::compatible::Aspects::ALL,
         false,
     )?;
-    let (loaded, valid) = (scene.loaded(), scene.valid());
+    let loaded = scene.loaded();
     let records = pidlab_calibrate::records::read_records(&a.records, a.records_count)?;
-    let reference = pidlab_scene::stationary_spectrum(loaded, valid).and_then(|s| {
-        valid.record.as_ref().map(|r| Reference {
-            spectrum: s,
-            peak_m_per_s2: r.peak(),
-        })
-    });
+    let reference = Reference::of_scene(&scene);
     if crate::output::dry_run_stops(format_args!(
         "would run the calibrated model of {} on {} records at {} intensities",
         a.calibration.display(),
